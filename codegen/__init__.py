@@ -1,0 +1,1 @@
+"""symquad's C generator: symbolic law -> optimised expression graph -> C printer -> templates."""

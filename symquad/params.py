@@ -1,0 +1,308 @@
+"""Vehicle parameters (thesis chapter 4): loading, validation, derived quantities.
+
+``load(path=None)`` reads a TOML parameter file (default: the thesis platform shipped in
+``symquad/data/default_params.toml``), checks every key against :data:`SCHEMA` (section,
+key, physical dimension, sign), converts to SI and computes the derived quantities:
+
+* thrust factor ``b`` and drag factor ``k`` from Table 4.3 with the standard propeller
+  coefficients ``T = C_T ρ n² D⁴``, ``P = C_P ρ n³ D⁵`` (n in rev/s, D = 2r), see
+  :func:`thrust_factor`, :func:`drag_factor` (thesis 4.1–4.4);
+* ``omega_max`` (4.7), maximum total thrust (4.8), battery maximum current (4.5–4.6),
+  hover rotor speed;
+* inertias ``Ixx, Iyy, Izz`` from a lumped-mass model of the listed components
+  (:func:`lumped_inertia`) and the rotor inertia ``Jr`` (:func:`rotor_inertia`).
+
+Bad input raises :class:`ParamError` naming the file and the key; nothing else happens.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+DEFAULT_PATH = Path(__file__).parent / "data" / "default_params.toml"
+
+
+class ParamError(ValueError):
+    """A parameter file is invalid; the message names the file and the key."""
+
+
+# dimension -> {unit spelling: factor to the SI (or stated base) unit}
+UNITS: dict[str, dict[str, float]] = {
+    "mass": {"kg": 1.0, "g": 1e-3},
+    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3},
+    "acceleration": {"m/s^2": 1.0},
+    "density": {"kg/m^3": 1.0},
+    "kv": {"rpm/V": 1.0},
+    "current": {"A": 1.0},
+    "power": {"W": 1.0},
+    "frequency": {"Hz": 1.0},
+    "time_us": {"us": 1.0},
+    "voltage": {"V": 1.0},
+    "crate": {"C": 1.0},
+    "charge": {"Ah": 1.0, "mAh": 1e-3},
+    "count": {"1": 1.0},
+    "angle": {"rad": 1.0, "deg": math.pi / 180.0},
+    "thrust_factor": {"N*s^2": 1.0},
+    "drag_factor": {"N*m*s^2": 1.0},
+    "angular_rate": {"rad/s": 1.0},
+    "force": {"N": 1.0},
+}
+
+# section -> key -> (dimension, must be > 0)
+SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
+    "vehicle": {"mass": ("mass", True), "gravity": ("acceleration", True),
+                "arm_length": ("length", True)},
+    "motor": {"kv": ("kv", True), "max_current": ("current", True), "max_power": ("power", True),
+              "cells": ("count", True), "mass": ("mass", True), "rotor_mass": ("mass", True),
+              "rotor_radius": ("length", True)},
+    "esc": {"max_current": ("current", True), "frequency": ("frequency", True),
+            "mass": ("mass", True), "pulse_min": ("time_us", True), "pulse_max": ("time_us", True)},
+    "propeller": {"thrust_coefficient": ("count", True), "power_coefficient": ("count", True),
+                  "air_density": ("density", True), "radius": ("length", True),
+                  "mass": ("mass", True)},
+    "battery": {"capacity": ("charge", True), "cells": ("count", True), "voltage": ("voltage", True),
+                "discharge_rate": ("crate", True), "mass": ("mass", True),
+                "length": ("length", True), "width": ("length", True), "height": ("length", True)},
+    "frame": {"arm_mass": ("mass", True), "hub_radius": ("length", True),
+              "hub_height": ("length", True)},
+    "rc": {"ppm_min": ("time_us", True), "ppm_max": ("time_us", True),
+           "max_angle": ("angle", True), "max_yaw_angle": ("angle", True)},
+    "thesis_printed": {"b": ("thrust_factor", True), "k": ("drag_factor", True),
+                       "omega_max": ("angular_rate", True), "thrust_total": ("force", True),
+                       "thrust_total_kg": ("mass", True), "battery_max_current": ("current", True)},
+}
+
+SI_UNIT = {dim: next(iter(units)) for dim, units in UNITS.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class Quantity:
+    value: float
+    unit: str
+    source: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"value": self.value, "unit": self.unit, "source": self.source}
+
+
+# ----------------------------------------------------------------------------------------
+# Derived quantities: each formula once, with its thesis number.
+# ----------------------------------------------------------------------------------------
+def thrust_factor(c_t: float, rho: float, r: float) -> float:
+    """b of T = b Ω² (2.1, 4.1): T = C_T ρ n² D⁴ with n = Ω/2π, D = 2r gives
+    b = 4 C_T ρ r⁴ / π².  (The thesis prints π⁴ in (4.1) and 1.347323e-5 in (4.3).)"""
+    return 4.0 * c_t * rho * r**4 / math.pi**2
+
+
+def drag_factor(c_p: float, rho: float, r: float) -> float:
+    """k of Q = k Ω² (3.22, 4.2): Q = P/Ω, P = C_P ρ n³ D⁵ gives k = 4 C_P ρ r⁵ / π³."""
+    return 4.0 * c_p * rho * r**5 / math.pi**3
+
+
+def max_rotor_speed(voltage: float, kv_rpm_per_volt: float) -> float:
+    """Ω_max = V · KV · 2π/60 (4.7), rad/s."""
+    return voltage * kv_rpm_per_volt * 2.0 * math.pi / 60.0
+
+
+def max_total_thrust(b: float, omega_max: float) -> float:
+    """T_total = 4 b Ω_max² (4.8), N."""
+    return 4.0 * b * omega_max**2
+
+
+def battery_max_current(discharge_rate_c: float, capacity_ah: float) -> float:
+    """MaxSource = DischargeRate × Capacity (4.5, 4.6), A."""
+    return discharge_rate_c * capacity_ah
+
+
+def hover_rotor_speed(mass: float, gravity: float, b: float) -> float:
+    """Ω_h with 4 b Ω_h² = m g (2.2 at hover), rad/s."""
+    return math.sqrt(mass * gravity / (4.0 * b))
+
+
+def rotor_inertia(prop_mass: float, prop_radius: float, bell_mass: float,
+                  bell_radius: float) -> float:
+    """J_r about the shaft: the propeller as a thin rod of length 2r (m (2r)²/12) plus the
+    motor bell as a thin-walled cylinder (m r_b²)."""
+    return prop_mass * (2.0 * prop_radius) ** 2 / 12.0 + bell_mass * bell_radius**2
+
+
+def lumped_inertia(p: dict[str, float]) -> tuple[tuple[float, float, float], dict[str, tuple]]:
+    """Body inertia (Ixx, Iyy, Izz) about the centre of mass from a lumped-mass model.
+
+    '+' layout of (3.8): rotors on the body axes at distance l.  Motors and propellers are
+    point masses at the arm ends, ESCs point masses at mid-arm, arms thin rods from the
+    centre, the battery a solid cuboid (length along x) and the hub (frame plates,
+    electronics, wiring: the remainder of the total mass) a solid cylinder, all centred in
+    the rotor plane.  Returns the three inertias and a per-component breakdown."""
+    l = p["arm_length"]
+    parts: dict[str, tuple] = {}
+    # two of the four arm-end masses lie on the y axis (count for Ixx), two on x (for Iyy)
+    for name, m, r in (("motors", p["motor_mass"], l), ("propellers", p["prop_mass"], l),
+                       ("escs", p["esc_mass"], l / 2)):
+        parts[name] = (4 * m, (2 * m * r * r, 2 * m * r * r, 4 * m * r * r))
+    ma = p["arm_mass"]
+    rod = ma * l * l / 3.0
+    parts["arms"] = (4 * ma, (2 * rod, 2 * rod, 4 * rod))
+    mb, bl, bw, bh = p["battery_mass"], p["battery_length"], p["battery_width"], p["battery_height"]
+    parts["battery"] = (mb, (mb * (bw**2 + bh**2) / 12, mb * (bl**2 + bh**2) / 12,
+                             mb * (bl**2 + bw**2) / 12))
+    used = sum(v[0] for v in parts.values())
+    mh = p["mass"] - used
+    if mh <= 0:
+        raise ParamError(
+            f"vehicle.mass = {p['mass']} kg is not more than the listed components "
+            f"({used:.4f} kg): no mass is left for the hub")
+    rh, hh = p["hub_radius"], p["hub_height"]
+    parts["hub"] = (mh, (mh * (3 * rh**2 + hh**2) / 12, mh * (3 * rh**2 + hh**2) / 12,
+                         mh * rh**2 / 2))
+    inertia = tuple(sum(v[1][i] for v in parts.values()) for i in range(3))
+    return inertia, parts
+
+
+@dataclasses.dataclass(frozen=True)
+class Params:
+    """Validated parameters in SI units plus derived quantities (all :class:`Quantity`)."""
+
+    path: str
+    raw: dict[str, dict[str, Quantity]]
+    derived: dict[str, Quantity]
+
+    # -- the quantities the models use, as plain floats --------------------------------
+    def __getattr__(self, name: str) -> float:  # only called for missing attributes
+        derived = object.__getattribute__(self, "derived")
+        if name in derived:
+            return derived[name].value
+        raise AttributeError(name)
+
+    def get(self, section: str, key: str) -> float:
+        return self.raw[section][key].value
+
+    def model_dict(self) -> dict[str, float]:
+        """The numbers the dynamic models and laws need, by their symbol names."""
+        return {n: self.derived[n].value for n in
+                ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr", "omega_max")}
+
+    def as_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"file": self.path}
+        out.update({n: q.as_dict() for n, q in self.derived.items()})
+        out["inputs"] = {s: {k: q.as_dict() for k, q in sec.items()} for s, sec in self.raw.items()}
+        return out
+
+
+def _read(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParamError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParamError(f"{path}: not valid TOML ({exc})") from None
+
+
+def _entry(path: Path, section: str, key: str, entry: Any, dim: str, positive: bool) -> Quantity:
+    where = f"{path}: {section}.{key}"
+    if not isinstance(entry, dict):
+        raise ParamError(f"{where}: expected a table {{ value = ..., unit = ..., source = ... }}, "
+                         f"got {entry!r}")
+    extra = set(entry) - {"value", "unit", "source"}
+    if extra:
+        raise ParamError(f"{where}: unknown field(s) {sorted(extra)}")
+    for field in ("value", "unit", "source"):
+        if field not in entry:
+            raise ParamError(f"{where}: missing field '{field}'")
+    value, unit, source = entry["value"], entry["unit"], entry["source"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParamError(f"{where}: value must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParamError(f"{where}: value must be finite, got {value!r}")
+    if not isinstance(unit, str) or unit not in UNITS[dim]:
+        raise ParamError(f"{where}: unit {unit!r} is not a unit of {dim} "
+                         f"(expected one of {sorted(UNITS[dim])})")
+    if not isinstance(source, str) or not source.strip():
+        raise ParamError(f"{where}: source must be a non-empty string")
+    if positive and value <= 0:
+        raise ParamError(f"{where}: must be > 0, got {value!r}")
+    return Quantity(float(value) * UNITS[dim][unit], SI_UNIT[dim], source)
+
+
+def load(path: str | Path | None = None) -> Params:
+    """Load and validate a parameter file (default: the thesis platform)."""
+    path = Path(path) if path is not None else DEFAULT_PATH
+    data = _read(path)
+    unknown = set(data) - set(SCHEMA)
+    if unknown:
+        raise ParamError(f"{path}: unknown section(s) {sorted(unknown)}")
+    raw: dict[str, dict[str, Quantity]] = {}
+    for section, keys in SCHEMA.items():
+        if section not in data:
+            raise ParamError(f"{path}: missing section [{section}]")
+        table = data[section]
+        if not isinstance(table, dict):
+            raise ParamError(f"{path}: [{section}] must be a table")
+        extra = set(table) - set(keys)
+        if extra:
+            raise ParamError(f"{path}: unknown key(s) {', '.join(f'{section}.{k}' for k in sorted(extra))}")
+        raw[section] = {}
+        for key, (dim, positive) in keys.items():
+            if key not in table:
+                raise ParamError(f"{path}: missing key {section}.{key}")
+            raw[section][key] = _entry(path, section, key, table[key], dim, positive)
+    if raw["rc"]["ppm_max"].value <= raw["rc"]["ppm_min"].value:
+        raise ParamError(f"{path}: rc.ppm_max must be greater than rc.ppm_min")
+    if raw["esc"]["pulse_max"].value <= raw["esc"]["pulse_min"].value:
+        raise ParamError(f"{path}: esc.pulse_max must be greater than esc.pulse_min")
+    return Params(str(path), raw, _derive(path, raw))
+
+
+def _derive(path: Path, raw: dict[str, dict[str, Quantity]]) -> dict[str, Quantity]:
+    v = lambda s, k: raw[s][k].value  # noqa: E731
+    d: dict[str, Quantity] = {}
+    d["mass"] = Quantity(v("vehicle", "mass"), "kg", raw["vehicle"]["mass"].source)
+    d["g"] = Quantity(v("vehicle", "gravity"), "m/s^2", raw["vehicle"]["gravity"].source)
+    d["l"] = Quantity(v("vehicle", "arm_length"), "m", raw["vehicle"]["arm_length"].source)
+    b = thrust_factor(v("propeller", "thrust_coefficient"), v("propeller", "air_density"),
+                      v("propeller", "radius"))
+    d["b"] = Quantity(b, "N*s^2", "derived: 4 C_T rho r^4 / pi^2 from T = C_T rho n^2 D^4 "
+                      "(Table 4.3; thesis (4.3) prints 1.347323e-5 with pi^4 in (4.1))")
+    k = drag_factor(v("propeller", "power_coefficient"), v("propeller", "air_density"),
+                    v("propeller", "radius"))
+    d["k"] = Quantity(k, "N*m*s^2", "derived: 4 C_P rho r^5 / pi^3 from P = C_P rho n^3 D^5, "
+                      "Q = P/Omega (Table 4.3; thesis (4.4) prints 2.1783e-7)")
+    wmax = max_rotor_speed(v("battery", "voltage"), v("motor", "kv"))
+    d["omega_max"] = Quantity(wmax, "rad/s", "derived (4.7): V * KV * 2 pi / 60 "
+                              "(thesis prints 1065.6)")
+    d["thrust_total"] = Quantity(max_total_thrust(b, wmax), "N", "derived (4.8): 4 b Omega_max^2 "
+                                 "(thesis prints 49.96 N)")
+    d["battery_max_current"] = Quantity(
+        battery_max_current(v("battery", "discharge_rate"), v("battery", "capacity")), "A",
+        "derived (4.5)-(4.6): discharge rate * capacity")
+    d["omega_hover"] = Quantity(hover_rotor_speed(d["mass"].value, d["g"].value, b), "rad/s",
+                                "derived: 4 b Omega_h^2 = m g")
+    comp = {"mass": d["mass"].value, "arm_length": d["l"].value,
+            "motor_mass": v("motor", "mass"), "prop_mass": v("propeller", "mass"),
+            "esc_mass": v("esc", "mass"), "arm_mass": v("frame", "arm_mass"),
+            "battery_mass": v("battery", "mass"), "battery_length": v("battery", "length"),
+            "battery_width": v("battery", "width"), "battery_height": v("battery", "height"),
+            "hub_radius": v("frame", "hub_radius"), "hub_height": v("frame", "hub_height")}
+    try:
+        (ixx, iyy, izz), parts = lumped_inertia(comp)
+    except ParamError as exc:
+        raise ParamError(f"{path}: {exc}") from None
+    note = ("derived: lumped-mass model (motors+props at l, ESCs at l/2, arm rods, battery "
+            "cuboid, hub cylinder of mass " + f"{parts['hub'][0]:.4f} kg = remainder)")
+    d["Ixx"] = Quantity(ixx, "kg*m^2", note)
+    d["Iyy"] = Quantity(iyy, "kg*m^2", note)
+    d["Izz"] = Quantity(izz, "kg*m^2", note)
+    d["hub_mass"] = Quantity(parts["hub"][0], "kg", "derived: vehicle.mass minus listed components")
+    d["Jr"] = Quantity(rotor_inertia(v("propeller", "mass"), v("propeller", "radius"),
+                                     v("motor", "rotor_mass"), v("motor", "rotor_radius")),
+                       "kg*m^2", "derived: propeller as thin rod of length 2r + motor bell as "
+                       "thin-walled cylinder")
+    d["tau_psi_max_hover"] = Quantity(k / b * d["mass"].value * d["g"].value, "N*m",
+                                      "derived: largest yaw torque at hover thrust, k U1 / b "
+                                      "(rotors 2 and 4 stopped)")
+    return d
