@@ -1,0 +1,233 @@
+"""Closed-loop simulation: double-precision plant (symquad.sim) + a discrete controller.
+
+The controller runs at ``rate_hz`` with zero-order hold; the plant integrates with RK4 at
+``plant_steps`` sub-steps per control period (the smallest number that keeps the plant at
+≥ 1 kHz).  Any object with ``reset()`` and ``step(meas, ref, U1, dt) -> (omega_cmd, n_sat)``
+can be the controller: :class:`CasadiController` evaluates a law's CasADi step; the
+compiled-C controllers of the bindings plug into the same loop.
+
+Collective thrust: U1 = m g / (cos φ cos θ), with cos φ cos θ = R33 = 1 − 2(q1² + q2²) of the
+measured attitude, floored at 0.5 (60° tilt).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import numpy as np
+
+from . import attitude as att
+from . import laws as laws_mod
+from . import sim
+
+SCENARIOS = ("regulate", "sine")
+INITIAL_ETA = (0.2, 0.1, 0.3)          # thesis 5.1.2 / 5.2.2: initial Euler angles (rad)
+SINE_AMPLITUDE = (0.2, 0.2, 0.2)       # rad, on roll, pitch, yaw
+SINE_PERIOD = 4.0                      # s
+SINE_SETTLE_BAND = 0.02                # rad (settle definition for `sine`)
+REGULATE_SETTLE_FRACTION = 0.02        # 2 % of the initial error (settle for `regulate`)
+AXES = ("roll", "pitch", "yaw")
+
+
+class CasadiController:
+    """A law's CasADi step with its state and the last rotor command."""
+
+    def __init__(self, law: str, params, gains=None, **options):
+        self.law = law
+        self.params = params
+        self.gains = gains if gains is not None else laws_mod.load_gains()
+        self.fn = laws_mod.build_step(law, params, self.gains, **options)
+        self.reset()
+
+    def reset(self):
+        self.state = np.array(laws_mod.initial_state(self.law, self.params, self.gains), float)
+        self.omega_last = np.full(4, self.params.omega_hover if hasattr(self.params, "omega_hover")
+                                  else 0.0)
+
+    def step(self, meas, ref, U1, dt):
+        out = self.fn(self.state, meas, ref, U1, self.omega_last, dt)
+        omega = np.asarray(out[0]).ravel()
+        self.state = np.asarray(out[1]).ravel()
+        self.omega_last = omega
+        return omega, int(float(out[3]))
+
+
+def reference(scenario: str, t: float):
+    """(ηd, η̇d, η̈d) of a scenario at time t."""
+    if scenario == "regulate":
+        z = (0.0, 0.0, 0.0)
+        return z, z, z
+    if scenario == "sine":
+        w = 2 * math.pi / SINE_PERIOD
+        a = SINE_AMPLITUDE
+        return (tuple(ai * math.sin(w * t) for ai in a), tuple(ai * w * math.cos(w * t) for ai in a),
+                tuple(-ai * w * w * math.sin(w * t) for ai in a))
+    raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
+
+
+@dataclasses.dataclass
+class Result:
+    law: str
+    scenario: str
+    rate_hz: float
+    duration_s: float
+    t: np.ndarray               # plant samples
+    x: np.ndarray
+    euler: np.ndarray
+    euler_ref: np.ndarray
+    t_ctrl: np.ndarray          # control samples
+    omega_cmd: np.ndarray
+    n_sat: np.ndarray
+
+    def errors(self) -> np.ndarray:
+        e = self.euler - self.euler_ref
+        return (e + np.pi) % (2 * np.pi) - np.pi
+
+    def metrics(self) -> dict:
+        e = self.errors()
+        axes = {}
+        for i, name in enumerate(AXES):
+            axes[name] = axis_metrics(self.t, e[:, i], self.scenario)
+        sat = self.n_sat > 0
+        out = {"controller": self.law, "scenario": self.scenario, "rate_hz": self.rate_hz,
+               "duration_s": self.duration_s, "axes": axes,
+               "saturated_fraction": float(np.mean(sat)),
+               "saturation_end_s": float(self.t_ctrl[np.nonzero(sat)[0][-1]] + 1.0 / self.rate_hz)
+               if sat.any() else 0.0,
+               "max_omega": float(np.max(self.omega_cmd))}
+        if self.scenario == "sine":
+            out["reference"] = {"amplitude_rad": list(SINE_AMPLITUDE), "period_s": SINE_PERIOD}
+        return out
+
+
+def settle_time(t, e, band) -> float:
+    """First time after which |e| stays below ``band`` (inf if it never does)."""
+    outside = np.nonzero(np.abs(e) >= band)[0]
+    if len(outside) == 0:
+        return 0.0
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < len(t) else math.inf
+
+
+def axis_metrics(t, e, scenario) -> dict:
+    band = (REGULATE_SETTLE_FRACTION * abs(e[0]) if scenario == "regulate" else SINE_SETTLE_BAND)
+    sign = np.sign(e[0]) if e[0] != 0 else 1.0
+    return {"settle_s": settle_time(t, e, band),
+            "overshoot_rad": float(max(0.0, np.max(-sign * e))),
+            "iae": float(np.trapezoid(np.abs(e), t)),
+            "final_error_rad": float(abs(e[-1]))}
+
+
+def thrust_command(q, P) -> float:
+    r33 = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
+    return P.mass * P.g / max(r33, 0.5)
+
+
+def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: float | None = None,
+        params=None, plant_params=None, gains=None, controller=None, eta0=INITIAL_ETA,
+        noise_gyro: float = 0.0, noise_attitude: float = 0.0, motor_tau: float = 0.0,
+        seed: int = 0, plant_min_hz: float = 1000.0) -> Result:
+    """Simulate one closed loop.  ``params``: the controller's model; ``plant_params``: the
+    plant's (default the same); noise: gyro std (rad/s) and attitude std (rad, a random
+    small rotation); ``motor_tau``: first-order motor lag time constant (s), 0 = none."""
+    from . import params as params_mod
+    P = params if params is not None else params_mod.load()
+    Pp = plant_params if plant_params is not None else P
+    gains = gains if gains is not None else laws_mod.load_gains()
+    rate = float(rate_hz if rate_hz is not None else gains.rate_hz)
+    if not rate > 0:
+        raise ValueError(f"rate_hz must be > 0, got {rate_hz!r}")
+    if not duration > 0:
+        raise ValueError(f"duration must be > 0, got {duration!r}")
+    reference(scenario, 0.0)
+    ctrl = controller if controller is not None else CasadiController(law, P, gains)
+    ctrl.reset()
+    T = 1.0 / rate
+    n_sub = max(1, math.ceil(T * plant_min_hz - 1e-9))
+    h = T / n_sub
+    step = sim.rk4_step_function(Pp, h)
+    n_ctrl = int(round(duration * rate))
+    rng = np.random.default_rng(seed)
+    x = sim.initial_state(eta0)
+    omega_act = np.full(4, Pp.omega_hover)
+    lag = math.exp(-h / motor_tau) if motor_tau > 0 else 0.0
+    xs = [x.copy()]
+    ts = [0.0]
+    ws, ns, tc = [], [], []
+    for k in range(n_ctrl):
+        t = k * T
+        q = x[6:10]
+        w = x[10:13]
+        if noise_attitude > 0:
+            dq = np.r_[1.0, 0.5 * rng.normal(scale=noise_attitude, size=3)]
+            q = att.quaternion_multiply(q, dq / np.linalg.norm(dq))
+        if noise_gyro > 0:
+            w = w + rng.normal(scale=noise_gyro, size=3)
+        eta_d, eta_d_dot, eta_d_ddot = reference(scenario, t)
+        ref = laws_mod.reference(law, eta_d, eta_d_dot, eta_d_ddot)
+        omega_cmd, nsat = ctrl.step(np.r_[q, w], ref, thrust_command(q, P), T)
+        omega_cmd = np.asarray(omega_cmd, float)
+        ws.append(omega_cmd)
+        ns.append(nsat)
+        tc.append(t)
+        for j in range(n_sub):
+            omega_act = omega_cmd if lag == 0.0 else omega_cmd + (omega_act - omega_cmd) * lag
+            x = np.asarray(step(x, omega_act)).ravel()
+            xs.append(x)
+            ts.append(t + (j + 1) * h)
+    xs = np.array(xs)
+    ts = np.array(ts)
+    euler = np.array([att.quaternion_to_euler(qq) for qq in xs[:, 6:10]])
+    eref = np.array([reference(scenario, tt)[0] for tt in ts])
+    return Result(law, scenario, rate, duration, ts, xs, euler, eref, np.array(tc), np.array(ws),
+                  np.array(ns))
+
+
+def meets_regulate_claim(law: str, rate_hz: float, settle_limit: float = 3.0, **kw) -> bool:
+    m = run(law, "regulate", duration=max(5.0, settle_limit + 2.0), rate_hz=rate_hz, **kw).metrics()
+    return all(a["settle_s"] <= settle_limit for a in m["axes"].values())
+
+
+def find_min_rate(law: str, lo: float = 10.0, hi: float = 1000.0, tol: float = 1.0, **kw) -> float:
+    """Lowest controller rate (Hz) meeting the regulate claim, by bisection on [lo, hi]."""
+    if not meets_regulate_claim(law, hi, **kw):
+        return math.inf
+    if meets_regulate_claim(law, lo, **kw):
+        return lo
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if meets_regulate_claim(law, mid, **kw):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def plot(result: Result, path: str) -> None:
+    """A PNG in the manner of the thesis figures: angles with references, errors, body rates,
+    rotor speeds."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    labels = ("φ", "θ", "ψ")
+    for i in range(3):
+        ax[0].plot(result.t, result.euler[:, i], label=labels[i])
+        ax[0].plot(result.t, result.euler_ref[:, i], "--", color=f"C{i}", lw=0.8)
+        ax[1].plot(result.t, result.errors()[:, i], label=f"e_{labels[i]}")
+        ax[2].plot(result.t, result.x[:, 10 + i], label=f"ω{i + 1}")
+    for i in range(4):
+        ax[3].step(result.t_ctrl, result.omega_cmd[:, i], where="post", label=f"Ω{i + 1}")
+    ax[0].set_ylabel("angle (rad)")
+    ax[1].set_ylabel("error (rad)")
+    ax[2].set_ylabel("body rate (rad/s)")
+    ax[3].set_ylabel("rotor speed (rad/s)")
+    ax[3].set_xlabel("time (s)")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(loc="upper right", fontsize=8)
+    fig.suptitle(f"{result.law}, {result.scenario}, {result.rate_hz:g} Hz")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -1,0 +1,93 @@
+"""The four attitude laws of thesis chapter 5 as discrete-time CasADi steps.
+
+``build_step(law, params, gains)`` returns the CasADi function
+
+    step(state, meas, ref, U1, omega_last, dt) -> (omega_cmd, state_next, tau, n_sat)
+
+* ``state``: the law's controller state (``LAWS[law].STATE``; empty for bs_*);
+* ``meas`` = [q0..q3, ω1..ω3] (attitude estimate, body rates);
+* ``ref``: Euler laws ``EULER_REF`` = [ηd, η̇d, η̈d]; quaternion laws ``QUAT_REF`` = [Qd, ωd];
+* ``U1``: collective thrust (N); ``omega_last``: the previous rotor-speed command (rad/s),
+  from which the gyroscopic residual speed Ωr is taken; ``dt``: step (s);
+* ``omega_cmd``: Ω1..Ω4 after the closed-form allocation and saturation;
+  ``state_next`` = state + dt · state_dot (explicit Euler discretisation of the adaptive
+  ODEs and integrators, evaluated at the measurement of this step); ``tau``: the torque the
+  law asked for; ``n_sat``: how many rotors were clipped.
+"""
+from __future__ import annotations
+
+import dataclasses
+from types import ModuleType
+from typing import Mapping
+
+import casadi as ca
+
+from .. import models
+from ..ops import CASADI
+from . import afbs_quat, afibs_euler, allocation, bs_euler, bs_quat, common
+from .gains import LAWS, Gains
+from .gains import load as load_gains
+
+MODULES: dict[str, ModuleType] = {"bs_euler": bs_euler, "afibs_euler": afibs_euler,
+                                  "bs_quat": bs_quat, "afbs_quat": afbs_quat}
+STEP_INPUTS = ("state", "meas", "ref", "U1", "omega_last", "dt")
+STEP_OUTPUTS = ("omega_cmd", "state_next", "tau", "n_sat")
+
+
+def law_gains(law: str, gains: Gains | Mapping) -> dict:
+    """The gains one law needs, fuzzy breakpoints included."""
+    if law not in MODULES:
+        raise ValueError(f"unknown law {law!r}; expected one of {', '.join(LAWS)}")
+    if isinstance(gains, Gains):
+        g = dict(gains[law])
+        g["fuzzy"] = gains.fuzzy
+        return g
+    return dict(gains)
+
+
+def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, omega_last, dt,
+                     ops=CASADI, **options):
+    """The step as expressions of its inputs (one source for CasADi, numpy and sympy)."""
+    mod = MODULES[law]
+    omega_r = models.residual_rotor_speed(omega_last, ops)
+    tau, state_dot = mod.control(state, meas, ref, omega_r, P, G, ops, **options)
+    omega_cmd, n_sat = allocation.allocate(U1, tau, P, ops)
+    state_next = state + dt * state_dot if mod.N_STATE else state
+    return omega_cmd, state_next, tau, n_sat
+
+
+def _pdict(params) -> dict:
+    return params.model_dict() if hasattr(params, "model_dict") else dict(params)
+
+
+def build_step(law: str, params, gains: Gains | Mapping | None = None, **options) -> ca.Function:
+    """The CasADi step function of ``law`` (see the module docstring)."""
+    gains = gains if gains is not None else load_gains()
+    G = law_gains(law, gains)
+    P = _pdict(params)
+    mod = MODULES[law]
+    state = ca.SX.sym("state", mod.N_STATE)
+    meas = ca.SX.sym("meas", len(common.MEAS))
+    ref = ca.SX.sym("ref", len(mod.REF))
+    U1 = ca.SX.sym("U1")
+    omega_last = ca.SX.sym("omega_last", 4)
+    dt = ca.SX.sym("dt")
+    outs = step_expressions(law, P, G, state, meas, ref, U1, omega_last, dt, **options)
+    return ca.Function(f"{law}_step", [state, meas, ref, U1, omega_last, dt], list(outs),
+                       list(STEP_INPUTS), list(STEP_OUTPUTS))
+
+
+def initial_state(law: str, params, gains: Gains | Mapping | None = None) -> list[float]:
+    gains = gains if gains is not None else load_gains()
+    return MODULES[law].initial_state(_pdict(params), law_gains(law, gains))
+
+
+def reference(law: str, eta_d, eta_d_dot=(0.0, 0.0, 0.0), eta_d_ddot=(0.0, 0.0, 0.0)) -> list[float]:
+    """The law's reference vector from Euler-angle references and their derivatives."""
+    if MODULES[law].REF == common.EULER_REF:
+        return common.euler_reference(eta_d, eta_d_dot, eta_d_ddot)
+    return common.quaternion_reference(eta_d, eta_d_dot)
+
+
+__all__ = ["LAWS", "MODULES", "build_step", "initial_state", "reference", "law_gains",
+           "step_expressions", "load_gains", "Gains"]

@@ -1,0 +1,49 @@
+"""Rotor allocation: (3.8) solved for Ωᵢ² in closed form, saturated, square-rooted; and the
+I/O mappings of the firmware (rotor speed → ESC pulse, RC PPM → references, section 4.3)."""
+from __future__ import annotations
+
+from typing import Mapping
+
+from ..ops import CASADI
+
+
+def rotor_speeds_squared(U1, tau, P: Mapping, ops=CASADI):
+    """Ωᵢ² from (U1, τφ, τθ, τψ), the inverse of the mixing (3.8):
+    Ω1,3² = U1/4b ± τθ/2bl + τψ/4k,  Ω2,4² = U1/4b ± τφ/2bl − τψ/4k."""
+    b, l, k = P["b"], P["l"], P["k"]
+    t = U1 * (0.25 / b)
+    r = tau[0] * (0.5 / (b * l))
+    p = tau[1] * (0.5 / (b * l))
+    y = tau[2] * (0.25 / k)
+    return ops.vector([t + p + y, t + r - y, t - p + y, t - r - y])
+
+
+def allocate(U1, tau, P: Mapping, ops=CASADI):
+    """(Ω_cmd[4], number of saturated rotors): Ωᵢ² clipped to [0, Ω_max²], Ωᵢ = √Ωᵢ²."""
+    sq = rotor_speeds_squared(U1, tau, P, ops)
+    wmax2 = P["omega_max"] ** 2
+    out, nsat = [], 0
+    for i in range(4):
+        c = ops.fmin(ops.fmax(sq[i], 0), wmax2)
+        out.append(ops.sqrt(c))
+        nsat = nsat + ops.if_else(sq[i] < 0, 1, 0) + ops.if_else(sq[i] > wmax2, 1, 0)
+    return ops.vector(out), nsat
+
+
+def esc_pulse_us(omega, P: Mapping, pulse_min, pulse_max, ops=CASADI):
+    """ESC pulse width (µs) for a rotor speed: linear from pulse_min at 0 to pulse_max at
+    Ω_max (assumption: the ESC's throttle maps linearly to speed), clamped to the range."""
+    u = ops.fmin(ops.fmax(omega * (1.0 / P["omega_max"]), 0), 1)
+    return pulse_min + (pulse_max - pulse_min) * u
+
+
+def rc_stick(ppm, ppm_min, ppm_max, ops=CASADI):
+    """A centred RC stick (section 4.3: 1001 … 2003, centre = 0) to [−1, 1], clamped."""
+    mid = 0.5 * (ppm_min + ppm_max)
+    half = 0.5 * (ppm_max - ppm_min)
+    return ops.fmin(ops.fmax((ppm - mid) * (1.0 / half), -1), 1)
+
+
+def rc_throttle(ppm, ppm_min, ppm_max, ops=CASADI):
+    """The throttle stick (does not return to centre) to [0, 1], clamped."""
+    return ops.fmin(ops.fmax((ppm - ppm_min) * (1.0 / (ppm_max - ppm_min)), 0), 1)

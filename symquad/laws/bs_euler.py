@@ -1,0 +1,39 @@
+"""bs_euler: backstepping with Euler angles, thesis (5.1)–(5.14).
+
+Corrected form (see ``symquad check``): the design model is (3.12) *without* the extra
+factor l on τφ, τθ (τ of (3.8) already contains the arm), so (5.12) reads τφ = Iφ[…]
+instead of Iφ/l […]; the η̈d term of (5.12), dropped in (5.13), is kept."""
+from __future__ import annotations
+
+from typing import Mapping
+
+from ..ops import CASADI
+from . import common
+
+N_STATE = 0
+STATE: tuple[str, ...] = ()
+REF = common.EULER_REF
+
+
+def initial_state(P: Mapping, G) -> list[float]:
+    return []
+
+
+def virtual_error(e_ang, e_rate, k_ang):
+    """ē = e_rate + k e_ang (5.4); −k e_ang is the virtual control of step 1 (5.3)."""
+    return e_rate + k_ang * e_ang
+
+
+def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI):
+    """(τ, state_dot) of (5.12): per axis v = η̈d − k_ang e_rate − k_rate ē − e_ang, and
+    τ = I (v − drift(η̇)) on the design model."""
+    k = G["k"]
+    eta, eta_dot = common.euler_from_meas(meas, ops)
+    v = []
+    for i in range(3):
+        e_ang = eta[i] - ref[i]                 # e1, e3, e5 (5.1)
+        e_rate = eta_dot[i] - ref[3 + i]        # e2, e4, e6 (5.1)
+        eb = virtual_error(e_ang, e_rate, k[2 * i])
+        v.append(ref[6 + i] - k[2 * i] * e_rate - k[2 * i + 1] * eb - e_ang)
+    tau = common.inverse_dynamics(eta_dot, ops.vector(v), omega_r, P, ops)
+    return tau, ops.vector([])

@@ -1,0 +1,64 @@
+"""Pieces shared by the four laws: measurement conversion and model inversion.
+
+Every law sees the same measurement ``meas = [q0, q1, q2, q3, ω1, ω2, ω3]`` (attitude
+estimate and gyro rates, body frame).  The gyroscopic term uses the residual rotor speed
+of the *previous* command ``omega_last`` (the thesis puts it on the left of (5.14)/(5.105),
+which would make the allocation implicit; one step of delay makes it explicit)."""
+from __future__ import annotations
+
+from typing import Mapping
+
+from .. import attitude as att
+from .. import models
+from ..ops import CASADI
+
+MEAS = ("q0", "q1", "q2", "q3", "p", "q", "r")
+EULER_REF = ("phi_d", "theta_d", "psi_d", "dphi_d", "dtheta_d", "dpsi_d",
+             "ddphi_d", "ddtheta_d", "ddpsi_d")
+QUAT_REF = ("qd0", "qd1", "qd2", "qd3", "wd1", "wd2", "wd3")
+
+
+def split_meas(meas, ops=CASADI):
+    q = ops.vector([meas[0], meas[1], meas[2], meas[3]])
+    w = ops.vector([meas[4], meas[5], meas[6]])
+    return q, w
+
+
+def euler_from_meas(meas, ops=CASADI):
+    """(η, η̇) from the measurement: the inverse of (2.27) and the rows 1–3 of (3.24)."""
+    q, w = split_meas(meas, ops)
+    eta = att.quaternion_to_euler(q, ops)
+    return eta, att.euler_rates(eta, w, ops)
+
+
+def drift(rate, omega_r, P: Mapping, ops=CASADI):
+    """The torque-free part of ω̇ in (3.24) (coupling and gyroscopic terms), evaluated at
+    ``rate``; the Euler laws use it with rate = η̇, i.e. the design model (3.12) corrected."""
+    return models.angular_accel(rate, ops.vector([0, 0, 0]), omega_r, P, ops)
+
+
+def inverse_dynamics(rate, v, omega_r, P: Mapping, ops=CASADI):
+    """τ with ṙate = v under ṙate = drift + I⁻¹ τ: τᵢ = Iᵢ (vᵢ − driftᵢ) (5.12, 5.104)."""
+    d = drift(rate, omega_r, P, ops)
+    I = (P["Ixx"], P["Iyy"], P["Izz"])
+    return ops.vector([I[i] * (v[i] - d[i]) for i in range(3)])
+
+
+def quaternion_error_kinematics(qe0, qe, we, ops=CASADI):
+    """q̇e = ½ (qe0 ωe − S(ωe) qe) (5.90), the vector part of Q̇e (5.89)."""
+    s = att.skew(we, ops) @ qe
+    return ops.vector([0.5 * (qe0 * we[i] - s[i]) for i in range(3)])
+
+
+def euler_reference(eta_d, eta_d_dot, eta_d_ddot):
+    """The Euler laws' reference vector (EULER_REF) from angles and their derivatives."""
+    return [*eta_d, *eta_d_dot, *eta_d_ddot]
+
+
+def quaternion_reference(eta_d, eta_d_dot, ops=None):
+    """The quaternion laws' reference (QUAT_REF): Qd by (2.27), ωd = W(ηd) η̇d."""
+    from ..ops import NUMPY
+    ops = ops or NUMPY
+    qd = att.euler_to_quaternion(eta_d[0], eta_d[1], eta_d[2], ops)
+    wd = att.body_rate_matrix(eta_d[0], eta_d[1], ops) @ ops.vector(list(eta_d_dot))
+    return [qd[0], qd[1], qd[2], qd[3], wd[0], wd[1], wd[2]]

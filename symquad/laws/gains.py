@@ -1,0 +1,107 @@
+"""Gains and fuzzy parameters (thesis 5.1.2, 5.2.2; quaternion laws: symquad's choice)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..params import ParamError
+
+DEFAULT_PATH = Path(__file__).resolve().parent.parent / "data" / "default_gains.toml"
+
+LAWS = ("bs_euler", "afibs_euler", "bs_quat", "afbs_quat")
+
+SCHEMA: dict[str, dict[str, int]] = {
+    "control": {"rate_hz": 0},
+    "bs_euler": {"k": 6},
+    "afibs_euler": {"ka": 3, "k": 6, "gamma": 3, "sigma": 3, "lambda": 3, "rho": 3},
+    "bs_quat": {"k": 6},
+    "afbs_quat": {"k": 6, "gamma": 3, "sigma": 3, "lambda": 3, "rho": 3},
+    "fuzzy": {"N": 4, "Z": 4, "P": 4},
+}
+NONNEGATIVE = {"sigma", "rho"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Gains:
+    path: str
+    data: dict[str, dict[str, Any]]
+
+    def __getitem__(self, law: str) -> dict[str, Any]:
+        return self.data[law]
+
+    @property
+    def rate_hz(self) -> float:
+        return self.data["control"]["rate_hz"]
+
+    @property
+    def fuzzy(self) -> dict[str, tuple[float, float, float, float]]:
+        return self.data["fuzzy"]
+
+    def replace(self, law: str, **values) -> "Gains":
+        """A copy with some entries of one section replaced (for tests and tuning)."""
+        data = {s: dict(v) for s, v in self.data.items()}
+        for key, val in values.items():
+            if key not in data[law]:
+                raise KeyError(f"{law}.{key}")
+            data[law][key] = tuple(float(x) for x in val) if isinstance(val, (list, tuple)) else float(val)
+        return Gains(self.path, data)
+
+    def as_json(self) -> dict[str, Any]:
+        return {s: {k: (list(v) if isinstance(v, tuple) else v) for k, v in sec.items()}
+                for s, sec in self.data.items()}
+
+
+def _num(where: str, x: Any) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise ParamError(f"{where}: expected a finite number, got {x!r}")
+    return float(x)
+
+
+def load(path: str | Path | None = None) -> Gains:
+    path = Path(path) if path is not None else DEFAULT_PATH
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ParamError(f"{path}: cannot read gains file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParamError(f"{path}: not valid TOML ({exc})") from None
+    unknown = set(raw) - set(SCHEMA)
+    if unknown:
+        raise ParamError(f"{path}: unknown section(s) {sorted(unknown)}")
+    data: dict[str, dict[str, Any]] = {}
+    for section, keys in SCHEMA.items():
+        table = raw.get(section)
+        if not isinstance(table, dict):
+            raise ParamError(f"{path}: missing section [{section}]")
+        extra = set(table) - set(keys)
+        if extra:
+            raise ParamError(f"{path}: unknown key(s) {', '.join(f'{section}.{k}' for k in sorted(extra))}")
+        data[section] = {}
+        for key, n in keys.items():
+            where = f"{path}: {section}.{key}"
+            if key not in table:
+                raise ParamError(f"{path}: missing key {section}.{key}")
+            val = table[key]
+            if n == 0:
+                v = _num(where, val)
+                if v <= 0:
+                    raise ParamError(f"{where}: must be > 0, got {val!r}")
+                data[section][key] = v
+                continue
+            if not isinstance(val, list) or len(val) != n:
+                raise ParamError(f"{where}: expected a list of {n} numbers, got {val!r}")
+            vals = tuple(_num(where, x) for x in val)
+            if section == "fuzzy":
+                a, b, c, d = vals
+                if not (a < b <= c < d):
+                    raise ParamError(f"{where}: trapezoid needs a < b <= c < d, got {list(vals)}")
+            elif key in NONNEGATIVE:
+                if any(x < 0 for x in vals):
+                    raise ParamError(f"{where}: must be >= 0, got {list(vals)}")
+            elif any(x <= 0 for x in vals):
+                raise ParamError(f"{where}: gains must be > 0, got {list(vals)}")
+            data[section][key] = vals
+    return Gains(str(path), data)
