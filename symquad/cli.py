@@ -26,6 +26,86 @@ def _cmd_params(args) -> int:
     return 0
 
 
+def _parse_gain(text: str):
+    try:
+        lhs, rhs = text.split("=", 1)
+        law, key = lhs.split(".", 1)
+        vals = [float(v) for v in rhs.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--gain expects LAW.KEY=V[,V...], e.g. afibs_euler.lambda=1e4,1e4,1e4; got {text!r}")
+    return law, key, vals
+
+
+def _load_gains(args):
+    from .laws import gains as gains_mod
+    g = gains_mod.load(args.gains)
+    for law, key, vals in args.gain or []:
+        if law not in g.data or key not in g.data[law]:
+            raise params_mod.ParamError(f"--gain: unknown gain {law}.{key}")
+        cur = g.data[law][key]
+        if isinstance(cur, tuple) and len(vals) == 1:
+            vals = vals * len(cur)
+        if isinstance(cur, tuple) and len(vals) != len(cur):
+            raise params_mod.ParamError(f"--gain: {law}.{key} needs {len(cur)} values, got {len(vals)}")
+        g = g.replace(law, **{key: vals if isinstance(cur, tuple) else vals[0]})
+    return g
+
+
+def _cmd_simulate(args) -> int:
+    import dataclasses
+    import math
+
+    from . import closedloop as cl
+    P = params_mod.load(args.params)
+    G = _load_gains(args)
+    plant = P
+    if args.plant_inertia_scale != 1.0:
+        d = dict(P.derived)
+        for n in ("Ixx", "Iyy", "Izz"):
+            d[n] = dataclasses.replace(d[n], value=d[n].value * args.plant_inertia_scale)
+        plant = params_mod.Params(P.path, P.raw, d)
+    kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=args.noise_gyro,
+              noise_attitude=args.noise_attitude, motor_tau=args.motor_tau, seed=args.seed)
+    if args.compiled:
+        from . import compiled
+        kw["controller"] = compiled.load(args.controller, params=P, gains=G)
+    if args.find_min_rate:
+        rate = cl.find_min_rate(args.controller, **kw)
+        out = {"controller": args.controller, "min_rate_hz": None if math.isinf(rate) else rate,
+               "settle_limit_s": 3.0}
+        if args.json:
+            print(json.dumps(out))
+        else:
+            print(f"{args.controller}: lowest rate meeting the regulate claim: {out['min_rate_hz']} Hz")
+        return 0
+    res = cl.run(args.controller, args.scenario, duration=args.duration, rate_hz=args.rate, **kw)
+    m = res.metrics()
+    if args.plot:
+        cl.plot(res, args.plot)
+    if args.json:
+        print(json.dumps(_finite(m), allow_nan=False))
+        return 0
+    print(f"{m['controller']} / {m['scenario']} at {m['rate_hz']:g} Hz for {m['duration_s']:g} s")
+    print(f"  {'axis':<6} {'settle_s':>9} {'overshoot':>10} {'iae':>9} {'final_err':>10}")
+    for name, a in m["axes"].items():
+        print(f"  {name:<6} {a['settle_s']:>9.3f} {a['overshoot_rad']:>10.4f} {a['iae']:>9.4f} "
+              f"{a['final_error_rad']:>10.2e}")
+    print(f"  saturated_fraction {m['saturated_fraction']:.3f} (saturation ends at "
+          f"{m['saturation_end_s']:.3f} s), max_omega {m['max_omega']:.1f} rad/s")
+    return 0
+
+
+def _finite(obj):
+    """JSON has no infinity: a settle time that never came is written as null."""
+    import math
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="symquad", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
@@ -35,6 +115,32 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--show", action="store_true", help="print every value (the default action)")
     sp.add_argument("--json", action="store_true", help="print one JSON object")
     sp.set_defaults(func=_cmd_params)
+
+    from .closedloop import SCENARIOS
+    from .laws.gains import LAWS
+    ss = sub.add_parser("simulate", help="closed-loop simulation of one law")
+    ss.add_argument("--controller", required=True, choices=LAWS)
+    ss.add_argument("--scenario", default="regulate", choices=SCENARIOS)
+    ss.add_argument("--duration", type=float, default=5.0, metavar="S")
+    ss.add_argument("--rate", type=float, default=None, metavar="HZ",
+                    help="controller rate (default: control.rate_hz of the gains file)")
+    ss.add_argument("--plot", metavar="FILE.png")
+    ss.add_argument("--json", action="store_true")
+    ss.add_argument("--find-min-rate", action="store_true",
+                    help="lowest rate (bisection) meeting the regulate claim (3.0 s)")
+    ss.add_argument("--params", metavar="FILE")
+    ss.add_argument("--gains", metavar="FILE")
+    ss.add_argument("--gain", action="append", type=_parse_gain, metavar="LAW.KEY=V[,V...]",
+                    help="override a gain, e.g. afibs_euler.lambda=1e4")
+    ss.add_argument("--noise-gyro", type=float, default=0.0, metavar="RAD_S")
+    ss.add_argument("--noise-attitude", type=float, default=0.0, metavar="RAD")
+    ss.add_argument("--motor-tau", type=float, default=0.0, metavar="S")
+    ss.add_argument("--plant-inertia-scale", type=float, default=1.0, metavar="F",
+                    help="plant inertias = F x the controller's (model uncertainty)")
+    ss.add_argument("--seed", type=int, default=0)
+    ss.add_argument("--compiled", action="store_true",
+                    help="close the loop through the compiled firmware C (host build)")
+    ss.set_defaults(func=_cmd_simulate)
     return ap
 
 
@@ -42,7 +148,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except params_mod.ParamError as exc:
+    except (params_mod.ParamError, ValueError) as exc:
         print(f"symquad: error: {exc}", file=sys.stderr)
         return 2
 

@@ -77,6 +77,22 @@ def build_step(law: str, params, gains: Gains | Mapping | None = None, **options
                        list(STEP_INPUTS), list(STEP_OUTPUTS))
 
 
+def build_control(law: str, params, gains: Gains | Mapping | None = None, **options) -> ca.Function:
+    """The continuous-time law ``control(state, meas, ref, omega_r) -> (tau, state_dot)``
+    without allocation or discretisation (for analysis, the audit and the tests)."""
+    gains = gains if gains is not None else load_gains()
+    G = law_gains(law, gains)
+    P = _pdict(params)
+    mod = MODULES[law]
+    state = ca.SX.sym("state", mod.N_STATE)
+    meas = ca.SX.sym("meas", len(common.MEAS))
+    ref = ca.SX.sym("ref", len(mod.REF))
+    omega_r = ca.SX.sym("omega_r")
+    tau, sdot = mod.control(state, meas, ref, omega_r, P, G, CASADI, **options)
+    return ca.Function(f"{law}_control", [state, meas, ref, omega_r], [tau, sdot],
+                       ["state", "meas", "ref", "omega_r"], ["tau", "state_dot"])
+
+
 def initial_state(law: str, params, gains: Gains | Mapping | None = None) -> list[float]:
     gains = gains if gains is not None else load_gains()
     return MODULES[law].initial_state(_pdict(params), law_gains(law, gains))
@@ -89,5 +105,5 @@ def reference(law: str, eta_d, eta_d_dot=(0.0, 0.0, 0.0), eta_d_ddot=(0.0, 0.0, 
     return common.quaternion_reference(eta_d, eta_d_dot)
 
 
-__all__ = ["LAWS", "MODULES", "build_step", "initial_state", "reference", "law_gains",
+__all__ = ["LAWS", "MODULES", "build_step", "build_control", "initial_state", "reference", "law_gains",
            "step_expressions", "load_gains", "Gains"]
