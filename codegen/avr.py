@@ -1,0 +1,116 @@
+"""The AVR toolchain around the generated sources: avr-gcc builds, sizes, and cycle-exact
+runs in simavr through ``avr_runner`` (a small libsimavr program, built on demand)."""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+MCU = "atmega2560"
+F_CPU = 16000000
+CFLAGS = ["-mmcu=" + MCU, f"-DF_CPU={F_CPU}UL", "-Os", "-std=c99", "-Wall", "-Wextra", "-Werror",
+          "-Wdouble-promotion", "-ffunction-sections", "-fdata-sections"]
+RUNNER_SRC = Path(__file__).resolve().parent / "avr_runner.c"
+APT_HINT = ("install the Debian packages as root: apt-get install -y gcc-avr avr-libc "
+            "binutils-avr simavr libsimavr-dev (or run the README's set-up command)")
+
+
+class ToolchainError(RuntimeError):
+    pass
+
+
+def require(tool: str) -> str:
+    path = shutil.which(tool)
+    if path is None:
+        raise ToolchainError(f"{tool} not found: {APT_HINT}")
+    return path
+
+
+def run(cmd: list[str], cwd=None) -> subprocess.CompletedProcess:
+    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise ToolchainError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stdout}{r.stderr}")
+    return r
+
+
+def compile_elf(sources: list[Path], elf: Path, include: list[Path] = (), werror: bool = True,
+                extra: list[str] = ()) -> str:
+    """avr-gcc the sources into ``elf``; returns the compiler's diagnostics (empty if clean)."""
+    require("avr-gcc")
+    flags = [f for f in CFLAGS if werror or f != "-Werror"]
+    cmd = ["avr-gcc", *flags, *extra, *[f"-I{p}" for p in include], "-Wl,--gc-sections",
+           "-o", str(elf), *map(str, sources), "-lm"]
+    r = run(cmd)
+    return r.stderr
+
+
+def compile_object(source: Path, obj: Path, include: list[Path] = (), werror: bool = True) -> str:
+    require("avr-gcc")
+    flags = [f for f in CFLAGS if werror or f != "-Werror"]
+    r = run(["avr-gcc", *flags, *[f"-I{p}" for p in include], "-c", "-o", str(obj), str(source)])
+    return r.stderr
+
+
+def symbols(elf: Path) -> dict[str, tuple[int, int, str]]:
+    """name -> (address, size, type) from avr-nm."""
+    require("avr-nm")
+    out = run(["avr-nm", "-S", str(elf)]).stdout
+    syms = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 4:
+            addr, size, typ, name = parts
+            syms[name] = (int(addr, 16), int(size, 16), typ)
+        elif len(parts) == 3:
+            addr, typ, name = parts
+            syms[name] = (int(addr, 16), 0, typ)
+    return syms
+
+
+def section_sizes(path: Path) -> dict[str, int]:
+    """text, data, bss of an object or ELF (Berkeley format of avr-size)."""
+    require("avr-size")
+    out = run(["avr-size", "-B", str(path)]).stdout.splitlines()
+    text, data, bss = (int(x) for x in out[1].split()[:3])
+    return {"text": text, "data": data, "bss": bss}
+
+
+def runner(cache_dir: Path | None = None) -> Path:
+    """Build (once per source hash) and return the libsimavr runner."""
+    require("gcc")
+    if not Path("/usr/include/simavr/sim_avr.h").is_file():
+        raise ToolchainError(f"libsimavr headers not found: {APT_HINT}")
+    src = RUNNER_SRC.read_bytes()
+    key = hashlib.sha256(src).hexdigest()[:12]
+    cache = cache_dir or Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "symquad"
+    cache.mkdir(parents=True, exist_ok=True)
+    exe = cache / f"avr_runner-{key}"
+    if not exe.is_file():
+        tmp = exe.with_suffix(f".tmp{os.getpid()}")
+        run(["gcc", "-O2", "-Wall", "-I/usr/include/simavr", str(RUNNER_SRC), "-o", str(tmp),
+             "-lsimavr"])
+        tmp.replace(exe)
+    return exe
+
+
+def simulate(elf: Path, out_symbol: str = "bench_out") -> tuple[list[dict], int]:
+    """Run a bench ELF in simavr: one dict per step (cycles, stack, raw output bytes)."""
+    syms = symbols(elf)
+    heap = syms.get("__heap_start") or syms.get("_end")
+    if heap is None or out_symbol not in syms:
+        raise ToolchainError(f"{elf}: no __heap_start or {out_symbol} symbol")
+    addr, size, _ = syms[out_symbol]
+    data_addr = addr - 0x800000  # avr-gcc places SRAM at 0x800000 in the ELF
+    exe = runner()
+    r = run([str(exe), str(elf), hex(heap[0] - 0x800000), hex(data_addr), str(size)])
+    steps, total = [], 0
+    for line in r.stdout.splitlines():
+        parts = line.split()
+        if parts[0] == "step":
+            steps.append({"cycles": int(parts[1]), "stack": int(parts[2]),
+                          "out": bytes.fromhex(parts[3]) if len(parts) > 3 else b""})
+        elif parts[0] == "done":
+            total = int(parts[1])
+    return steps, total

@@ -1,0 +1,99 @@
+/*
+ * symquad's cycle-exact ATmega2560 runner (libsimavr).
+ *
+ *   avr_runner FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES
+ *
+ * The firmware writes GPIOR0: 1 = step starts, 2 = step ends, 3 = outputs are ready in
+ * OUT_ADDR[0 .. OUT_BYTES).  For every step the runner prints one line
+ *   step <cycles between markers 1 and 2> <stack bytes used> <hex dump of the outputs>
+ * The stack is measured by painting the free SRAM between HEAP_START and SP with 0xA5 at
+ * marker 1 and finding the lowest overwritten byte at marker 2.  The run ends when the
+ * firmware sleeps with interrupts off (cli(); sleep_cpu();).
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim_avr.h"
+#include "sim_elf.h"
+#include "sim_io.h"
+
+#define GPIOR0_ADDR 0x3E
+#define PAINT 0xA5
+
+static avr_cycle_count_t t_start, t_end;
+static unsigned sp_start, heap_start, out_addr, out_bytes;
+static unsigned stack_used;
+
+static unsigned read_sp(avr_t *avr)
+{
+  return avr->data[R_SPL] | (avr->data[R_SPH] << 8);
+}
+
+static void marker(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param)
+{
+  unsigned i;
+  (void)param;
+  avr->data[addr] = v;
+  if (v == 1) {
+    sp_start = read_sp(avr);
+    for (i = heap_start; i <= sp_start; ++i) avr->data[i] = PAINT;
+    t_start = avr->cycle;
+  } else if (v == 2) {
+    t_end = avr->cycle;
+    stack_used = 0;
+    for (i = heap_start; i <= sp_start; ++i) {
+      if (avr->data[i] != PAINT) {
+        stack_used = sp_start - i + 1;
+        break;
+      }
+    }
+  } else if (v == 3) {
+    printf("step %llu %u ", (unsigned long long)(t_end - t_start), stack_used);
+    for (i = 0; i < out_bytes; ++i) printf("%02x", avr->data[out_addr + i]);
+    printf("\n");
+  }
+}
+
+int main(int argc, char **argv)
+{
+  elf_firmware_t fw;
+  avr_t *avr;
+  int state = cpu_Running;
+  unsigned long long limit = 4000000000ULL;
+  if (argc != 5) {
+    fprintf(stderr, "usage: %s FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES\n", argv[0]);
+    return 2;
+  }
+  memset(&fw, 0, sizeof fw);
+  if (elf_read_firmware(argv[1], &fw) != 0) {
+    fprintf(stderr, "avr_runner: cannot read %s\n", argv[1]);
+    return 2;
+  }
+  heap_start = (unsigned)strtoul(argv[2], 0, 0);
+  out_addr = (unsigned)strtoul(argv[3], 0, 0);
+  out_bytes = (unsigned)strtoul(argv[4], 0, 0);
+  avr = avr_make_mcu_by_name("atmega2560");
+  if (!avr) {
+    fprintf(stderr, "avr_runner: simavr has no atmega2560\n");
+    return 2;
+  }
+  avr_init(avr);
+  avr->frequency = 16000000;
+  avr->log = 0;
+  avr_load_firmware(avr, &fw);
+  avr_register_io_write(avr, GPIOR0_ADDR, marker, NULL);
+  while (state != cpu_Done && state != cpu_Crashed) {
+    state = avr_run(avr);
+    if (avr->cycle > limit) {
+      fprintf(stderr, "avr_runner: cycle limit reached\n");
+      return 3;
+    }
+  }
+  if (state == cpu_Crashed) {
+    fprintf(stderr, "avr_runner: the firmware crashed at pc 0x%x\n", (unsigned)avr->pc);
+    return 4;
+  }
+  printf("done %llu\n", (unsigned long long)avr->cycle);
+  return 0;
+}

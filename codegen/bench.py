@@ -1,0 +1,158 @@
+"""``symquad bench --target avr``: cycle-exact step timing, flash, SRAM and stack per law in
+simavr, against a naive CasADi-codegen baseline of the same step."""
+from __future__ import annotations
+
+import statistics
+import struct
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import jinja2
+import numpy as np
+
+import symquad
+from symquad import attitude as att
+from symquad import laws as laws_mod
+from symquad import params as params_mod
+from symquad.laws import gains as gains_mod
+
+from . import avr, c_printer, generate
+
+N_VECTORS = 24
+SEED = 20261214
+REF_FULL = 16   # euler 3, euler_rate 3, euler_acc 3, q 4, omega 3
+
+
+def input_vectors(law: str, P, G, n: int = N_VECTORS, seed: int = SEED) -> list[list[float]]:
+    """Fixed, seeded inputs within the flight envelope: [state, meas, ref(law), U1,
+    omega_last, dt, ref(full struct)]."""
+    rng = np.random.default_rng(seed)
+    x0 = np.array(laws_mod.initial_state(law, P, G), float)
+    vecs = []
+    for _ in range(n):
+        eta = np.r_[rng.uniform(-0.5, 0.5, 2), rng.uniform(-np.pi, np.pi)]
+        q = att.euler_to_quaternion(*eta)
+        w = rng.uniform(-2, 2, 3)
+        eta_d = rng.uniform(-0.3, 0.3, 3)
+        eta_dd = rng.uniform(-0.5, 0.5, 3)
+        full = [*eta_d, *eta_dd, 0.0, 0.0, 0.0] + list(laws_mod.reference("bs_quat", eta_d, eta_dd))
+        ref = laws_mod.reference(law, eta_d, eta_dd)
+        state = x0.copy()
+        if state.size:
+            state[:-3] = rng.uniform(-0.05, 0.05, state.size - 3)
+            state[-3:] *= rng.uniform(0.8, 1.2, 3)
+        u1 = P.mass * P.g * rng.uniform(0.8, 1.2)
+        wl = rng.uniform(300, 700, 4)
+        vecs.append([*state, *q, *w, *ref, u1, *wl, 1.0 / G.rate_hz, *full])
+    return vecs
+
+
+def _layout(law: str) -> dict:
+    mod = laws_mod.MODULES[law]
+    n = mod.N_STATE
+    o_meas = n
+    o_ref = n + 7
+    o_u1 = o_ref + len(mod.REF)
+    o_wl = o_u1 + 1
+    o_dt = o_wl + 4
+    o_rfull = o_dt + 1
+    return dict(n_state=n, o_meas=o_meas, o_ref=o_ref, o_u1=o_u1, o_wl=o_wl, o_dt=o_dt,
+                o_rfull=o_rfull, n_in=o_rfull + REF_FULL, n_out=5 + n)
+
+
+def _env() -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(generate.TEMPLATES)),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+    env.globals["lit"] = c_printer.float_literal
+    return env
+
+
+def decode(out: bytes, n_state: int) -> dict:
+    vals = struct.unpack(f"<{len(out) // 4}f", out)
+    return {"omega": list(vals[:4]), "status": vals[4], "state": list(vals[5:5 + n_state])}
+
+
+def build_law_bench(law: str, fw: Path, work: Path, vectors, G) -> Path:
+    lay = _layout(law)
+    src = work / f"bench_{law}.c"
+    src.write_text(_env().get_template("bench_main.c.j2").render(
+        version=symquad.__version__, law=law, baseline=False, vectors=vectors,
+        n_vectors=len(vectors), **lay))
+    elf = work / f"bench_{law}.elf"
+    avr.compile_elf([src, fw / "symquad_io.c", fw / f"symquad_{law}.c"], elf, include=[fw])
+    return elf
+
+
+def build_baseline_bench(law: str, P, G, work: Path, vectors) -> tuple[Path, Path]:
+    """The same step through CasADi's own code generator, casadi_real=float and
+    casadi_int=int only, no CSE, no rewriting (compiled without -Werror: CasADi's output is
+    not -Wdouble-promotion clean)."""
+    fn = laws_mod.build_step(law, P, G)
+    name = f"{law}_baseline"
+    fn = ca.Function(name, fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out())
+    bdir = work / f"baseline_{law}"
+    bdir.mkdir(exist_ok=True)
+    cg = ca.CodeGenerator("baseline.c", {"casadi_real": "float", "casadi_int": "int",
+                                         "with_header": True})
+    cg.add(fn)
+    cg.generate(str(bdir) + "/")
+    lay = _layout(law)
+    src = bdir / "bench_main.c"
+    src.write_text(_env().get_template("bench_main.c.j2").render(
+        version=symquad.__version__, law=law, baseline=True, vectors=vectors,
+        n_vectors=len(vectors), fname=name, sz_arg=fn.sz_arg(), sz_res=fn.sz_res(),
+        sz_iw=fn.sz_iw(), sz_w=fn.sz_w(), **lay))
+    elf = bdir / "bench.elf"
+    avr.compile_elf([src, bdir / "baseline.c"], elf, include=[bdir], werror=False)
+    obj = bdir / "baseline.o"
+    avr.compile_object(bdir / "baseline.c", obj, include=[bdir], werror=False)
+    return elf, obj
+
+
+def _cycles(steps) -> dict:
+    c = [s["cycles"] for s in steps]
+    return {"min": min(c), "median": int(statistics.median(c)), "max": max(c)}
+
+
+def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_dir=None,
+                  n_vectors: int = N_VECTORS, baseline: bool = True) -> dict:
+    P = params_mod.load(params_path)
+    G = gains_mod.load(gains_path)
+    with tempfile.TemporaryDirectory(prefix="symquad-bench-") as tmp:
+        work = Path(work_dir or tmp)
+        fw = work / "fw"
+        files = generate.generate(fw, params_path, gains_path)
+        result = {"mcu": avr.MCU, "f_cpu": avr.F_CPU, "rate_hz": G.rate_hz,
+                  "budget_cycles": int(avr.F_CPU / G.rate_hz), "vectors": n_vectors, "laws": {}}
+        for law in laws:
+            vectors = input_vectors(law, P, G, n_vectors)
+            elf = build_law_bench(law, fw, work, vectors, G)
+            steps, _ = avr.simulate(elf)
+            obj = work / f"{law}.o"
+            avr.compile_object(fw / f"symquad_{law}.c", obj, include=[fw])
+            osz = avr.section_sizes(obj)
+            syms = avr.symbols(elf)
+            kernel = generate.law_kernel(law, P, G)
+            entry = {"cycles": _cycles(steps), "flash_bytes": osz["text"] + osz["data"],
+                     "sram_bytes": syms["bench_state"][1] + osz["data"] + osz["bss"],
+                     "stack_bytes": max(s["stack"] for s in steps),
+                     "ops": kernel.op_counts(), "estimated_cycles": kernel.estimated_cycles(),
+                     "statuses": sorted({int(decode(s["out"], 0)["status"]) for s in steps})}
+            if baseline:
+                belf, bobj = build_baseline_bench(law, P, G, work, vectors)
+                bsteps, _ = avr.simulate(belf)
+                bsz = avr.section_sizes(bobj)
+                entry["baseline"] = {"cycles": _cycles(bsteps),
+                                     "flash_bytes": bsz["text"] + bsz["data"],
+                                     "stack_bytes": max(s["stack"] for s in bsteps)}
+            result["laws"][law] = entry
+        # the example firmware, built with its own Makefile flags
+        fw_elf = work / "firmware.elf"
+        srcs = [fw / "main_avr.c", fw / "symquad_io.c"] + [fw / f"symquad_{l}.c" for l in laws_mod.LAWS]
+        avr.compile_elf(srcs, fw_elf, include=[fw])
+        sz = avr.section_sizes(fw_elf)
+        result["firmware"] = {"flash_bytes": sz["text"] + sz["data"], "sram_bytes": sz["data"] + sz["bss"],
+                              "example_law": generate.EXAMPLE_LAW,
+                              "description_hash": __import__("json").loads(files["build.json"])["description_hash"]}
+    return result

@@ -1,0 +1,101 @@
+"""Stage 3: the IR of :mod:`codegen.graph` printed as float32-only C99.
+
+Each IR instruction becomes one assignment to a ``float`` local, so the AVR compiler never
+sees a mixed float/double expression (avr-libc's functions return ``double``, which
+``-Wdouble-promotion`` would flag inside a larger expression).  Literals carry an ``f``
+suffix; ``f``-functions are used (``sqrtf``, ``sinf`` …) so a host build computes in float32.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .graph import Instr, Kernel, Operand
+
+INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
+CMP = {"lt": "<", "le": "<=", "eq": "==", "ne": "!="}
+FUNC1 = {"sqrt": "sqrtf", "sin": "sinf", "cos": "cosf", "tan": "tanf", "asin": "asinf",
+         "acos": "acosf", "atan": "atanf", "fabs": "fabsf", "exp": "expf", "log": "logf",
+         "floor": "floorf", "ceil": "ceilf"}
+FUNC2 = {"atan2": "atan2f", "fmin": "fminf", "fmax": "fmaxf", "pow": "powf",
+         "constpow": "powf", "copysign": "copysignf", "fmod": "fmodf"}
+
+
+def float_literal(x: float) -> str:
+    """Shortest literal that round-trips through float32, with an ``f`` suffix."""
+    f = np.float32(x)
+    if not np.isfinite(f):
+        raise ValueError(f"constant {x!r} is not finite in float32")
+    s = np.format_float_positional(f, unique=True, trim="0") if 1e-4 <= abs(f) < 1e7 or f == 0 \
+        else np.format_float_scientific(f, unique=True, trim="0")
+    if s.endswith("."):
+        s += "0"
+    if "." not in s and "e" not in s:
+        s += ".0"
+    return s + "f"
+
+
+def operand(a: Operand) -> str:
+    if a.is_const():
+        lit = float_literal(a.value)
+        return f"({lit})" if lit.startswith("-") else lit
+    return f"w{a.value}"
+
+
+def statement(ins: Instr, kernel: Kernel) -> str:
+    op, a = ins.op, ins.args
+    if op == "input":
+        i, nz = a
+        return f"w{ins.out} = {kernel.inputs[i][0]}[{nz}];"
+    if op == "output":
+        i, nz = ins.out
+        return f"{kernel.outputs[i][0]}[{nz}] = {operand(a[0])};"
+    lhs = f"w{ins.out}"
+    if op in INFIX:
+        rhs = f"{operand(a[0])} {INFIX[op]} {operand(a[1])}"
+    elif op == "neg":
+        rhs = f"-{operand(a[0])}"
+    elif op == "sq":
+        rhs = f"{operand(a[0])} * {operand(a[0])}"
+    elif op == "twice":
+        rhs = f"{operand(a[0])} + {operand(a[0])}"
+    elif op == "inv":
+        rhs = f"1.0f / {operand(a[0])}"
+    elif op == "assign":
+        rhs = operand(a[0])
+    elif op in FUNC1:
+        rhs = f"{FUNC1[op]}({operand(a[0])})"
+    elif op in FUNC2:
+        rhs = f"{FUNC2[op]}({operand(a[0])}, {operand(a[1])})"
+    elif op in CMP:
+        rhs = f"({operand(a[0])} {CMP[op]} {operand(a[1])}) ? 1.0f : 0.0f"
+    elif op == "not":
+        rhs = f"({operand(a[0])} == 0.0f) ? 1.0f : 0.0f"
+    elif op == "and":
+        rhs = f"({operand(a[0])} != 0.0f && {operand(a[1])} != 0.0f) ? 1.0f : 0.0f"
+    elif op == "or":
+        rhs = f"({operand(a[0])} != 0.0f || {operand(a[1])} != 0.0f) ? 1.0f : 0.0f"
+    elif op == "if_else_zero":
+        rhs = f"({operand(a[0])} != 0.0f) ? {operand(a[1])} : 0.0f"
+    else:  # pragma: no cover - graph.to_ir rejects unknown ops first
+        raise NotImplementedError(op)
+    return f"{lhs} = {rhs};"
+
+
+def kernel_function(kernel: Kernel, storage: str = "static") -> str:
+    """``void name(const float *in..., float *out...)`` computing the kernel."""
+    params = [f"const float *{n}" for n, _ in kernel.inputs] + [f"float *{n}" for n, _ in kernel.outputs]
+    used = {kernel.inputs[ins.args[0]][0] for ins in kernel.body if ins.op == "input"}
+    lines = [f"{storage} void {kernel.name}({', '.join(params)})", "{"]
+    written = {kernel.outputs[ins.out[0]][0] for ins in kernel.body if ins.op == "output"}
+    for n, _ in kernel.inputs:
+        if n not in used:
+            lines.append(f"  (void){n};")
+    for n, _ in kernel.outputs:
+        if n not in written:
+            lines.append(f"  (void){n};")
+    slots = sorted({ins.out for ins in kernel.body if ins.op != "output"})
+    for i in range(0, len(slots), 12):
+        lines.append("  float " + ", ".join(f"w{s}" for s in slots[i:i + 12]) + ";")
+    lines += ["  " + statement(ins, kernel) for ins in kernel.body]
+    lines.append("}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,243 @@
+"""Firmware generation: one build description → every file of ``firmware_out/``.
+
+Stages (each replaceable): the symbolic law (``symquad.laws.build_step``) → the optimised
+expression graph (:mod:`codegen.graph`) → the C printer (:mod:`codegen.c_printer`) → the
+jinja2 templates (``codegen/templates``, one per emitted file).
+
+Everything a template needs comes from the build description (:func:`describe`), which is
+written into the tree as ``build.json``; its hash is in every file's header, so a stale tree
+is a comparison of descriptions.  Output is deterministic (no time stamps, no absolute paths,
+sorted keys), and :func:`generate` writes into a temporary folder and replaces the target
+only when every file has been rendered.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+from pathlib import Path
+
+import casadi as ca
+import jinja2
+
+import symquad
+from symquad import laws as laws_mod
+from symquad import params as params_mod
+from symquad import attitude as att
+from symquad.laws import allocation, common
+from symquad.laws import gains as gains_mod
+from symquad.ops import CASADI
+
+from . import c_printer, graph
+
+ROOT = Path(__file__).resolve().parent.parent
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+DEFAULT_OUT = ROOT / "firmware_out"
+EXAMPLE_LAW = "afbs_quat"   # the law the thesis flew last (5.4.2)
+
+# Input validation of every generated step (README "Bad input").
+LIMITS = {
+    "quat_norm2_min": 0.81,      # |Q| within ±10 % of 1
+    "quat_norm2_max": 1.21,
+    "rate_max": 34.9,            # rad/s: the MPU-6050's ±2000 °/s range (thesis 4.2)
+    "tilt_max": 1.3963,          # rad: 80°, the Euler laws are singular at 90° pitch (3.1)
+    "yaw_max": 3.2,              # rad: ±180° (3.1) plus rounding of the RC mapping
+    "ref_rate_max": 10.0,        # rad/s
+    "ref_acc_max": 100.0,        # rad/s²
+    "dt_max": 0.1,               # s
+}
+
+LAW_INFO = {
+    "bs_euler": ("backstepping with Euler angles", "(5.1)-(5.14)"),
+    "afibs_euler": ("fuzzy adaptive integral backstepping with Euler angles", "(5.15)-(5.83)"),
+    "bs_quat": ("backstepping with the unit quaternion", "(5.84)-(5.105)"),
+    "afbs_quat": ("adaptive fuzzy backstepping with the unit quaternion", "(5.106)-(5.147)"),
+}
+
+FILES = ("build.json", "symquad_config.h", "symquad.h", "symquad_io.c", "main_avr.c", "Makefile")
+
+
+class GenerateError(RuntimeError):
+    pass
+
+
+def source_hash() -> str:
+    """Hash of the generator's inputs that are code: symquad/, codegen/ sources and templates."""
+    h = hashlib.sha256()
+    files = sorted([*ROOT.glob("symquad/**/*.py"), *ROOT.glob("codegen/**/*.py"),
+                    *TEMPLATES.glob("*.j2")])
+    for f in files:
+        h.update(f.relative_to(ROOT).as_posix().encode())
+        h.update(b"\0")
+        h.update(f.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def describe(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
+             example_law: str = EXAMPLE_LAW) -> dict:
+    """The build description: everything the generated tree depends on."""
+    for law in laws:
+        if law not in laws_mod.MODULES:
+            raise GenerateError(f"unknown law {law!r}; expected one of {', '.join(laws_mod.LAWS)}")
+    if example_law not in laws:
+        raise GenerateError(f"example law {example_law!r} is not among the generated laws")
+    pj = P.as_json()
+    pj.pop("file")
+    return {
+        "generator": {"name": "symquad", "version": symquad.__version__,
+                      "source_hash": source_hash()},
+        "target": {"mcu": "atmega2560", "f_cpu": 16000000},
+        "control_rate_hz": G.rate_hz,
+        "laws": list(laws),
+        "example_law": example_law,
+        "params_file": Path(P.path).name,
+        "gains_file": Path(G.path).name,
+        "params": pj,
+        "gains": G.as_json(),
+        "limits": LIMITS,
+    }
+
+
+def description_hash(desc: dict) -> str:
+    blob = json.dumps(desc, sort_keys=True, separators=(",", ":")).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def ops_lines(kernel: graph.Kernel) -> list[str]:
+    c = kernel.op_counts()
+    return [f"{kernel.name}: {c['mul']} mul, {c['add']} add, {c['div']} div, {c['sqrt']} sqrt, "
+            f"{c['trig']} trig ({c['atan2']} atan2), {c['other']} other (min/max/compare); "
+            f"estimated {kernel.estimated_cycles()} AVR cycles"]
+
+
+def law_kernel(law: str, P, G) -> graph.Kernel:
+    k = graph.optimise(laws_mod.build_step(law, P, G), f"symquad_{law}_kernel")
+    graph.finite_constants(k)
+    return k
+
+
+def esc_kernel(P) -> graph.Kernel:
+    omega = ca.SX.sym("omega", 4)
+    lo, hi = P.get("esc", "pulse_min"), P.get("esc", "pulse_max")
+    us = ca.vertcat(*[allocation.esc_pulse_us(omega[i], P.model_dict(), lo, hi) for i in range(4)])
+    return graph.optimise(ca.Function("symquad_esc_kernel", [omega], [us], ["omega"], ["us"]))
+
+
+def rc_kernel(P) -> graph.Kernel:
+    """PPM (throttle, roll, pitch, yaw) → [φd, θd, ψd, Qd (2.27), U1]."""
+    ppm = ca.SX.sym("ppm", 4)
+    lo, hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
+    a, ay = P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
+    thr = allocation.rc_throttle(ppm[0], lo, hi)
+    eta = [a * allocation.rc_stick(ppm[1], lo, hi), a * allocation.rc_stick(ppm[2], lo, hi),
+           ay * allocation.rc_stick(ppm[3], lo, hi)]
+    q = att.euler_to_quaternion(eta[0], eta[1], eta[2], CASADI)
+    out = ca.vertcat(*eta, q, thr * P.thrust_total)
+    return graph.optimise(ca.Function("symquad_rc_kernel", [ppm], [out], ["ppm"], ["ref"]))
+
+
+def _law_meta(law: str, P, G) -> dict:
+    mod = laws_mod.MODULES[law]
+    x0 = laws_mod.initial_state(law, P, G)
+    title, eqs = LAW_INFO[law]
+    return {"name": law, "title": title, "equations": eqs, "n_state": mod.N_STATE,
+            "state_doc": ", ".join(mod.STATE[:3]) + (" ..." if len(mod.STATE) > 3 else ""),
+            "n_ref": len(mod.REF), "ref_kind": "euler" if mod.REF == common.EULER_REF else "quat",
+            "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0]}
+
+
+def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
+           example_law: str = EXAMPLE_LAW) -> dict[str, str]:
+    """Every file of the tree, as text (no I/O)."""
+    desc = describe(P, G, laws, example_law)
+    dh = description_hash(desc)
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                             trim_blocks=False, lstrip_blocks=False, autoescape=False)
+    env.globals["lit"] = c_printer.float_literal
+    version = symquad.__version__
+    metas = [_law_meta(law, P, G) for law in laws]
+    consts = [(n, P.derived[n]) for n in ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr",
+                                          "omega_max", "omega_hover", "thrust_total")]
+    gains_rows = []
+    for law in laws:
+        gains_rows.append((law, [(k, v if isinstance(v, tuple) else (v,))
+                                 for k, v in G[law].items()]))
+    gains_rows.append(("fuzzy", [(k, v) for k, v in G.fuzzy.items()]))
+    ppm_lo, ppm_hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
+    hover_ppm = int(round(ppm_lo + (ppm_hi - ppm_lo) * P.mass * P.g / P.thrust_total))
+    common_ctx = dict(desc_hash=dh, version=version, laws=metas, rate_hz=int(G.rate_hz)
+                      if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law)
+    files: dict[str, str] = {}
+    files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"
+    files["symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
+        **common_ctx, params_name=desc["params_file"], gains_name=desc["gains_file"],
+        constants=consts, limits=list(LIMITS.items()), gains=gains_rows,
+        esc_pulse=(P.get("esc", "pulse_min"), P.get("esc", "pulse_max")), ppm=(ppm_lo, ppm_hi))
+    files["symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
+    ek, rk = esc_kernel(P), rc_kernel(P)
+    files["symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
+        **common_ctx, io_header=["Input checks, ESC and RC mappings (symquad/laws/allocation.py, (2.27))."]
+        + ops_lines(ek) + ops_lines(rk),
+        esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk))
+    law_t = env.get_template("law.c.j2")
+    for meta in metas:
+        k = law_kernel(meta["name"], P, G)
+        files[f"symquad_{meta['name']}.c"] = law_t.render(
+            **common_ctx, law=meta, kernel_name=k.name, kernel_code=c_printer.kernel_function(k),
+            law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
+            + ops_lines(k))
+    files["main_avr.c"] = env.get_template("main_avr.c.j2").render(
+        **common_ctx, hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))))
+    files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx)
+    return files
+
+
+def _is_generated_tree(out: Path) -> bool:
+    return (out / "build.json").is_file() or not any(out.iterdir())
+
+
+def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
+             laws=laws_mod.LAWS, example_law: str = EXAMPLE_LAW) -> dict[str, str]:
+    """Render and write the tree; the target is replaced only once everything succeeded."""
+    out = Path(out_dir).resolve()
+    if out.exists() and (not out.is_dir() or not _is_generated_tree(out)):
+        raise GenerateError(f"{out}: exists and is not a symquad firmware tree (no build.json); "
+                            "refusing to replace it")
+    P = params_mod.load(params_path)
+    G = gains_mod.load(gains_path)
+    files = render(P, G, laws, example_law)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
+    old = out.parent / f".{out.name}.old-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        tmp.mkdir()
+        for name, text in files.items():
+            (tmp / name).write_text(text, encoding="utf-8", newline="\n")
+        if out.exists():
+            out.rename(old)
+        tmp.rename(out)
+    except BaseException:
+        if old.exists() and not out.exists():
+            old.rename(out)
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+    return files
+
+
+def stale_files(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
+                laws=laws_mod.LAWS, example_law: str = EXAMPLE_LAW) -> list[str]:
+    """Files of the tree that differ from a fresh rendering (missing, changed or extra)."""
+    out = Path(out_dir)
+    files = render(params_mod.load(params_path), gains_mod.load(gains_path), laws, example_law)
+    bad = [n for n, text in files.items()
+           if not (out / n).is_file() or (out / n).read_text(encoding="utf-8") != text]
+    if out.is_dir():
+        extra = [p.name for p in out.iterdir() if p.is_file() and p.name not in files]
+        bad += sorted(extra)
+    return sorted(bad)

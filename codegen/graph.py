@@ -1,0 +1,147 @@
+"""Stage 2: from a CasADi SX function to an optimised straight-line program (the IR).
+
+``optimise(fn)`` re-evaluates the function on fresh symbols with dense outputs, applies
+CasADi's common-subexpression elimination and converts the SX algorithm into a list of
+:class:`Instr` where constants are inlined as operands and every division by a constant
+has become a multiplication by its reciprocal (481 → 148 cycles on the AVR).  Nothing in
+this module knows C: the printer (stage 3) turns the IR into text, so another printer
+(fixed point, another target) can take its place.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import Counter
+
+import casadi as ca
+
+# op name -> CasADi op code
+OPS = {n[3:].lower(): getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}
+NAMES = {v: k for k, v in OPS.items()}
+
+UNARY = {"neg", "sqrt", "sq", "twice", "sin", "cos", "tan", "asin", "acos", "atan", "fabs",
+         "inv", "exp", "log", "floor", "ceil", "not", "assign"}
+BINARY = {"add", "sub", "mul", "div", "atan2", "fmin", "fmax", "lt", "le", "eq", "ne",
+          "and", "or", "if_else_zero", "constpow", "pow", "copysign", "fmod"}
+
+# cost classes of the AVR soft-float figures (cycles incl. call)
+COST_CLASS = {"add": "add", "sub": "add", "twice": "add", "mul": "mul", "sq": "mul",
+              "div": "div", "inv": "div", "sqrt": "sqrt", "sin": "trig", "cos": "trig",
+              "tan": "trig", "asin": "trig", "acos": "trig", "atan": "trig", "atan2": "trig"}
+CYCLES = {"add": 118, "mul": 148, "div": 481, "sqrt": 483, "trig": 1750, "atan2": 3000,
+          "other": 40}
+
+
+@dataclasses.dataclass(frozen=True)
+class Operand:
+    kind: str          # "w" work variable, "c" constant
+    value: float | int
+
+    def is_const(self) -> bool:
+        return self.kind == "c"
+
+
+@dataclasses.dataclass(frozen=True)
+class Instr:
+    op: str                         # an op name of OPS, or "input" / "output"
+    out: int | tuple[int, int]      # work index, or (output, nonzero) for "output"
+    args: tuple = ()                # Operands, or (input, nonzero) for "input"
+
+
+@dataclasses.dataclass
+class Kernel:
+    name: str
+    inputs: list[tuple[str, int]]   # (name, number of elements)
+    outputs: list[tuple[str, int]]
+    n_work: int
+    body: list[Instr]
+
+    def op_counts(self) -> dict[str, int]:
+        c: Counter = Counter()
+        for ins in self.body:
+            if ins.op in ("input", "output", "assign"):
+                continue
+            if ins.op == "atan2":
+                c["trig"] += 1
+                c["atan2"] += 1
+                continue
+            c[COST_CLASS.get(ins.op, "other")] += 1
+        return {k: c.get(k, 0) for k in ("mul", "add", "div", "sqrt", "trig", "atan2", "other")}
+
+    def estimated_cycles(self) -> int:
+        c = self.op_counts()
+        trig = c["trig"] - c["atan2"]
+        return (c["mul"] * CYCLES["mul"] + c["add"] * CYCLES["add"] + c["div"] * CYCLES["div"]
+                + c["sqrt"] * CYCLES["sqrt"] + trig * CYCLES["trig"]
+                + c["atan2"] * CYCLES["atan2"] + c["other"] * CYCLES["other"])
+
+
+def dense_function(fn: ca.Function, name: str | None = None, cse: bool = True) -> ca.Function:
+    """The same function on fresh SX symbols with dense outputs, CSE applied."""
+    ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    outs = [ca.densify(o) for o in fn.call(ins)]
+    if cse:
+        outs = ca.cse(outs)
+    return ca.Function(name or fn.name(), ins, outs, fn.name_in(), fn.name_out())
+
+
+def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
+    """Straight-line IR of an SX function (constants inlined, divisions by constants
+    turned into multiplications by reciprocals)."""
+    if not fn.is_a("SXFunction"):
+        raise TypeError(f"{fn.name()}: stage 2 needs an SX function")
+    const_of: dict[int, float] = {}
+    body: list[Instr] = []
+
+    def opnd(w: int) -> Operand:
+        return Operand("c", const_of[w]) if w in const_of else Operand("w", w)
+
+    for k in range(fn.n_instructions()):
+        code = fn.instruction_id(k)
+        op = NAMES.get(code)
+        ins = fn.instruction_input(k)
+        outs = fn.instruction_output(k)
+        if op == "const":
+            const_of[outs[0]] = float(fn.instruction_constant(k))
+            continue
+        if op == "input":
+            const_of.pop(outs[0], None)
+            body.append(Instr("input", outs[0], (ins[0], ins[1])))
+            continue
+        if op == "output":
+            body.append(Instr("output", (outs[0], outs[1]), (opnd(ins[0]),)))
+            continue
+        if op in UNARY:
+            args = (opnd(ins[0]),)
+        elif op in BINARY:
+            args = (opnd(ins[0]), opnd(ins[1]))
+        else:
+            raise NotImplementedError(f"{fn.name()}: operation {op or code} has no C form")
+        if op == "div" and args[1].is_const():
+            op, args = "mul", (args[0], Operand("c", 1.0 / args[1].value))
+        if op == "constpow" and args[1].is_const() and args[1].value == 2.0:
+            op, args = "sq", (args[0],)
+        if all(a.is_const() for a in args):
+            raise NotImplementedError(f"{fn.name()}: unfolded constant expression {op}{args}")
+        const_of.pop(outs[0], None)
+        body.append(Instr(op, outs[0], args))
+    inputs = [(fn.name_in(i), fn.nnz_in(i)) for i in range(fn.n_in())]
+    outputs = [(fn.name_out(i), fn.nnz_out(i)) for i in range(fn.n_out())]
+    for i, (oname, n) in enumerate(outputs):
+        written = {ins.out[1] for ins in body if ins.op == "output" and ins.out[0] == i}
+        if written != set(range(n)):
+            raise ValueError(f"{fn.name()}: output {oname} is not fully written")
+    return Kernel(name or fn.name(), inputs, outputs, fn.sz_w(), body)
+
+
+def optimise(fn: ca.Function, name: str | None = None, cse: bool = True) -> Kernel:
+    """Stage 2 entry point."""
+    return to_ir(dense_function(fn, name, cse=cse), name)
+
+
+def finite_constants(kernel: Kernel) -> None:
+    for ins in kernel.body:
+        for a in ins.args:
+            if isinstance(a, Operand) and a.is_const() and not math.isfinite(a.value):
+                raise ValueError(f"{kernel.name}: non-finite constant {a.value} in the step "
+                                 "(a gain or parameter of 0 or infinity?)")
