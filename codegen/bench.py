@@ -85,10 +85,11 @@ def build_law_bench(law: str, fw: Path, work: Path, vectors, G) -> Path:
 
 
 def build_baseline_bench(law: str, P, G, work: Path, vectors) -> tuple[Path, Path]:
-    """The same step through CasADi's own code generator, casadi_real=float and
-    casadi_int=int only, no CSE, no rewriting (compiled without -Werror: CasADi's output is
-    not -Wdouble-promotion clean)."""
-    fn = laws_mod.build_step(law, P, G)
+    """The same step built from the equations as printed (``build_step(naive=True)``)
+    through CasADi's own code generator with only casadi_real=float and casadi_int=int: no
+    CSE, no rewriting (compiled without -Werror: CasADi's output is not
+    -Wdouble-promotion clean)."""
+    fn = laws_mod.build_step(law, P, G, naive=True)
     name = f"{law}_baseline"
     fn = ca.Function(name, fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out())
     bdir = work / f"baseline_{law}"

@@ -34,6 +34,28 @@ def float_literal(x: float) -> str:
     return s + "f"
 
 
+PRELUDE = """\
+/* Comparisons with a non-negative constant on the IEEE-754 bit patterns: for c >= 0 and any
+ * finite x, x < c exactly when (int32)bits(x) < (int32)bits(c) (negative x have negative
+ * patterns, non-negative ones are ordered like the integers).  A 32-bit integer compare
+ * instead of a soft-float call on the AVR; identical results on the host build. */
+static inline int32_t symquad_bits(float x)
+{
+  union { float f; int32_t i; } u;
+  u.f = x;
+  return u.i;
+}
+static inline float symquad_min_c(float x, float c) { return symquad_bits(x) < symquad_bits(c) ? x : c; }
+static inline float symquad_max_c(float x, float c) { return symquad_bits(x) > symquad_bits(c) ? x : c; }
+static inline float symquad_lt_c(float x, float c) { return symquad_bits(x) < symquad_bits(c) ? 1.0f : 0.0f; }
+static inline float symquad_gt_c(float x, float c) { return symquad_bits(x) > symquad_bits(c) ? 1.0f : 0.0f; }
+"""
+
+
+def _nonneg_const(a: Operand) -> bool:
+    return a.is_const() and a.value >= 0.0 and not str(a.value).startswith("-")
+
+
 def operand(a: Operand) -> str:
     if a.is_const():
         lit = float_literal(a.value)
@@ -64,6 +86,13 @@ def statement(ins: Instr, kernel: Kernel) -> str:
         rhs = operand(a[0])
     elif op in FUNC1:
         rhs = f"{FUNC1[op]}({operand(a[0])})"
+    elif op in ("fmin", "fmax") and (_nonneg_const(a[0]) or _nonneg_const(a[1])):
+        x, c = (a[1], a[0]) if _nonneg_const(a[0]) else (a[0], a[1])
+        rhs = f"symquad_{op[1:]}_c({operand(x)}, {operand(c)})"
+    elif op == "lt" and _nonneg_const(a[1]):
+        rhs = f"symquad_lt_c({operand(a[0])}, {operand(a[1])})"
+    elif op == "lt" and _nonneg_const(a[0]):
+        rhs = f"symquad_gt_c({operand(a[1])}, {operand(a[0])})"
     elif op in FUNC2:
         rhs = f"{FUNC2[op]}({operand(a[0])}, {operand(a[1])})"
     elif op in CMP:
@@ -79,6 +108,11 @@ def statement(ins: Instr, kernel: Kernel) -> str:
     else:  # pragma: no cover - graph.to_ir rejects unknown ops first
         raise NotImplementedError(op)
     return f"{lhs} = {rhs};"
+
+
+def uses_prelude(kernel: Kernel) -> bool:
+    return any("symquad_" in statement(i, kernel) and i.op not in ("input", "output")
+               for i in kernel.body)
 
 
 def kernel_function(kernel: Kernel, storage: str = "static") -> str:

@@ -63,11 +63,17 @@ class GenerateError(RuntimeError):
     pass
 
 
+# the code the generated tree is made from (a change to any of these makes it stale)
+SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/attitude.py", "symquad/models.py",
+           "symquad/params.py", "symquad/laws/*.py", "codegen/generate.py", "codegen/graph.py",
+           "codegen/c_printer.py", "codegen/templates/*.j2")
+
+
 def source_hash() -> str:
-    """Hash of the generator's inputs that are code: symquad/, codegen/ sources and templates."""
+    """Hash of the generator's inputs that are code (:data:`SOURCES`)."""
     h = hashlib.sha256()
-    files = sorted([*ROOT.glob("symquad/**/*.py"), *ROOT.glob("codegen/**/*.py"),
-                    *TEMPLATES.glob("*.j2")])
+    files = sorted({f for pat in SOURCES for f in ROOT.glob(pat)
+                    if not f.name.startswith("bench")})
     for f in files:
         h.update(f.relative_to(ROOT).as_posix().encode())
         h.update(b"\0")
@@ -169,7 +175,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
     gains_rows.append(("fuzzy", [(k, v) for k, v in G.fuzzy.items()]))
     ppm_lo, ppm_hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
     hover_ppm = int(round(ppm_lo + (ppm_hi - ppm_lo) * P.mass * P.g / P.thrust_total))
-    common_ctx = dict(desc_hash=dh, version=version, laws=metas, rate_hz=int(G.rate_hz)
+    common_ctx = dict(prelude=c_printer.PRELUDE, desc_hash=dh, version=version, laws=metas, rate_hz=int(G.rate_hz)
                       if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law)
     files: dict[str, str] = {}
     files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"

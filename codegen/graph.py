@@ -68,6 +68,9 @@ class Kernel:
             c[COST_CLASS.get(ins.op, "other")] += 1
         return {k: c.get(k, 0) for k in ("mul", "add", "div", "sqrt", "trig", "atan2", "other")}
 
+    def op_counts_detail(self) -> Counter:
+        return Counter(i.op for i in self.body if i.op not in ("input", "output"))
+
     def estimated_cycles(self) -> int:
         c = self.op_counts()
         trig = c["trig"] - c["atan2"]
@@ -92,6 +95,19 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
         raise TypeError(f"{fn.name()}: stage 2 needs an SX function")
     const_of: dict[int, float] = {}
     body: list[Instr] = []
+    # value numbering of the work slots: a division's denominator is (slot, version)
+    version: dict[int, int] = {}
+    den_key: dict[int, tuple[int, int]] = {}
+    uses: Counter = Counter()
+    for k in range(fn.n_instructions()):
+        op, ins, outs = NAMES.get(fn.instruction_id(k)), fn.instruction_input(k), fn.instruction_output(k)
+        if op == "div":
+            den_key[k] = (ins[1], version.get(ins[1], 0))
+            uses[den_key[k]] += 1
+        if op != "output":
+            version[outs[0]] = version.get(outs[0], 0) + 1
+    recip: dict[tuple[int, int], int] = {}
+    n_work = fn.sz_w()
 
     def opnd(w: int) -> Operand:
         return Operand("c", const_of[w]) if w in const_of else Operand("w", w)
@@ -119,6 +135,14 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
             raise NotImplementedError(f"{fn.name()}: operation {op or code} has no C form")
         if op == "div" and args[1].is_const():
             op, args = "mul", (args[0], Operand("c", 1.0 / args[1].value))
+        elif op == "div" and uses[den_key[k]] > 1:
+            # several divisions by one value: one reciprocal, then multiplications
+            key = den_key[k]
+            if key not in recip:
+                recip[key] = n_work
+                n_work += 1
+                body.append(Instr("inv", recip[key], (args[1],)))
+            op, args = "mul", (args[0], Operand("w", recip[key]))
         if op == "constpow" and args[1].is_const() and args[1].value == 2.0:
             op, args = "sq", (args[0],)
         if all(a.is_const() for a in args):
@@ -131,7 +155,7 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
         written = {ins.out[1] for ins in body if ins.op == "output" and ins.out[0] == i}
         if written != set(range(n)):
             raise ValueError(f"{fn.name()}: output {oname} is not fully written")
-    return Kernel(name or fn.name(), inputs, outputs, fn.sz_w(), body)
+    return Kernel(name or fn.name(), inputs, outputs, n_work, body)
 
 
 def optimise(fn: ca.Function, name: str | None = None, cse: bool = True) -> Kernel:

@@ -20,6 +20,7 @@ __all__ = [
     "quaternion_inverse", "quaternion_norm", "quaternion_identity", "quaternion_to_rotation",
     "euler_to_quaternion", "quaternion_to_euler", "quaternion_kinematics_matrix",
     "quaternion_derivative", "euler_rate_matrix", "body_rate_matrix", "euler_rates",
+    "euler_rates_from_quaternion",
     "quaternion_error",
 ]
 
@@ -158,3 +159,22 @@ def euler_rate_matrix(phi, theta, ops=NUMPY):
 def euler_rates(eta, omega, ops=NUMPY):
     """η̇ = W(η)⁻¹ ω (3.24, rows 1–3)."""
     return euler_rate_matrix(eta[0], eta[1], ops) @ omega
+
+
+def euler_rates_from_quaternion(q, omega, ops=NUMPY):
+    """η̇ = W(η)⁻¹ ω of (3.24) with the sines and cosines of φ, θ read off R(Q) (2.20)
+    instead of computed: sθ = −R31, cθ² = R32² + R33², sφ = R32/cθ, cφ = R33/cθ.  No
+    trigonometry (one division, one square root); equal to ``euler_rates`` at
+    ``quaternion_to_euler(q)`` for a unit quaternion with |θ| < 90°."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    r31 = 2 * (q1 * q3 - q0 * q2)
+    r32 = 2 * (q0 * q1 + q2 * q3)
+    r33 = 1 - 2 * (q1 * q1 + q2 * q2)
+    ic2 = 1.0 / (r32 * r32 + r33 * r33)          # 1 / cos²θ
+    ic = ops.sqrt(ic2)                            # 1 / cos θ
+    st = -r31
+    wy, wz = omega[1], omega[2]
+    a = r32 * wy + r33 * wz                        # cθ (sφ ω2 + cφ ω3)
+    return ops.vector([omega[0] + st * ic2 * a,
+                       (r33 * wy - r32 * wz) * ic,
+                       a * ic2])

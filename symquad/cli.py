@@ -106,6 +106,51 @@ def _finite(obj):
     return obj
 
 
+def _cmd_generate(args) -> int:
+    from codegen import generate
+    out = args.out or str(generate.DEFAULT_OUT)
+    if args.check:
+        stale = generate.stale_files(out, args.params, args.gains)
+        if stale:
+            print(f"symquad: {out} is stale: {', '.join(stale)} differ from a fresh generation "
+                  "(run `symquad generate`)", file=sys.stderr)
+            return 1
+        print(f"{out}: up to date")
+        return 0
+    files = generate.generate(out, args.params, args.gains)
+    desc = json.loads(files["build.json"])
+    print(f"generated {len(files)} files into {out} (build description {desc['description_hash']})")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    if args.target == "avr":
+        from codegen import bench
+        res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors)
+        if args.json:
+            print(json.dumps(res, indent=2))
+            return 0
+        print(f"ATmega2560 at {res['f_cpu'] / 1e6:g} MHz, {res['vectors']} input vectors, budget "
+              f"{res['budget_cycles']} cycles per step at {res['rate_hz']:g} Hz")
+        print(f"  {'law':<12} {'min':>7} {'median':>7} {'max':>7} {'max Hz':>7} {'flash':>6} {'sram':>5} "
+              f"{'stack':>5} | {'baseline':>8} {'flash':>6}")
+        for law, e in res["laws"].items():
+            c, b = e["cycles"], e.get("baseline", {})
+            print(f"  {law:<12} {c['min']:>7} {c['median']:>7} {c['max']:>7} "
+                  f"{res['f_cpu'] / c['max']:>7.0f} {e['flash_bytes']:>6} {e['sram_bytes']:>5} "
+                  f"{e['stack_bytes']:>5} | {b.get('cycles', {}).get('median', '-'):>8} "
+                  f"{b.get('flash_bytes', '-'):>6}")
+        fw = res["firmware"]
+        print(f"  example firmware ({fw['example_law']}): {fw['flash_bytes']} B flash, "
+              f"{fw['sram_bytes']} B static SRAM")
+        return 0
+    from . import hostbench
+    res = hostbench.run(args.params, args.gains)
+    print(json.dumps(res, indent=2) if args.json else
+          "\n".join(f"{k}: {v:,.0f}" if isinstance(v, float) else f"{k}: {v}" for k, v in res.items()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="symquad", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
@@ -141,6 +186,22 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument("--compiled", action="store_true",
                     help="close the loop through the compiled firmware C (host build)")
     ss.set_defaults(func=_cmd_simulate)
+
+    sg = sub.add_parser("generate", help="regenerate the firmware sources (firmware_out/)")
+    sg.add_argument("--params", metavar="FILE")
+    sg.add_argument("--gains", metavar="FILE")
+    sg.add_argument("--out", metavar="DIR", help="output folder (default: firmware_out/)")
+    sg.add_argument("--check", action="store_true",
+                    help="exit 1 when the folder differs from a fresh generation (stale)")
+    sg.set_defaults(func=_cmd_generate)
+
+    sb = sub.add_parser("bench", help="step timing and sizes: avr (simavr) or host")
+    sb.add_argument("--target", choices=("avr", "host"), required=True)
+    sb.add_argument("--json", action="store_true")
+    sb.add_argument("--params", metavar="FILE")
+    sb.add_argument("--gains", metavar="FILE")
+    sb.add_argument("--vectors", type=int, default=24, help="input vectors per law (avr)")
+    sb.set_defaults(func=_cmd_bench)
     return ap
 
 
@@ -148,7 +209,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (params_mod.ParamError, ValueError) as exc:
+    except (params_mod.ParamError, ValueError, RuntimeError) as exc:
         print(f"symquad: error: {exc}", file=sys.stderr)
         return 2
 

@@ -166,3 +166,11 @@ def test_backends_agree_casadi_numpy_sympy(rng):
     a, b, c = sp.symbols("a b c")
     Rs = att.euler_to_rotation(a, b, c, ops=SYMPY).subs({a: eta[0], b: eta[1], c: eta[2]})
     assert np.allclose(np.array(Rs.evalf(), dtype=float), ref, atol=1e-14)
+
+
+def test_trig_free_euler_rates_equal_3_24(rng):
+    for eta in random_euler(rng, 300, pitch_margin=0.05):
+        q = att.euler_to_quaternion(*eta)
+        w = rng.normal(size=3)
+        assert np.allclose(att.euler_rates_from_quaternion(q, w), att.euler_rates(eta, w),
+                           rtol=1e-10, atol=1e-10)

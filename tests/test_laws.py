@@ -229,3 +229,22 @@ def test_gains_file_validation(tmp_path):
         gm.load(bad)
     with pytest.raises(ValueError, match="unknown law"):
         laws.build_step("pid", {}, gm.load())
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_optimised_forms_equal_the_printed_forms(law, P, G, rng):
+    """Partition-of-unity fuzzy basis, trig-free Euler rates and the factored Euler update
+    (the firmware's forms) against the printed forms (``naive=True``) at random inputs."""
+    a = laws.build_step(law, P, G)
+    b = laws.build_step(law, P, G, naive=True)
+    s0 = np.array(laws.initial_state(law, P, G))
+    for _ in range(50):
+        eta = np.r_[rng.uniform(-1.2, 1.2, 2), rng.uniform(-3, 3)]
+        meas = np.r_[att.euler_to_quaternion(*eta), rng.uniform(-5, 5, 3)]
+        ref = laws.reference(law, rng.uniform(-0.5, 0.5, 3), rng.uniform(-1, 1, 3))
+        s = s0 + (rng.normal(scale=0.1, size=s0.size) if s0.size else 0)
+        wl = rng.uniform(0, P.omega_max, 4)
+        oa = a(s, meas, ref, 15.0, wl, 0.0025)
+        ob = b(s, meas, ref, 15.0, wl, 0.0025)
+        for x, y in zip(oa, ob):
+            assert np.allclose(np.array(x), np.array(y), rtol=1e-9, atol=1e-9)

@@ -47,12 +47,20 @@ def law_gains(law: str, gains: Gains | Mapping) -> dict:
 
 def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, omega_last, dt,
                      ops=CASADI, **options):
-    """The step as expressions of its inputs (one source for CasADi, numpy and sympy)."""
+    """The step as expressions of its inputs (one source for CasADi, numpy and sympy).
+
+    ``naive=True`` builds the same law in the forms as printed (fuzzy basis normalised by D,
+    Euler rates through sin/cos/tan, s + dt·ṡ): the benchmark's baseline."""
     mod = MODULES[law]
     omega_r = models.residual_rotor_speed(omega_last, ops)
-    tau, state_dot = mod.control(state, meas, ref, omega_r, P, G, ops, **options)
+    tau, rate = mod.control(state, meas, ref, omega_r, P, G, ops, **options)
     omega_cmd, n_sat = allocation.allocate(U1, tau, P, ops)
-    state_next = state + dt * state_dot if mod.N_STATE else state
+    if not mod.N_STATE:
+        state_next = state
+    elif options.get("naive"):
+        state_next = state + dt * rate.rate(state, ops)
+    else:
+        state_next = rate.euler_step(state, dt, ops)
     return omega_cmd, state_next, tau, n_sat
 
 
@@ -88,7 +96,8 @@ def build_control(law: str, params, gains: Gains | Mapping | None = None, **opti
     meas = ca.SX.sym("meas", len(common.MEAS))
     ref = ca.SX.sym("ref", len(mod.REF))
     omega_r = ca.SX.sym("omega_r")
-    tau, sdot = mod.control(state, meas, ref, omega_r, P, G, CASADI, **options)
+    tau, rate = mod.control(state, meas, ref, omega_r, P, G, CASADI, **options)
+    sdot = rate.rate(state, CASADI)
     return ca.Function(f"{law}_control", [state, meas, ref, omega_r], [tau, sdot],
                        ["state", "meas", "ref", "omega_r"], ["tau", "state_dot"])
 

@@ -30,24 +30,32 @@ def initial_state(P: Mapping, G) -> list[float]:
     return [0.0] * 27 + [P["Ixx"], P["Iyy"], P["Izz"]]
 
 
-def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact_estimator=False):
+def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact_estimator=False,
+            naive=False):
     k = G["k"]
     fz = G["fuzzy"]
     qe, we, w_star, w_star_dot, w = bs_quat.errors(meas, ref, k, ops)
     ga = models.gyroscopic_torque(w, omega_r, P, ops)
     if exact_estimator:
         coupling = common.drift(w, 0, P, ops)
-    tau, eta_hat_dot, xi_hat_dot = [], [], []
+    tau = []
+    centres, inertias = common.StateRate(), common.StateRate()
     for i in range(3):
         s = we[i] - w_star[i]
         eta_hat = [state[9 * i + j] for j in range(9)]
         xi_hat = state[27 + i]
         a, b = PAIRS[i]
-        S = fuzzy.basis(w[a], w[b], fz, ops)                      # (5.109)–(5.111)
+        S = fuzzy.basis(w[a], w[b], fz, ops, shortcut=not naive)                      # (5.109)–(5.111)
         f_hat = coupling[i] if exact_estimator else fuzzy.estimate(eta_hat, S, ops)
         u_bar = w_star_dot[i] - qe[i] - f_hat - (0.5 + k[3 + i]) * s   # rebuilt (5.143)
         tau.append(xi_hat * u_bar + ga[i])                         # rebuilt (5.145)–(5.146)
-        g_inv = 1.0 / G["gamma"][i]
-        eta_hat_dot.extend(g_inv * s * S[j] - G["sigma"][i] * eta_hat[j] for j in range(9))   # (5.131)
-        xi_hat_dot.append(-(1.0 / G["lambda"][i]) * u_bar * s - G["rho"][i] * xi_hat)        # (5.132) corrected
-    return ops.vector(tau), ops.vector(eta_hat_dot + xi_hat_dot)
+        g = (1.0 / G["gamma"][i]) * s
+        for j in range(9):
+            centres.add(-G["sigma"][i], g, S[j])                     # (5.131)
+        inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * s)  # (5.132) corrected
+    rate = common.StateRate()
+    for part in (centres, inertias):
+        rate.decay += part.decay
+        rate.gain += part.gain
+        rate.basis += part.basis
+    return ops.vector(tau), rate

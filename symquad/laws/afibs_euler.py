@@ -26,14 +26,16 @@ def initial_state(P: Mapping, G) -> list[float]:
     return [0.0] * 30 + [P["Ixx"], P["Iyy"], P["Izz"]]
 
 
-def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact_estimator=False):
+def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact_estimator=False,
+            naive=False):
     ka, k = G["ka"], G["k"]
     fz = G["fuzzy"]
-    eta, eta_dot = common.euler_from_meas(meas, ops)
+    eta, eta_dot = common.euler_from_meas(meas, ops, naive)
     ga = models.gyroscopic_torque(eta_dot, omega_r, P, ops)
     if exact_estimator:  # for tests: the true coupling term instead of the fuzzy estimate
         coupling = common.drift(eta_dot, 0, P, ops)
-    tau, e_int_dot, eta_hat_dot, xi_hat_dot = [], [], [], []
+    tau = []
+    integrals, centres, inertias = common.StateRate(), common.StateRate(), common.StateRate()
     for i in range(3):
         e_int = state[i]                              # ea (5.36)
         e1 = eta[i] - ref[i]                          # e1 = ėa
@@ -45,12 +47,18 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         eta_hat = [state[3 + 9 * i + j] for j in range(9)]
         xi_hat = state[30 + i]
         a, b = PAIRS[i]
-        S = fuzzy.basis(eta_dot[a], eta_dot[b], fz, ops)        # (5.23)–(5.25)
+        S = fuzzy.basis(eta_dot[a], eta_dot[b], fz, ops, shortcut=not naive)        # (5.23)–(5.25)
         f_hat = coupling[i] if exact_estimator else fuzzy.estimate(eta_hat, S, ops)
         u_bar = alpha2_dot + ref[6 + i] - eb1 - f_hat - (0.5 + k2) * eb2   # ū (5.71)
         tau.append(xi_hat * u_bar + ga[i])           # (5.79)–(5.80): u = ξ̂ ū, τ = u + Ga
-        e_int_dot.append(e1)
-        g_inv = 1.0 / G["gamma"][i]
-        eta_hat_dot.extend(g_inv * eb2 * S[j] - G["sigma"][i] * eta_hat[j] for j in range(9))  # (5.60)
-        xi_hat_dot.append(-(1.0 / G["lambda"][i]) * u_bar * eb2 - G["rho"][i] * xi_hat)       # (5.61)
-    return ops.vector(tau), ops.vector(e_int_dot + eta_hat_dot + xi_hat_dot)
+        integrals.add(0, e1)                                       # ėa = e1 (5.36)
+        g = (1.0 / G["gamma"][i]) * eb2
+        for j in range(9):
+            centres.add(-G["sigma"][i], g, S[j])                    # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
+        inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * eb2)  # ξ̂̇ (5.61)
+    rate = common.StateRate()
+    for part in (integrals, centres, inertias):
+        rate.decay += part.decay
+        rate.gain += part.gain
+        rate.basis += part.basis
+    return ops.vector(tau), rate

@@ -26,7 +26,7 @@ def allocate(U1, tau, P: Mapping, ops=CASADI):
     for i in range(4):
         c = ops.fmin(ops.fmax(sq[i], 0), wmax2)
         out.append(ops.sqrt(c))
-        nsat = nsat + ops.if_else(sq[i] < 0, 1, 0) + ops.if_else(sq[i] > wmax2, 1, 0)
+        nsat = nsat + (sq[i] < 0) + (sq[i] > wmax2)
     return ops.vector(out), nsat
 
 

@@ -24,11 +24,11 @@ def virtual_error(e_ang, e_rate, k_ang):
     return e_rate + k_ang * e_ang
 
 
-def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI):
+def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, naive=False):
     """(τ, state_dot) of (5.12): per axis v = η̈d − k_ang e_rate − k_rate ē − e_ang, and
     τ = I (v − drift(η̇)) on the design model."""
     k = G["k"]
-    eta, eta_dot = common.euler_from_meas(meas, ops)
+    eta, eta_dot = common.euler_from_meas(meas, ops, naive)
     v = []
     for i in range(3):
         e_ang = eta[i] - ref[i]                 # e1, e3, e5 (5.1)
@@ -36,4 +36,4 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI):
         eb = virtual_error(e_ang, e_rate, k[2 * i])
         v.append(ref[6 + i] - k[2 * i] * e_rate - k[2 * i + 1] * eb - e_ang)
     tau = common.inverse_dynamics(eta_dot, ops.vector(v), omega_r, P, ops)
-    return tau, ops.vector([])
+    return tau, common.StateRate()

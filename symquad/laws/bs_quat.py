@@ -33,9 +33,9 @@ def errors(meas, ref, k, ops=CASADI):
     return qe, we, w_star, w_star_dot, w
 
 
-def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI):
+def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, naive=False):
     k = G["k"]
     qe, we, w_star, w_star_dot, w = errors(meas, ref, k, ops)
     v = ops.vector([-k[3 + i] * (we[i] - w_star[i]) - qe[i] + w_star_dot[i] for i in range(3)])  # (5.102)
     tau = common.inverse_dynamics(w, v, omega_r, P, ops)          # (5.103)–(5.104)
-    return tau, ops.vector([])
+    return tau, common.StateRate()

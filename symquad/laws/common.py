@@ -18,17 +18,51 @@ EULER_REF = ("phi_d", "theta_d", "psi_d", "dphi_d", "dtheta_d", "dpsi_d",
 QUAT_REF = ("qd0", "qd1", "qd2", "qd3", "wd1", "wd2", "wd3")
 
 
+class StateRate:
+    """ṡ of a law's state in the form the adaptation laws have, element by element
+    ṡᵢ = decayᵢ sᵢ + gainᵢ basisᵢ (σ-modification or 0; the gradient term; Sᵢ or 1).
+
+    ``rate`` gives ṡ; ``euler_step`` the explicit Euler step s + dt ṡ, evaluated as
+    sᵢ (1 + dt decayᵢ) + (dt gainᵢ) basisᵢ so that the factors shared by the nine rule
+    centres of an estimator are formed once."""
+
+    def __init__(self):
+        self.decay, self.gain, self.basis = [], [], []
+
+    def add(self, decay, gain, basis=1.0):
+        self.decay.append(decay)
+        self.gain.append(gain)
+        self.basis.append(basis)
+
+    def rate(self, state, ops=CASADI):
+        return ops.vector([self.decay[i] * state[i] + self.gain[i] * self.basis[i]
+                           for i in range(len(self.decay))])
+
+    def euler_step(self, state, dt, ops=CASADI):
+        out = []
+        for i in range(len(self.decay)):
+            keep = state[i] if self.decay[i] == 0 else state[i] * (1 + dt * self.decay[i])
+            push = dt * self.gain[i]
+            out.append(keep + (push if isinstance(self.basis[i], float) and self.basis[i] == 1.0
+                               else push * self.basis[i]))
+        return ops.vector(out)
+
+
 def split_meas(meas, ops=CASADI):
     q = ops.vector([meas[0], meas[1], meas[2], meas[3]])
     w = ops.vector([meas[4], meas[5], meas[6]])
     return q, w
 
 
-def euler_from_meas(meas, ops=CASADI):
-    """(η, η̇) from the measurement: the inverse of (2.27) and the rows 1–3 of (3.24)."""
+def euler_from_meas(meas, ops=CASADI, naive=False):
+    """(η, η̇) from the measurement: the inverse of (2.27) and the rows 1–3 of (3.24), the
+    latter in its trig-free form (the attitude estimator delivers a unit quaternion), or with
+    sin/cos/tan as printed when ``naive``."""
     q, w = split_meas(meas, ops)
     eta = att.quaternion_to_euler(q, ops)
-    return eta, att.euler_rates(eta, w, ops)
+    if naive:
+        return eta, att.euler_rates(eta, w, ops)
+    return eta, att.euler_rates_from_quaternion(q, w, ops)
 
 
 def drift(rate, omega_r, P: Mapping, ops=CASADI):

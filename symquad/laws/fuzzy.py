@@ -4,6 +4,17 @@ from __future__ import annotations
 from ..ops import CASADI
 
 SETS = ("N", "Z", "P")
+RATE_DOMAIN = 34.9
+"""|rate| (rad/s) the fuzzy inputs can take: the MPU-6050's ±2000 °/s (thesis 4.2); the
+firmware rejects larger rates."""
+
+
+def partition_of_unity(fuzzy, domain: float = RATE_DOMAIN) -> bool:
+    """True when N, Z, P sum to 1 on [−domain, domain]: N falls where Z rises, Z falls
+    where P rises, and the outer edges of N and P lie beyond the domain."""
+    n, z, p = fuzzy["N"], fuzzy["Z"], fuzzy["P"]
+    return (n[2] == z[0] and n[3] == z[1] and z[2] == p[0] and z[3] == p[1]
+            and n[1] <= -domain and p[2] >= domain)
 
 
 def trapezoid(x, abcd, ops=CASADI):
@@ -16,20 +27,33 @@ def trapezoid(x, abcd, ops=CASADI):
     return ops.fmax(0, ops.fmin(ops.fmin(rise, 1), fall))
 
 
-def memberships(x, fuzzy, ops=CASADI):
-    """(µN(x), µZ(x), µP(x)) with the breakpoints of the gains file."""
+def memberships(x, fuzzy, ops=CASADI, shortcut=True):
+    """(µN(x), µZ(x), µP(x)) with the breakpoints of the gains file.
+
+    For a partition of unity (:func:`partition_of_unity`) the same values on the rate
+    domain are µN = clamp((Z.b − x)/(Z.b − Z.a)), µP = clamp((x − Z.c)/(Z.d − Z.c)) and
+    µZ = 1 − µN − µP: the outer edges of N and P never act there."""
+    if shortcut and partition_of_unity(fuzzy):
+        z = fuzzy["Z"]
+        mn = ops.fmin(ops.fmax((z[1] - x) * (1.0 / (z[1] - z[0])), 0), 1)
+        mp = ops.fmin(ops.fmax((x - z[2]) * (1.0 / (z[3] - z[2])), 0), 1)
+        return [mn, 1 - mn - mp, mp]
     return [trapezoid(x, fuzzy[s], ops) for s in SETS]
 
 
-def basis(x1, x2, fuzzy, ops=CASADI):
+def basis(x1, x2, fuzzy, ops=CASADI, shortcut=True):
     """The nine fuzzy basis functions S_k(x1, x2) of (5.17), (5.23)–(5.25) / (5.109)–(5.111):
     rule k = 3 i + j pairs set i of x1 with set j of x2 (N, Z, P), product inference, divided
-    by the sum D of all nine products."""
-    m1 = memberships(x1, fuzzy, ops)
-    m2 = memberships(x2, fuzzy, ops)
+    by the sum D of all nine products.  ``shortcut=False`` keeps the printed form.  For a
+    partition of unity D = (ΣµN,Z,P(x1))
+    (ΣµN,Z,P(x2)) = 1 on the rate domain, and the division is left out."""
+    m1 = memberships(x1, fuzzy, ops, shortcut)
+    m2 = memberships(x2, fuzzy, ops, shortcut)
     w = [m1[i] * m2[j] for i in range(3) for j in range(3)]
+    if shortcut and partition_of_unity(fuzzy):
+        return ops.vector(w)
     D = w[0] + w[1] + w[2] + w[3] + w[4] + w[5] + w[6] + w[7] + w[8]
-    inv = 1.0 / ops.fmax(D, 1e-6)  # D = 1 for a partition of unity; guarded against 0
+    inv = 1.0 / ops.fmax(D, 1e-6)  # guarded against 0 outside the sets' support
     return ops.vector([wk * inv for wk in w])
 
 
