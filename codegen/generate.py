@@ -73,7 +73,7 @@ def source_hash() -> str:
     """Hash of the generator's inputs that are code (:data:`SOURCES`)."""
     h = hashlib.sha256()
     files = sorted({f for pat in SOURCES for f in ROOT.glob(pat)
-                    if not f.name.startswith("bench")})
+                    if not f.name.startswith(("bench", "host_"))})
     for f in files:
         h.update(f.relative_to(ROOT).as_posix().encode())
         h.update(b"\0")

@@ -151,6 +151,24 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+def _cmd_verify(args) -> int:
+    from . import verify
+    res = verify.run(args.params, args.gains, n=args.n, avr=not args.no_avr)
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    for law, e in res["laws"].items():
+        h = e["host_vs_casadi"]
+        line = (f"{law:<12} n={e['n']}  host vs CasADi: max_abs {h['max_abs']:.3g}, "
+                f"max_rel {h['max_rel']:.3g} ({h['worst_rel_output']})")
+        if "avr_vs_host" in e:
+            a = e["avr_vs_host"]
+            line += (f"  |  AVR vs host: max_abs {a['max_abs']:.3g}, max_rel {a['max_rel']:.3g}, "
+                     f"max_ulp {a['max_ulp']} ({100 * a['ulp_le_4_fraction']:.1f} % within 4 ulp)")
+        print(line)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="symquad", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
@@ -202,6 +220,14 @@ def build_parser() -> argparse.ArgumentParser:
     sb.add_argument("--gains", metavar="FILE")
     sb.add_argument("--vectors", type=int, default=24, help="input vectors per law (avr)")
     sb.set_defaults(func=_cmd_bench)
+
+    sv = sub.add_parser("verify-firmware", help="CasADi vs host C vs AVR (simavr), per output")
+    sv.add_argument("--json", action="store_true")
+    sv.add_argument("--params", metavar="FILE")
+    sv.add_argument("--gains", metavar="FILE")
+    sv.add_argument("-n", type=int, default=1000, help="input vectors per law (default 1000)")
+    sv.add_argument("--no-avr", action="store_true", help="skip the simavr runs")
+    sv.set_defaults(func=_cmd_verify)
     return ap
 
 

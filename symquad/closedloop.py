@@ -42,8 +42,7 @@ class CasadiController:
 
     def reset(self):
         self.state = np.array(laws_mod.initial_state(self.law, self.params, self.gains), float)
-        self.omega_last = np.full(4, self.params.omega_hover if hasattr(self.params, "omega_hover")
-                                  else 0.0)
+        self.omega_last = np.zeros(4)   # as the firmware's init: no gyroscopic term at step 1
 
     def step(self, meas, ref, U1, dt):
         out = self.fn(self.state, meas, ref, U1, self.omega_last, dt)
