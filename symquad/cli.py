@@ -169,6 +169,26 @@ def _cmd_verify(args) -> int:
     return 0
 
 
+def _cmd_check(args) -> int:
+    from . import audit
+    results = audit.run(only=set(args.only) if args.only else None)
+    if args.report:
+        from pathlib import Path
+        Path(args.report).write_text(audit.report_markdown(results) + "\n", encoding="utf-8")
+    if args.json:
+        print(json.dumps(audit.as_json(results), indent=2, ensure_ascii=False))
+    else:
+        print(f"{'check':<38} {'equations':<22} {'status':<14} detail")
+        for r in results:
+            eqs = ", ".join(r.equations)
+            eqs = eqs if len(eqs) <= 22 else eqs[:19] + "..."
+            print(f"{r.id:<38} {eqs:<22} {r.status:<14} {r.detail}")
+        s = audit.summary(results)
+        print(f"\n{s['holds']} hold, {s['erratum']} errata, {s['approximation']} approximations, "
+              f"{s['fail']} failures")
+    return 1 if any(r.status == "fail" for r in results) else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="symquad", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
@@ -228,6 +248,12 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("-n", type=int, default=1000, help="input vectors per law (default 1000)")
     sv.add_argument("--no-avr", action="store_true", help="skip the simavr runs")
     sv.set_defaults(func=_cmd_verify)
+
+    sc = sub.add_parser("check", help="verify the thesis equation by equation")
+    sc.add_argument("--json", action="store_true")
+    sc.add_argument("--report", metavar="FILE.md", help="also write the Markdown report")
+    sc.add_argument("--only", action="append", metavar="ID", help="run only this check (repeatable)")
+    sc.set_defaults(func=_cmd_check)
     return ap
 
 

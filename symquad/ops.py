@@ -172,7 +172,8 @@ class SympyOps:
 
     @staticmethod
     def jacobian(expr, var):
-        return sp.Matrix(expr).jacobian(var)
+        m = expr if isinstance(expr, sp.MatrixBase) else sp.Matrix([expr])
+        return m.jacobian(var)
 
     @staticmethod
     def solve(a, b):
