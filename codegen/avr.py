@@ -110,7 +110,8 @@ def simulate(elf: Path, out_symbol: str = "bench_out") -> tuple[list[dict], int]
         parts = line.split()
         if parts[0] == "step":
             steps.append({"cycles": int(parts[1]), "stack": int(parts[2]),
-                          "out": bytes.fromhex(parts[3]) if len(parts) > 3 else b""})
+                          "kernel_cycles": int(parts[3]),
+                          "out": bytes.fromhex(parts[4]) if len(parts) > 4 else b""})
         elif parts[0] == "done":
             total = int(parts[1])
     return steps, total

@@ -3,9 +3,10 @@
  *
  *   avr_runner FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES
  *
- * The firmware writes GPIOR0: 1 = step starts, 2 = step ends, 3 = outputs are ready in
- * OUT_ADDR[0 .. OUT_BYTES).  For every step the runner prints one line
- *   step <cycles between markers 1 and 2> <stack bytes used> <hex dump of the outputs>
+ * The firmware writes GPIOR0: 1 = step starts, 2 = step ends, 4/5 = a second timed region
+ * (the kernel alone), 3 = outputs are ready in OUT_ADDR[0 .. OUT_BYTES).  For every step the
+ * runner prints one line
+ *   step <cycles 1..2> <stack bytes used in 1..2> <cycles 4..5> <hex dump of the outputs>
  * The stack is measured by painting the free SRAM between HEAP_START and SP with 0xA5 at
  * marker 1 and finding the lowest overwritten byte at marker 2.  The run ends when the
  * firmware sleeps with interrupts off (cli(); sleep_cpu();).
@@ -21,7 +22,7 @@
 #define GPIOR0_ADDR 0x3E
 #define PAINT 0xA5
 
-static avr_cycle_count_t t_start, t_end;
+static avr_cycle_count_t t_start, t_end, k_start, k_end;
 static unsigned sp_start, heap_start, out_addr, out_bytes;
 static unsigned stack_used;
 
@@ -48,8 +49,14 @@ static void marker(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param)
         break;
       }
     }
+  } else if (v == 4) {
+    k_start = avr->cycle;
+  } else if (v == 5) {
+    k_end = avr->cycle;
   } else if (v == 3) {
-    printf("step %llu %u ", (unsigned long long)(t_end - t_start), stack_used);
+    printf("step %llu %u %llu ", (unsigned long long)(t_end - t_start), stack_used,
+           (unsigned long long)(k_end - k_start));
+    k_start = k_end = 0;
     for (i = 0; i < out_bytes; ++i) printf("%02x", avr->data[out_addr + i]);
     printf("\n");
   }

@@ -80,7 +80,7 @@ def build_law_bench(law: str, fw: Path, work: Path, vectors, G) -> Path:
         version=symquad.__version__, law=law, baseline=False, vectors=vectors,
         n_vectors=len(vectors), **lay))
     elf = work / f"bench_{law}.elf"
-    avr.compile_elf([src, fw / "symquad_io.c", fw / f"symquad_{law}.c"], elf, include=[fw])
+    avr.compile_elf([src, fw / "symquad_io.c"], elf, include=[fw])
     return elf
 
 
@@ -135,7 +135,9 @@ def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_di
             osz = avr.section_sizes(obj)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
-            entry = {"cycles": _cycles(steps), "flash_bytes": osz["text"] + osz["data"],
+            entry = {"cycles": _cycles(steps),
+                     "kernel_cycles": _cycles([{"cycles": s["kernel_cycles"]} for s in steps]),
+                     "flash_bytes": osz["text"] + osz["data"],
                      "sram_bytes": syms["bench_state"][1] + osz["data"] + osz["bss"],
                      "stack_bytes": max(s["stack"] for s in steps),
                      "ops": kernel.op_counts(), "estimated_cycles": kernel.estimated_cycles(),

@@ -179,6 +179,8 @@ def test_bench_avr_matches_casadi_and_is_deterministic():
     for law, e in res["laws"].items():
         c = e["cycles"]
         assert 5000 < c["min"] <= c["median"] <= c["max"] < 200000
+        # the input checks cost something, but less than 15 % of the budget
+        assert 0 < c["median"] - e["kernel_cycles"]["median"] < 6000
         assert e["stack_bytes"] > 0 and e["flash_bytes"] > 1000
         assert e["sram_bytes"] >= 4 * (laws.MODULES[law].N_STATE + 4)
     assert res["laws"]["bs_quat"]["cycles"]["median"] <= 40000
