@@ -8,16 +8,13 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
-import jinja2
-import numpy as np
 
 import symquad
-from symquad import attitude as att
 from symquad import laws as laws_mod
 from symquad import params as params_mod
 from symquad.laws import gains as gains_mod
 
-from . import avr, c_printer, generate
+from . import avr, generate
 
 N_VECTORS = 24
 SEED = 20261214
@@ -25,30 +22,13 @@ REF_FULL = 16   # euler 3, euler_rate 3, euler_acc 3, q 4, omega 3
 
 
 def input_vectors(law: str, P, G, n: int = N_VECTORS, seed: int = SEED) -> list[list[float]]:
-    """Fixed, seeded inputs within the flight envelope: [state, meas, ref(law), U1,
-    omega_last, dt, ref(full struct)]."""
-    rng = np.random.default_rng(seed)
-    x0 = np.array(laws_mod.initial_state(law, P, G), float)
-    vecs = []
-    for _ in range(n):
-        eta = np.r_[rng.uniform(-0.5, 0.5, 2), rng.uniform(-np.pi, np.pi)]
-        q = att.euler_to_quaternion(*eta)
-        w = rng.uniform(-2, 2, 3)
-        eta_d = rng.uniform(-0.3, 0.3, 3)
-        eta_dd = rng.uniform(-0.5, 0.5, 3)
-        full = [*eta_d, *eta_dd, 0.0, 0.0, 0.0] + list(laws_mod.reference("bs_quat", eta_d, eta_dd))
-        ref = laws_mod.reference(law, eta_d, eta_dd)
-        state = x0.copy()
-        if state.size:
-            state[:-3] = rng.uniform(-0.05, 0.05, state.size - 3)
-            state[-3:] *= rng.uniform(0.8, 1.2, 3)
-        u1 = P.mass * P.g * rng.uniform(0.8, 1.2)
-        wl = rng.uniform(300, 700, 4)
-        vecs.append([*state, *q, *w, *ref, u1, *wl, 1.0 / G.rate_hz, *full])
-    return vecs
+    """Fixed, seeded inputs in the harness layout (:func:`layout`), the generator of
+    ``verify-firmware``: random in the flight envelope plus its edge cases."""
+    from symquad import verify
+    return verify.vectors(law, P, G, n, seed)
 
 
-def _layout(law: str) -> dict:
+def layout(law: str) -> dict:
     mod = laws_mod.MODULES[law]
     n = mod.N_STATE
     o_meas = n
@@ -61,22 +41,15 @@ def _layout(law: str) -> dict:
                 o_rfull=o_rfull, n_in=o_rfull + REF_FULL, n_out=5 + n)
 
 
-def _env() -> jinja2.Environment:
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(generate.TEMPLATES)),
-                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
-    env.globals["lit"] = c_printer.float_literal
-    return env
-
-
 def decode(out: bytes, n_state: int) -> dict:
     vals = struct.unpack(f"<{len(out) // 4}f", out)
     return {"omega": list(vals[:4]), "status": vals[4], "state": list(vals[5:5 + n_state])}
 
 
 def build_law_bench(law: str, fw: Path, work: Path, vectors, G) -> Path:
-    lay = _layout(law)
+    lay = layout(law)
     src = work / f"bench_{law}.c"
-    src.write_text(_env().get_template("bench_main.c.j2").render(
+    src.write_text(generate.template_env().get_template("bench_main.c.j2").render(
         version=symquad.__version__, law=law, baseline=False, vectors=vectors,
         n_vectors=len(vectors), **lay))
     elf = work / f"bench_{law}.elf"
@@ -98,9 +71,9 @@ def build_baseline_bench(law: str, P, G, work: Path, vectors) -> tuple[Path, Pat
                                          "with_header": True})
     cg.add(fn)
     cg.generate(str(bdir) + "/")
-    lay = _layout(law)
+    lay = layout(law)
     src = bdir / "bench_main.c"
-    src.write_text(_env().get_template("bench_main.c.j2").render(
+    src.write_text(generate.template_env().get_template("bench_main.c.j2").render(
         version=symquad.__version__, law=law, baseline=True, vectors=vectors,
         n_vectors=len(vectors), fname=name, sz_arg=fn.sz_arg(), sz_res=fn.sz_res(),
         sz_iw=fn.sz_iw(), sz_w=fn.sz_w(), **lay))

@@ -56,7 +56,8 @@ LAW_INFO = {
     "afbs_quat": ("adaptive fuzzy backstepping with the unit quaternion", "(5.106)-(5.147)"),
 }
 
-FILES = ("build.json", "symquad_config.h", "symquad.h", "symquad_io.c", "main_avr.c", "Makefile")
+FILES = ("build.json", "symquad_config.h", "symquad.h", "symquad_internal.h", "symquad_io.c",
+         "main_avr.c", "Makefile")
 
 
 class GenerateError(RuntimeError):
@@ -145,7 +146,7 @@ def rc_kernel(P) -> graph.Kernel:
     return graph.optimise(ca.Function("symquad_rc_kernel", [ppm], [out], ["ppm"], ["ref"]))
 
 
-def _law_meta(law: str, P, G) -> dict:
+def law_meta(law: str, P, G) -> dict:
     mod = laws_mod.MODULES[law]
     x0 = laws_mod.initial_state(law, P, G)
     title, eqs = LAW_INFO[law]
@@ -160,12 +161,9 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
     """Every file of the tree, as text (no I/O)."""
     desc = describe(P, G, laws, example_law)
     dh = description_hash(desc)
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
-                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
-                             trim_blocks=False, lstrip_blocks=False, autoescape=False)
-    env.globals["lit"] = c_printer.float_literal
+    env = template_env()
     version = symquad.__version__
-    metas = [_law_meta(law, P, G) for law in laws]
+    metas = [law_meta(law, P, G) for law in laws]
     consts = [(n, P.derived[n]) for n in ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr",
                                           "omega_max", "omega_hover", "thrust_total")]
     gains_rows = []
@@ -184,6 +182,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         constants=consts, limits=list(LIMITS.items()), gains=gains_rows,
         esc_pulse=(P.get("esc", "pulse_min"), P.get("esc", "pulse_max")), ppm=(ppm_lo, ppm_hi))
     files["symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
+    files["symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(**common_ctx)
     ek, rk = esc_kernel(P), rc_kernel(P)
     files["symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
         **common_ctx, io_header=["Input checks, ESC and RC mappings (symquad/laws/allocation.py, (2.27))."]
@@ -200,6 +199,15 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         **common_ctx, hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))))
     files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx)
     return files
+
+
+def template_env() -> jinja2.Environment:
+    """The jinja2 environment of every template (strict, float literals as ``lit``)."""
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                             autoescape=False)
+    env.globals["lit"] = c_printer.float_literal
+    return env
 
 
 def _is_generated_tree(out: Path) -> bool:

@@ -21,7 +21,6 @@ import casadi as ca
 import numpy as np
 
 from . import laws as laws_mod
-from . import models
 from . import params as params_mod
 
 HOST_CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math",
@@ -40,55 +39,45 @@ def _cache_dir() -> Path:
     return d
 
 
-def plant_source() -> str:
+def plant_source() -> tuple[str, int, int]:
     """C (double) of one RK4 step of the Newton–Euler quaternion plant with the parameters
-    as an input: plant_rk4(x[13], Omega[4], p[9], h) -> x_next[13] (symquad.sim, one source)."""
+    as an input: plant_rk4(x[13], Omega[4], p[9], h) -> x_next[13] (symquad.sim, one source).
+    Returns the source and the function's work sizes (sz_w, sz_iw)."""
+    from .sim import rk4_step_expr
     x = ca.SX.sym("x", 13)
     om = ca.SX.sym("Omega", 4)
     p = ca.SX.sym("p", len(PLANT_PARAMS))
     h = ca.SX.sym("h")
-    P = {n: p[i] for i, n in enumerate(PLANT_PARAMS)}
-    f = lambda xx: models.ne_quat_rhs(xx, models.rotor_wrench(om, P), P)  # noqa: E731
-    k1 = f(x)
-    k2 = f(x + h / 2 * k1)
-    k3 = f(x + h / 2 * k2)
-    k4 = f(x + h * k3)
-    xn = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    q = xn[6:10]
-    xn = ca.vertcat(xn[0:6], q / ca.norm_2(q), xn[10:13])
+    xn = rk4_step_expr(x, om, {n: p[i] for i, n in enumerate(PLANT_PARAMS)}, h)
     fn = ca.Function("plant_rk4", [x, om, p, h], [xn])
     with tempfile.TemporaryDirectory() as d:
         cg = ca.CodeGenerator("plant.c", {"with_header": False})
         cg.add(fn)
         cg.generate(d + "/")
-        return (Path(d) / "plant.c").read_text()
-
-
-def _tree(params_path, gains_path) -> dict[str, str]:
-    """The firmware sources: firmware_out/ when it is current for these inputs, else a fresh
-    rendering (identical bytes when the inputs are the same)."""
-    from codegen import generate
-    P = params_mod.load(params_path)
-    G = laws_mod.load_gains(gains_path)
-    return generate.render(P, G)
+        return (Path(d) / "plant.c").read_text(), fn.sz_w(), fn.sz_iw()
 
 
 def build_library(params_path=None, gains_path=None) -> Path:
+    """Compile (once per source hash) the firmware sources rendered from these parameter and
+    gains files — byte for byte ``firmware_out/`` for the shipped defaults, which the test
+    suite and CI check — plus the batch loops and the plant."""
     from codegen import generate
-    from codegen.bench import _env  # jinja environment with the float-literal filter
     import symquad
     gcc = shutil.which("gcc")
     if gcc is None:
         raise CompileError("no C compiler: the host build of the firmware needs gcc "
                            "(Debian: apt-get install gcc)")
-    files = _tree(params_path, gains_path)
+    P = params_mod.load(params_path)
+    G = laws_mod.load_gains(gains_path)
+    files = generate.render(P, G)
     srcs = {n: t for n, t in files.items() if n.endswith((".c", ".h")) and n != "main_avr.c"}
-    srcs["plant.c"] = plant_source()
+    srcs["plant.c"], sz_w, sz_iw = plant_source()
+    env = generate.template_env()
     for law in laws_mod.LAWS:
-        meta = generate._law_meta(law, params_mod.load(params_path), laws_mod.load_gains(gains_path))
-        srcs[f"batch_{law}.c"] = _env().get_template("host_batch.c.j2").render(
+        meta = generate.law_meta(law, P, G)
+        srcs[f"batch_{law}.c"] = env.get_template("host_batch.c.j2").render(
             version=symquad.__version__, law=law, n_plant=len(PLANT_PARAMS), n_ref=meta["n_ref"],
-            ref_kind=meta["ref_kind"], sz_w=200, sz_iw=0)
+            ref_kind=meta["ref_kind"], sz_w=sz_w, sz_iw=sz_iw)
     h = hashlib.sha256(" ".join(HOST_CFLAGS).encode())
     for n in sorted(srcs):
         h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")

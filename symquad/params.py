@@ -192,11 +192,12 @@ class Params:
         return out
 
 
-def _read(path: Path) -> dict[str, Any]:
+def read_toml(path: Path, what: str = "parameter file") -> dict[str, Any]:
+    """A TOML file as a dict; unreadable or invalid files raise ParamError naming the file."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ParamError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+        raise ParamError(f"{path}: cannot read {what} ({exc.strerror})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -232,7 +233,7 @@ def _entry(path: Path, section: str, key: str, entry: Any, dim: str, positive: b
 def load(path: str | Path | None = None) -> Params:
     """Load and validate a parameter file (default: the thesis platform)."""
     path = Path(path) if path is not None else DEFAULT_PATH
-    data = _read(path)
+    data = read_toml(path)
     unknown = set(data) - set(SCHEMA)
     if unknown:
         raise ParamError(f"{path}: unknown section(s) {sorted(unknown)}")

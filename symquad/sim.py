@@ -41,22 +41,30 @@ def initial_state(eta=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0), position=(0.0, 0.0
                            np.asarray(omega, float)])
 
 
+def rk4_step_expr(x, omega, P, h):
+    """One classical RK4 step of length ``h`` of the Newton–Euler quaternion model
+    (3.15)–(3.23) with rotor speeds ``omega`` held, then Q renormalised (CasADi expressions;
+    ``P`` and ``h`` may be numbers or symbols)."""
+    wrench = models.rotor_wrench(omega, P)
+    f = lambda xx: models.ne_quat_rhs(xx, wrench, P)  # noqa: E731
+    k1 = f(x)
+    k2 = f(x + h / 2 * k1)
+    k3 = f(x + h / 2 * k2)
+    k4 = f(x + h * k3)
+    xn = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    q = xn[6:10]
+    return ca.vertcat(xn[0:6], q / ca.norm_2(q), xn[10:13])
+
+
 def rk4_step_function(params, dt: float) -> ca.Function:
-    """CasADi ``step(x, Omega) -> x_next``: one classical RK4 step of length ``dt`` of the
-    Newton–Euler quaternion model (3.15)–(3.23) with rotor speeds held, then Q renormalised."""
+    """CasADi ``step(x, Omega) -> x_next`` of :func:`rk4_step_expr` with the parameters and
+    the step fixed."""
     if not dt > 0:
         raise ValueError(f"dt must be > 0, got {dt!r}")
-    f = models.newton_euler_quat(params, inputs="rotor")
+    P = params.model_dict() if hasattr(params, "model_dict") else dict(params)
     x = ca.SX.sym("x", 13)
     u = ca.SX.sym("Omega", 4)
-    k1 = f(x, u)
-    k2 = f(x + dt / 2 * k1, u)
-    k3 = f(x + dt / 2 * k2, u)
-    k4 = f(x + dt * k3, u)
-    xn = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    q = xn[6:10]
-    xn = ca.vertcat(xn[0:6], q / ca.norm_2(q), xn[10:13])
-    return ca.Function("rk4_step", [x, u], [xn], ["x", "Omega"], ["x_next"])
+    return ca.Function("rk4_step", [x, u], [rk4_step_expr(x, u, P, dt)], ["x", "Omega"], ["x_next"])
 
 
 def simulate(params, x0, rotor_speeds: Callable[[float, np.ndarray], np.ndarray],

@@ -56,7 +56,7 @@ def vectors(law: str, P, G, n: int = N_DEFAULT, seed: int = 7) -> list[list[floa
             full[0:9] = ref
         out.append([*state, *q, *w, *ref, u1, *wl, 1.0 / G.rate_hz, *full])
     f32 = np.array(out, dtype=np.float32).astype(np.float64)  # every path sees float32 inputs
-    assert len(f32[0]) == bench._layout(law)["n_in"]
+    assert len(f32[0]) == bench.layout(law)["n_in"]
     return f32.tolist()
 
 
@@ -100,7 +100,7 @@ def verify_law(law: str, P, G, n: int = N_DEFAULT, avr: bool = True) -> dict:
     import tempfile
     from pathlib import Path
     vecs = vectors(law, P, G, n)
-    lay = bench._layout(law)
+    lay = bench.layout(law)
     ns = lay["n_state"]
     step = laws_mod.build_step(law, P, G)
     host = compiled.load(law, P.path, G.path)

@@ -199,7 +199,7 @@ def test_avr_outputs_equal_casadi(tmp_path):
         elf = bench.build_law_bench(law, fw, tmp_path, vecs, G)
         steps, _ = avr.simulate(elf)
         step = laws.build_step(law, P, G)
-        lay = bench._layout(law)
+        lay = bench.layout(law)
         n = lay["n_state"]
         for v, s in zip(vecs, steps):
             out = bench.decode(s["out"], n)

@@ -68,15 +68,18 @@ def _pdict(params) -> dict:
     return params.model_dict() if hasattr(params, "model_dict") else dict(params)
 
 
-def build_step(law: str, params, gains: Gains | Mapping | None = None, **options) -> ca.Function:
-    """The CasADi step function of ``law`` (see the module docstring)."""
+def _symbols(law: str, params, gains):
+    """Parameters, gains and the law's state, measurement and reference symbols."""
     gains = gains if gains is not None else load_gains()
     G = law_gains(law, gains)
-    P = _pdict(params)
     mod = MODULES[law]
-    state = ca.SX.sym("state", mod.N_STATE)
-    meas = ca.SX.sym("meas", len(common.MEAS))
-    ref = ca.SX.sym("ref", len(mod.REF))
+    return (_pdict(params), G, ca.SX.sym("state", mod.N_STATE),
+            ca.SX.sym("meas", len(common.MEAS)), ca.SX.sym("ref", len(mod.REF)))
+
+
+def build_step(law: str, params, gains: Gains | Mapping | None = None, **options) -> ca.Function:
+    """The CasADi step function of ``law`` (see the module docstring)."""
+    P, G, state, meas, ref = _symbols(law, params, gains)
     U1 = ca.SX.sym("U1")
     omega_last = ca.SX.sym("omega_last", 4)
     dt = ca.SX.sym("dt")
@@ -88,15 +91,9 @@ def build_step(law: str, params, gains: Gains | Mapping | None = None, **options
 def build_control(law: str, params, gains: Gains | Mapping | None = None, **options) -> ca.Function:
     """The continuous-time law ``control(state, meas, ref, omega_r) -> (tau, state_dot)``
     without allocation or discretisation (for analysis, the audit and the tests)."""
-    gains = gains if gains is not None else load_gains()
-    G = law_gains(law, gains)
-    P = _pdict(params)
-    mod = MODULES[law]
-    state = ca.SX.sym("state", mod.N_STATE)
-    meas = ca.SX.sym("meas", len(common.MEAS))
-    ref = ca.SX.sym("ref", len(mod.REF))
+    P, G, state, meas, ref = _symbols(law, params, gains)
     omega_r = ca.SX.sym("omega_r")
-    tau, rate = mod.control(state, meas, ref, omega_r, P, G, CASADI, **options)
+    tau, rate = MODULES[law].control(state, meas, ref, omega_r, P, G, CASADI, **options)
     sdot = rate.rate(state, CASADI)
     return ca.Function(f"{law}_control", [state, meas, ref, omega_r], [tau, sdot],
                        ["state", "meas", "ref", "omega_r"], ["tau", "state_dot"])

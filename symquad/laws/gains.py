@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
-from ..params import ParamError
+from ..params import ParamError, read_toml
 
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "data" / "default_gains.toml"
 
@@ -62,12 +61,7 @@ def _num(where: str, x: Any) -> float:
 
 def load(path: str | Path | None = None) -> Gains:
     path = Path(path) if path is not None else DEFAULT_PATH
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParamError(f"{path}: cannot read gains file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParamError(f"{path}: not valid TOML ({exc})") from None
+    raw = read_toml(path, "gains file")
     unknown = set(raw) - set(SCHEMA)
     if unknown:
         raise ParamError(f"{path}: unknown section(s) {sorted(unknown)}")
