@@ -532,7 +532,8 @@ def _c_47(ctx):
     w = params_mod.max_rotor_speed(11.1, 800)
     wp = _printed(ctx, "omega_max")
     return ("erratum", f"11.1 × 800 × 2π/60 = {w:.5g} rad/s; the printed {wp} is 11.1 × 800 × 0.12 "
-            f"({printed.eq_4_7_omega_max(11.1, 800):.5g}), {100 * (wp / w - 1):+.1f} %",
+            f"({printed.eq_4_7_omega_max(11.1, 800):.5g}), {100 * (wp / w - 1):+.1f} %. symquad computes "
+            "Ω_max (params.max_rotor_speed) and saturates every allocation and ESC pulse at it",
             f"Ω_max = {w:.5g} rad/s")
 
 
@@ -543,7 +544,8 @@ def _c_48(ctx):
     t = params_mod.max_total_thrust(P.b, P.omega_max)
     return ("erratum", f"with the printed b and Ω_max the formula gives {t_pr:.4g} N, not 49.96 N; "
             f"with the corrected b and Ω_max it gives {t:.4g} N; 49.96 N / 5.098 kg implies g = 9.8. "
-            f"The conclusion holds: {t / P.g:.3g} kg > 1.535 kg (thrust/weight {t / (P.mass * P.g):.2f})",
+            f"The conclusion holds: {t / P.g:.3g} kg > 1.535 kg (thrust/weight {t / (P.mass * P.g):.2f}). "
+            "symquad's value (params.max_total_thrust) is the firmware's thrust limit",
             f"T_total = 4 b Ω_max² = {t:.4g} N")
 
 
@@ -595,7 +597,8 @@ def _c_bs_euler(ctx):
     return ("erratum", f"V̇2 formed by the chain rule along symquad's bs_euler on the design model equals "
             f"−Σ (k_odd e² + k_even ē²) at {N_POINTS} random states (max relative residual {small(worst)}, "
             "tolerance 1e-9): the law is right. (5.6), (5.10) and (5.11) print k2 on ē6² where k6 is "
-            "meant (no effect with the thesis' k2 = k6); (5.7)–(5.8) and (5.12) carry the l of (3.12)",
+            "meant (no effect with the thesis' k2 = k6; symquad/laws/bs_euler.py uses k6); (5.7)–(5.8) "
+            "and (5.12) carry the l of (3.12)",
             "V̇2 = −k1e1² − k2ē2² − k3e3² − k4ē4² − k5e5² − k6ē6²")
 
 
@@ -711,7 +714,8 @@ def _c_afibs(ctx):
             f"residual, equals the claimed form at {N_POINTS} random states (max relative residual "
             f"{small(worst, 1e-10)}, tolerance 1e-8): the adaptation signs cancel the estimation cross terms. The "
             "derivation holds with u1 = −Jr θ̇ Ω + τφ; (5.30)–(5.31) and (5.79)–(5.81) carry the l of "
-            "(3.12); (5.71) sets φ̈d = 0 (symquad keeps it)",
+            "(3.12); (5.71) sets φ̈d = 0 (symquad keeps it). The corrected forms are those of "
+            "symquad/laws/afibs_euler.py and the firmware generated from it",
             "u1 = −Jr θ̇ Ω + τφ, τφ = ξ̂1 ū1 + Jr θ̇ Ω (no 1/l)")
 
 
@@ -759,7 +763,8 @@ def _c_578(ctx):
             "the comparison lemma (5.74)–(5.78) is right (checked against the ODE V̇ = −aV + b); the "
             "coefficient a = 2 min{k…, ½σ, ½ϱ} matches V3's ½-weights. The closing claim is not: the "
             "solution tends to b/a, so V3(t) ≤ max(V3(0), b/a), not ≤ V3(0) (e.g. V3(0) = 0 gives V3 up "
-            "to b/a > 0): the errors are uniformly ultimately bounded, not bounded by their start",
+            "to b/a > 0): the errors are uniformly ultimately bounded, not bounded by their start. "
+            "A statement about the proof only: no code depends on it",
             "V3(t) ≤ max{V3(0), b/a}")
 
 
