@@ -115,3 +115,12 @@ def simulate(elf: Path, out_symbol: str = "bench_out") -> tuple[list[dict], int]
         elif parts[0] == "done":
             total = int(parts[1])
     return steps, total
+
+
+def run_for(elf: Path, cycles: int, addr: int, n_bytes: int) -> bytes:
+    """Run any firmware for ``cycles`` and return data memory [addr, addr + n_bytes)."""
+    r = run([str(runner()), "--cycles", str(cycles), str(elf), hex(addr), str(n_bytes)])
+    for line in r.stdout.splitlines():
+        if line.startswith("mem "):
+            return bytes.fromhex(line[4:])
+    raise ToolchainError(f"{elf}: the runner printed no memory dump")

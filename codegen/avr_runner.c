@@ -2,6 +2,10 @@
  * symquad's cycle-exact ATmega2560 runner (libsimavr).
  *
  *   avr_runner FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES
+ *   avr_runner --cycles N FIRMWARE.elf ADDR BYTES
+ *
+ * The second form runs any firmware (the example main) for N cycles and prints
+ *   mem <hex dump of data memory ADDR .. ADDR + BYTES>
  *
  * The firmware writes GPIOR0: 1 = step starts, 2 = step ends, 4/5 = a second timed region
  * (the kernel alone), 3 = outputs are ready in OUT_ADDR[0 .. OUT_BYTES).  For every step the
@@ -68,8 +72,33 @@ int main(int argc, char **argv)
   avr_t *avr;
   int state = cpu_Running;
   unsigned long long limit = 4000000000ULL;
+  if (argc == 6 && strcmp(argv[1], "--cycles") == 0) {
+    unsigned long long n = strtoull(argv[2], 0, 0);
+    unsigned a = (unsigned)strtoul(argv[4], 0, 0), len = (unsigned)strtoul(argv[5], 0, 0), i;
+    memset(&fw, 0, sizeof fw);
+    if (elf_read_firmware(argv[3], &fw) != 0) {
+      fprintf(stderr, "avr_runner: cannot read %s\n", argv[3]);
+      return 2;
+    }
+    avr = avr_make_mcu_by_name("atmega2560");
+    if (!avr) return 2;
+    avr_init(avr);
+    avr->frequency = 16000000;
+    avr->log = 0;
+    avr_load_firmware(avr, &fw);
+    while (avr->cycle < n && state != cpu_Done && state != cpu_Crashed) state = avr_run(avr);
+    if (state == cpu_Crashed) {
+      fprintf(stderr, "avr_runner: the firmware crashed at pc 0x%x\n", (unsigned)avr->pc);
+      return 4;
+    }
+    printf("mem ");
+    for (i = 0; i < len; ++i) printf("%02x", avr->data[a + i]);
+    printf("\ncycles %llu\n", (unsigned long long)avr->cycle);
+    return 0;
+  }
   if (argc != 5) {
-    fprintf(stderr, "usage: %s FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES\n", argv[0]);
+    fprintf(stderr, "usage: %s FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES\n"
+                    "       %s --cycles N FIRMWARE.elf ADDR BYTES\n", argv[0], argv[0]);
     return 2;
   }
   memset(&fw, 0, sizeof fw);

@@ -149,6 +149,26 @@ def test_avr_build_has_no_warnings(tree, tmp_path):
     assert "avr-size" in r.stdout and "symquad.elf" in r.stdout
 
 
+def test_example_firmware_runs_the_loop_in_simavr(tree, tmp_path):
+    """The example main on a simulated ATmega2560: after 30 ms (12 control ticks at 400 Hz)
+    its stub inputs (level, at rest, hover throttle) give the hover rotor speed on all four
+    ESC compare registers: OCR = 2 ticks/µs × (1000 + 1000 Ω_h/Ω_max) µs."""
+    d = tmp_path / "fw"
+    shutil.copytree(tree, d)
+    subprocess.run(["make", "-C", str(d)], capture_output=True, text=True, check=True)
+    elf = d / "build" / "symquad.elf"
+    P = params.load()
+    mem = avr.run_for(elf, 480_000, 0x98, 0x12)                       # OCR3A .. OCR4A
+    ocr = {name: int.from_bytes(mem[off:off + 2], "little")
+           for name, off in (("OCR3A", 0), ("OCR3B", 2), ("OCR3C", 4), ("OCR4A", 0x10))}
+    # the RC stub's throttle is the hover PPM value rounded to 1 µs: U1 ≈ m g within 0.1 %
+    expect = 2 * (1000 + 1000 * P.omega_hover / P.omega_max)
+    for name, v in ocr.items():
+        assert abs(v - expect) <= 4, (name, v, expect)
+    early = avr.run_for(elf, 20_000, 0x98, 2)                         # before the first tick
+    assert int.from_bytes(early, "little") == 2000                    # 1000 µs: stopped
+
+
 @pytest.fixture(scope="module")
 def host_bad_input(tree, tmp_path_factory):
     d = tmp_path_factory.mktemp("host")
