@@ -20,7 +20,6 @@ class CasadiOps:
     """CasADi SX/MX/DM backend (the default)."""
 
     name = "casadi"
-    pi = math.pi
 
     sin = staticmethod(ca.sin)
     cos = staticmethod(ca.cos)
@@ -30,7 +29,6 @@ class CasadiOps:
     atan2 = staticmethod(ca.atan2)
     fmin = staticmethod(ca.fmin)
     fmax = staticmethod(ca.fmax)
-    fabs = staticmethod(ca.fabs)
 
     @staticmethod
     def matrix(rows):
@@ -40,13 +38,7 @@ class CasadiOps:
     def vector(items):
         return ca.vertcat(*items)
 
-    @staticmethod
-    def eye(n):
-        return ca.DM.eye(n)
 
-    @staticmethod
-    def zeros(n, m=1):
-        return ca.DM.zeros(n, m)
 
     @staticmethod
     def diag(items):
@@ -64,20 +56,11 @@ class CasadiOps:
     def solve(a, b):
         return ca.solve(a, b)
 
-    @staticmethod
-    def simplify(expr):
-        return expr
-
-    @staticmethod
-    def if_else(cond, a, b):
-        return ca.if_else(cond, a, b)
-
 
 class NumpyOps:
     """numpy float64 backend: vectors are 1-D arrays, matrices 2-D."""
 
     name = "numpy"
-    pi = math.pi
 
     sin = staticmethod(np.sin)
     cos = staticmethod(np.cos)
@@ -87,7 +70,6 @@ class NumpyOps:
     atan2 = staticmethod(np.arctan2)
     fmin = staticmethod(np.minimum)
     fmax = staticmethod(np.maximum)
-    fabs = staticmethod(np.abs)
 
     @staticmethod
     def matrix(rows):
@@ -97,13 +79,7 @@ class NumpyOps:
     def vector(items):
         return np.array([float(v) for v in items])
 
-    @staticmethod
-    def eye(n):
-        return np.eye(n)
 
-    @staticmethod
-    def zeros(n, m=1):
-        return np.zeros(n) if m == 1 else np.zeros((n, m))
 
     @staticmethod
     def diag(items):
@@ -121,20 +97,11 @@ class NumpyOps:
     def solve(a, b):
         return np.linalg.solve(a, b)
 
-    @staticmethod
-    def simplify(expr):
-        return expr
-
-    @staticmethod
-    def if_else(cond, a, b):
-        return np.where(cond, a, b)
-
 
 class SympyOps:
     """sympy backend for exact derivation checks: vectors are column Matrices."""
 
     name = "sympy"
-    pi = sp.pi
 
     sin = staticmethod(sp.sin)
     cos = staticmethod(sp.cos)
@@ -144,7 +111,6 @@ class SympyOps:
     atan2 = staticmethod(sp.atan2)
     fmin = staticmethod(sp.Min)
     fmax = staticmethod(sp.Max)
-    fabs = staticmethod(sp.Abs)
 
     @staticmethod
     def matrix(rows):
@@ -154,13 +120,7 @@ class SympyOps:
     def vector(items):
         return sp.Matrix(list(items))
 
-    @staticmethod
-    def eye(n):
-        return sp.eye(n)
 
-    @staticmethod
-    def zeros(n, m=1):
-        return sp.zeros(n, m)
 
     @staticmethod
     def diag(items):
@@ -178,14 +138,6 @@ class SympyOps:
     @staticmethod
     def solve(a, b):
         return a.LUsolve(b)
-
-    @staticmethod
-    def simplify(expr):
-        return sp.simplify(expr)
-
-    @staticmethod
-    def if_else(cond, a, b):
-        return sp.Piecewise((a, cond), (b, True))
 
 
 CASADI = CasadiOps()
