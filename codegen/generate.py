@@ -120,6 +120,15 @@ def ops_lines(kernel: graph.Kernel) -> list[str]:
             f"estimated {kernel.estimated_cycles()} AVR cycles"]
 
 
+def wrapper_ops_line(meta: dict) -> str:
+    """Operation counts of the templated step around the kernel (symquad_io.c's checks)."""
+    norms = 2 if meta["ref_kind"] == "quat" else 1
+    return (f"symquad_{meta['name']}_step: the kernel plus input checks with {4 * norms} mul, "
+            f"{3 * norms} add ({norms} quaternion norm{'s' if norms > 1 else ''}); every other "
+            "check is an integer test on the float bit patterns; symquad_"
+            f"{meta['name']}_init: no float operation")
+
+
 def law_kernel(law: str, P, G) -> graph.Kernel:
     k = graph.optimise(laws_mod.build_step(law, P, G), f"symquad_{law}_kernel")
     graph.finite_constants(k)
@@ -194,7 +203,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         files[f"symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=c_printer.kernel_function(k),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
-            + ops_lines(k))
+            + ops_lines(k) + [wrapper_ops_line(meta)])
     files["main_avr.c"] = env.get_template("main_avr.c.j2").render(
         **common_ctx, hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))))
     files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx)
