@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import shutil
 from pathlib import Path
@@ -142,6 +141,13 @@ def esc_kernel(P) -> graph.Kernel:
     return graph.optimise(ca.Function("symquad_esc_kernel", [omega], [us], ["omega"], ["us"]))
 
 
+def thrust_kernel(P) -> graph.Kernel:
+    """q → U1 of allocation.collective_thrust."""
+    q = ca.SX.sym("q", 4)
+    u1 = allocation.collective_thrust(q, P.model_dict())
+    return graph.optimise(ca.Function("symquad_thrust_kernel", [q], [u1], ["q"], ["u1"]))
+
+
 def rc_kernel(P) -> graph.Kernel:
     """PPM (throttle, roll, pitch, yaw) → [φd, θd, ψd, Qd (2.27), U1]."""
     ppm = ca.SX.sym("ppm", 4)
@@ -192,11 +198,13 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         esc_pulse=(P.get("esc", "pulse_min"), P.get("esc", "pulse_max")), ppm=(ppm_lo, ppm_hi))
     files["symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
     files["symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(**common_ctx)
-    ek, rk = esc_kernel(P), rc_kernel(P)
+    ek, rk, tk = esc_kernel(P), rc_kernel(P), thrust_kernel(P)
     files["symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
-        **common_ctx, io_header=["Input checks, ESC and RC mappings (symquad/laws/allocation.py, (2.27))."]
-        + ops_lines(ek) + ops_lines(rk),
-        esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk))
+        **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
+                                 "(symquad/laws/allocation.py, (2.27))."]
+        + ops_lines(ek) + ops_lines(rk) + ops_lines(tk),
+        esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
+        thrust_code=c_printer.kernel_function(tk))
     law_t = env.get_template("law.c.j2")
     for meta in metas:
         k = law_kernel(meta["name"], P, G)

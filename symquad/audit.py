@@ -745,7 +745,7 @@ def _c_young(ctx):
         worst = max(worst, gam * X @ Y - 0.5 * gam * (X @ X + Y @ Y))
     s, xe, eh = sp.symbols("sigma xe et", real=True)
     ok = sp.expand(0.5 * s * (xe**2 + eh**2) - s * xe**2 - (-0.5 * s * xe**2 + 0.5 * s * eh**2)) == 0
-    return ("holds", f"xy ≤ ½(x² + y²) and xᵀΓy ≤ ½xᵀΓx + ½yᵀΓy (Γ = γI) at 1000 random points "
+    return ("holds", "xy ≤ ½(x² + y²) and xᵀΓy ≤ ½xᵀΓx + ½yᵀΓy (Γ = γI) at 1000 random points "
             "(largest slack below 0); the ½σ and ½ϱ coefficients of (5.68) follow (sympy); "
             "βξ² = ξ in (5.69) by (5.51)", None) if worst <= 1e-12 and ok else ("fail", "Young", None)
 

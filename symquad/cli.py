@@ -53,18 +53,12 @@ def _load_gains(args):
 
 
 def _cmd_simulate(args) -> int:
-    import dataclasses
     import math
 
     from . import closedloop as cl
     P = params_mod.load(args.params)
     G = _load_gains(args)
-    plant = P
-    if args.plant_inertia_scale != 1.0:
-        d = dict(P.derived)
-        for n in ("Ixx", "Iyy", "Izz"):
-            d[n] = dataclasses.replace(d[n], value=d[n].value * args.plant_inertia_scale)
-        plant = params_mod.Params(P.path, P.raw, d)
+    plant = P.with_inertia_scale(args.plant_inertia_scale) if args.plant_inertia_scale != 1.0 else P
     kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=args.noise_gyro,
               noise_attitude=args.noise_attitude, motor_tau=args.motor_tau, seed=args.seed)
     if args.compiled:

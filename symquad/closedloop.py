@@ -6,20 +6,21 @@ The controller runs at ``rate_hz`` with zero-order hold; the plant integrates wi
 can be the controller: :class:`CasadiController` evaluates a law's CasADi step; the
 compiled-C controllers of the bindings plug into the same loop.
 
-Collective thrust: U1 = m g / (cos φ cos θ), with cos φ cos θ = R33 = 1 − 2(q1² + q2²) of the
-measured attitude, floored at 0.5 (60° tilt).
+Collective thrust: ``allocation.collective_thrust`` of the measured attitude (the same
+function the firmware's ``symquad_collective_thrust`` is generated from).
 """
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Callable
 
 import numpy as np
 
 from . import attitude as att
 from . import laws as laws_mod
 from . import sim
+from .laws import allocation
+from .ops import NUMPY
 
 SCENARIOS = ("regulate", "sine")
 INITIAL_ETA = (0.2, 0.1, 0.3)          # thesis 5.1.2 / 5.2.2: initial Euler angles (rad)
@@ -119,8 +120,8 @@ def axis_metrics(t, e, scenario) -> dict:
 
 
 def thrust_command(q, P) -> float:
-    r33 = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
-    return P.mass * P.g / max(r33, 0.5)
+    """The collective thrust of symquad.laws.allocation.collective_thrust (numpy)."""
+    return float(allocation.collective_thrust(q, P.model_dict(), NUMPY))
 
 
 def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: float | None = None,

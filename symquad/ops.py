@@ -9,7 +9,6 @@ numerically on numpy floats (public API, tests) and yields a sympy expression
 """
 from __future__ import annotations
 
-import math
 
 import casadi as ca
 import numpy as np

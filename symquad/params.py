@@ -185,6 +185,17 @@ class Params:
         return {n: self.derived[n].value for n in
                 ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr", "omega_max")}
 
+    def with_inertia_scale(self, factor: float) -> "Params":
+        """A copy whose inertias Ixx, Iyy, Izz are ``factor`` times these (a plant that differs
+        from the controller's model)."""
+        if not factor > 0:
+            raise ParamError(f"inertia scale must be > 0, got {factor!r}")
+        d = dict(self.derived)
+        for n in ("Ixx", "Iyy", "Izz"):
+            d[n] = dataclasses.replace(d[n], value=d[n].value * factor,
+                                       source=f"{d[n].source}; scaled by {factor}")
+        return Params(self.path, self.raw, d)
+
     def as_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"file": self.path}
         out.update({n: q.as_dict() for n, q in self.derived.items()})

@@ -1,6 +1,5 @@
 """Attitude algebra (thesis chapter 2) against scipy's Rotation as an independent oracle."""
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from symquad import attitude as att

@@ -1,5 +1,4 @@
 """Closed loop: the thesis' claims of 5.1.2 and 5.2.2 on the simulated platform (saturation on)."""
-import dataclasses
 import json
 import math
 import subprocess
@@ -9,7 +8,7 @@ import numpy as np
 import pytest
 
 from symquad import closedloop as cl
-from symquad import laws, params
+from symquad import laws
 
 # afibs_euler with the thesis' λ = 10 does not meet the regulate claim within the rotor
 # limits (see test_afibs_thesis_gains_stay_saturated); λ = 1e4 does.
@@ -23,13 +22,6 @@ def G():
 
 def platform_gains(G):
     return G.replace("afibs_euler", **AFIBS_PLATFORM)
-
-
-def scaled_plant(P, f):
-    d = dict(P.derived)
-    for n in ("Ixx", "Iyy", "Izz"):
-        d[n] = dataclasses.replace(d[n], value=d[n].value * f)
-    return params.Params(P.path, P.raw, d)
 
 
 @pytest.mark.parametrize("law", laws.LAWS)
@@ -71,7 +63,7 @@ def test_inertia_30_percent_off(law, factor, P, G):
     gain driven by the error energy, not as an identifier."""
     g = platform_gains(G)
     ctl = cl.CasadiController(law, P, g)
-    r = cl.run(law, "regulate", 5.0, params=P, plant_params=scaled_plant(P, factor), gains=g,
+    r = cl.run(law, "regulate", 5.0, params=P, plant_params=P.with_inertia_scale(factor), gains=g,
                controller=ctl)
     e = np.abs(r.errors())
     assert e.max() <= 0.3 + 1e-9      # bounded by the largest initial error

@@ -191,7 +191,6 @@ def test_bad_input_gives_the_safe_command(host_bad_input):
 
 
 def test_bench_avr_matches_casadi_and_is_deterministic():
-    P, G = params.load(), gains_mod.load()
     res = bench.run_avr_bench(n_vectors=3, baseline=False)
     again = bench.run_avr_bench(laws=["bs_quat"], n_vectors=3, baseline=False)
     assert again["laws"]["bs_quat"]["cycles"] == res["laws"]["bs_quat"]["cycles"]
@@ -208,12 +207,10 @@ def test_bench_avr_matches_casadi_and_is_deterministic():
     assert res["firmware"]["flash_bytes"] <= 32 * 1024
 
 
-def test_avr_outputs_equal_casadi(tmp_path):
+def test_avr_outputs_equal_casadi(tree, tmp_path):
     """The bench harness's outputs read back from simavr agree with the CasADi step."""
-    import tempfile
     P, G = params.load(), gains_mod.load()
-    fw = tmp_path / "fw"
-    generate.generate(fw)
+    fw = tree
     for law in laws.LAWS:
         vecs = bench.input_vectors(law, P, G, 4)
         elf = bench.build_law_bench(law, fw, tmp_path, vecs, G)

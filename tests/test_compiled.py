@@ -1,6 +1,5 @@
 """Bindings of the generated firmware C: the very C of the ATmega2560, built for the host."""
 import json
-import math
 import subprocess
 import sys
 
@@ -9,7 +8,7 @@ import pytest
 
 from symquad import attitude as att
 from symquad import closedloop as cl
-from symquad import compiled, laws, params, sim, verify
+from symquad import compiled, laws, sim, verify
 from symquad.laws import gains as gains_mod
 
 AFIBS_PLATFORM = "afibs_euler.lambda=1e4"

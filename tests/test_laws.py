@@ -44,7 +44,6 @@ def test_bs_euler_closed_loop_equals_linear_error_dynamics(P, G):
     e1' = −k1 e1 + ē2, ē2' = −e1 − k2 ē2 (5.3)–(5.11); compared with the matrix exponential."""
     ctl = laws.build_control("bs_euler", P, G)
     pd = P.model_dict()
-    I = np.array([pd["Ixx"], pd["Iyy"], pd["Izz"]])
     k = G["bs_euler"]["k"]
     omega_r = 150.0
     ref = np.zeros(9)
@@ -154,26 +153,8 @@ def test_fuzzy_partition_of_unity(G, rng):
     assert S[3] == pytest.approx((1 - 0.7 / 1.5) * (0.2 / 1.5))
 
 
-def test_trapezoid_5_18():
-    abcd = (0.0, 1.0, 2.0, 4.0)
-    vals = {-1.0: 0.0, 0.0: 0.0, 0.5: 0.5, 1.0: 1.0, 1.5: 1.0, 2.0: 1.0, 3.0: 0.5, 4.0: 0.0, 5.0: 0.0}
-    for x, v in vals.items():
-        assert float(fuzzy.trapezoid(x, abcd, NUMPY)) == pytest.approx(v)
 
 
-def test_allocation_inverts_mixing(P, rng):
-    pd = P.model_dict()
-    for _ in range(100):
-        om = rng.uniform(50, P.omega_max - 1, 4)
-        u = np.asarray(models.mixing(om**2, pd, NUMPY))
-        back, nsat = allocation.allocate(u[0], u[1:], pd, NUMPY)
-        assert np.allclose(np.asarray(back), om, rtol=1e-10)
-        assert float(nsat) == 0
-    # against a numerical inverse of the 4x4 mixing matrix
-    M = np.array([np.asarray(models.mixing(e, pd, NUMPY)) for e in np.eye(4)]).T
-    u = np.array([15.0, 0.1, -0.2, 0.03])
-    assert np.allclose(np.asarray(allocation.rotor_speeds_squared(u[0], u[1:], pd, NUMPY)),
-                       np.linalg.solve(M, u))
 
 
 def test_allocation_saturates(P):

@@ -16,7 +16,6 @@
 """
 from __future__ import annotations
 
-import dataclasses
 from types import ModuleType
 from typing import Mapping
 

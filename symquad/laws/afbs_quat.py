@@ -53,9 +53,4 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         for j in range(9):
             centres.add(-G["sigma"][i], g, S[j])                     # (5.131)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * s)  # (5.132) corrected
-    rate = common.StateRate()
-    for part in (centres, inertias):
-        rate.decay += part.decay
-        rate.gain += part.gain
-        rate.basis += part.basis
-    return ops.vector(tau), rate
+    return ops.vector(tau), common.StateRate.concat(centres, inertias)

@@ -56,9 +56,4 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         for j in range(9):
             centres.add(-G["sigma"][i], g, S[j])                    # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * eb2)  # ξ̂̇ (5.61)
-    rate = common.StateRate()
-    for part in (integrals, centres, inertias):
-        rate.decay += part.decay
-        rate.gain += part.gain
-        rate.basis += part.basis
-    return ops.vector(tau), rate
+    return ops.vector(tau), common.StateRate.concat(integrals, centres, inertias)

@@ -30,6 +30,13 @@ def allocate(U1, tau, P: Mapping, ops=CASADI):
     return ops.vector(out), nsat
 
 
+def collective_thrust(q, P: Mapping, ops=CASADI):
+    """U1 = m g / (cos φ cos θ) (issue: the thesis flies altitude by hand), with
+    cos φ cos θ = R33 = 1 − 2(q1² + q2²) of (2.20), floored at 0.5 (60° tilt)."""
+    r33 = 1 - 2 * (q[1] * q[1] + q[2] * q[2])
+    return P["mass"] * P["g"] / ops.fmax(r33, 0.5)
+
+
 def esc_pulse_us(omega, P: Mapping, pulse_min, pulse_max, ops=CASADI):
     """ESC pulse width (µs) for a rotor speed: linear from pulse_min at 0 to pulse_max at
     Ω_max (assumption: the ESC's throttle maps linearly to speed), clamped to the range."""

@@ -29,6 +29,16 @@ class StateRate:
     def __init__(self):
         self.decay, self.gain, self.basis = [], [], []
 
+    @classmethod
+    def concat(cls, *parts: "StateRate") -> "StateRate":
+        """The parts one after the other (the order of the law's STATE)."""
+        out = cls()
+        for part in parts:
+            out.decay += part.decay
+            out.gain += part.gain
+            out.basis += part.basis
+        return out
+
     def add(self, decay, gain, basis=1.0):
         self.decay.append(decay)
         self.gain.append(gain)
