@@ -1,4 +1,4 @@
-"""Stage 3: the IR of :mod:`codegen.graph` printed as float32-only C99.
+"""Stage 3: the IR of :mod:`symquad.codegen.graph` printed as float32-only C99.
 
 Each IR instruction becomes one assignment to a ``float`` local, so the AVR compiler never
 sees a mixed float/double expression (avr-libc's functions return ``double``, which

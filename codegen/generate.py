@@ -1,8 +1,8 @@
 """Firmware generation: one build description → every file of ``firmware_out/``.
 
 Stages (each replaceable): the symbolic law (``symquad.laws.build_step``) → the optimised
-expression graph (:mod:`codegen.graph`) → the C printer (:mod:`codegen.c_printer`) → the
-jinja2 templates (``codegen/templates``, one per emitted file).
+expression graph (:mod:`symquad.codegen.graph`) → the C printer (:mod:`symquad.codegen.c_printer`) → the
+jinja2 templates (``codegen/templates``, installed as ``symquad/codegen/templates``, one per emitted file).
 
 Everything a template needs comes from the build description (:func:`describe`), which is
 written into the tree as ``build.json``; its hash is in every file's header, so a stale tree
@@ -31,9 +31,8 @@ from symquad.ops import CASADI
 
 from . import c_printer, graph
 
-ROOT = Path(__file__).resolve().parent.parent
 TEMPLATES = Path(__file__).resolve().parent / "templates"
-DEFAULT_OUT = ROOT / "firmware_out"
+DEFAULT_OUT = Path("firmware_out")   # relative: ./firmware_out of the current folder
 EXAMPLE_LAW = "afbs_quat"   # the law the thesis flew last (5.4.2)
 
 # Input validation of every generated step (README "Bad input").
@@ -63,19 +62,27 @@ class GenerateError(RuntimeError):
     pass
 
 
-# the code the generated tree is made from (a change to any of these makes it stale)
+# the code the generated tree is made from (a change to any of these makes it stale), as
+# "package/pattern" under the installed package folders: the same names and bytes in a clone
+# and in an installed wheel, so both render the same tree
 SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/attitude.py", "symquad/models.py",
            "symquad/params.py", "symquad/laws/*.py", "codegen/generate.py", "codegen/graph.py",
            "codegen/c_printer.py", "codegen/templates/*.j2")
+PACKAGE_ROOTS = {"symquad": Path(symquad.__file__).resolve().parent,
+                 "codegen": Path(__file__).resolve().parent}
 
 
 def source_hash() -> str:
     """Hash of the generator's inputs that are code (:data:`SOURCES`)."""
     h = hashlib.sha256()
-    files = sorted({f for pat in SOURCES for f in ROOT.glob(pat)
-                    if not f.name.startswith(("bench", "host_"))})
-    for f in files:
-        h.update(f.relative_to(ROOT).as_posix().encode())
+    files = set()
+    for pat in SOURCES:
+        pkg, rest = pat.split("/", 1)
+        root = PACKAGE_ROOTS[pkg]
+        files |= {(f"{pkg}/{f.relative_to(root).as_posix()}", f) for f in root.glob(rest)
+                  if not f.name.startswith(("bench", "host_"))}
+    for name, f in sorted(files):
+        h.update(name.encode())
         h.update(b"\0")
         h.update(f.read_bytes())
         h.update(b"\0")

@@ -101,7 +101,7 @@ def _finite(obj):
 
 
 def _cmd_generate(args) -> int:
-    from codegen import generate
+    from symquad.codegen import generate
     out = args.out or str(generate.DEFAULT_OUT)
     if args.check:
         stale = generate.stale_files(out, args.params, args.gains)
@@ -119,7 +119,7 @@ def _cmd_generate(args) -> int:
 
 def _cmd_bench(args) -> int:
     if args.target == "avr":
-        from codegen import bench
+        from symquad.codegen import bench
         res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors)
         if args.json:
             print(json.dumps(res, indent=2))

@@ -61,7 +61,7 @@ def build_library(params_path=None, gains_path=None) -> Path:
     """Compile (once per source hash) the firmware sources rendered from these parameter and
     gains files — byte for byte ``firmware_out/`` for the shipped defaults, which the test
     suite and CI check — plus the batch loops and the plant."""
-    from codegen import generate
+    from symquad.codegen import generate
     import symquad
     gcc = shutil.which("gcc")
     if gcc is None:

@@ -15,7 +15,7 @@ AVR_ARRAY_BYTES = 30000  # a PROGMEM array must stay below 32 KB (16-bit size_t 
 def vectors(law: str, P, G, n: int = N_DEFAULT, seed: int = 7) -> list[list[float]]:
     """Seeded inputs: random within the flight envelope, plus edge cases (zero rates, rotor
     saturation, for the Euler laws attitudes near ±90° pitch), in the bench harness layout."""
-    from codegen import bench
+    from symquad.codegen import bench
     rng = np.random.default_rng(seed)
     x0 = np.array(laws_mod.initial_state(law, P, G), float)
     euler_law = laws_mod.MODULES[law].REF == laws_mod.common.EULER_REF
@@ -94,8 +94,8 @@ def _diff(a: np.ndarray, b: np.ndarray, names, ulp: bool = False) -> dict:
 
 
 def verify_law(law: str, P, G, n: int = N_DEFAULT, avr: bool = True) -> dict:
-    from codegen import avr as avr_mod
-    from codegen import bench, generate
+    from symquad.codegen import avr as avr_mod
+    from symquad.codegen import bench, generate
     from . import compiled
     import tempfile
     from pathlib import Path

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen import avr, bench, c_printer, generate
+from symquad.codegen import avr, bench, c_printer, generate
 from symquad import laws, params
 from symquad.laws import gains as gains_mod
 

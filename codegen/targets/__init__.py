@@ -1,0 +1,1 @@
+"""Targets: one folder each (``codegen/targets/<name>/``) with ``target.toml`` and templates."""
