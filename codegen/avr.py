@@ -1,5 +1,7 @@
-"""The AVR toolchain around the generated sources: avr-gcc builds, sizes, and cycle-exact
-runs in simavr through ``avr_runner`` (a small libsimavr program, built on demand)."""
+"""The toolchain driver of the avr family of targets: avr-gcc builds, sizes, and cycle-exact
+runs in simavr through ``avr_runner`` (a small libsimavr program, built on demand).  The
+device, clock and flags of each call come from a target folder (:mod:`symquad.codegen.targets`);
+the default is the ATmega2560 of the APM 2.6."""
 from __future__ import annotations
 
 import hashlib
@@ -8,10 +10,9 @@ import shutil
 import subprocess
 from pathlib import Path
 
-MCU = "atmega2560"
-F_CPU = 16000000
-CFLAGS = ["-mmcu=" + MCU, f"-DF_CPU={F_CPU}UL", "-Os", "-std=c99", "-Wall", "-Wextra", "-Werror",
-          "-Wdouble-promotion", "-ffunction-sections", "-fdata-sections"]
+from . import targets
+
+DEFAULT = targets.DEFAULT
 RUNNER_SRC = Path(__file__).resolve().parent / "avr_runner.c"
 APT_HINT = ("install the Debian packages as root: apt-get install -y gcc-avr avr-libc "
             "binutils-avr simavr libsimavr-dev (or run the README's set-up command)")
@@ -35,21 +36,34 @@ def run(cmd: list[str], cwd=None) -> subprocess.CompletedProcess:
     return r
 
 
+def _target(target) -> targets.Target:
+    t = target if isinstance(target, targets.Target) else targets.get(target or DEFAULT)
+    if t.family != "avr":
+        raise ToolchainError(f"target {t.name} is not of the avr family")
+    return t
+
+
+def cflags(target=None, werror: bool = True) -> list[str]:
+    t = _target(target)
+    return t.mcu_flags() + [f for f in t.cflags if werror or f != "-Werror"]
+
+
 def compile_elf(sources: list[Path], elf: Path, include: list[Path] = (), werror: bool = True,
-                extra: list[str] = ()) -> str:
+                extra: list[str] = (), target=None) -> str:
     """avr-gcc the sources into ``elf``; returns the compiler's diagnostics (empty if clean)."""
-    require("avr-gcc")
-    flags = [f for f in CFLAGS if werror or f != "-Werror"]
-    cmd = ["avr-gcc", *flags, *extra, *[f"-I{p}" for p in include], "-Wl,--gc-sections",
+    t = _target(target)
+    require(t.cc)
+    cmd = [t.cc, *cflags(t, werror), *extra, *[f"-I{p}" for p in include], *t.ldflags,
            "-o", str(elf), *map(str, sources), "-lm"]
     r = run(cmd)
     return r.stderr
 
 
-def compile_object(source: Path, obj: Path, include: list[Path] = (), werror: bool = True) -> str:
-    require("avr-gcc")
-    flags = [f for f in CFLAGS if werror or f != "-Werror"]
-    r = run(["avr-gcc", *flags, *[f"-I{p}" for p in include], "-c", "-o", str(obj), str(source)])
+def compile_object(source: Path, obj: Path, include: list[Path] = (), werror: bool = True,
+                   target=None) -> str:
+    t = _target(target)
+    require(t.cc)
+    r = run([t.cc, *cflags(t, werror), *[f"-I{p}" for p in include], "-c", "-o", str(obj), str(source)])
     return r.stderr
 
 
@@ -95,7 +109,7 @@ def runner(cache_dir: Path | None = None) -> Path:
     return exe
 
 
-def simulate(elf: Path, out_symbol: str = "bench_out") -> tuple[list[dict], int]:
+def simulate(elf: Path, out_symbol: str = "bench_out", target=None) -> tuple[list[dict], int]:
     """Run a bench ELF in simavr: one dict per step (cycles, stack, raw output bytes)."""
     syms = symbols(elf)
     heap = syms.get("__heap_start") or syms.get("_end")
@@ -103,8 +117,10 @@ def simulate(elf: Path, out_symbol: str = "bench_out") -> tuple[list[dict], int]
         raise ToolchainError(f"{elf}: no __heap_start or {out_symbol} symbol")
     addr, size, _ = syms[out_symbol]
     data_addr = addr - 0x800000  # avr-gcc places SRAM at 0x800000 in the ELF
+    t = _target(target)
     exe = runner()
-    r = run([str(exe), str(elf), hex(heap[0] - 0x800000), hex(data_addr), str(size)])
+    r = run([str(exe), t.simulator["mcu"], str(t.f_cpu), str(elf), hex(heap[0] - 0x800000),
+             hex(data_addr), str(size)])
     steps, total = [], 0
     for line in r.stdout.splitlines():
         parts = line.split()
@@ -117,9 +133,11 @@ def simulate(elf: Path, out_symbol: str = "bench_out") -> tuple[list[dict], int]
     return steps, total
 
 
-def run_for(elf: Path, cycles: int, addr: int, n_bytes: int) -> bytes:
+def run_for(elf: Path, cycles: int, addr: int, n_bytes: int, target=None) -> bytes:
     """Run any firmware for ``cycles`` and return data memory [addr, addr + n_bytes)."""
-    r = run([str(runner()), "--cycles", str(cycles), str(elf), hex(addr), str(n_bytes)])
+    t = _target(target)
+    r = run([str(runner()), t.simulator["mcu"], str(t.f_cpu), "--cycles", str(cycles), str(elf),
+             hex(addr), str(n_bytes)])
     for line in r.stdout.splitlines():
         if line.startswith("mem "):
             return bytes.fromhex(line[4:])

@@ -1,8 +1,9 @@
 /*
- * symquad's cycle-exact ATmega2560 runner (libsimavr).
+ * symquad's cycle-exact AVR runner (libsimavr), for every target of the avr family
+ * (codegen/targets/<name>/target.toml gives MCU and F_CPU).
  *
- *   avr_runner FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES
- *   avr_runner --cycles N FIRMWARE.elf ADDR BYTES
+ *   avr_runner MCU F_CPU FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES
+ *   avr_runner MCU F_CPU --cycles N FIRMWARE.elf ADDR BYTES
  *
  * The second form runs any firmware (the example main) for N cycles and prints
  *   mem <hex dump of data memory ADDR .. ADDR + BYTES>
@@ -72,6 +73,17 @@ int main(int argc, char **argv)
   avr_t *avr;
   int state = cpu_Running;
   unsigned long long limit = 4000000000ULL;
+  const char *mcu;
+  unsigned long freq;
+  if (argc < 3) {
+    fprintf(stderr, "usage: %s MCU F_CPU FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES\n"
+                    "       %s MCU F_CPU --cycles N FIRMWARE.elf ADDR BYTES\n", argv[0], argv[0]);
+    return 2;
+  }
+  mcu = argv[1];
+  freq = strtoul(argv[2], 0, 0);
+  argv += 2;
+  argc -= 2;
   if (argc == 6 && strcmp(argv[1], "--cycles") == 0) {
     unsigned long long n = strtoull(argv[2], 0, 0);
     unsigned a = (unsigned)strtoul(argv[4], 0, 0), len = (unsigned)strtoul(argv[5], 0, 0), i;
@@ -80,10 +92,13 @@ int main(int argc, char **argv)
       fprintf(stderr, "avr_runner: cannot read %s\n", argv[3]);
       return 2;
     }
-    avr = avr_make_mcu_by_name("atmega2560");
-    if (!avr) return 2;
+    avr = avr_make_mcu_by_name(mcu);
+    if (!avr) {
+      fprintf(stderr, "avr_runner: simavr has no %s\n", mcu);
+      return 2;
+    }
     avr_init(avr);
-    avr->frequency = 16000000;
+    avr->frequency = freq;
     avr->log = 0;
     avr_load_firmware(avr, &fw);
     while (avr->cycle < n && state != cpu_Done && state != cpu_Crashed) state = avr_run(avr);
@@ -97,8 +112,7 @@ int main(int argc, char **argv)
     return 0;
   }
   if (argc != 5) {
-    fprintf(stderr, "usage: %s FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES\n"
-                    "       %s --cycles N FIRMWARE.elf ADDR BYTES\n", argv[0], argv[0]);
+    fprintf(stderr, "avr_runner: wrong arguments (MCU F_CPU FIRMWARE.elf HEAP_START OUT_ADDR OUT_BYTES)\n");
     return 2;
   }
   memset(&fw, 0, sizeof fw);
@@ -109,13 +123,13 @@ int main(int argc, char **argv)
   heap_start = (unsigned)strtoul(argv[2], 0, 0);
   out_addr = (unsigned)strtoul(argv[3], 0, 0);
   out_bytes = (unsigned)strtoul(argv[4], 0, 0);
-  avr = avr_make_mcu_by_name("atmega2560");
+  avr = avr_make_mcu_by_name(mcu);
   if (!avr) {
-    fprintf(stderr, "avr_runner: simavr has no atmega2560\n");
+    fprintf(stderr, "avr_runner: simavr has no %s\n", mcu);
     return 2;
   }
   avr_init(avr);
-  avr->frequency = 16000000;
+  avr->frequency = freq;
   avr->log = 0;
   avr_load_firmware(avr, &fw);
   avr_register_io_write(avr, GPIOR0_ADDR, marker, NULL);

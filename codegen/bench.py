@@ -1,9 +1,10 @@
-"""``symquad bench --target avr``: cycle-exact step timing, flash, SRAM and stack per law in
-simavr, against a naive CasADi-codegen baseline of the same step."""
+"""``symquad bench --target MCU``: cycle-exact step timing, flash, SRAM and stack per law in
+simavr, against a naive CasADi-codegen baseline of the same step, for any target of the avr
+family (``codegen/targets/<name>/``)."""
 from __future__ import annotations
 
+import json
 import statistics
-import struct
 import tempfile
 from pathlib import Path
 
@@ -14,50 +15,35 @@ from symquad import laws as laws_mod
 from symquad import params as params_mod
 from symquad.laws import gains as gains_mod
 
-from . import avr, generate
+from . import avr, generate, harness
+from . import targets as targets_mod
 
 N_VECTORS = 24
-SEED = 20261214
-REF_FULL = 16   # euler 3, euler_rate 3, euler_acc 3, q 4, omega 3
 
 
-def input_vectors(law: str, P, G, n: int = N_VECTORS, seed: int = SEED) -> list[list[float]]:
-    """Fixed, seeded inputs in the harness layout (:func:`layout`), the generator of
-    ``verify-firmware``: random in the flight envelope plus its edge cases."""
-    from symquad import verify
-    return verify.vectors(law, P, G, n, seed)
+def input_vectors(law: str, P, G, n: int = N_VECTORS, seed: int = harness.SEED_BENCH):
+    """Fixed, seeded inputs in the harness layout (:mod:`symquad.codegen.harness`)."""
+    return harness.vectors(law, P, G, n, seed)
 
 
-def layout(law: str) -> dict:
-    mod = laws_mod.MODULES[law]
-    n = mod.N_STATE
-    o_meas = n
-    o_ref = n + 7
-    o_u1 = o_ref + len(mod.REF)
-    o_wl = o_u1 + 1
-    o_dt = o_wl + 4
-    o_rfull = o_dt + 1
-    return dict(n_state=n, o_meas=o_meas, o_ref=o_ref, o_u1=o_u1, o_wl=o_wl, o_dt=o_dt,
-                o_rfull=o_rfull, n_in=o_rfull + REF_FULL, n_out=5 + n)
+def _render_harness(law: str, vectors, **extra) -> str:
+    lay = harness.layout(law)
+    return generate.template_env().get_template("bench_main.c.j2").render(
+        version=symquad.__version__, law=law, vectors=vectors, n_vectors=len(vectors),
+        n_state=lay.n_state, o_meas=lay.o_meas, o_ref=lay.o_ref, o_thrust=lay.o_thrust,
+        o_wl=lay.o_wl, o_dt=lay.o_dt, n_in=lay.n_in, n_out=lay.n_out, ref_fields=lay.ref_fields,
+        n_ref=sum(n for _, _, n in lay.ref_fields), **extra)
 
 
-def decode(out: bytes, n_state: int) -> dict:
-    vals = struct.unpack(f"<{len(out) // 4}f", out)
-    return {"omega": list(vals[:4]), "status": vals[4], "state": list(vals[5:5 + n_state])}
-
-
-def build_law_bench(law: str, fw: Path, work: Path, vectors, G) -> Path:
-    lay = layout(law)
+def build_law_bench(law: str, fw: Path, work: Path, vectors, G=None, target=None) -> Path:
     src = work / f"bench_{law}.c"
-    src.write_text(generate.template_env().get_template("bench_main.c.j2").render(
-        version=symquad.__version__, law=law, baseline=False, vectors=vectors,
-        n_vectors=len(vectors), **lay))
+    src.write_text(_render_harness(law, vectors, baseline=False))
     elf = work / f"bench_{law}.elf"
-    avr.compile_elf([src, fw / "symquad_io.c"], elf, include=[fw])
+    avr.compile_elf([src, fw / "symquad_io.c"], elf, include=[fw], target=target)
     return elf
 
 
-def build_baseline_bench(law: str, P, G, work: Path, vectors) -> tuple[Path, Path]:
+def build_baseline_bench(law: str, P, G, work: Path, vectors, target=None) -> tuple[Path, Path]:
     """The same step built from the equations as printed (``build_step(naive=True)``)
     through CasADi's own code generator with only casadi_real=float and casadi_int=int: no
     CSE, no rewriting (compiled without -Werror: CasADi's output is not
@@ -71,64 +57,82 @@ def build_baseline_bench(law: str, P, G, work: Path, vectors) -> tuple[Path, Pat
                                          "with_header": True})
     cg.add(fn)
     cg.generate(str(bdir) + "/")
-    lay = layout(law)
     src = bdir / "bench_main.c"
-    src.write_text(generate.template_env().get_template("bench_main.c.j2").render(
-        version=symquad.__version__, law=law, baseline=True, vectors=vectors,
-        n_vectors=len(vectors), fname=name, sz_arg=fn.sz_arg(), sz_res=fn.sz_res(),
-        sz_iw=fn.sz_iw(), sz_w=fn.sz_w(), **lay))
+    src.write_text(_render_harness(law, vectors, baseline=True, fname=name, sz_arg=fn.sz_arg(),
+                                   sz_res=fn.sz_res(), sz_iw=fn.sz_iw(), sz_w=fn.sz_w()))
     elf = bdir / "bench.elf"
-    avr.compile_elf([src, bdir / "baseline.c"], elf, include=[bdir], werror=False)
+    avr.compile_elf([src, bdir / "baseline.c"], elf, include=[bdir], werror=False, target=target)
     obj = bdir / "baseline.o"
-    avr.compile_object(bdir / "baseline.c", obj, include=[bdir], werror=False)
+    avr.compile_object(bdir / "baseline.c", obj, include=[bdir], werror=False, target=target)
     return elf, obj
 
 
-def _cycles(steps) -> dict:
-    c = [s["cycles"] for s in steps]
+def _cycles(values) -> dict:
+    c = list(values)
     return {"min": min(c), "median": int(statistics.median(c)), "max": max(c)}
 
 
-def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_dir=None,
-                  n_vectors: int = N_VECTORS, baseline: bool = True) -> dict:
+def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
+                  n_vectors: int = N_VECTORS, baseline: bool = True,
+                  target: str = targets_mod.DEFAULT) -> dict:
+    tgt = targets_mod.get(target)
+    if tgt.family != "avr":
+        raise ValueError(f"target {tgt.name}: no simulator bench (avr family only)")
     P = params_mod.load(params_path)
     G = gains_mod.load(gains_path)
+    laws = tuple(laws) if laws is not None else tuple(laws_mod.LAWS)
     with tempfile.TemporaryDirectory(prefix="symquad-bench-") as tmp:
         work = Path(work_dir or tmp)
         fw = work / "fw"
-        files = generate.generate(fw, params_path, gains_path)
-        result = {"mcu": avr.MCU, "f_cpu": avr.F_CPU, "rate_hz": G.rate_hz,
-                  "budget_cycles": int(avr.F_CPU / G.rate_hz), "vectors": n_vectors, "laws": {}}
+        files = generate.generate(fw, params_path, gains_path, laws=laws,
+                                  example_law=generate.EXAMPLE_LAW if generate.EXAMPLE_LAW in laws
+                                  else laws[0], target=tgt.name)
+        result = {"mcu": tgt.mcu, "target": tgt.name, "f_cpu": tgt.f_cpu, "rate_hz": G.rate_hz,
+                  "budget_cycles": int(tgt.f_cpu / G.rate_hz), "vectors": n_vectors,
+                  "sram_bytes_total": tgt.sram_bytes, "flash_bytes_total": tgt.flash_bytes,
+                  "laws": {}}
         for law in laws:
-            vectors = input_vectors(law, P, G, n_vectors)
-            elf = build_law_bench(law, fw, work, vectors, G)
-            steps, _ = avr.simulate(elf)
+            vectors, classes = harness.vectors(law, P, G, n_vectors, harness.SEED_BENCH,
+                                               with_classes=True)
+            elf = build_law_bench(law, fw, work, vectors, G, target=tgt)
+            steps, _ = avr.simulate(elf, target=tgt)
             obj = work / f"{law}.o"
-            avr.compile_object(fw / f"symquad_{law}.c", obj, include=[fw])
+            avr.compile_object(fw / f"symquad_{law}.c", obj, include=[fw], target=tgt)
             osz = avr.section_sizes(obj)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
-            entry = {"cycles": _cycles(steps),
-                     "kernel_cycles": _cycles([{"cycles": s["kernel_cycles"]} for s in steps]),
+            per_class = {}
+            for c in sorted(set(classes)):
+                cyc = [s["cycles"] for s, k in zip(steps, classes) if k == c]
+                per_class[c] = {"n": len(cyc), "cycles": _cycles(cyc)}
+            state_bytes = syms["bench_state"][1]
+            stack = max(s["stack"] for s in steps)
+            entry = {"cycles": _cycles(s["cycles"] for s in steps),
+                     "kernel_cycles": _cycles(s["kernel_cycles"] for s in steps),
+                     "classes": per_class,
                      "flash_bytes": osz["text"] + osz["data"],
-                     "sram_bytes": syms["bench_state"][1] + osz["data"] + osz["bss"],
-                     "stack_bytes": max(s["stack"] for s in steps),
-                     "ops": kernel.op_counts(), "estimated_cycles": kernel.estimated_cycles(),
-                     "statuses": sorted({int(decode(s["out"], 0)["status"]) for s in steps})}
+                     "sram_bytes": state_bytes + osz["data"] + osz["bss"],
+                     "stack_bytes": stack,
+                     "fits_sram": state_bytes + stack <= tgt.sram_bytes,
+                     "ops": kernel.op_counts(), "estimated_cycles": kernel.estimated_cycles(tgt.costs),
+                     "statuses": sorted({int(harness.decode(s["out"], 0)["status"]) for s in steps})}
             if baseline:
-                belf, bobj = build_baseline_bench(law, P, G, work, vectors)
-                bsteps, _ = avr.simulate(belf)
+                belf, bobj = build_baseline_bench(law, P, G, work, vectors, target=tgt)
+                bsteps, _ = avr.simulate(belf, target=tgt)
                 bsz = avr.section_sizes(bobj)
-                entry["baseline"] = {"cycles": _cycles(bsteps),
+                entry["baseline"] = {"cycles": _cycles(s["cycles"] for s in bsteps),
                                      "flash_bytes": bsz["text"] + bsz["data"],
                                      "stack_bytes": max(s["stack"] for s in bsteps)}
+                entry["kernel_vs_baseline"] = round(entry["kernel_cycles"]["median"]
+                                                    / entry["baseline"]["cycles"]["median"], 3)
             result["laws"][law] = entry
-        # the example firmware, built with its own Makefile flags
+        # the example firmware, built with its own Makefile's sources and the target's flags
         fw_elf = work / "firmware.elf"
-        srcs = [fw / "main_avr.c", fw / "symquad_io.c"] + [fw / f"symquad_{l}.c" for l in laws_mod.LAWS]
-        avr.compile_elf(srcs, fw_elf, include=[fw])
+        srcs = [fw / tgt.firmware["main"], fw / "symquad_io.c"] + [fw / f"symquad_{l}.c" for l in laws]
+        avr.compile_elf(srcs, fw_elf, include=[fw], target=tgt)
         sz = avr.section_sizes(fw_elf)
+        desc = json.loads(files["build.json"])
         result["firmware"] = {"flash_bytes": sz["text"] + sz["data"], "sram_bytes": sz["data"] + sz["bss"],
-                              "example_law": generate.EXAMPLE_LAW,
-                              "description_hash": __import__("json").loads(files["build.json"])["description_hash"]}
+                              "example_law": desc["example_law"],
+                              "description_hash": desc["description_hash"]}
     return result

@@ -29,7 +29,11 @@ from symquad.laws import allocation, common
 from symquad.laws import gains as gains_mod
 from symquad.ops import CASADI
 
+from symquad import abi
+from symquad.laws import registry
+
 from . import c_printer, graph
+from . import targets as targets_mod
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 DEFAULT_OUT = Path("firmware_out")   # relative: ./firmware_out of the current folder
@@ -47,15 +51,9 @@ LIMITS = {
     "dt_max": 0.1,               # s
 }
 
-LAW_INFO = {
-    "bs_euler": ("backstepping with Euler angles", "(5.1)-(5.14)"),
-    "afibs_euler": ("fuzzy adaptive integral backstepping with Euler angles", "(5.15)-(5.83)"),
-    "bs_quat": ("backstepping with the unit quaternion", "(5.84)-(5.105)"),
-    "afbs_quat": ("adaptive fuzzy backstepping with the unit quaternion", "(5.106)-(5.147)"),
-}
 
 FILES = ("build.json", "symquad_config.h", "symquad.h", "symquad_internal.h", "symquad_io.c",
-         "main_avr.c", "Makefile")
+         "Makefile")   # plus symquad_<law>.c per law and the target's example firmware
 
 
 class GenerateError(RuntimeError):
@@ -65,9 +63,11 @@ class GenerateError(RuntimeError):
 # the code the generated tree is made from (a change to any of these makes it stale), as
 # "package/pattern" under the installed package folders: the same names and bytes in a clone
 # and in an installed wheel, so both render the same tree
-SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/attitude.py", "symquad/models.py",
-           "symquad/params.py", "symquad/laws/*.py", "codegen/generate.py", "codegen/graph.py",
-           "codegen/c_printer.py", "codegen/templates/*.j2")
+SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/abi.py", "symquad/attitude.py",
+           "symquad/models.py", "symquad/params.py", "symquad/laws/*.py", "codegen/generate.py",
+           "codegen/graph.py", "codegen/c_printer.py", "codegen/templates/*.j2",
+           "codegen/targets/__init__.py", "codegen/targets/*/target.toml",
+           "codegen/targets/*/templates/*.j2")
 PACKAGE_ROOTS = {"symquad": Path(symquad.__file__).resolve().parent,
                  "codegen": Path(__file__).resolve().parent}
 
@@ -89,28 +89,34 @@ def source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def describe(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
-             example_law: str = EXAMPLE_LAW) -> dict:
+def _laws(laws) -> tuple[str, ...]:
+    return tuple(laws) if laws is not None else registry.names()
+
+
+def describe(P: params_mod.Params, G: gains_mod.Gains, laws=None,
+             example_law: str = EXAMPLE_LAW, target: str = targets_mod.DEFAULT) -> dict:
     """The build description: everything the generated tree depends on."""
+    laws = _laws(laws)
     for law in laws:
-        if law not in laws_mod.MODULES:
-            raise GenerateError(f"unknown law {law!r}; expected one of {', '.join(laws_mod.LAWS)}")
+        registry.get(law)
     if example_law not in laws:
         raise GenerateError(f"example law {example_law!r} is not among the generated laws")
+    tgt = targets_mod.get(target)
     pj = P.as_json()
     pj.pop("file")
     return {
         "generator": {"name": "symquad", "version": symquad.__version__,
                       "source_hash": source_hash()},
-        "target": {"mcu": "atmega2560", "f_cpu": 16000000},
+        "target": tgt.describe(),
         "control_rate_hz": G.rate_hz,
         "laws": list(laws),
         "example_law": example_law,
         "params_file": Path(P.path).name,
         "gains_file": Path(G.path).name,
         "params": pj,
-        "gains": G.as_json(),
+        "gains": {s: v for s, v in G.as_json().items() if s in gains_mod.COMMON or s in laws},
         "limits": LIMITS,
+        "abi": abi.describe([registry.get(law) for law in laws]),
     }
 
 
@@ -119,11 +125,12 @@ def description_hash(desc: dict) -> str:
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
-def ops_lines(kernel: graph.Kernel) -> list[str]:
+def ops_lines(kernel: graph.Kernel, tgt: targets_mod.Target) -> list[str]:
     c = kernel.op_counts()
+    est = (f"estimated {kernel.estimated_cycles(tgt.costs)} {tgt.name} cycles" if tgt.costs
+           else "no cost table for this target")
     return [f"{kernel.name}: {c['mul']} mul, {c['add']} add, {c['div']} div, {c['sqrt']} sqrt, "
-            f"{c['trig']} trig ({c['atan2']} atan2), {c['other']} other (min/max/compare); "
-            f"estimated {kernel.estimated_cycles()} AVR cycles"]
+            f"{c['trig']} trig ({c['atan2']} atan2), {c['other']} other (min/max/compare); {est}"]
 
 
 def wrapper_ops_line(meta: dict) -> str:
@@ -169,21 +176,31 @@ def rc_kernel(P) -> graph.Kernel:
 
 
 def law_meta(law: str, P, G) -> dict:
-    mod = laws_mod.MODULES[law]
+    """What the templates need of one law, from the registry and the ABI description."""
+    spec = registry.get(law)
     x0 = laws_mod.initial_state(law, P, G)
-    title, eqs = LAW_INFO[law]
-    return {"name": law, "title": title, "equations": eqs, "n_state": mod.N_STATE,
-            "state_doc": ", ".join(mod.STATE[:3]) + (" ..." if len(mod.STATE) > 3 else ""),
-            "n_ref": len(mod.REF), "ref_kind": "euler" if mod.REF == common.EULER_REF else "quat",
+    n = spec.n_state
+    return {"name": law, "title": spec.title, "equations": spec.equations, "n_state": n,
+            "state_doc": ", ".join(spec.state[:3]) + (" ..." if n > 3 else ""),
+            "n_ref": len(spec.REF), "ref_kind": spec.ref_kind,
+            "ref_fields": [(f, abi.REF.field(f).length) for f in abi.REF_KINDS[spec.ref_kind]],
+            "struct": abi.state_struct(law, n, ", ".join(spec.state[:3]) + (" ..." if n > 3 else "")),
             "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0]}
 
 
-def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
-           example_law: str = EXAMPLE_LAW) -> dict[str, str]:
+def abi_context() -> dict:
+    return {"meas_struct": abi.MEAS, "ref_struct": abi.REF, "status": abi.STATUS,
+            "valid_max": abi.VALID_MAX}
+
+
+def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
+           example_law: str = EXAMPLE_LAW, target: str = targets_mod.DEFAULT) -> dict[str, str]:
     """Every file of the tree, as text (no I/O)."""
-    desc = describe(P, G, laws, example_law)
+    laws = _laws(laws)
+    desc = describe(P, G, laws, example_law, target)
+    tgt = targets_mod.get(target)
     dh = description_hash(desc)
-    env = template_env()
+    env = template_env(tgt)
     version = symquad.__version__
     metas = [law_meta(law, P, G) for law in laws]
     consts = [(n, P.derived[n]) for n in ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr",
@@ -196,7 +213,8 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
     ppm_lo, ppm_hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
     hover_ppm = int(round(ppm_lo + (ppm_hi - ppm_lo) * P.mass * P.g / P.thrust_total))
     common_ctx = dict(prelude=c_printer.PRELUDE, desc_hash=dh, version=version, laws=metas, rate_hz=int(G.rate_hz)
-                      if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law)
+                      if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law,
+                      target=tgt, **abi_context())
     files: dict[str, str] = {}
     files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"
     files["symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
@@ -209,7 +227,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
     files["symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
                                  "(symquad/laws/allocation.py, (2.27))."]
-        + ops_lines(ek) + ops_lines(rk) + ops_lines(tk),
+        + ops_lines(ek, tgt) + ops_lines(rk, tgt) + ops_lines(tk, tgt),
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
         thrust_code=c_printer.kernel_function(tk))
     law_t = env.get_template("law.c.j2")
@@ -218,16 +236,20 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         files[f"symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=c_printer.kernel_function(k),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
-            + ops_lines(k) + [wrapper_ops_line(meta)])
-    files["main_avr.c"] = env.get_template("main_avr.c.j2").render(
-        **common_ctx, hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))))
+            + ops_lines(k, tgt) + [wrapper_ops_line(meta)])
+    if tgt.family == "avr":
+        files[tgt.firmware["main"]] = env.get_template("main.c.j2").render(
+            **common_ctx, hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))),
+            tick=tgt.timer_tick(G.rate_hz))
     files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx)
     return files
 
 
-def template_env() -> jinja2.Environment:
-    """The jinja2 environment of every template (strict, float literals as ``lit``)."""
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:
+    """The jinja2 environment of every template (strict, float literals as ``lit``): the
+    target's own templates first, then the shared ones."""
+    paths = ([str(tgt.templates)] if tgt is not None and tgt.templates.is_dir() else []) + [str(TEMPLATES)]
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(paths),
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              autoescape=False)
     env.globals["lit"] = c_printer.float_literal
@@ -239,15 +261,16 @@ def _is_generated_tree(out: Path) -> bool:
 
 
 def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
-             laws=laws_mod.LAWS, example_law: str = EXAMPLE_LAW) -> dict[str, str]:
+             laws=None, example_law: str = EXAMPLE_LAW, target: str = targets_mod.DEFAULT,
+             gains: gains_mod.Gains | None = None) -> dict[str, str]:
     """Render and write the tree; the target is replaced only once everything succeeded."""
     out = Path(out_dir).resolve()
     if out.exists() and (not out.is_dir() or not _is_generated_tree(out)):
         raise GenerateError(f"{out}: exists and is not a symquad firmware tree (no build.json); "
                             "refusing to replace it")
     P = params_mod.load(params_path)
-    G = gains_mod.load(gains_path)
-    files = render(P, G, laws, example_law)
+    G = gains if gains is not None else gains_mod.load(gains_path)
+    files = render(P, G, laws, example_law, target)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
     old = out.parent / f".{out.name}.old-{os.getpid()}"
@@ -269,10 +292,12 @@ def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=Non
 
 
 def stale_files(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
-                laws=laws_mod.LAWS, example_law: str = EXAMPLE_LAW) -> list[str]:
+                laws=None, example_law: str = EXAMPLE_LAW,
+                target: str = targets_mod.DEFAULT) -> list[str]:
     """Files of the tree that differ from a fresh rendering (missing, changed or extra)."""
     out = Path(out_dir)
-    files = render(params_mod.load(params_path), gains_mod.load(gains_path), laws, example_law)
+    files = render(params_mod.load(params_path), gains_mod.load(gains_path), laws, example_law,
+                   target)
     bad = [n for n, text in files.items()
            if not (out / n).is_file() or (out / n).read_text(encoding="utf-8") != text]
     if out.is_dir():

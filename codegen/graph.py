@@ -24,12 +24,10 @@ UNARY = {"neg", "sqrt", "sq", "twice", "sin", "cos", "tan", "asin", "acos", "ata
 BINARY = {"add", "sub", "mul", "div", "atan2", "fmin", "fmax", "lt", "le", "eq", "ne",
           "and", "or", "if_else_zero", "constpow", "pow", "copysign", "fmod"}
 
-# cost classes of the AVR soft-float figures (cycles incl. call)
+# cost classes of the operations; the cycles per class are a target's (codegen/targets/*/target.toml)
 COST_CLASS = {"add": "add", "sub": "add", "twice": "add", "mul": "mul", "sq": "mul",
               "div": "div", "inv": "div", "sqrt": "sqrt", "sin": "trig", "cos": "trig",
               "tan": "trig", "asin": "trig", "acos": "trig", "atan": "trig", "atan2": "trig"}
-CYCLES = {"add": 118, "mul": 148, "div": 481, "sqrt": 483, "trig": 1750, "atan2": 3000,
-          "other": 40}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,12 +69,13 @@ class Kernel:
     def op_counts_detail(self) -> Counter:
         return Counter(i.op for i in self.body if i.op not in ("input", "output"))
 
-    def estimated_cycles(self) -> int:
+    def estimated_cycles(self, costs: dict[str, int]) -> int:
+        """Operation count × a target's cost table (cycles per cost class)."""
         c = self.op_counts()
         trig = c["trig"] - c["atan2"]
-        return (c["mul"] * CYCLES["mul"] + c["add"] * CYCLES["add"] + c["div"] * CYCLES["div"]
-                + c["sqrt"] * CYCLES["sqrt"] + trig * CYCLES["trig"]
-                + c["atan2"] * CYCLES["atan2"] + c["other"] * CYCLES["other"])
+        return (c["mul"] * costs["mul"] + c["add"] * costs["add"] + c["div"] * costs["div"]
+                + c["sqrt"] * costs["sqrt"] + trig * costs["trig"]
+                + c["atan2"] * costs["atan2"] + c["other"] * costs["other"])
 
 
 def dense_function(fn: ca.Function, name: str | None = None, cse: bool = True) -> ca.Function:

@@ -104,27 +104,31 @@ def _cmd_generate(args) -> int:
     from symquad.codegen import generate
     out = args.out or str(generate.DEFAULT_OUT)
     if args.check:
-        stale = generate.stale_files(out, args.params, args.gains)
+        stale = generate.stale_files(out, args.params, args.gains, target=args.target)
         if stale:
             print(f"symquad: {out} is stale: {', '.join(stale)} differ from a fresh generation "
                   "(run `symquad generate`)", file=sys.stderr)
             return 1
         print(f"{out}: up to date")
         return 0
-    files = generate.generate(out, args.params, args.gains)
+    files = generate.generate(out, args.params, args.gains, target=args.target)
     desc = json.loads(files["build.json"])
-    print(f"generated {len(files)} files into {out} (build description {desc['description_hash']})")
+    print(f"generated {len(files)} files for {desc['target']['name']} into {out} "
+          f"(build description {desc['description_hash']})")
     return 0
 
 
 def _cmd_bench(args) -> int:
-    if args.target == "avr":
-        from symquad.codegen import bench
-        res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors)
+    if args.target != "host":
+        from symquad.codegen import bench, targets
+        tgt = targets.get(args.target)
+        if tgt.family != "avr":
+            raise ValueError(f"--target {args.target}: no simulator bench for this target")
+        res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors, target=tgt.name)
         if args.json:
             print(json.dumps(res, indent=2))
             return 0
-        print(f"ATmega2560 at {res['f_cpu'] / 1e6:g} MHz, {res['vectors']} input vectors, budget "
+        print(f"{res['mcu']} at {res['f_cpu'] / 1e6:g} MHz, {res['vectors']} input vectors, budget "
               f"{res['budget_cycles']} cycles per step at {res['rate_hz']:g} Hz")
         print(f"  {'law':<12} {'min':>7} {'median':>7} {'max':>7} {'max Hz':>7} {'kernel':>7} {'flash':>6} "
               f"{'sram':>5} {'stack':>5} | {'baseline':>8} {'flash':>6}")
@@ -186,6 +190,11 @@ def _cmd_check(args) -> int:
     return 1 if any(r.status == "fail" for r in results) else 0
 
 
+def _target_names() -> list[str]:
+    from .codegen import targets
+    return [n for t in targets.all_targets().values() for n in (t.name, *t.aliases)]
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="symquad", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
@@ -197,9 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=_cmd_params)
 
     from .closedloop import SCENARIOS
-    from .laws.gains import LAWS
+    from .laws import LAWS
     ss = sub.add_parser("simulate", help="closed-loop simulation of one law")
-    ss.add_argument("--controller", required=True, choices=LAWS)
+    ss.add_argument("--controller", required=True, choices=list(LAWS))
     ss.add_argument("--scenario", default="regulate", choices=SCENARIOS)
     ss.add_argument("--duration", type=float, default=5.0, metavar="S")
     ss.add_argument("--rate", type=float, default=None, metavar="HZ",
@@ -225,13 +234,16 @@ def build_parser() -> argparse.ArgumentParser:
     sg = sub.add_parser("generate", help="regenerate the firmware sources (firmware_out/)")
     sg.add_argument("--params", metavar="FILE")
     sg.add_argument("--gains", metavar="FILE")
-    sg.add_argument("--out", metavar="DIR", help="output folder (default: firmware_out/)")
+    sg.add_argument("--out", metavar="DIR", help="output folder (default: ./firmware_out)")
+    sg.add_argument("--target", default="atmega2560", metavar="TARGET",
+                    help="MCU the build is for: " + ", ".join(_target_names()) + " (default atmega2560)")
     sg.add_argument("--check", action="store_true",
                     help="exit 1 when the folder differs from a fresh generation (stale)")
     sg.set_defaults(func=_cmd_generate)
 
     sb = sub.add_parser("bench", help="step timing and sizes: avr (simavr) or host")
-    sb.add_argument("--target", choices=("avr", "host"), required=True)
+    sb.add_argument("--target", required=True, metavar="TARGET",
+                    help="host, or an MCU run in simavr: " + ", ".join(n for n in _target_names() if n != "host"))
     sb.add_argument("--json", action="store_true")
     sb.add_argument("--params", metavar="FILE")
     sb.add_argument("--gains", metavar="FILE")

@@ -20,11 +20,22 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import abi
 from . import laws as laws_mod
 from . import params as params_mod
+from .laws import gains as gains_mod
+from .laws import registry
 
-HOST_CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math",
-               "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion"]
+
+def host_target():
+    from .codegen import targets
+    return targets.get("host")
+
+
+def host_cflags() -> list[str]:
+    """The host target's flags (codegen/targets/host/target.toml)."""
+    return list(host_target().cflags)
+
 PLANT_PARAMS = ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr")
 """Per-vehicle plant parameters of the batch loop, in this order."""
 
@@ -57,28 +68,31 @@ def plant_source() -> tuple[str, int, int]:
         return (Path(d) / "plant.c").read_text(), fn.sz_w(), fn.sz_iw()
 
 
-def build_library(params_path=None, gains_path=None) -> Path:
+def build_library(params_path=None, gains_path=None, gains: gains_mod.Gains | None = None) -> Path:
     """Compile (once per source hash) the firmware sources rendered from these parameter and
-    gains files — byte for byte ``firmware_out/`` for the shipped defaults, which the test
-    suite and CI check — plus the batch loops and the plant."""
-    from symquad.codegen import generate
+    gains files (or in-memory ``gains``) — byte for byte ``firmware_out/`` for the shipped
+    defaults, which the test suite and CI check — plus the batch loops and the plant."""
+    from .codegen import generate
     import symquad
-    gcc = shutil.which("gcc")
+    tgt = host_target()
+    gcc = shutil.which(tgt.cc)
     if gcc is None:
-        raise CompileError("no C compiler: the host build of the firmware needs gcc "
+        raise CompileError(f"no C compiler: the host build of the firmware needs {tgt.cc} "
                            "(Debian: apt-get install gcc)")
+    cflags = list(tgt.cflags)
     P = params_mod.load(params_path)
-    G = laws_mod.load_gains(gains_path)
+    G = gains if gains is not None else laws_mod.load_gains(gains_path)
     files = generate.render(P, G)
-    srcs = {n: t for n, t in files.items() if n.endswith((".c", ".h")) and n != "main_avr.c"}
+    srcs = {n: t for n, t in files.items() if n.endswith((".c", ".h"))
+            and n != generate.targets_mod.get(generate.targets_mod.DEFAULT).firmware["main"]}
     srcs["plant.c"], sz_w, sz_iw = plant_source()
     env = generate.template_env()
     for law in laws_mod.LAWS:
         meta = generate.law_meta(law, P, G)
         srcs[f"batch_{law}.c"] = env.get_template("host_batch.c.j2").render(
             version=symquad.__version__, law=law, n_plant=len(PLANT_PARAMS), n_ref=meta["n_ref"],
-            ref_kind=meta["ref_kind"], sz_w=sz_w, sz_iw=sz_iw)
-    h = hashlib.sha256(" ".join(HOST_CFLAGS).encode())
+            ref_fields=meta["ref_fields"], sz_w=sz_w, sz_iw=sz_iw)
+    h = hashlib.sha256(" ".join(cflags).encode())
     for n in sorted(srcs):
         h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")
     lib = _cache_dir() / f"host-{h.hexdigest()[:16]}.so"
@@ -87,49 +101,40 @@ def build_library(params_path=None, gains_path=None) -> Path:
     with tempfile.TemporaryDirectory(prefix="symquad-host-") as d:
         for n, t in srcs.items():
             (Path(d) / n).write_text(t)
-        cmd = [gcc, *HOST_CFLAGS, f"-I{d}", "-o", str(lib) + ".tmp",
-               *[str(Path(d) / n) for n in sorted(srcs) if n.endswith(".c") and n != "plant.c"], "-lm"]
-        r = subprocess.run(cmd, capture_output=True, text=True)
-        if r.returncode != 0:
-            raise CompileError(f"host build failed:\n{r.stderr}")
         # the CasADi plant is double code and not -Wdouble-promotion material: its own flags
         obj = Path(d) / "plant.o"
         r2 = subprocess.run([gcc, "-std=c99", "-O2", "-fPIC", "-c", "-o", str(obj), str(Path(d) / "plant.c")],
                             capture_output=True, text=True)
         if r2.returncode != 0:
             raise CompileError(f"host build of the plant failed:\n{r2.stderr}")
-        cmd = cmd[:-1] + [str(obj), "-lm"]
+        tmp = str(lib) + f".tmp{os.getpid()}"
+        cmd = [gcc, *cflags, f"-I{d}", "-o", tmp,
+               *[str(Path(d) / n) for n in sorted(srcs) if n.endswith(".c") and n != "plant.c"],
+               str(obj), "-lm"]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             raise CompileError(f"host build failed:\n{r.stderr}")
-        os.replace(str(lib) + ".tmp", lib)
+        os.replace(tmp, lib)
     return lib
 
 
-class Meas(ctypes.Structure):
-    _fields_ = [("q", ctypes.c_float * 4), ("omega", ctypes.c_float * 3)]
+Meas = abi.ctypes_struct(abi.MEAS)
+Ref = abi.ctypes_struct(abi.REF)
 
 
-class Ref(ctypes.Structure):
-    _fields_ = [("euler", ctypes.c_float * 3), ("euler_rate", ctypes.c_float * 3),
-                ("euler_acc", ctypes.c_float * 3), ("q", ctypes.c_float * 4),
-                ("omega", ctypes.c_float * 3), ("thrust", ctypes.c_float)]
+def state_struct(law: str):
+    spec = registry.get(law)
+    return abi.ctypes_struct(abi.state_struct(law, spec.n_state))
 
 
-def state_struct(n_state: int):
-    fields = ([("x", ctypes.c_float * n_state)] if n_state else []) + \
-        [("omega_last", ctypes.c_float * 4), ("steps", ctypes.c_uint16)]
-    return type(f"State{n_state}", (ctypes.Structure,), {"_fields_": fields})
+_LIBS: dict[Path, ctypes.CDLL] = {}
 
 
-_LIBS: dict[tuple, ctypes.CDLL] = {}
-
-
-def library(params_path=None, gains_path=None) -> ctypes.CDLL:
-    key = (str(params_path), str(gains_path))
-    if key not in _LIBS:
-        _LIBS[key] = ctypes.CDLL(str(build_library(params_path, gains_path)))
-    return _LIBS[key]
+def library(params_path=None, gains_path=None, gains=None) -> ctypes.CDLL:
+    path = build_library(params_path, gains_path, gains)
+    if path not in _LIBS:
+        _LIBS[path] = ctypes.CDLL(str(path))
+    return _LIBS[path]
 
 
 class CompiledController:
@@ -139,14 +144,12 @@ class CompiledController:
     the law's reference vector (``symquad.laws.reference``); ``state`` is the adaptive state
     (``LAWS[law].STATE`` order), ``omega_last`` the last valid command."""
 
-    def __init__(self, law: str, params_path=None, gains_path=None):
-        if law not in laws_mod.MODULES:
-            raise ValueError(f"unknown law {law!r}; expected one of {', '.join(laws_mod.LAWS)}")
+    def __init__(self, law: str, params_path=None, gains_path=None, gains=None):
+        self.mod = registry.get(law)
         self.law = law
-        self.mod = laws_mod.MODULES[law]
-        self.lib = library(params_path, gains_path)
+        self.lib = library(params_path, gains_path, gains)
         self.n_state = self.mod.N_STATE
-        self._State = state_struct(self.n_state)
+        self._State = state_struct(law)
         self._s = self._State()
         self._m = Meas()
         self._r = Ref()
@@ -156,7 +159,7 @@ class CompiledController:
         self._step.restype = ctypes.c_int
         self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_float,
                                ctypes.c_void_p]
-        self.euler_ref = self.mod.REF == laws_mod.common.EULER_REF
+        self._ref_fields = [(f, abi.REF.field(f).length) for f in abi.REF_KINDS[self.mod.ref_kind]]
         self.reset()
 
     def reset(self):
@@ -183,19 +186,20 @@ class CompiledController:
             self._s.omega_last[i] = float(v)
 
     def set_inputs(self, meas, ref, U1):
+        """Fill symquad_meas and the fields of symquad_ref of this law's reference kind."""
         m, r = self._m, self._r
-        for i in range(4):
-            m.q[i] = meas[i]
-        for i in range(3):
-            m.omega[i] = meas[4 + i]
-        if self.euler_ref:
-            for i in range(3):
-                r.euler[i], r.euler_rate[i], r.euler_acc[i] = ref[i], ref[3 + i], ref[6 + i]
-        else:
-            for i in range(4):
-                r.q[i] = ref[i]
-            for i in range(3):
-                r.omega[i] = ref[4 + i]
+        o = 0
+        for f in abi.MEAS.fields:
+            arr = getattr(m, f.name)
+            for i in range(f.length):
+                arr[i] = meas[o + i]
+            o += f.length
+        o = 0
+        for name, n in self._ref_fields:
+            arr = getattr(r, name)
+            for i in range(n):
+                arr[i] = ref[o + i]
+            o += n
         r.thrust = U1
 
     def step(self, meas, ref, U1, dt):
@@ -237,13 +241,10 @@ class CompiledController:
 
 
 def load(law: str, params=None, gains=None) -> CompiledController:
-    """The compiled controller of ``law``.  ``params``/``gains``: paths, or loaded objects
-    whose ``path`` is used (the C is rendered from the files)."""
+    """The compiled controller of ``law``.  ``params``: a path or a loaded object (its file is
+    used); ``gains``: a path, or a loaded/modified :class:`~symquad.laws.gains.Gains` (the C is
+    rendered from it, so overridden gains are compiled in)."""
     pp = getattr(params, "path", params)
-    gp = getattr(gains, "path", gains)
-    if gains is not None and hasattr(gains, "data"):
-        from .laws import gains as gm
-        if gains.data != gm.load(gp).data:
-            raise ValueError("compiled controllers are built from gains files; write the "
-                             "modified gains to a file and pass its path")
-    return CompiledController(law, pp, gp)
+    if isinstance(gains, gains_mod.Gains):
+        return CompiledController(law, pp, gains=gains)
+    return CompiledController(law, pp, gains)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from symquad.codegen import avr, bench, c_printer, generate
+from symquad.codegen import avr, bench, c_printer, generate, harness
 from symquad import laws, params
 from symquad.laws import gains as gains_mod
 
@@ -216,12 +216,12 @@ def test_avr_outputs_equal_casadi(tree, tmp_path):
         elf = bench.build_law_bench(law, fw, tmp_path, vecs, G)
         steps, _ = avr.simulate(elf)
         step = laws.build_step(law, P, G)
-        lay = bench.layout(law)
-        n = lay["n_state"]
+        lay = harness.layout(law)
+        n = lay.n_state
         for v, s in zip(vecs, steps):
-            out = bench.decode(s["out"], n)
-            ref = step(v[:n], v[lay["o_meas"]:lay["o_ref"]], v[lay["o_ref"]:lay["o_u1"]],
-                       v[lay["o_u1"]], v[lay["o_wl"]:lay["o_dt"]], v[lay["o_dt"]])
+            out = harness.decode(s["out"], n)
+            a = lay.split(v)
+            ref = step(a["state"], a["meas"], a["ref"], a["U1"], a["omega_last"], a["dt"])
             assert np.allclose(out["omega"], np.array(ref[0]).ravel(), rtol=1e-4, atol=1e-2), law
             if n:
                 assert np.allclose(out["state"], np.array(ref[1]).ravel(), rtol=1e-4, atol=1e-6), law

@@ -17,8 +17,7 @@ AFIBS_PLATFORM = "afibs_euler.lambda=1e4"
 @pytest.fixture(scope="module")
 def platform_gains_file(tmp_path_factory):
     f = tmp_path_factory.mktemp("g") / "gains.toml"
-    f.write_text(gains_mod.DEFAULT_PATH.read_text().replace(
-        "lambda = [10.0, 10.0, 10.0]", "lambda = [1e4, 1e4, 1e4]", 1))
+    f.write_text(gains_mod.DEFAULT_PATH.read_text() + "\n[afibs_euler]\nlambda = [1e4, 1e4, 1e4]\n")
     return f
 
 

@@ -199,12 +199,23 @@ def test_gains_file_validation(tmp_path):
     from symquad.params import ParamError
     text = gm.DEFAULT_PATH.read_text()
     bad = tmp_path / "g.toml"
-    bad.write_text(text.replace("k = [2.0, 100.0, 2.0, 100.0, 2.0, 100.0]", "k = [2.0, 100.0]", 1))
+    bad.write_text(text + "\n[bs_euler]\nk = [2.0, 100.0]\n")
     with pytest.raises(ParamError, match=r"bs_euler\.k.*6 numbers"):
         gm.load(bad)
-    bad.write_text(text.replace("sigma = [0.01, 0.01, 0.01]", "sigma = [-1.0, 0.01, 0.01]", 1))
-    with pytest.raises(ParamError, match=r"afibs_euler\.sigma"):
+    bad.write_text(text + "\n[afibs_euler]\nsigma = [-1.0, 0.01, 0.01]\n")
+    with pytest.raises(ParamError, match=r"afibs_euler\.sigma: must be >= 0"):
         gm.load(bad)
+    bad.write_text(text + "\n[afibs_euler]\nlambda = [0.0, 1.0, 1.0]\n")
+    with pytest.raises(ParamError, match=r"afibs_euler\.lambda: must be > 0"):
+        gm.load(bad)
+    bad.write_text(text + "\n[afibs_euler]\nkappa = [1.0]\n")
+    with pytest.raises(ParamError, match=r"unknown key.*afibs_euler\.kappa"):
+        gm.load(bad)
+    # a section overrides only the keys it names; the rest are the registry's defaults
+    bad.write_text(text + "\n[afibs_euler]\nlambda = [1e4, 2e4, 3e4]\n")
+    g = gm.load(bad)
+    assert g["afibs_euler"]["lambda"] == (1e4, 2e4, 3e4)
+    assert g["afibs_euler"]["gamma"] == laws.MODULES["afibs_euler"].defaults()["gamma"] == (50.0,) * 3
     bad.write_text(text.replace("Z = [-1.5, 0.0, 0.0, 1.5]", "Z = [1.5, 0.0, 0.0, 1.5]"))
     with pytest.raises(ParamError, match=r"fuzzy\.Z.*a < b <= c < d"):
         gm.load(bad)

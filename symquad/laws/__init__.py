@@ -1,12 +1,17 @@
-"""The four attitude laws of thesis chapter 5 as discrete-time CasADi steps.
+"""The attitude laws of thesis chapter 5 as discrete-time CasADi steps.
+
+Each law module registers a :class:`registry.Law` (name, title, equations, state layout,
+reference kind, gains schema and defaults); everything below reads the registry, so a law
+registered at run time is built like the four of the thesis.
 
 ``build_step(law, params, gains)`` returns the CasADi function
 
     step(state, meas, ref, U1, omega_last, dt) -> (omega_cmd, state_next, tau, n_sat)
 
-* ``state``: the law's controller state (``LAWS[law].STATE``; empty for bs_*);
+* ``state``: the law's controller state (``MODULES[law].STATE``; empty for bs_*);
 * ``meas`` = [q0..q3, ω1..ω3] (attitude estimate, body rates);
-* ``ref``: Euler laws ``EULER_REF`` = [ηd, η̇d, η̈d]; quaternion laws ``QUAT_REF`` = [Qd, ωd];
+* ``ref``: the fields of the law's reference kind (``symquad.abi.REF_KINDS``): Euler laws
+  [ηd, η̇d, η̈d]; quaternion laws [Qd, ωd];
 * ``U1``: collective thrust (N); ``omega_last``: the previous rotor-speed command (rad/s),
   from which the gyroscopic residual speed Ωr is taken; ``dt``: step (s);
 * ``omega_cmd``: Ω1..Ω4 after the closed-form allocation and saturation;
@@ -16,27 +21,44 @@
 """
 from __future__ import annotations
 
-from types import ModuleType
+from collections.abc import Sequence
 from typing import Mapping
 
 import casadi as ca
 
 from .. import models
 from ..ops import CASADI
-from . import afbs_quat, afibs_euler, allocation, bs_euler, bs_quat, common
-from .gains import LAWS, Gains
+from . import afbs_quat, afibs_euler, allocation, bs_euler, bs_quat, common, registry
+from .gains import Gains
 from .gains import load as load_gains
+from .registry import Gain, Law, register, unregister
 
-MODULES: dict[str, ModuleType] = {"bs_euler": bs_euler, "afibs_euler": afibs_euler,
-                                  "bs_quat": bs_quat, "afbs_quat": afbs_quat}
+for _mod in (bs_euler, afibs_euler, bs_quat, afbs_quat):
+    registry.register(_mod.LAW, replace=True)
+
+
+class _LiveNames(Sequence):
+    """The registered law names, read at each use (a law registered later appears)."""
+
+    def __getitem__(self, i):
+        return registry.names()[i]
+
+    def __len__(self):
+        return len(registry.REGISTRY)
+
+    def __repr__(self):
+        return repr(registry.names())
+
+
+LAWS = _LiveNames()
+MODULES = registry.REGISTRY          # name -> Law (N_STATE, STATE, REF, control, initial_state)
 STEP_INPUTS = ("state", "meas", "ref", "U1", "omega_last", "dt")
 STEP_OUTPUTS = ("omega_cmd", "state_next", "tau", "n_sat")
 
 
 def law_gains(law: str, gains: Gains | Mapping) -> dict:
     """The gains one law needs, fuzzy breakpoints included."""
-    if law not in MODULES:
-        raise ValueError(f"unknown law {law!r}; expected one of {', '.join(LAWS)}")
+    registry.get(law)
     if isinstance(gains, Gains):
         g = dict(gains[law])
         g["fuzzy"] = gains.fuzzy
@@ -50,7 +72,7 @@ def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, ome
 
     ``naive=True`` builds the same law in the forms as printed (fuzzy basis normalised by D,
     Euler rates through sin/cos/tan, s + dt·ṡ): the benchmark's baseline."""
-    mod = MODULES[law]
+    mod = registry.get(law)
     omega_r = models.residual_rotor_speed(omega_last, ops)
     tau, rate = mod.control(state, meas, ref, omega_r, P, G, ops, **options)
     omega_cmd, n_sat = allocation.allocate(U1, tau, P, ops)
@@ -71,7 +93,7 @@ def _symbols(law: str, params, gains):
     """Parameters, gains and the law's state, measurement and reference symbols."""
     gains = gains if gains is not None else load_gains()
     G = law_gains(law, gains)
-    mod = MODULES[law]
+    mod = registry.get(law)
     return (_pdict(params), G, ca.SX.sym("state", mod.N_STATE),
             ca.SX.sym("meas", len(common.MEAS)), ca.SX.sym("ref", len(mod.REF)))
 
@@ -92,7 +114,7 @@ def build_control(law: str, params, gains: Gains | Mapping | None = None, **opti
     without allocation or discretisation (for analysis, the audit and the tests)."""
     P, G, state, meas, ref = _symbols(law, params, gains)
     omega_r = ca.SX.sym("omega_r")
-    tau, rate = MODULES[law].control(state, meas, ref, omega_r, P, G, CASADI, **options)
+    tau, rate = registry.get(law).control(state, meas, ref, omega_r, P, G, CASADI, **options)
     sdot = rate.rate(state, CASADI)
     return ca.Function(f"{law}_control", [state, meas, ref, omega_r], [tau, sdot],
                        ["state", "meas", "ref", "omega_r"], ["tau", "state_dot"])
@@ -100,15 +122,18 @@ def build_control(law: str, params, gains: Gains | Mapping | None = None, **opti
 
 def initial_state(law: str, params, gains: Gains | Mapping | None = None) -> list[float]:
     gains = gains if gains is not None else load_gains()
-    return MODULES[law].initial_state(_pdict(params), law_gains(law, gains))
+    return list(registry.get(law).initial_state(_pdict(params), law_gains(law, gains)))
 
 
 def reference(law: str, eta_d, eta_d_dot=(0.0, 0.0, 0.0), eta_d_ddot=(0.0, 0.0, 0.0)) -> list[float]:
     """The law's reference vector from Euler-angle references and their derivatives."""
-    if MODULES[law].REF == common.EULER_REF:
+    kind = registry.get(law).ref_kind
+    if kind == "euler":
         return common.euler_reference(eta_d, eta_d_dot, eta_d_ddot)
-    return common.quaternion_reference(eta_d, eta_d_dot)
+    if kind == "quat":
+        return common.quaternion_reference(eta_d, eta_d_dot)
+    raise ValueError(f"{law}: no reference from Euler angles for reference kind {kind!r}")
 
 
 __all__ = ["LAWS", "MODULES", "build_step", "build_control", "initial_state", "reference", "law_gains",
-           "step_expressions", "load_gains", "Gains"]
+           "step_expressions", "load_gains", "Gains", "Gain", "Law", "register", "unregister"]

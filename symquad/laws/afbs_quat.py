@@ -17,7 +17,7 @@ from typing import Mapping
 
 from .. import models
 from ..ops import CASADI
-from . import bs_quat, common, fuzzy
+from . import bs_quat, common, fuzzy, registry
 
 N_STATE = 30
 STATE = tuple(f"eta{i}{j}" for i in (1, 2, 3) for j in range(1, 10)) + ("xi1", "xi2", "xi3")
@@ -54,3 +54,15 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
             centres.add(-G["sigma"][i], g, S[j])                     # (5.131)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * s)  # (5.132) corrected
     return ops.vector(tau), common.StateRate.concat(centres, inertias)
+
+LAW = registry.Law(
+    name="afbs_quat", title="adaptive fuzzy backstepping with the unit quaternion",
+    equations="(5.106)-(5.147)", state=STATE, ref_kind="quat", control=registry.late(__name__, "control"),
+    initial_state=registry.late(__name__, "initial_state"), uses_fuzzy=True,
+    notes="(5.139)–(5.147) rebuilt in `docs/afbs_quat_derivation.md`; sign of (5.132) corrected",
+    gains=(registry.positive("k", 6, (4.0, 4.0, 4.0, 100.0, 100.0, 100.0),
+                             "as bs_quat (the thesis' 5.4.2 gains are in its firmware units)"),
+           registry.positive("gamma", 3, (50.0, 50.0, 50.0), "Gamma_i = gamma_i I9 (thesis 5.2.2)"),
+           registry.nonnegative("sigma", 3, (0.01, 0.01, 0.01), "sigma-modification of the rule centres"),
+           registry.positive("lambda", 3, (10.0, 10.0, 10.0), "adaptation gain 1/lambda of xi (thesis 5.2.2)"),
+           registry.nonnegative("rho", 3, (0.01, 0.01, 0.01), "leakage of xi (the thesis' varrho)")))

@@ -11,7 +11,7 @@ from typing import Mapping
 
 from .. import models
 from ..ops import CASADI
-from . import common, fuzzy
+from . import common, fuzzy, registry
 
 N_STATE = 33
 STATE = (("ea", "eb", "ec") + tuple(f"eta{i}{j}" for i in (1, 2, 3) for j in range(1, 10))
@@ -57,3 +57,15 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
             centres.add(-G["sigma"][i], g, S[j])                    # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * eb2)  # ξ̂̇ (5.61)
     return ops.vector(tau), common.StateRate.concat(integrals, centres, inertias)
+
+LAW = registry.Law(
+    name="afibs_euler", title="fuzzy adaptive integral backstepping with Euler angles",
+    equations="(5.15)-(5.83)", state=STATE, ref_kind="euler", control=registry.late(__name__, "control"),
+    initial_state=registry.late(__name__, "initial_state"), uses_fuzzy=True,
+    notes="same `l` correction in (5.30)–(5.31), (5.80)",
+    gains=(registry.positive("ka", 3, (10.0, 10.0, 10.0), "ka, kb, kc of the integral errors (thesis 5.2.2)"),
+           registry.positive("k", 6, (2.0, 100.0, 2.0, 100.0, 2.0, 100.0), "k1..k6 (thesis 5.2.2)"),
+           registry.positive("gamma", 3, (50.0, 50.0, 50.0), "Gamma_i = gamma_i I9 (thesis 5.2.2)"),
+           registry.nonnegative("sigma", 3, (0.01, 0.01, 0.01), "sigma-modification of the rule centres"),
+           registry.positive("lambda", 3, (10.0, 10.0, 10.0), "adaptation gain 1/lambda of xi (thesis 5.2.2)"),
+           registry.nonnegative("rho", 3, (0.01, 0.01, 0.01), "leakage of xi (the thesis' varrho)")))

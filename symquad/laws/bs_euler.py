@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Mapping
 
 from ..ops import CASADI
-from . import common
+from . import common, registry
 
 N_STATE = 0
 STATE: tuple[str, ...] = ()
@@ -37,3 +37,11 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, naive
         v.append(ref[6 + i] - k[2 * i] * e_rate - k[2 * i + 1] * eb - e_ang)
     tau = common.inverse_dynamics(eta_dot, ops.vector(v), omega_r, P, ops)
     return tau, common.StateRate()
+
+LAW = registry.Law(
+    name="bs_euler", title="backstepping with Euler angles", equations="(5.1)-(5.14)",
+    state=STATE, ref_kind="euler", control=registry.late(__name__, "control"),
+    initial_state=registry.late(__name__, "initial_state"),
+    notes="design model (3.12) without the extra `l` on τφ, τθ",
+    gains=(registry.positive("k", 6, (2.0, 100.0, 2.0, 100.0, 2.0, 100.0),
+                             "k1..k6 (thesis 5.1.2: k1 = k3 = k5 = 2, k2 = k4 = k6 = 100)"),))

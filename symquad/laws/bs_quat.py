@@ -9,7 +9,7 @@ from typing import Mapping
 
 from .. import attitude as att
 from ..ops import CASADI
-from . import common
+from . import common, registry
 
 N_STATE = 0
 STATE: tuple[str, ...] = ()
@@ -39,3 +39,13 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, naive
     v = ops.vector([-k[3 + i] * (we[i] - w_star[i]) - qe[i] + w_star_dot[i] for i in range(3)])  # (5.102)
     tau = common.inverse_dynamics(w, v, omega_r, P, ops)          # (5.103)–(5.104)
     return tau, common.StateRate()
+
+LAW = registry.Law(
+    name="bs_quat", title="backstepping with the unit quaternion", equations="(5.84)-(5.105)",
+    state=STATE, ref_kind="quat", control=registry.late(__name__, "control"),
+    initial_state=registry.late(__name__, "initial_state"),
+    notes="last row of (5.105) is `b ΣΩ² = U1` (printed `k`)",
+    gains=(registry.positive("k", 6, (4.0, 4.0, 4.0, 100.0, 100.0, 100.0),
+                             "gamma1 = diag(k1..k3), gamma2 = diag(k4..k6); symquad's simulation "
+                             "gains (the thesis' 5.3.2 gains are in its firmware units): qe ~ "
+                             "angle/2, so k1..k3 = 4 is the outer loop of the Euler laws"),))

@@ -8,14 +8,15 @@ from __future__ import annotations
 
 from typing import Mapping
 
+from .. import abi
 from .. import attitude as att
 from .. import models
 from ..ops import CASADI
 
-MEAS = ("q0", "q1", "q2", "q3", "p", "q", "r")
-EULER_REF = ("phi_d", "theta_d", "psi_d", "dphi_d", "dtheta_d", "dpsi_d",
-             "ddphi_d", "ddtheta_d", "ddpsi_d")
-QUAT_REF = ("qd0", "qd1", "qd2", "qd3", "wd1", "wd2", "wd3")
+# the vector layouts, from the ABI description (symquad.abi)
+MEAS = abi.MEAS_ELEMENTS
+EULER_REF = abi.ref_elements("euler")
+QUAT_REF = abi.ref_elements("quat")
 
 
 class StateRate:

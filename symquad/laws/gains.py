@@ -1,4 +1,9 @@
-"""Gains and fuzzy parameters (thesis 5.1.2, 5.2.2; quaternion laws: symquad's choice)."""
+"""Gains and fuzzy parameters: the gains file, validated against the law registry.
+
+A gains file has a ``[control]`` section (the control rate), a ``[fuzzy]`` section (the N, Z,
+P trapezoids shared by the fuzzy laws) and optionally one section per registered law; a
+law's section, or any of its keys, may be left out, and then the registry's default (the
+thesis' gain with its provenance, ``symquad/laws/<law>.py``) is used."""
 from __future__ import annotations
 
 import dataclasses
@@ -7,20 +12,15 @@ from pathlib import Path
 from typing import Any
 
 from ..params import ParamError, read_toml
+from . import registry
 
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "data" / "default_gains.toml"
 
-LAWS = ("bs_euler", "afibs_euler", "bs_quat", "afbs_quat")
-
-SCHEMA: dict[str, dict[str, int]] = {
+# sections that belong to no law: name -> {key: length (0 = scalar)}
+COMMON: dict[str, dict[str, int]] = {
     "control": {"rate_hz": 0},
-    "bs_euler": {"k": 6},
-    "afibs_euler": {"ka": 3, "k": 6, "gamma": 3, "sigma": 3, "lambda": 3, "rho": 3},
-    "bs_quat": {"k": 6},
-    "afbs_quat": {"k": 6, "gamma": 3, "sigma": 3, "lambda": 3, "rho": 3},
     "fuzzy": {"N": 4, "Z": 4, "P": 4},
 }
-NONNEGATIVE = {"sigma", "rho"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,6 +29,8 @@ class Gains:
     data: dict[str, dict[str, Any]]
 
     def __getitem__(self, law: str) -> dict[str, Any]:
+        if law not in self.data and law in registry.REGISTRY:
+            return registry.get(law).defaults()      # a law registered after loading
         return self.data[law]
 
     @property
@@ -40,12 +42,14 @@ class Gains:
         return self.data["fuzzy"]
 
     def replace(self, law: str, **values) -> "Gains":
-        """A copy with some entries of one section replaced (for tests and tuning)."""
+        """A copy with some entries of one section replaced, validated like the file."""
         data = {s: dict(v) for s, v in self.data.items()}
+        if law not in data and law in registry.REGISTRY:
+            data[law] = registry.get(law).defaults()
         for key, val in values.items():
-            if key not in data[law]:
+            if law not in data or key not in data[law]:
                 raise KeyError(f"{law}.{key}")
-            data[law][key] = tuple(float(x) for x in val) if isinstance(val, (list, tuple)) else float(val)
+            data[law][key] = check_entry(law, key, val, f"{self.path}: {law}.{key}")
         return Gains(self.path, data)
 
     def as_json(self) -> dict[str, Any]:
@@ -59,43 +63,70 @@ def _num(where: str, x: Any) -> float:
     return float(x)
 
 
+def schema() -> dict[str, dict[str, int]]:
+    """Every section and key a gains file may have, with its length (0 = scalar)."""
+    out = dict(COMMON)
+    for law in registry.REGISTRY.values():
+        out[law.name] = {g.name: g.length for g in law.gains}
+    return out
+
+
+def check_entry(section: str, key: str, val: Any, where: str):
+    """One validated entry (a float or a tuple of floats), or ParamError naming ``where``."""
+    n = schema()[section][key]
+    if n == 0:
+        if isinstance(val, (list, tuple)) and len(val) == 1:
+            val = val[0]
+        v = _num(where, val)
+        if section in COMMON:
+            if v <= 0:
+                raise ParamError(f"{where}: must be > 0, got {val!r}")
+        else:
+            bad = registry.get(section).gain(key).check(v)
+            if bad:
+                raise ParamError(f"{where}: {bad}, got {val!r}")
+        return v
+    if not isinstance(val, (list, tuple)) or len(val) != n:
+        raise ParamError(f"{where}: expected a list of {n} numbers, got {val!r}")
+    vals = tuple(_num(where, x) for x in val)
+    if section == "fuzzy":
+        a, b, c, d = vals
+        if not (a < b <= c < d):
+            raise ParamError(f"{where}: trapezoid needs a < b <= c < d, got {list(vals)}")
+        return vals
+    gain = registry.get(section).gain(key)
+    for x in vals:
+        bad = gain.check(x)
+        if bad:
+            raise ParamError(f"{where}: {bad}, got {list(vals)}")
+    return vals
+
+
 def load(path: str | Path | None = None) -> Gains:
     path = Path(path) if path is not None else DEFAULT_PATH
     raw = read_toml(path, "gains file")
-    unknown = set(raw) - set(SCHEMA)
+    sch = schema()
+    unknown = set(raw) - set(sch)
     if unknown:
-        raise ParamError(f"{path}: unknown section(s) {sorted(unknown)}")
+        raise ParamError(f"{path}: unknown section(s) {sorted(unknown)}; expected "
+                         f"{', '.join(sch)}")
     data: dict[str, dict[str, Any]] = {}
-    for section, keys in SCHEMA.items():
+    for section, keys in sch.items():
         table = raw.get(section)
+        if table is None and section not in COMMON:
+            table = {}
         if not isinstance(table, dict):
             raise ParamError(f"{path}: missing section [{section}]")
         extra = set(table) - set(keys)
         if extra:
             raise ParamError(f"{path}: unknown key(s) {', '.join(f'{section}.{k}' for k in sorted(extra))}")
+        defaults = registry.get(section).defaults() if section not in COMMON else {}
         data[section] = {}
-        for key, n in keys.items():
-            where = f"{path}: {section}.{key}"
+        for key in keys:
             if key not in table:
-                raise ParamError(f"{path}: missing key {section}.{key}")
-            val = table[key]
-            if n == 0:
-                v = _num(where, val)
-                if v <= 0:
-                    raise ParamError(f"{where}: must be > 0, got {val!r}")
-                data[section][key] = v
+                if key not in defaults:
+                    raise ParamError(f"{path}: missing key {section}.{key}")
+                data[section][key] = defaults[key]
                 continue
-            if not isinstance(val, list) or len(val) != n:
-                raise ParamError(f"{where}: expected a list of {n} numbers, got {val!r}")
-            vals = tuple(_num(where, x) for x in val)
-            if section == "fuzzy":
-                a, b, c, d = vals
-                if not (a < b <= c < d):
-                    raise ParamError(f"{where}: trapezoid needs a < b <= c < d, got {list(vals)}")
-            elif key in NONNEGATIVE:
-                if any(x < 0 for x in vals):
-                    raise ParamError(f"{where}: must be >= 0, got {list(vals)}")
-            elif any(x <= 0 for x in vals):
-                raise ParamError(f"{where}: gains must be > 0, got {list(vals)}")
-            data[section][key] = vals
+            data[section][key] = check_entry(section, key, table[key], f"{path}: {section}.{key}")
     return Gains(str(path), data)
