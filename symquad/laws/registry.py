@@ -143,3 +143,16 @@ def positive(name: str, length: int, default, doc: str = "") -> Gain:
 
 def nonnegative(name: str, length: int, default, doc: str = "") -> Gain:
     return Gain(name, length, default, doc, lo=0.0, lo_open=False)
+
+
+def markdown_table() -> str:
+    """The README's law table, from the registry (tests/test_registry.py keeps it current)."""
+    rows = ["| law | title | equations | reference | state | gains | notes |",
+            "|---|---|---|---|---|---|---|"]
+    for law in REGISTRY.values():
+        st = (f"{law.n_state}: " + ", ".join(law.state[:3]) + (", …" if law.n_state > 3 else "")
+              if law.n_state else "—")
+        gains = ", ".join(f"{g.name}[{g.length}]" if g.length else g.name for g in law.gains)
+        rows.append(f"| `{law.name}` | {law.title} | {law.equations.replace('-', '–')} | "
+                    f"{law.ref_kind} | {st} | {gains} | {law.notes} |")
+    return "\n".join(rows)

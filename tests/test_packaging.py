@@ -1,0 +1,43 @@
+"""The wheel's contents follow the folders: every package and every file the tools read at run
+time is listed in pyproject.toml (CI also installs the built wheel outside the clone:
+.ci/wheel-check)."""
+import fnmatch
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+
+
+def _folder(pkg: str) -> Path:
+    for name, d in sorted(CONF["package-dir"].items(), key=lambda kv: -len(kv[0])):
+        if pkg == name or pkg.startswith(name + "."):
+            return ROOT / d / Path(*pkg[len(name):].lstrip(".").split(".") if pkg != name else ())
+    return ROOT / Path(*pkg.split("."))
+
+
+def test_every_python_package_is_listed():
+    listed = set(CONF["packages"])
+    found = {"symquad." + ".".join(p.parent.relative_to(ROOT / "symquad").parts)
+             if p.parent != ROOT / "symquad" else "symquad"
+             for p in (ROOT / "symquad").rglob("__init__.py")}
+    found |= {"symquad.codegen" + "".join("." + x for x in p.parent.relative_to(ROOT / "codegen").parts)
+              for p in (ROOT / "codegen").rglob("__init__.py")}
+    assert listed == found
+    for pkg in listed:
+        assert (_folder(pkg) / "__init__.py").is_file(), pkg
+
+
+def test_every_data_file_is_package_data():
+    data = CONF["package-data"]
+    for pkg, root in (("symquad", ROOT / "symquad"), ("symquad.codegen", ROOT / "codegen")):
+        for f in root.rglob("*"):
+            if not f.is_file() or f.suffix in (".py", ".pyc") or "__pycache__" in f.parts:
+                continue
+            rel = f.relative_to(root).as_posix()
+            assert any(fnmatch.fnmatch(rel, pat) for pat in data[pkg]), f"{pkg}: {rel} is not package data"
+
+
+def test_no_generic_top_level_module():
+    assert "codegen" not in CONF["packages"]
+    assert CONF["package-dir"] == {"symquad.codegen": "codegen"}
