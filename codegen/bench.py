@@ -53,7 +53,7 @@ def build_law_bench(law: str, fw: Path, work: Path, vectors, G) -> Path:
         version=symquad.__version__, law=law, baseline=False, vectors=vectors,
         n_vectors=len(vectors), **lay))
     elf = work / f"bench_{law}.elf"
-    avr.compile_elf([src, fw / "symquad_io.c"], elf, include=[fw])
+    avr.compile_elf([src, generate.src(fw) / "symquad_io.c"], elf, include=[generate.src(fw)])
     return elf
 
 
@@ -104,7 +104,7 @@ def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_di
             elf = build_law_bench(law, fw, work, vectors, G)
             steps, _ = avr.simulate(elf)
             obj = work / f"{law}.o"
-            avr.compile_object(fw / f"symquad_{law}.c", obj, include=[fw])
+            avr.compile_object(generate.src(fw) / f"symquad_{law}.c", obj, include=[generate.src(fw)])
             osz = avr.section_sizes(obj)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
@@ -125,8 +125,8 @@ def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_di
             result["laws"][law] = entry
         # the example firmware, built with its own Makefile flags
         fw_elf = work / "firmware.elf"
-        srcs = [fw / "main_avr.c", fw / "symquad_io.c"] + [fw / f"symquad_{l}.c" for l in laws_mod.LAWS]
-        avr.compile_elf(srcs, fw_elf, include=[fw])
+        srcs = [fw / "main_avr.c", generate.src(fw) / "symquad_io.c"] + [generate.src(fw) / f"symquad_{l}.c" for l in laws_mod.LAWS]
+        avr.compile_elf(srcs, fw_elf, include=[generate.src(fw)])
         sz = avr.section_sizes(fw_elf)
         result["firmware"] = {"flash_bytes": sz["text"] + sz["data"], "sram_bytes": sz["data"] + sz["bss"],
                               "example_law": generate.EXAMPLE_LAW,

@@ -54,8 +54,31 @@ LAW_INFO = {
     "afbs_quat": ("adaptive fuzzy backstepping with the unit quaternion", "(5.106)-(5.147)"),
 }
 
-FILES = ("build.json", "symquad_config.h", "symquad.h", "symquad_internal.h", "symquad_io.c",
-         "main_avr.c", "Makefile")
+# The tree is an Arduino library (1.5 format: library.properties, the sources under src/, an
+# example sketch under examples/<name>/) with the bare-metal example build beside it
+# (main_avr.c + Makefile, outside src/ so that the Arduino build does not compile its main()).
+SRC_DIR = "src"
+LIBRARY_NAME = "symquad"
+SKETCH_NAME = "APM26Attitude"
+SKETCH = f"examples/{SKETCH_NAME}/{SKETCH_NAME}.ino"
+FILES = ("build.json", "library.properties", f"{SRC_DIR}/symquad_config.h", f"{SRC_DIR}/symquad.h",
+         f"{SRC_DIR}/symquad_internal.h", f"{SRC_DIR}/symquad_io.c", SKETCH, "main_avr.c", "Makefile")
+"""The tree's files besides the per-law ``src/symquad_<law>.c``, as paths relative to its root."""
+
+# The APM 2.6's ESC outputs both example programs drive (main_avr.c and the sketch): motor
+# (rotor number of the mixing (3.8)) -> compare register, AVR pin, Arduino Mega pin, label of the
+# APM 2.6 output rail (APM2 channel map: CH5 PH3/OC4A, CH6 PE5/OC3C, CH7 PE4/OC3B, CH8 PE3/OC3A).
+ESC_OUTPUTS = (
+    (1, "OCR3A", "PE3", 5, 8),
+    (2, "OCR3B", "PE4", 2, 7),
+    (3, "OCR3C", "PE5", 3, 6),
+    (4, "OCR4A", "PH3", 6, 5),
+)
+
+
+def src(fw: str | Path) -> Path:
+    """The folder of a tree's library sources (the C API and the laws)."""
+    return Path(fw) / SRC_DIR
 
 
 class GenerateError(RuntimeError):
@@ -199,14 +222,14 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
                       if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law)
     files: dict[str, str] = {}
     files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"
-    files["symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
+    files[f"{SRC_DIR}/symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
         **common_ctx, params_name=desc["params_file"], gains_name=desc["gains_file"],
         constants=consts, limits=list(LIMITS.items()), gains=gains_rows,
         esc_pulse=(P.get("esc", "pulse_min"), P.get("esc", "pulse_max")), ppm=(ppm_lo, ppm_hi))
-    files["symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
-    files["symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(**common_ctx)
+    files[f"{SRC_DIR}/symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
+    files[f"{SRC_DIR}/symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(**common_ctx)
     ek, rk, tk = esc_kernel(P), rc_kernel(P), thrust_kernel(P)
-    files["symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
+    files[f"{SRC_DIR}/symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
                                  "(symquad/laws/allocation.py, (2.27))."]
         + ops_lines(ek) + ops_lines(rk) + ops_lines(tk),
@@ -215,14 +238,24 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
     law_t = env.get_template("law.c.j2")
     for meta in metas:
         k = law_kernel(meta["name"], P, G)
-        files[f"symquad_{meta['name']}.c"] = law_t.render(
+        files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=c_printer.kernel_function(k),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
             + ops_lines(k) + [wrapper_ops_line(meta)])
     files["main_avr.c"] = env.get_template("main_avr.c.j2").render(
         **common_ctx, hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))))
-    files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx)
-    return files
+    files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx, src_dir=SRC_DIR)
+    files["library.properties"] = env.get_template("library.properties.j2").render(
+        **common_ctx, name=LIBRARY_NAME, sketch=SKETCH_NAME)
+    period_us = 1e6 / float(G.rate_hz)
+    if not period_us.is_integer():
+        raise GenerateError(f"control rate {G.rate_hz} Hz: the sketch's micros() schedule needs a "
+                            "whole number of microseconds per period")
+    files[SKETCH] = env.get_template("sketch.ino.j2").render(
+        **common_ctx, sketch=SKETCH_NAME, period_us=int(period_us), outputs=ESC_OUTPUTS,
+        outputs_doc=[f"  {m:<6} {reg:<9} {pin:<8} {'D' + str(mp):<9} {apm}" for m, reg, pin, mp, apm in ESC_OUTPUTS],
+        hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))))
+    return dict(sorted(files.items()))
 
 
 def template_env() -> jinja2.Environment:
@@ -255,6 +288,7 @@ def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=Non
     try:
         tmp.mkdir()
         for name, text in files.items():
+            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
             (tmp / name).write_text(text, encoding="utf-8", newline="\n")
         if out.exists():
             out.rename(old)
@@ -276,6 +310,9 @@ def stale_files(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=
     bad = [n for n, text in files.items()
            if not (out / n).is_file() or (out / n).read_text(encoding="utf-8") != text]
     if out.is_dir():
-        extra = [p.name for p in out.iterdir() if p.is_file() and p.name not in files]
+        build = (out / "build").resolve()   # the Makefile's build folder is not part of the tree
+        extra = [p.relative_to(out).as_posix() for p in out.rglob("*")
+                 if p.is_file() and build not in p.resolve().parents
+                 and p.relative_to(out).as_posix() not in files]
         bad += sorted(extra)
     return sorted(bad)

@@ -70,7 +70,9 @@ def build_library(params_path=None, gains_path=None) -> Path:
     P = params_mod.load(params_path)
     G = laws_mod.load_gains(gains_path)
     files = generate.render(P, G)
-    srcs = {n: t for n, t in files.items() if n.endswith((".c", ".h")) and n != "main_avr.c"}
+    # the library sources (src/): main_avr.c and the sketch are the AVR examples
+    srcs = {Path(n).name: t for n, t in files.items()
+            if Path(n).parent.as_posix() == generate.SRC_DIR and n.endswith((".c", ".h"))}
     srcs["plant.c"], sz_w, sz_iw = plant_source()
     env = generate.template_env()
     for law in laws_mod.LAWS:

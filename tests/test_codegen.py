@@ -25,7 +25,7 @@ def tree(tmp_path_factory):
 
 
 def read_tree(d: Path) -> dict:
-    return {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file()}
+    return {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
 
 
 def test_generation_is_deterministic(tree, tmp_path):
@@ -45,16 +45,18 @@ def test_stale_check_detects_a_parameter_change(tree, tmp_path):
     f = tmp_path / "p.toml"
     f.write_text(DEFAULT_PARAMS.replace('arm_length = { value = 0.30,', 'arm_length = { value = 0.32,'))
     stale = generate.stale_files(tree, params_path=f)
-    assert "build.json" in stale and "symquad_config.h" in stale and "symquad_bs_quat.c" in stale
+    assert "build.json" in stale and "src/symquad_config.h" in stale and "src/symquad_bs_quat.c" in stale
     assert generate.stale_files(tree) == []
     r = subprocess.run([sys.executable, "-m", "symquad.cli", "generate", "--check", "--out",
                         str(tree), "--params", str(f)], capture_output=True, text=True)
     assert r.returncode == 1 and "stale" in r.stderr and "build.json" in r.stderr
     (tree / "stray.c").write_text("int x;\n")
+    (tree / "src" / "stray.h").write_text("int y;\n")
     try:
-        assert generate.stale_files(tree) == ["stray.c"]
+        assert generate.stale_files(tree) == ["src/stray.h", "stray.c"]
     finally:
         (tree / "stray.c").unlink()
+        (tree / "src" / "stray.h").unlink()
 
 
 def test_description_records_inputs(tree):
@@ -65,7 +67,7 @@ def test_description_records_inputs(tree):
     assert desc["gains"]["bs_euler"]["k"] == [2.0, 100.0, 2.0, 100.0, 2.0, 100.0]
     h = desc.pop("description_hash")
     assert h == generate.description_hash(desc)
-    for name in ("symquad.h", "symquad_config.h", "symquad_afbs_quat.c", "main_avr.c", "Makefile"):
+    for name in read_tree(tree):   # every file of the tree, the Arduino library's included
         assert h in (tree / name).read_text(), name
     assert "/" not in desc["params_file"]  # no absolute paths: the tree is the same in any clone
 
@@ -107,12 +109,12 @@ def test_refuses_to_replace_a_foreign_folder(tmp_path):
 
 
 def test_c_is_float_only(tree):
-    for f in tree.glob("*.[ch]"):
+    for f in [*tree.rglob("*.[ch]"), *tree.rglob("*.ino")]:
         text = f.read_text()
         assert "double" not in text, f
         assert "long long" not in text, f
         assert "malloc" not in text, f
-    law_c = (tree / "symquad_bs_euler.c").read_text()
+    law_c = (tree / "src" / "symquad_bs_euler.c").read_text()
     assert "symquad_bs_euler_kernel: " in law_c and " mul, " in law_c  # op counts in the header
 
 
@@ -173,10 +175,10 @@ def test_example_firmware_runs_the_loop_in_simavr(tree, tmp_path):
 def host_bad_input(tree, tmp_path_factory):
     d = tmp_path_factory.mktemp("host")
     exe = d / "bad_input"
-    srcs = [ROOT / "tests" / "c" / "bad_input.c", tree / "symquad_io.c"] + \
-        [tree / f"symquad_{law}.c" for law in laws.LAWS]
+    srcs = [ROOT / "tests" / "c" / "bad_input.c", tree / "src" / "symquad_io.c"] + \
+        [tree / "src" / f"symquad_{law}.c" for law in laws.LAWS]
     r = subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
-                        "-ffp-contract=off", f"-I{tree}", "-o", str(exe), *map(str, srcs), "-lm"],
+                        "-ffp-contract=off", f"-I{tree / 'src'}", "-o", str(exe), *map(str, srcs), "-lm"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     return subprocess.run([str(exe)], capture_output=True, text=True)
