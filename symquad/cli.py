@@ -1,12 +1,58 @@
-"""The ``symquad`` command line."""
+"""symquad: quadrotor models and the thesis' four attitude laws (bs_euler, afibs_euler, bs_quat,
+afbs_quat), checked equation by equation, simulated in closed loop, and generated as C for the
+ATmega2560 of the APM 2.6 (an Arduino library with a bare-metal example beside it)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import shutil
 import sys
+import threading
+import time
 
 from . import __version__
 from . import params as params_mod
+
+NEVER = "never"
+"""How text output writes a settle time that never comes (JSON: null)."""
+
+
+def _settle_text(value, width: int = 0, digits: int = 3) -> str:
+    import math
+    text = NEVER if value is None or math.isinf(value) else f"{value:.{digits}f}"
+    return f"{text:>{width}}" if width else text
+
+
+@contextlib.contextmanager
+def _progress(label: str, after_s: float = 2.0):
+    """An elapsed-time indicator on stderr while a long command works: only when stderr is a
+    terminal, and only once the command has run for ``after_s`` (short runs print nothing)."""
+    if not sys.stderr.isatty():
+        yield
+        return
+    done = threading.Event()
+
+    def spin():
+        t0 = time.monotonic()
+        frames = "|/-\\"
+        i = 0
+        if done.wait(after_s):
+            return
+        while not done.wait(0.25):
+            sys.stderr.write(f"\r{frames[i % 4]} {label}: {time.monotonic() - t0:5.0f} s")
+            sys.stderr.flush()
+            i += 1
+        sys.stderr.write("\r\033[K")
+        sys.stderr.flush()
+    th = threading.Thread(target=spin, daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        done.set()
+        th.join()
 
 
 def _cmd_params(args) -> int:
@@ -15,14 +61,17 @@ def _cmd_params(args) -> int:
         json.dump(p.as_json(), sys.stdout, indent=2, sort_keys=False)
         sys.stdout.write("\n")
         return 0
+    rows = [("derived and model quantities (SI)", [(n, q) for n, q in p.derived.items()]),
+            ("inputs", [(f"{sec}.{k}", q) for sec, entries in p.raw.items() for k, q in entries.items()])]
+    width = max(len(n) for _, r in rows for n, _ in r)
+    cols = shutil.get_terminal_size((100, 24)).columns if sys.stdout.isatty() else 0
     print(f"parameter file: {p.path}")
-    print("\nderived and model quantities (SI):")
-    for name, q in p.derived.items():
-        print(f"  {name:<22} {q.value:<14.6g} {q.unit:<9} {q.source}")
-    print("\ninputs:")
-    for section, entries in p.raw.items():
-        for key, q in entries.items():
-            print(f"  {section + '.' + key:<32} {q.value:<12.6g} {q.unit:<9} {q.source}")
+    for title, entries in rows:
+        print(f"\n{title}:")
+        print(f"  {'name':<{width}}  {'value':>12}  {'unit':<9}  source")
+        for name, q in entries:
+            line = f"  {name:<{width}}  {q.value:>12.6g}  {q.unit:<9}  {q.source}"
+            print(line if not cols or len(line) <= cols else line[:cols - 3] + "...")
     return 0
 
 
@@ -65,15 +114,20 @@ def _cmd_simulate(args) -> int:
         from . import compiled
         kw["controller"] = compiled.load(args.controller, params=P, gains=G)
     if args.find_min_rate:
-        rate = cl.find_min_rate(args.controller, **kw)
+        with _progress(f"{args.controller}: bisecting the control rate"):
+            rate = cl.find_min_rate(args.controller, **kw)
         out = {"controller": args.controller, "min_rate_hz": None if math.isinf(rate) else rate,
                "settle_limit_s": 3.0}
         if args.json:
             print(json.dumps(out))
+        elif out["min_rate_hz"] is None:
+            print(f"{args.controller}: no rate up to 1000 Hz meets the regulate claim "
+                  f"(settle within {out['settle_limit_s']:g} s): min rate {NEVER}")
         else:
-            print(f"{args.controller}: lowest rate meeting the regulate claim: {out['min_rate_hz']} Hz")
+            print(f"{args.controller}: lowest rate meeting the regulate claim: {out['min_rate_hz']:.1f} Hz")
         return 0
-    res = cl.run(args.controller, args.scenario, duration=args.duration, rate_hz=args.rate, **kw)
+    with _progress(f"{args.controller}/{args.scenario}: simulating"):
+        res = cl.run(args.controller, args.scenario, duration=args.duration, rate_hz=args.rate, **kw)
     m = res.metrics()
     if args.plot:
         cl.plot(res, args.plot)
@@ -83,7 +137,7 @@ def _cmd_simulate(args) -> int:
     print(f"{m['controller']} / {m['scenario']} at {m['rate_hz']:g} Hz for {m['duration_s']:g} s")
     print(f"  {'axis':<6} {'settle_s':>9} {'overshoot':>10} {'iae':>9} {'final_err':>10}")
     for name, a in m["axes"].items():
-        print(f"  {name:<6} {a['settle_s']:>9.3f} {a['overshoot_rad']:>10.4f} {a['iae']:>9.4f} "
+        print(f"  {name:<6} {_settle_text(a['settle_s'], 9)} {a['overshoot_rad']:>10.4f} {a['iae']:>9.4f} "
               f"{a['final_error_rad']:>10.2e}")
     print(f"  saturated_fraction {m['saturated_fraction']:.3f} (saturation ends at "
           f"{m['saturation_end_s']:.3f} s), max_omega {m['max_omega']:.1f} rad/s")
@@ -91,7 +145,7 @@ def _cmd_simulate(args) -> int:
 
 
 def _finite(obj):
-    """JSON has no infinity: a settle time that never came is written as null."""
+    """JSON has no infinity: a settle time that never came is written as null (text: never)."""
     import math
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
@@ -120,7 +174,8 @@ def _cmd_generate(args) -> int:
 def _cmd_bench(args) -> int:
     if args.target == "avr":
         from symquad.codegen import bench
-        res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors)
+        with _progress("bench: building and running the laws in simavr"):
+            res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors)
         if args.json:
             print(json.dumps(res, indent=2))
             return 0
@@ -142,7 +197,8 @@ def _cmd_bench(args) -> int:
               f"{fw['sram_bytes']} B static SRAM")
         return 0
     from . import hostbench
-    res = hostbench.run(args.params, args.gains)
+    with _progress("bench: timing the host loops"):
+        res = hostbench.run(args.params, args.gains)
     print(json.dumps(res, indent=2) if args.json else
           "\n".join(f"{k}: {v:,.0f}" if isinstance(v, float) else f"{k}: {v}" for k, v in res.items()))
     return 0
@@ -150,7 +206,8 @@ def _cmd_bench(args) -> int:
 
 def _cmd_verify(args) -> int:
     from . import verify
-    res = verify.run(args.params, args.gains, n=args.n, avr=not args.no_avr)
+    with _progress(f"verify-firmware: {args.n} vectors per law"):
+        res = verify.run(args.params, args.gains, n=args.n, avr=not args.no_avr)
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
@@ -168,7 +225,8 @@ def _cmd_verify(args) -> int:
 
 def _cmd_check(args) -> int:
     from . import audit
-    results = audit.run(only=set(args.only) if args.only else None)
+    with _progress("check: running the derivation audit"):
+        results = audit.run(only=set(args.only) if args.only else None)
     if args.report:
         from pathlib import Path
         Path(args.report).write_text(audit.report_markdown(results) + "\n", encoding="utf-8")
@@ -186,79 +244,226 @@ def _cmd_check(args) -> int:
     return 1 if any(r.status == "fail" for r in results) else 0
 
 
+def _cmd_arduino_build(args) -> int:
+    from symquad.codegen import arduino, generate
+    fw = args.fw or str(generate.DEFAULT_OUT)
+    with _progress("arduino-build: compiling the core, the library and the sketch"):
+        res = arduino.build(fw, args.keep)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        for w in res["warnings"]:
+            print(w)
+        print(f"{res['sketch']} for {res['board']} with the Arduino core at {res['core']} "
+              f"(without {', '.join(res['core_excluded'])}; {res['warning_flags']})")
+        print(f"  flash {res['flash_bytes']} B of {res['flash_max']}, SRAM (static) "
+              f"{res['sram_bytes']} B of {res['sram_max']}")
+        print(f"  warnings: {len(res['symquad_warnings'])} from symquad's files, "
+              f"{len(res['warnings']) - len(res['symquad_warnings'])} from the core")
+    return 1 if res["symquad_warnings"] else 0
+
+
+def _cmd_report(args) -> int:
+    from . import report
+    with _progress("report: measuring the README's figures"):
+        if args.check:
+            stale = report.check(args.readme, only=args.only, cheap=args.cheap)
+            if stale:
+                for name, (old, new) in stale.items():
+                    print(f"symquad: README section {name!r} differs from a fresh run:\n"
+                          f"--- committed\n{old}\n--- measured\n{new}", file=sys.stderr)
+                return 1
+            print(f"{args.readme}: every checked section matches a fresh run")
+            return 0
+        names = report.update(args.readme, only=args.only, cheap=args.cheap)
+    print(f"{args.readme}: regenerated {', '.join(names)}")
+    return 0
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions and examples as written; an option's default after its help, unless the
+    help names it already or there is none to show."""
+
+    def _get_help_string(self, action):
+        h = action.help or ""
+        if ("default" not in h and action.default not in (None, False, argparse.SUPPRESS)
+                and action.option_strings):
+            h += " (default: %(default)s)"
+        return h
+
+
+def _command(sub, name: str, help: str, description: str, examples: list[str]):
+    import textwrap
+    epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
+    return sub.add_parser(name, help=help, description=textwrap.fill(description, 88),
+                          epilog=epilog, formatter_class=_Formatter)
+
+
+def _files(p, gains: bool = True):
+    p.add_argument("--params", metavar="FILE",
+                   help="parameter file (TOML; default: the thesis platform, symquad/data/default_params.toml)")
+    if gains:
+        p.add_argument("--gains", metavar="FILE",
+                       help="gains file (TOML; default: symquad/data/default_gains.toml)")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="symquad", description=__doc__)
+    ap = argparse.ArgumentParser(
+        prog="symquad", description=__doc__, formatter_class=_Formatter,
+        epilog="examples:\n  symquad simulate --controller bs_quat --plot bs_quat.png\n"
+               "  symquad generate && make -C firmware_out hex\n"
+               "  symquad <command> --help    (each command's options and examples)")
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True)
-    sp = sub.add_parser("params", help="show the parameters, derived values included")
-    sp.add_argument("--params", metavar="FILE", help="parameter file (default: thesis platform)")
-    sp.add_argument("--show", action="store_true", help="print every value (the default action)")
-    sp.add_argument("--json", action="store_true", help="print one JSON object")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sp = _command(sub, "params", "show the parameters, derived values included",
+                  "Print every parameter of the file with its unit and source, and the quantities "
+                  "derived from them (b, k, Omega_max, inertias, ...) with their provenance.",
+                  ["symquad params --show", "symquad params --json | python3 -m json.tool",
+                   "symquad params --params my_frame.toml"])
+    _files(sp, gains=False)
+    sp.add_argument("--show", action="store_true",
+                    help="print the table of every value (also what happens without options)")
+    sp.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     sp.set_defaults(func=_cmd_params)
 
     from .closedloop import SCENARIOS
     from .laws.gains import LAWS
-    ss = sub.add_parser("simulate", help="closed-loop simulation of one law")
-    ss.add_argument("--controller", required=True, choices=LAWS)
-    ss.add_argument("--scenario", default="regulate", choices=SCENARIOS)
-    ss.add_argument("--duration", type=float, default=5.0, metavar="S")
+    ss = _command(sub, "simulate", "closed-loop simulation of one law",
+                  "Close the loop of one law around the double-precision RK4 plant (>= 1 kHz) and "
+                  "print settle time, overshoot, IAE and final error per axis.  A settle time that "
+                  f"never comes prints as '{NEVER}' (JSON: null).  --compiled closes the loop "
+                  "through the generated firmware C instead of the CasADi step (all other options "
+                  "apply, --gain included: a fresh build for the overridden gains).",
+                  ["symquad simulate --controller bs_quat",
+                   "symquad simulate --controller afibs_euler --gain afibs_euler.lambda=1e4 --plot out.png",
+                   "symquad simulate --controller afbs_quat --compiled --scenario sine --json",
+                   "symquad simulate --controller bs_euler --find-min-rate"])
+    ss.add_argument("--controller", required=True, choices=LAWS, help="the control law")
+    ss.add_argument("--scenario", default="regulate", choices=SCENARIOS,
+                    help="regulate: from (0.2, 0.1, 0.3) rad to level; sine: 0.2 sin(2 pi t / 4 s) "
+                         "references on all three angles")
+    ss.add_argument("--duration", type=float, default=5.0, metavar="S", help="simulated time (s)")
     ss.add_argument("--rate", type=float, default=None, metavar="HZ",
                     help="controller rate (default: control.rate_hz of the gains file)")
-    ss.add_argument("--plot", metavar="FILE.png")
-    ss.add_argument("--json", action="store_true")
+    ss.add_argument("--plot", metavar="FILE.png",
+                    help="write the thesis-style figure (angles and references, errors, body rates, "
+                         "rotor speeds; settle band, saturated intervals shaded)")
+    ss.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     ss.add_argument("--find-min-rate", action="store_true",
                     help="lowest rate (bisection) meeting the regulate claim (3.0 s)")
-    ss.add_argument("--params", metavar="FILE")
-    ss.add_argument("--gains", metavar="FILE")
+    _files(ss)
     ss.add_argument("--gain", action="append", type=_parse_gain, metavar="LAW.KEY=V[,V...]",
-                    help="override a gain, e.g. afibs_euler.lambda=1e4")
-    ss.add_argument("--noise-gyro", type=float, default=0.0, metavar="RAD_S")
-    ss.add_argument("--noise-attitude", type=float, default=0.0, metavar="RAD")
-    ss.add_argument("--motor-tau", type=float, default=0.0, metavar="S")
+                    help="override a gain (repeatable; one value sets every component), "
+                         "e.g. afibs_euler.lambda=1e4")
+    ss.add_argument("--noise-gyro", type=float, default=0.0, metavar="RAD_S",
+                    help="standard deviation of the gyro noise (rad/s)")
+    ss.add_argument("--noise-attitude", type=float, default=0.0, metavar="RAD",
+                    help="standard deviation of the attitude noise (rad, a random small rotation)")
+    ss.add_argument("--motor-tau", type=float, default=0.0, metavar="S",
+                    help="first-order motor lag time constant (s; 0 = none)")
     ss.add_argument("--plant-inertia-scale", type=float, default=1.0, metavar="F",
                     help="plant inertias = F x the controller's (model uncertainty)")
-    ss.add_argument("--seed", type=int, default=0)
+    ss.add_argument("--seed", type=int, default=0, help="seed of the noise generator")
     ss.add_argument("--compiled", action="store_true",
                     help="close the loop through the compiled firmware C (host build)")
     ss.set_defaults(func=_cmd_simulate)
 
-    sg = sub.add_parser("generate", help="regenerate the firmware sources (firmware_out/)")
-    sg.add_argument("--params", metavar="FILE")
-    sg.add_argument("--gains", metavar="FILE")
-    sg.add_argument("--out", metavar="DIR", help="output folder (default: firmware_out/)")
+    sg = _command(sub, "generate", "regenerate the firmware (firmware_out/, an Arduino library)",
+                  "Render the four laws, the allocation and the ESC/RC mappings as C into an "
+                  "Arduino library (library.properties, src/, examples/APM26Attitude/) with the "
+                  "bare-metal example (main_avr.c, Makefile: make, make hex, make flash) beside it. "
+                  "Deterministic and atomic: a failure leaves the folder as it was.",
+                  ["symquad generate", "symquad generate --check",
+                   "symquad generate --gains tuned.toml --out /tmp/fw && make -C /tmp/fw hex"])
+    _files(sg)
+    sg.add_argument("--out", metavar="DIR", help="output folder (default: ./firmware_out)")
     sg.add_argument("--check", action="store_true",
                     help="exit 1 when the folder differs from a fresh generation (stale)")
     sg.set_defaults(func=_cmd_generate)
 
-    sb = sub.add_parser("bench", help="step timing and sizes: avr (simavr) or host")
-    sb.add_argument("--target", choices=("avr", "host"), required=True)
-    sb.add_argument("--json", action="store_true")
-    sb.add_argument("--params", metavar="FILE")
-    sb.add_argument("--gains", metavar="FILE")
+    sa = _command(sub, "arduino-build", "compile the example sketch with the Arduino AVR core",
+                  "Build examples/APM26Attitude of a generated tree for the Arduino Mega 2560 with "
+                  "Debian's Arduino AVR core (arduino-core-avr), with the core's own compiler "
+                  "recipes at warning level 'all', and print flash/SRAM and the warnings.  Exit 1 "
+                  "when symquad's files (src/, the sketch) give any warning.",
+                  ["symquad arduino-build", "symquad arduino-build --json",
+                   "symquad arduino-build --fw /tmp/fw --keep /tmp/fw-arduino"])
+    sa.add_argument("--fw", metavar="DIR", help="the generated tree (default: ./firmware_out)")
+    sa.add_argument("--keep", metavar="DIR",
+                    help="build in DIR and keep the ELF and the HEX (default: a temporary folder)")
+    sa.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    sa.set_defaults(func=_cmd_arduino_build)
+
+    sb = _command(sub, "bench", "step timing and sizes: avr (simavr) or host",
+                  "avr: cycle-exact step timing, flash, SRAM and stack per law in simavr against a "
+                  "naive CasADi-codegen baseline.  host: closed-loop steps per second of the Python "
+                  "+ CasADi, Python + compiled and C batch loops, measured in one run.",
+                  ["symquad bench --target avr", "symquad bench --target avr --vectors 8 --json",
+                   "symquad bench --target host"])
+    sb.add_argument("--target", choices=("avr", "host"), required=True,
+                    help="avr: the ATmega2560 in simavr; host: this machine")
+    sb.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    _files(sb)
     sb.add_argument("--vectors", type=int, default=24, help="input vectors per law (avr)")
     sb.set_defaults(func=_cmd_bench)
 
-    sv = sub.add_parser("verify-firmware", help="CasADi vs host C vs AVR (simavr), per output")
-    sv.add_argument("--json", action="store_true")
-    sv.add_argument("--params", metavar="FILE")
-    sv.add_argument("--gains", metavar="FILE")
-    sv.add_argument("-n", type=int, default=1000, help="input vectors per law (default 1000)")
+    sv = _command(sub, "verify-firmware", "CasADi vs host C vs AVR (simavr), per output",
+                  "Send seeded input vectors per law (envelope and edge cases) through the CasADi "
+                  "step in double, the host build of the firmware C and the AVR build in simavr, "
+                  "and report max_abs, max_rel and (AVR vs host) float32 ulps per output.",
+                  ["symquad verify-firmware", "symquad verify-firmware -n 200 --no-avr",
+                   "symquad verify-firmware --json > verify.json"])
+    sv.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    _files(sv)
+    sv.add_argument("-n", type=int, default=1000, help="input vectors per law")
     sv.add_argument("--no-avr", action="store_true", help="skip the simavr runs")
     sv.set_defaults(func=_cmd_verify)
 
-    sc = sub.add_parser("check", help="verify the thesis equation by equation")
-    sc.add_argument("--json", action="store_true")
+    sc = _command(sub, "check", "verify the thesis equation by equation",
+                  "Run the derivation audit: every check of chapters 2-5 against the thesis' "
+                  "printed forms, with status holds / erratum / approximation / fail.  Exit 1 "
+                  "when a check fails.",
+                  ["symquad check", "symquad check --only ch3.newton_euler_quat",
+                   "symquad check --report docs/derivation_audit.md"])
+    sc.add_argument("--json", action="store_true", help="print the results as one JSON object")
     sc.add_argument("--report", metavar="FILE.md", help="also write the Markdown report")
     sc.add_argument("--only", action="append", metavar="ID", help="run only this check (repeatable)")
     sc.set_defaults(func=_cmd_check)
+
+    sr = _command(sub, "report", "regenerate the README's measured tables from a run",
+                  "Measure every figure of the README's marked sections (<!-- symquad-report:NAME "
+                  "--> ... <!-- /symquad-report:NAME -->) and write them in place, or with --check "
+                  "compare them with a fresh run (exit 1 on a difference).  Machine-dependent "
+                  "throughputs are written as ratios, with the law and the machine named.",
+                  ["symquad report", "symquad report --check",
+                   "symquad report --only settle --only audit"])
+    sr.add_argument("--readme", metavar="FILE", default="README.md", help="the README to update")
+    sr.add_argument("--only", action="append", metavar="NAME",
+                    help="only this section (repeatable); names: see `symquad report --list`")
+    sr.add_argument("--cheap", action="store_true",
+                    help="only the sections that take seconds (what the test suite checks)")
+    sr.add_argument("--check", action="store_true",
+                    help="compare instead of writing: exit 1 when a section differs")
+    sr.add_argument("--list", action="store_true", help="list the sections and exit")
+    sr.set_defaults(func=_cmd_report)
     return ap
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
-    except (params_mod.ParamError, ValueError, RuntimeError) as exc:
+        rc = args.func(args)
+        sys.stdout.flush()
+        return rc
+    except BrokenPipeError:
+        # the reader went away (`symquad ... | head`): end quietly, as a tool killed by SIGPIPE
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+    except KeyboardInterrupt:
+        print("symquad: interrupted", file=sys.stderr)
+        return 130
+    except (params_mod.ParamError, ValueError, RuntimeError, OSError) as exc:
         print(f"symquad: error: {exc}", file=sys.stderr)
         return 2
 

@@ -57,18 +57,28 @@ def plant_source() -> tuple[str, int, int]:
         return (Path(d) / "plant.c").read_text(), fn.sz_w(), fn.sz_iw()
 
 
+def _params_of(params):
+    return params if isinstance(params, params_mod.Params) else params_mod.load(params)
+
+
+def _gains_of(gains):
+    from .laws.gains import Gains
+    return gains if isinstance(gains, Gains) else laws_mod.load_gains(gains)
+
+
 def build_library(params_path=None, gains_path=None) -> Path:
-    """Compile (once per source hash) the firmware sources rendered from these parameter and
-    gains files — byte for byte ``firmware_out/`` for the shipped defaults, which the test
-    suite and CI check — plus the batch loops and the plant."""
+    """Compile (once per source hash) the firmware sources rendered from these parameters and
+    gains (files, or loaded ``Params``/``Gains`` objects) — byte for byte ``firmware_out/``
+    for the shipped defaults, which the test suite and CI check — plus the batch loops and
+    the plant."""
     from symquad.codegen import generate
     import symquad
     gcc = shutil.which("gcc")
     if gcc is None:
         raise CompileError("no C compiler: the host build of the firmware needs gcc "
                            "(Debian: apt-get install gcc)")
-    P = params_mod.load(params_path)
-    G = laws_mod.load_gains(gains_path)
+    P = _params_of(params_path)
+    G = _gains_of(gains_path)
     files = generate.render(P, G)
     # the library sources (src/): main_avr.c and the sketch are the AVR examples
     srcs = {Path(n).name: t for n, t in files.items()
@@ -128,7 +138,9 @@ _LIBS: dict[tuple, ctypes.CDLL] = {}
 
 
 def library(params_path=None, gains_path=None) -> ctypes.CDLL:
-    key = (str(params_path), str(gains_path))
+    import json
+    P, G = _params_of(params_path), _gains_of(gains_path)
+    key = (json.dumps(P.as_json(), sort_keys=True), json.dumps(G.as_json(), sort_keys=True))
     if key not in _LIBS:
         _LIBS[key] = ctypes.CDLL(str(build_library(params_path, gains_path)))
     return _LIBS[key]
@@ -240,12 +252,7 @@ class CompiledController:
 
 def load(law: str, params=None, gains=None) -> CompiledController:
     """The compiled controller of ``law``.  ``params``/``gains``: paths, or loaded objects
-    whose ``path`` is used (the C is rendered from the files)."""
-    pp = getattr(params, "path", params)
-    gp = getattr(gains, "path", gains)
-    if gains is not None and hasattr(gains, "data"):
-        from .laws import gains as gm
-        if gains.data != gm.load(gp).data:
-            raise ValueError("compiled controllers are built from gains files; write the "
-                             "modified gains to a file and pass its path")
-    return CompiledController(law, pp, gp)
+    (``Params``, ``Gains`` — modified ones too, e.g. ``gains.replace(...)`` or the CLI's
+    ``--gain``): the C is rendered from their values, and the library is cached by the
+    rendered sources, so overridden gains get a fresh build of their own."""
+    return CompiledController(law, params, gains)
