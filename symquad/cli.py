@@ -15,8 +15,7 @@ import time
 from . import __version__
 from . import params as params_mod
 
-NEVER = "never"
-"""How text output writes a settle time that never comes (JSON: null)."""
+from .closedloop import NEVER   # how text writes a settle time that never comes (JSON: null)
 
 
 def _settle_text(value, width: int = 0, digits: int = 3) -> str:
@@ -130,7 +129,7 @@ def _cmd_simulate(args) -> int:
         res = cl.run(args.controller, args.scenario, duration=args.duration, rate_hz=args.rate, **kw)
     m = res.metrics()
     if args.plot:
-        cl.plot(res, args.plot)
+        cl.plot(res, args.plot, omega_max=plant.omega_max)
     if args.json:
         print(json.dumps(_finite(m), allow_nan=False))
         return 0
@@ -265,6 +264,12 @@ def _cmd_arduino_build(args) -> int:
 
 def _cmd_report(args) -> int:
     from . import report
+    if args.list:
+        for s in report.SECTIONS.values():
+            kind = ("cheap" if s.cheap else "slow") + (", deterministic" if s.deterministic
+                                                        else ", machine-dependent (not compared)")
+            print(f"{s.name:<11} {s.title} ({kind})")
+        return 0
     with _progress("report: measuring the README's figures"):
         if args.check:
             stale = report.check(args.readme, only=args.only, cheap=args.cheap)

@@ -29,6 +29,7 @@ SINE_PERIOD = 4.0                      # s
 SINE_SETTLE_BAND = 0.02                # rad (settle definition for `sine`)
 REGULATE_SETTLE_FRACTION = 0.02        # 2 % of the initial error (settle for `regulate`)
 AXES = ("roll", "pitch", "yaw")
+NEVER = "never"                        # a settle time that never comes, in text (JSON: null)
 
 
 class CasadiController:
@@ -204,30 +205,84 @@ def find_min_rate(law: str, lo: float = 10.0, hi: float = 1000.0, tol: float = 1
     return hi
 
 
-def plot(result: Result, path: str) -> None:
-    """A PNG in the manner of the thesis figures: angles with references, errors, body rates,
-    rotor speeds."""
+def saturated_intervals(result: Result) -> list[tuple[float, float]]:
+    """[start, end) of each run of control steps with a clipped rotor (s)."""
+    T = 1.0 / result.rate_hz
+    out: list[tuple[float, float]] = []
+    for t, n in zip(result.t_ctrl, result.n_sat):
+        if n <= 0:
+            continue
+        if out and abs(out[-1][1] - t) < 0.5 * T:
+            out[-1] = (out[-1][0], t + T)
+        else:
+            out.append((t, t + T))
+    return out
+
+
+def settle_bands(result: Result) -> np.ndarray:
+    """The settle band of each axis (rad): the one :func:`axis_metrics` uses."""
+    e0 = np.abs(result.errors()[0])
+    if result.scenario == "regulate":
+        return REGULATE_SETTLE_FRACTION * e0
+    return np.full(3, SINE_SETTLE_BAND)
+
+
+PLOT_DPI = 150
+
+
+def plot(result: Result, path: str, omega_max: float | None = None) -> None:
+    """A PNG in the manner of the thesis' Figs 5.2–5.4 / 5.9–5.15: attitude angles with their
+    references, tracking errors (|e| on a log scale with each axis's settle band and settle
+    time), body rates, rotor speeds (with Ω_max when given); the control steps with a clipped
+    rotor shaded on every panel; 150 dpi."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    m = result.metrics()
+    fig, ax = plt.subplots(4, 1, figsize=(8, 10.5), sharex=True)
     labels = ("φ", "θ", "ψ")
+    e = result.errors()
+    bands = settle_bands(result)
     for i in range(3):
-        ax[0].plot(result.t, result.euler[:, i], label=labels[i])
-        ax[0].plot(result.t, result.euler_ref[:, i], "--", color=f"C{i}", lw=0.8)
-        ax[1].plot(result.t, result.errors()[:, i], label=f"e_{labels[i]}")
-        ax[2].plot(result.t, result.x[:, 10 + i], label=f"ω{i + 1}")
+        c = f"C{i}"
+        ax[0].plot(result.t, result.euler[:, i], color=c, label=labels[i])
+        ax[0].plot(result.t, result.euler_ref[:, i], "--", color=c, lw=0.9,
+                   label=f"{labels[i]}d" if result.scenario != "regulate" or i == 0 else None)
+        ax[1].semilogy(result.t, np.maximum(np.abs(e[:, i]), 1e-6), color=c, label=f"|e{labels[i]}|")
+        ax[1].axhline(bands[i], color=c, ls=":", lw=0.9)
+        st = m["axes"][AXES[i]]["settle_s"]
+        if math.isfinite(st):
+            ax[1].axvline(st, color=c, ls="--", lw=0.8)
+        ax[2].plot(result.t, result.x[:, 10 + i], color=c, label=f"ω{'xyz'[i]}")
+    if result.scenario == "regulate":
+        ax[0].lines[1].set_label("reference (0)")
     for i in range(4):
-        ax[3].step(result.t_ctrl, result.omega_cmd[:, i], where="post", label=f"Ω{i + 1}")
-    ax[0].set_ylabel("angle (rad)")
-    ax[1].set_ylabel("error (rad)")
+        ax[3].step(result.t_ctrl, result.omega_cmd[:, i], where="post", lw=0.9, label=f"Ω{i + 1}")
+    if omega_max is not None:
+        ax[3].axhline(omega_max, color="k", ls=":", lw=0.9, label="Ω_max")
+    sat = saturated_intervals(result)
+    for a in ax:
+        for t0, t1 in sat:
+            a.axvspan(t0, t1, color="0.5", alpha=0.25, lw=0)
+        a.grid(True, alpha=0.3)
+    if sat:   # one legend entry for the shading
+        ax[3].axvspan(np.nan, np.nan, color="0.5", alpha=0.25, lw=0, label="rotor clipped")
+    band_text = (f"{100 * REGULATE_SETTLE_FRACTION:g} % of the initial error"
+                 if result.scenario == "regulate" else f"{SINE_SETTLE_BAND:g} rad")
+    settle = " / ".join(NEVER if not math.isfinite(a["settle_s"]) else f"{a['settle_s']:.2f}"
+                        for a in m["axes"].values())
+    ax[0].set_ylabel("attitude (rad)")
+    ax[1].set_ylabel("|tracking error| (rad)")
+    ax[1].set_title(f"settle band (dotted): {band_text}; settle (dashed) φ/θ/ψ: {settle} s",
+                    fontsize=9)
     ax[2].set_ylabel("body rate (rad/s)")
     ax[3].set_ylabel("rotor speed (rad/s)")
     ax[3].set_xlabel("time (s)")
     for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"{result.law}, {result.scenario}, {result.rate_hz:g} Hz")
+        a.legend(loc="best", fontsize=8, ncol=2)
+    ax[3].set_xlim(0, result.duration_s)
+    fig.suptitle(f"{result.law}, {result.scenario}, {result.rate_hz:g} Hz "
+                 f"(saturated {100 * m['saturated_fraction']:.1f} % of the steps)")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=PLOT_DPI)
     plt.close(fig)

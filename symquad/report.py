@@ -1,0 +1,267 @@
+"""``symquad report``: the README's measured figures, regenerated from a run.
+
+Each figure of the README lives in a marked section::
+
+    <!-- symquad-report:NAME -->
+    ...generated Markdown...
+    <!-- /symquad-report:NAME -->
+
+and :data:`SECTIONS` holds, per NAME, the function that measures and renders it.  ``update``
+rewrites the sections in place (nothing else of the file changes); ``check`` compares them
+with a fresh run.  Sections are *deterministic* (fixed-step simulations, simavr cycle counts,
+the audit's counts, the Arduino-core build's sizes: the same on every run of the same tree) or
+*machine-dependent* (host throughputs, written as ratios measured in one run, with the law and
+the machine named); only the deterministic ones are compared.  The *cheap* ones (seconds)
+are compared by the test suite (``tests/test_report.py``); ``symquad report --check`` compares
+them all.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import platform
+import re
+from pathlib import Path
+from typing import Callable
+
+from .closedloop import NEVER   # a settle time (or a minimum rate) that never comes
+
+
+@dataclasses.dataclass(frozen=True)
+class Section:
+    name: str
+    title: str
+    render: Callable[[], str]
+    cheap: bool = True
+    deterministic: bool = True
+
+
+def _fmt_s(v: float, digits: int = 2) -> str:
+    return NEVER if v is None or math.isinf(v) else f"{v:.{digits}f}"
+
+
+def _int(n: int) -> str:
+    return f"{n:,}"
+
+
+# -- the configurations the README's closed-loop tables are about -----------------------------
+
+def _configs():
+    from .laws import gains as gains_mod
+    G = gains_mod.load()
+    lam = G["afibs_euler"]["lambda"]
+    return [("bs_euler", "thesis", G), ("bs_quat", "symquad", G), ("afbs_quat", "symquad", G),
+            ("afibs_euler", f"thesis (λ = {lam[0]:g})", G),
+            ("afibs_euler", "λ = 1e4", G.replace("afibs_euler", **{"lambda": (1e4, 1e4, 1e4)}))]
+
+
+def _metrics(law, G, scenario, duration=5.0):
+    from . import closedloop as cl
+    from . import params as params_mod
+    return cl.run(law, scenario, duration=duration, params=params_mod.load(), gains=G).metrics()
+
+
+def _saturation(m) -> str:
+    frac = m["saturated_fraction"]
+    if frac == 0.0:
+        return "none"
+    if frac >= 1.0:
+        return "100 %"
+    return f"{100 * frac:.1f} %, until {m['saturation_end_s']:.2f} s"
+
+
+def settle() -> str:
+    from . import closedloop as cl
+    lines = ["| law | gains | regulate settle (s) roll / pitch / yaw | overshoot (rad) max | saturated |",
+             "|---|---|---|---|---|"]
+    for law, label, G in _configs():
+        m = _metrics(law, G, "regulate")
+        st = " / ".join(_fmt_s(a["settle_s"]) for a in m["axes"].values())
+        ov = max(a["overshoot_rad"] for a in m["axes"].values())
+        lines.append(f"| {law} | {label} | {st} | {ov:.3f} | {_saturation(m)} |")
+    lines.append("")
+    lines.append(f"(`symquad simulate --controller LAW [--gain ...] --json` at "
+                 f"{_configs()[0][2].rate_hz:g} Hz for 5 s; settle: |error| stays below "
+                 f"{100 * cl.REGULATE_SETTLE_FRACTION:g} % of its initial value; `{NEVER}`: not "
+                 "within the run, null in JSON.)")
+    return "\n".join(lines)
+
+
+def sine() -> str:
+    from . import closedloop as cl
+    law, label, G = _configs()[3]
+    m = _metrics(law, G, "sine")
+    st = [a["settle_s"] for a in m["axes"].values()]
+    met = all(s <= 1.5 for s in st)
+    return (f"`sine`, {law} with the thesis gains: {' / '.join(_fmt_s(s) for s in st)} s "
+            f"(band {cl.SINE_SETTLE_BAND:g} rad; claim: 1.5 s, {'met' if met else 'not met'}).")
+
+
+def min_rate() -> str:
+    from . import closedloop as cl
+    from . import params as params_mod
+    lines = ["| law | gains | min rate (Hz) |", "|---|---|---|"]
+    for law, label, G in _configs():
+        r = cl.find_min_rate(law, params=params_mod.load(), gains=G)
+        lines.append(f"| {law} | {label} | {_fmt_s(r, 1)} |")
+    lines.append("")
+    lines.append("(`symquad simulate --controller LAW --find-min-rate`: the lowest rate, by bisection "
+                 "on 10–1000 Hz to 1 Hz, at which every axis settles within 3 s in `regulate`.)")
+    return "\n".join(lines)
+
+
+def bench_avr() -> str:
+    from .codegen import bench
+    res = bench.run_avr_bench()
+    lines = ["| law | step cycles min / median / max | max rate (Hz) | kernel median | baseline median "
+             "| flash (B) | baseline flash | SRAM (B) | stack (B) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for law, e in res["laws"].items():
+        c, b = e["cycles"], e["baseline"]
+        lines.append(f"| {law} | {_int(c['min'])} / {_int(c['median'])} / {_int(c['max'])} | "
+                     f"{res['f_cpu'] / c['max']:.0f} | {_int(e['kernel_cycles']['median'])} | "
+                     f"{_int(b['cycles']['median'])} | {_int(e['flash_bytes'])} | {_int(b['flash_bytes'])} | "
+                     f"{e['sram_bytes']} | {e['stack_bytes']} |")
+    fw = res["firmware"]
+    within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
+    lines += ["", f"Budget ({res['rate_hz']:g} Hz = {_int(res['budget_cycles'])} cycles per step, "
+              f"max rate at the slowest vector): within it {', '.join(within) or 'none'}; "
+              f"above it {', '.join(l for l in res['laws'] if l not in within) or 'none'}.",
+              "", f"Example firmware ({fw['example_law']}, all four laws compiled, unused code "
+              f"garbage-collected): {_int(fw['flash_bytes'])} B flash, {fw['sram_bytes']} B static SRAM "
+              "(the controller state lives in `main`'s frame)."]
+    return "\n".join(lines)
+
+
+def arduino() -> str:
+    from .codegen import arduino as ard, generate
+    r = ard.build(generate.DEFAULT_OUT)
+    version = ard.read_properties(ard.HARDWARE / "platform.txt").get("version", "?")
+    return (f"`{r['sketch']}` ({generate.EXAMPLE_LAW}), built by `symquad arduino-build` for the "
+            f"Mega 2560 with the Arduino AVR core {version} ({r['warning_flags']}): "
+            f"{_int(r['flash_bytes'])} B flash of {_int(r['flash_max'])}, {_int(r['sram_bytes'])} B "
+            f"static SRAM of {_int(r['sram_max'])}; {len(r['symquad_warnings'])} warnings from "
+            f"symquad's files ({len(r['warnings']) - len(r['symquad_warnings'])} from the core).")
+
+
+def verify() -> str:
+    from . import verify as verify_mod
+    res = verify_mod.run()
+    lines = ["| law | host vs CasADi max_rel (output) | AVR vs host max_ulp (output) | within 4 ulp |",
+             "|---|---|---|---|"]
+    for law, e in res["laws"].items():
+        h, a = e["host_vs_casadi"], e["avr_vs_host"]
+        worst = max(a["outputs"], key=lambda o: a["outputs"][o]["max_ulp"])
+        ulp = f"{_int(a['max_ulp'])} ({worst})" if a["max_ulp"] else "0"
+        lines.append(f"| {law} | {h['max_rel']:.1e} ({h['worst_rel_output']}) | {ulp} | "
+                     f"{100 * a['ulp_le_4_fraction']:.1f} % |")
+    n = next(iter(res["laws"].values()))["n"]
+    lines += ["", f"(`symquad verify-firmware`, {_int(n)} seeded vectors per law.)"]
+    return "\n".join(lines)
+
+
+def audit() -> str:
+    from . import audit as audit_mod
+    results = audit_mod.run()
+    s = audit_mod.summary(results)
+    return (f"{len(results)} checks: {s['holds']} hold, {s['erratum']} errata, "
+            f"{s['approximation']} approximations, {s['fail']} failures "
+            "(`symquad check`).")
+
+
+def machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def host_bench() -> str:
+    from . import hostbench
+    r = hostbench.run()
+    base = r["python_casadi_steps_per_s"]
+    return (f"Measured in one run of `symquad bench --target host` with {r['law']} on {machine()}: "
+            f"the Python loop with the compiled controller runs "
+            f"{r['python_compiled_steps_per_s'] / base:.1f}× as many steps per second as with the "
+            f"CasADi step, the C batch loop ({r['batch_vehicles']} vehicles; each step one controller "
+            f"step and {r['plant_substeps']} RK4 plant steps) {r['batch_steps_per_s'] / base:,.0f}×.")
+
+
+SECTIONS = {s.name: s for s in (
+    Section("settle", "closed-loop settle times and saturation (regulate, 400 Hz)", settle),
+    Section("sine", "sine tracking, afibs_euler with the thesis gains", sine),
+    Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False),
+    Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr),
+    Section("arduino", "the Arduino example's flash and SRAM (Arduino core build)", arduino),
+    Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
+    Section("audit", "derivation audit counts", audit),
+    Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False),
+)}
+
+
+class ReportError(RuntimeError):
+    pass
+
+
+def _pattern(name: str) -> re.Pattern:
+    return re.compile(rf"(<!-- symquad-report:{re.escape(name)} -->\n)(.*?)(\n?<!-- /symquad-report:{re.escape(name)} -->)",
+                      re.S)
+
+
+def read_sections(text: str) -> dict[str, str]:
+    """The generated text of each marked section of a README."""
+    found = {}
+    for m in re.finditer(r"<!-- symquad-report:([a-z_]+) -->\n(.*?)\n?<!-- /symquad-report:\1 -->", text, re.S):
+        if m.group(1) in found:
+            raise ReportError(f"section {m.group(1)!r} is marked twice")
+        found[m.group(1)] = m.group(2)
+    return found
+
+
+def _select(only, cheap: bool, deterministic_only: bool = False) -> list[Section]:
+    names = list(only) if only else list(SECTIONS)
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        raise ReportError(f"unknown section {', '.join(unknown)}; expected one of {', '.join(SECTIONS)}")
+    return [SECTIONS[n] for n in names if (not cheap or SECTIONS[n].cheap)
+            and (not deterministic_only or SECTIONS[n].deterministic)]
+
+
+def replace_section(text: str, name: str, body: str) -> str:
+    pat = _pattern(name)
+    if not pat.search(text):
+        raise ReportError(f"no <!-- symquad-report:{name} --> ... <!-- /symquad-report:{name} --> "
+                          "markers in the README")
+    return pat.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(3).lstrip("\n"), text, count=1)
+
+
+def update(readme: str | Path = "README.md", only=None, cheap: bool = False) -> list[str]:
+    """Measure and write the sections into the README; returns the names written."""
+    path = Path(readme)
+    text = path.read_text(encoding="utf-8")
+    sections = _select(only, cheap)
+    for s in sections:                 # every marker present before anything is measured
+        replace_section(text, s.name, "")
+    for s in sections:
+        text = replace_section(text, s.name, s.render())
+    path.write_text(text, encoding="utf-8")
+    return [s.name for s in sections]
+
+
+def check(readme: str | Path = "README.md", only=None, cheap: bool = False) -> dict[str, tuple[str, str]]:
+    """Deterministic sections whose committed text differs from a fresh run: name -> (old, new)."""
+    committed = read_sections(Path(readme).read_text(encoding="utf-8"))
+    stale = {}
+    for s in _select(only, cheap, deterministic_only=True):
+        if s.name not in committed:
+            raise ReportError(f"{readme}: no section {s.name!r}")
+        fresh = s.render().rstrip("\n")
+        if committed[s.name] != fresh:
+            stale[s.name] = (committed[s.name], fresh)
+    return stale
