@@ -134,8 +134,11 @@ def bench_avr() -> str:
 
 
 def arduino() -> str:
+    import tempfile
     from .codegen import arduino as ard, generate
-    r = ard.build(generate.DEFAULT_OUT)
+    with tempfile.TemporaryDirectory(prefix="symquad-report-") as d:
+        generate.generate(Path(d) / "symquad")       # the shipped defaults = firmware_out/
+        r = ard.build(Path(d) / "symquad")
     version = ard.read_properties(ard.HARDWARE / "platform.txt").get("version", "?")
     return (f"`{r['sketch']}` ({generate.EXAMPLE_LAW}), built by `symquad arduino-build` for the "
             f"Mega 2560 with the Arduino AVR core {version} ({r['warning_flags']}): "
