@@ -125,8 +125,9 @@ def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_di
             result["laws"][law] = entry
         # the example firmware, built with its own Makefile flags
         fw_elf = work / "firmware.elf"
-        srcs = [fw / "main_avr.c", generate.src(fw) / "symquad_io.c"] + [generate.src(fw) / f"symquad_{l}.c" for l in laws_mod.LAWS]
-        avr.compile_elf(srcs, fw_elf, include=[generate.src(fw)])
+        lib = generate.src(fw)
+        srcs = [fw / "main_avr.c", lib / "symquad_io.c"] + [lib / f"symquad_{l}.c" for l in laws_mod.LAWS]
+        avr.compile_elf(srcs, fw_elf, include=[lib])
         sz = avr.section_sizes(fw_elf)
         result["firmware"] = {"flash_bytes": sz["text"] + sz["data"], "sram_bytes": sz["data"] + sz["bss"],
                               "example_law": generate.EXAMPLE_LAW,
