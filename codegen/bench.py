@@ -39,7 +39,8 @@ def build_law_bench(law: str, fw: Path, work: Path, vectors, G=None, target=None
     src = work / f"bench_{law}.c"
     src.write_text(_render_harness(law, vectors, baseline=False))
     elf = work / f"bench_{law}.elf"
-    avr.compile_elf([src, fw / "symquad_io.c"], elf, include=[fw], target=target)
+    avr.compile_elf([src, generate.src(fw) / "symquad_io.c"], elf, include=[generate.src(fw)],
+                    target=target)
     return elf
 
 
@@ -97,7 +98,8 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
             elf = build_law_bench(law, fw, work, vectors, G, target=tgt)
             steps, _ = avr.simulate(elf, target=tgt)
             obj = work / f"{law}.o"
-            avr.compile_object(fw / f"symquad_{law}.c", obj, include=[fw], target=tgt)
+            avr.compile_object(generate.src(fw) / f"symquad_{law}.c", obj, include=[generate.src(fw)],
+                               target=tgt)
             osz = avr.section_sizes(obj)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
@@ -128,8 +130,9 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
             result["laws"][law] = entry
         # the example firmware, built with its own Makefile's sources and the target's flags
         fw_elf = work / "firmware.elf"
-        srcs = [fw / tgt.firmware["main"], fw / "symquad_io.c"] + [fw / f"symquad_{l}.c" for l in laws]
-        avr.compile_elf(srcs, fw_elf, include=[fw], target=tgt)
+        lib = generate.src(fw)
+        srcs = [fw / tgt.firmware["main"], lib / "symquad_io.c"] + [lib / f"symquad_{l}.c" for l in laws]
+        avr.compile_elf(srcs, fw_elf, include=[lib], target=tgt)
         sz = avr.section_sizes(fw_elf)
         desc = json.loads(files["build.json"])
         result["firmware"] = {"flash_bytes": sz["text"] + sz["data"], "sram_bytes": sz["data"] + sz["bss"],

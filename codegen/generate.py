@@ -52,8 +52,29 @@ LIMITS = {
 }
 
 
-FILES = ("build.json", "symquad_config.h", "symquad.h", "symquad_internal.h", "symquad_io.c",
-         "Makefile")   # plus symquad_<law>.c per law and the target's example firmware
+# The tree is an Arduino library (1.5 format: library.properties, the sources under src/, an
+# example sketch under examples/<name>/) with the bare-metal example build beside it
+# (main_avr.c + Makefile, outside src/ so that the Arduino build does not compile its main()).
+SRC_DIR = "src"
+LIBRARY_NAME = "symquad"
+SKETCH_NAME = "APM26Attitude"
+SKETCH = f"examples/{SKETCH_NAME}/{SKETCH_NAME}.ino"
+FILES = ("build.json", "library.properties", f"{SRC_DIR}/symquad_config.h", f"{SRC_DIR}/symquad.h",
+         f"{SRC_DIR}/symquad_internal.h", f"{SRC_DIR}/symquad_io.c", SKETCH, "main_avr.c", "Makefile")
+"""The ATmega2560 tree's files besides the per-law ``src/symquad_<law>.c``, as paths relative to
+its root (a target without a ``sketch.ino.j2`` has no example sketch)."""
+
+
+
+def esc_outputs(tgt) -> tuple[tuple, ...]:
+    """The ESC outputs the target's example programs drive: (motor, compare register, AVR pin,
+    Arduino pin, board output label), from its target.toml ([firmware] esc)."""
+    return tuple(tuple(row) for row in tgt.firmware.get("esc", ()))
+
+
+def src(fw: str | Path) -> Path:
+    """The folder of a tree's library sources (the C API and the laws)."""
+    return Path(fw) / SRC_DIR
 
 
 class GenerateError(RuntimeError):
@@ -217,14 +238,14 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
                       target=tgt, **abi_context())
     files: dict[str, str] = {}
     files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"
-    files["symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
+    files[f"{SRC_DIR}/symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
         **common_ctx, params_name=desc["params_file"], gains_name=desc["gains_file"],
         constants=consts, limits=list(LIMITS.items()), gains=gains_rows,
         esc_pulse=(P.get("esc", "pulse_min"), P.get("esc", "pulse_max")), ppm=(ppm_lo, ppm_hi))
-    files["symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
-    files["symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(**common_ctx)
+    files[f"{SRC_DIR}/symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
+    files[f"{SRC_DIR}/symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(**common_ctx)
     ek, rk, tk = esc_kernel(P), rc_kernel(P), thrust_kernel(P)
-    files["symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
+    files[f"{SRC_DIR}/symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
                                  "(symquad/laws/allocation.py, (2.27))."]
         + ops_lines(ek, tgt) + ops_lines(rk, tgt) + ops_lines(tk, tgt),
@@ -233,16 +254,29 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
     law_t = env.get_template("law.c.j2")
     for meta in metas:
         k = law_kernel(meta["name"], P, G)
-        files[f"symquad_{meta['name']}.c"] = law_t.render(
+        files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=c_printer.kernel_function(k),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
             + ops_lines(k, tgt) + [wrapper_ops_line(meta)])
+    centre_ppm = int(round(0.5 * (ppm_lo + ppm_hi)))
+    outputs = esc_outputs(tgt)
     if tgt.family == "avr":
         files[tgt.firmware["main"]] = env.get_template("main.c.j2").render(
-            **common_ctx, hover_ppm=hover_ppm, centre_ppm=int(round(0.5 * (ppm_lo + ppm_hi))),
-            tick=tgt.timer_tick(G.rate_hz))
-    files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx)
-    return files
+            **common_ctx, hover_ppm=hover_ppm, centre_ppm=centre_ppm,
+            tick=tgt.timer_tick(G.rate_hz), outputs=outputs)
+    files["Makefile"] = env.get_template("Makefile.j2").render(**common_ctx, src_dir=SRC_DIR)
+    files["library.properties"] = env.get_template("library.properties.j2").render(
+        **common_ctx, name=LIBRARY_NAME, sketch=SKETCH_NAME)
+    if (tgt.templates / "sketch.ino.j2").is_file():
+        period_us = 1e6 / float(G.rate_hz)
+        if not period_us.is_integer():
+            raise GenerateError(f"control rate {G.rate_hz} Hz: the sketch's micros() schedule needs a "
+                                "whole number of microseconds per period")
+        files[SKETCH] = env.get_template("sketch.ino.j2").render(
+            **common_ctx, sketch=SKETCH_NAME, period_us=int(period_us), outputs=outputs,
+            outputs_doc=[f"  {m:<6} {reg:<9} {pin:<8} {'D' + str(mp):<9} {apm}" for m, reg, pin, mp, apm in outputs],
+            hover_ppm=hover_ppm, centre_ppm=centre_ppm)
+    return dict(sorted(files.items()))
 
 
 def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:
@@ -278,6 +312,7 @@ def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=Non
     try:
         tmp.mkdir()
         for name, text in files.items():
+            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
             (tmp / name).write_text(text, encoding="utf-8", newline="\n")
         if out.exists():
             out.rename(old)
@@ -301,6 +336,9 @@ def stale_files(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=
     bad = [n for n, text in files.items()
            if not (out / n).is_file() or (out / n).read_text(encoding="utf-8") != text]
     if out.is_dir():
-        extra = [p.name for p in out.iterdir() if p.is_file() and p.name not in files]
+        build = (out / "build").resolve()   # the Makefile's build folder is not part of the tree
+        extra = [p.relative_to(out).as_posix() for p in out.rglob("*")
+                 if p.is_file() and build not in p.resolve().parents
+                 and p.relative_to(out).as_posix() not in files]
         bad += sorted(extra)
     return sorted(bad)

@@ -68,10 +68,19 @@ def plant_source() -> tuple[str, int, int]:
         return (Path(d) / "plant.c").read_text(), fn.sz_w(), fn.sz_iw()
 
 
-def build_library(params_path=None, gains_path=None, gains: gains_mod.Gains | None = None) -> Path:
-    """Compile (once per source hash) the firmware sources rendered from these parameter and
-    gains files (or in-memory ``gains``) — byte for byte ``firmware_out/`` for the shipped
-    defaults, which the test suite and CI check — plus the batch loops and the plant."""
+def _params_of(params):
+    return params if isinstance(params, params_mod.Params) else params_mod.load(params)
+
+
+def _gains_of(gains):
+    return gains if isinstance(gains, gains_mod.Gains) else laws_mod.load_gains(gains)
+
+
+def build_library(params_path=None, gains_path=None) -> Path:
+    """Compile (once per source hash) the firmware sources rendered from these parameters and
+    gains (files, or loaded ``Params``/``Gains`` objects) — byte for byte ``firmware_out/``
+    for the shipped defaults, which the test suite and CI check — plus the batch loops and
+    the plant, with the host target's flags (codegen/targets/host/target.toml)."""
     from .codegen import generate
     import symquad
     tgt = host_target()
@@ -80,11 +89,12 @@ def build_library(params_path=None, gains_path=None, gains: gains_mod.Gains | No
         raise CompileError(f"no C compiler: the host build of the firmware needs {tgt.cc} "
                            "(Debian: apt-get install gcc)")
     cflags = list(tgt.cflags)
-    P = params_mod.load(params_path)
-    G = gains if gains is not None else laws_mod.load_gains(gains_path)
+    P = _params_of(params_path)
+    G = _gains_of(gains_path)
     files = generate.render(P, G)
-    srcs = {n: t for n, t in files.items() if n.endswith((".c", ".h"))
-            and n != generate.targets_mod.get(generate.targets_mod.DEFAULT).firmware["main"]}
+    # the library sources (src/): main_avr.c and the sketch are the AVR examples
+    srcs = {Path(n).name: t for n, t in files.items()
+            if Path(n).parent.as_posix() == generate.SRC_DIR and n.endswith((".c", ".h"))}
     srcs["plant.c"], sz_w, sz_iw = plant_source()
     env = generate.template_env()
     for law in laws_mod.LAWS:
@@ -127,14 +137,17 @@ def state_struct(law: str):
     return abi.ctypes_struct(abi.state_struct(law, spec.n_state))
 
 
-_LIBS: dict[Path, ctypes.CDLL] = {}
+_LIBS: dict[tuple, ctypes.CDLL] = {}
 
 
-def library(params_path=None, gains_path=None, gains=None) -> ctypes.CDLL:
-    path = build_library(params_path, gains_path, gains)
-    if path not in _LIBS:
-        _LIBS[path] = ctypes.CDLL(str(path))
-    return _LIBS[path]
+def library(params_path=None, gains_path=None) -> ctypes.CDLL:
+    import json
+    P, G = _params_of(params_path), _gains_of(gains_path)
+    key = (json.dumps(P.as_json(), sort_keys=True), json.dumps(G.as_json(), sort_keys=True),
+           tuple(laws_mod.LAWS))
+    if key not in _LIBS:
+        _LIBS[key] = ctypes.CDLL(str(build_library(P, G)))
+    return _LIBS[key]
 
 
 class CompiledController:
@@ -144,10 +157,10 @@ class CompiledController:
     the law's reference vector (``symquad.laws.reference``); ``state`` is the adaptive state
     (``LAWS[law].STATE`` order), ``omega_last`` the last valid command."""
 
-    def __init__(self, law: str, params_path=None, gains_path=None, gains=None):
+    def __init__(self, law: str, params=None, gains=None):
         self.mod = registry.get(law)
         self.law = law
-        self.lib = library(params_path, gains_path, gains)
+        self.lib = library(params, gains)
         self.n_state = self.mod.N_STATE
         self._State = state_struct(law)
         self._s = self._State()
@@ -241,10 +254,8 @@ class CompiledController:
 
 
 def load(law: str, params=None, gains=None) -> CompiledController:
-    """The compiled controller of ``law``.  ``params``: a path or a loaded object (its file is
-    used); ``gains``: a path, or a loaded/modified :class:`~symquad.laws.gains.Gains` (the C is
-    rendered from it, so overridden gains are compiled in)."""
-    pp = getattr(params, "path", params)
-    if isinstance(gains, gains_mod.Gains):
-        return CompiledController(law, pp, gains=gains)
-    return CompiledController(law, pp, gains)
+    """The compiled controller of ``law``.  ``params``/``gains``: paths, or loaded objects
+    (``Params``, ``Gains`` — modified ones too, e.g. ``gains.replace(...)`` or the CLI's
+    ``--gain``): the C is rendered from their values, and the library is cached by the
+    rendered sources, so overridden gains get a fresh build of their own."""
+    return CompiledController(law, params, gains)

@@ -57,15 +57,17 @@ def test_registered_law_generates_builds_and_runs_on_the_avr(pd_law, tmp_path):
     assert desc["laws"] == ["bs_quat", "pd_quat"]
     assert desc["abi"]["states"]["pd_quat"]["fields"][0] == {"name": "x", "ctype": "float",
                                                              "length": 3, "scalar": False}
-    hdr = (fw / "symquad.h").read_text()
+    lib = generate.src(fw)
+    hdr = (lib / "symquad.h").read_text()
     assert "symquad_pd_quat_state;" in hdr and "float x[3];" in hdr
     assert "symquad_pd_quat_step(&state" in (fw / "main_avr.c").read_text()
     # the example firmware builds with the new law for both AVR targets
     for tgt in ("atmega2560", "atmega328p"):
-        srcs = [fw / "main_avr.c", fw / "symquad_io.c", fw / "symquad_bs_quat.c", fw / "symquad_pd_quat.c"]
-        generate.generate(tmp_path / tgt, laws=["bs_quat", "pd_quat"], example_law="pd_quat", target=tgt)
-        avr.compile_elf([tmp_path / tgt / s.name for s in srcs], tmp_path / f"{tgt}.elf",
-                        include=[tmp_path / tgt], target=tgt)
+        out = tmp_path / tgt
+        generate.generate(out, laws=["bs_quat", "pd_quat"], example_law="pd_quat", target=tgt)
+        srcs = [out / "main_avr.c"] + [generate.src(out) / f"{n}.c" for n in
+                                       ("symquad_io", "symquad_bs_quat", "symquad_pd_quat")]
+        avr.compile_elf(srcs, tmp_path / f"{tgt}.elf", include=[generate.src(out)], target=tgt)
     # the simavr harness gives the CasADi step's outputs
     vecs = bench.input_vectors("pd_quat", P, G, 6)
     elf = bench.build_law_bench("pd_quat", fw, tmp_path, vecs)
