@@ -1,0 +1,674 @@
+"""Mutation testing of symquad: do the tests catch the bugs a real change would make?
+
+One command (``symquad mutate`` or ``python -m symquad.mutation``) builds every mutant of the
+configured scope, applies each alone in a scratch copy of the repository (never in the user's
+tree), runs the tests mapped to the mutated file (``pytest -x`` with a timeout) and classifies it
+as killed, survived or timed out.  It prints one JSON object
+``{"mutants", "killed", "survived", "equivalent", "timeout", "errors", "score", ...}`` and writes
+each survivor with its diff to the output folder.
+
+Two kinds of mutants, both listed by the same command:
+
+* Python: AST-based operators over ``symquad/`` and ``codegen/`` (see :data:`OPERATORS`): a
+  comparison flipped at its boundary or negated, ``+``/``-`` and ``*``/``/`` swapped, an integer
+  constant or index off by one, a unary minus or ``not`` dropped, a ``min``/``max``/``clip``
+  bound dropped, the first two elements of a tuple swapped.  Each mutant's id names its file,
+  function, operator and occurrence, so it survives unrelated edits.
+* Templates (the Jinja2 sources of the emitted C, which no Python tester reaches): the
+  project-owned list ``[[template]]`` of ``mutation.toml``, each an exact snippet, its
+  replacement and the bug it stands for.  A snippet that is not found exactly once is an error.
+
+The configuration, the source → tests map, the reduced CI set with its recorded score and the
+exclusion list of truly equivalent mutants (each with its reason) live in ``mutation.toml`` at
+the repository root.  Tests that compare against the committed ``firmware_out/`` or committed
+reports are deselected (``[run] deselect``): a hash/regeneration diff is not a kill; a mutant
+of a template or of the generator is seen by the tests that render the firmware themselves
+(in a temporary tree), and ``regenerate`` groups also rewrite the scratch ``firmware_out/``.
+
+Score = (killed + timeout) / (mutants - equivalent).
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import concurrent.futures
+import dataclasses
+import difflib
+import fnmatch
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import tomllib
+import zlib
+from pathlib import Path
+
+CONFIG_NAME = "mutation.toml"
+
+OPERATORS = {
+    "cmp": "comparison flipped at its boundary (< <=, > >=) or negated (== !=, in / not in, is / is not)",
+    "arith": "+ and - swapped, * and / swapped (also in augmented assignments)",
+    "num": "integer constant off by one (n -> n + 1)",
+    "index": "constant subscript off by one (x[k] -> x[k+1], x[0] -> x[1], x[-1] -> x[-2])",
+    "neg": "unary minus or `not` dropped",
+    "bound": "a min/max/fmin/fmax/minimum/maximum/clip call replaced by its first argument",
+    "swap": "the first two elements of a tuple or list display swapped",
+}
+
+_BOUND_CALLS = {"min", "max", "fmin", "fmax", "minimum", "maximum", "clip"}
+_CMP = {ast.Lt: ("<", "<="), ast.LtE: ("<=", "<"), ast.Gt: (">", ">="), ast.GtE: (">=", ">"),
+        ast.Eq: ("==", "!="), ast.NotEq: ("!=", "=="), ast.Is: ("is not", "is"),
+        ast.IsNot: ("is not", "is"), ast.In: ("not in", "in"), ast.NotIn: ("not in", "in")}
+_ARITH = {ast.Add: ("+", "-"), ast.Sub: ("-", "+"), ast.Mult: ("*", "/"), ast.Div: ("/", "*")}
+
+
+class MutationError(RuntimeError):
+    """Bad configuration or an operator that no longer applies (exit 2)."""
+
+
+@dataclasses.dataclass
+class Mutant:
+    id: str
+    package: str          # symquad, codegen or templates
+    file: str             # relative to the repository root
+    start: int            # byte offsets of the replaced segment
+    end: int
+    replacement: bytes
+    line: int
+    reason: str
+    quick: bool = False
+    sampled: bool = True  # in the full run (Python mutants: the [python] sample, see _sampled)
+
+    def apply(self, text: bytes) -> bytes:
+        return text[:self.start] + self.replacement + text[self.end:]
+
+    def diff(self, root: Path) -> str:
+        old = (root / self.file).read_bytes()
+        new = self.apply(old)
+        return "".join(difflib.unified_diff(
+            old.decode().splitlines(True), new.decode().splitlines(True),
+            f"a/{self.file}", f"b/{self.file}", n=3))
+
+
+# ---------------------------------------------------------------- configuration
+
+def find_root(start: Path | None = None) -> Path:
+    p = (start or Path.cwd()).resolve()
+    for d in (p, *p.parents):
+        if (d / CONFIG_NAME).is_file():
+            return d
+    raise MutationError(f"no {CONFIG_NAME} in {p} or above: run from the symquad repository")
+
+
+def load_config(root: Path) -> dict:
+    path = root / CONFIG_NAME
+    try:
+        cfg = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise MutationError(f"{path}: {exc}") from None
+    for key in ("run", "python", "tests", "quick"):
+        if key not in cfg:
+            raise MutationError(f"{path}: missing section [{key}]")
+    return cfg
+
+
+def tests_for(cfg: dict, file: str) -> list[str]:
+    """The test files mapped to a source file ([tests]: glob -> list; the first match wins)."""
+    for pattern, tests in cfg["tests"].items():
+        if fnmatch.fnmatch(file, pattern):
+            return list(tests)
+    raise MutationError(f"{CONFIG_NAME}: no [tests] entry matches {file}")
+
+
+def regenerates(cfg: dict, file: str) -> bool:
+    return any(fnmatch.fnmatch(file, p) for p in cfg["run"].get("regenerate", []))
+
+
+# ---------------------------------------------------------------- Python operators
+
+class _Collector(ast.NodeVisitor):
+    """Walk one module and record (function, operator, start, end, replacement, line)."""
+
+    def __init__(self, src: bytes):
+        self.src = src
+        self.lines = [0]
+        for ln in src.splitlines(True):
+            self.lines.append(self.lines[-1] + len(ln))
+        self.scope: list[str] = []
+        self.found: list[tuple[str, str, int, int, bytes, int, str]] = []
+        self.skip: set[int] = set()          # ids of nodes not to mutate (annotations, defaults)
+
+    def off(self, lineno: int, col: int) -> int:
+        return self.lines[lineno - 1] + col
+
+    def seg(self, node) -> tuple[int, int]:
+        return self.off(node.lineno, node.col_offset), self.off(node.end_lineno, node.end_col_offset)
+
+    def text(self, node) -> bytes:
+        a, b = self.seg(node)
+        return self.src[a:b]
+
+    def add(self, op: str, a: int, b: int, repl: bytes, line: int, what: str):
+        self.found.append((".".join(self.scope) or "<module>", op, a, b, repl, line, what))
+
+    def _mark(self, node):
+        if node is not None:
+            for n in ast.walk(node):
+                self.skip.add(id(n))
+
+    # scopes ------------------------------------------------------------
+    def visit_FunctionDef(self, node):
+        for d in node.decorator_list:
+            self._mark(d)
+        a = node.args
+        for arg in [*a.posonlyargs, *a.args, *a.kwonlyargs, a.vararg, a.kwarg]:
+            if arg is not None:
+                self._mark(arg.annotation)
+        for d in [*a.defaults, *a.kw_defaults]:
+            self._mark(d)
+        self._mark(node.returns)
+        self.scope.append(node.name)
+        self.generic_visit(node)
+        self.scope.pop()
+
+    visit_AsyncFunctionDef = visit_FunctionDef
+
+    def visit_ClassDef(self, node):
+        for d in node.decorator_list:
+            self._mark(d)
+        self.scope.append(node.name)
+        self.generic_visit(node)
+        self.scope.pop()
+
+    def visit_AnnAssign(self, node):
+        self._mark(node.annotation)
+        self.generic_visit(node)
+
+    def visit_If(self, node):
+        # `if __name__ == "__main__":` is not behaviour under test
+        t = node.test
+        if (isinstance(t, ast.Compare) and isinstance(t.left, ast.Name) and t.left.id == "__name__"):
+            self._mark(node)
+        self.generic_visit(node)
+
+    def visit_Expr(self, node):
+        if isinstance(node.value, ast.Constant) and isinstance(node.value.value, str):
+            return                                  # docstring
+        self.generic_visit(node)
+
+    # operators ---------------------------------------------------------
+    def _gap_replace(self, left, right, old: str, new: str, op: str, what: str):
+        a, b = self.off(left.end_lineno, left.end_col_offset), self.off(right.lineno, right.col_offset)
+        gap = self.src[a:b].decode()
+        pat = r"\bnot\s+in\b|\bin\b" if old in ("in", "not in") else (
+            r"\bis\s+not\b|\bis\b" if old in ("is", "is not") else re.escape(old))
+        hits = [m for m in re.finditer(pat, gap) if m.group(0).split() == old.split()]
+        if len(hits) != 1 or "#" in gap:
+            return
+        m = hits[0]
+        new_gap = gap[:m.start()] + new + gap[m.end():]
+        self.add(op, a, b, new_gap.encode(), right.lineno, f"{old} -> {new}")
+
+    def visit_Compare(self, node):
+        if id(node) not in self.skip:
+            operands = [node.left, *node.comparators]
+            for i, cop in enumerate(node.ops):
+                pair = _CMP[type(cop)]
+                old = pair[0] if type(cop) in (ast.Lt, ast.LtE, ast.Gt, ast.GtE, ast.Eq, ast.NotEq) else (
+                    "is not" if isinstance(cop, ast.IsNot) else "is" if isinstance(cop, ast.Is) else
+                    "not in" if isinstance(cop, ast.NotIn) else "in")
+                new = pair[1] if old == pair[0] else pair[0]
+                self._gap_replace(operands[i], operands[i + 1], old, new, "cmp", "comparison")
+        self.generic_visit(node)
+
+    @staticmethod
+    def _stringish(n) -> bool:
+        return (isinstance(n, ast.JoinedStr) or (isinstance(n, ast.Constant) and isinstance(n.value, (str, bytes)))
+                or isinstance(n, (ast.List, ast.Tuple, ast.ListComp)))
+
+    def visit_BinOp(self, node):
+        if id(node) not in self.skip and type(node.op) in _ARITH and not (
+                self._stringish(node.left) or self._stringish(node.right)):
+            old, new = _ARITH[type(node.op)]
+            self._gap_replace(node.left, node.right, old, new, "arith", "arithmetic")
+        self.generic_visit(node)
+
+    def visit_AugAssign(self, node):
+        if id(node) not in self.skip and type(node.op) in _ARITH and not self._stringish(node.value):
+            old, new = _ARITH[type(node.op)]
+            self._gap_replace(node.target, node.value, old + "=", new + "=", "arith", "arithmetic")
+        self.generic_visit(node)
+
+    def visit_UnaryOp(self, node):
+        if id(node) not in self.skip and isinstance(node.op, (ast.USub, ast.Not)):
+            a, b = self.seg(node)
+            inner = self.text(node.operand)
+            if isinstance(node.op, ast.USub) and isinstance(node.operand, ast.Constant):
+                pass                                 # -1 as a literal: handled by num
+            else:
+                self.add("neg", a, b, inner if inner[:1] != b" " else inner.lstrip(), node.lineno,
+                         "unary operator dropped")
+        self.generic_visit(node)
+
+    def visit_Subscript(self, node):
+        if id(node) not in self.skip:
+            s = node.slice
+            neg = isinstance(s, ast.UnaryOp) and isinstance(s.op, ast.USub) and isinstance(s.operand, ast.Constant)
+            c = s.operand if neg else s
+            if isinstance(c, ast.Constant) and type(c.value) is int:
+                k = -c.value if neg else c.value
+                new = k - 1 if k < 0 else k + 1
+                a, b = self.seg(s)
+                self.add("index", a, b, str(new).encode(), node.lineno, f"index {k} -> {new}")
+                self._mark(s)
+        self.generic_visit(node)
+
+    def visit_Constant(self, node):
+        if id(node) not in self.skip and type(node.value) is int:
+            a, b = self.seg(node)
+            self.add("num", a, b, str(node.value + 1).encode(), node.lineno,
+                     f"{node.value} -> {node.value + 1}")
+
+    def visit_Call(self, node):
+        if id(node) not in self.skip:
+            f = node.func
+            name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
+            if (name in _BOUND_CALLS and len(node.args) >= 2 and not node.keywords
+                    and not isinstance(node.args[0], ast.Starred)):
+                a, b = self.seg(node)
+                self.add("bound", a, b, b"(" + self.text(node.args[0]) + b")", node.lineno,
+                         f"{name}(...) -> its first argument")
+        self.generic_visit(node)
+
+    def _swap(self, node):
+        if id(node) in self.skip or len(node.elts) < 2:
+            return
+        x, y = node.elts[0], node.elts[1]
+        if isinstance(x, ast.Starred) or isinstance(y, ast.Starred):
+            return
+        if all(isinstance(e, ast.Constant) and isinstance(e.value, str) for e in (x, y)):
+            return                                   # names/choices: order rarely matters
+        tx, ty = self.text(x), self.text(y)
+        if tx == ty:
+            return
+        a, _ = self.seg(x)
+        _, b = self.seg(y)
+        between = self.src[self.seg(x)[1]:self.seg(y)[0]]
+        if b"#" in between:
+            return
+        self.add("swap", a, b, ty + between + tx, node.lineno, "first two elements swapped")
+
+    def visit_Tuple(self, node):
+        self._swap(node)
+        self.generic_visit(node)
+
+    def visit_List(self, node):
+        self._swap(node)
+        self.generic_visit(node)
+
+
+def python_mutants(root: Path, file: str, operators=None) -> list[Mutant]:
+    src = (root / file).read_bytes()
+    tree = ast.parse(src, filename=file)
+    col = _Collector(src)
+    col.visit(tree)
+    seen: dict[tuple[str, str], int] = {}
+    out = []
+    pkg = file.split("/", 1)[0]
+    for func, op, a, b, repl, line, what in col.found:
+        if operators and op not in operators:
+            continue
+        k = seen.get((func, op), 0)
+        seen[(func, op)] = k + 1
+        out.append(Mutant(f"{file}::{func}::{op}{k}", pkg, file, a, b, repl, line, what))
+    return out
+
+
+def python_files(root: Path, cfg: dict) -> list[str]:
+    out = []
+    excl = cfg["python"].get("exclude", [])
+    for pattern in cfg["python"]["files"]:
+        hits = sorted(p.relative_to(root).as_posix() for p in root.glob(pattern) if p.is_file())
+        if not hits:
+            raise MutationError(f"{CONFIG_NAME}: [python] files entry {pattern!r} matches no file")
+        out += [h for h in hits if h not in out and not any(fnmatch.fnmatch(h, e) for e in excl)]
+    return out
+
+
+# ---------------------------------------------------------------- template operators
+
+def template_mutants(root: Path, cfg: dict) -> tuple[list[Mutant], list[str]]:
+    out, errors, ids = [], [], set()
+    for i, t in enumerate(cfg.get("template", [])):
+        where = f"{CONFIG_NAME}: [[template]] #{i + 1}"
+        missing = [k for k in ("id", "file", "snippet", "replacement", "reason") if k not in t]
+        if missing:
+            raise MutationError(f"{where}: missing {', '.join(missing)}")
+        if t["id"] in ids:
+            raise MutationError(f"{where}: duplicate id {t['id']!r}")
+        ids.add(t["id"])
+        path = root / t["file"]
+        if not path.is_file():
+            errors.append(f"{t['id']}: file {t['file']} not found")
+            continue
+        src = path.read_bytes()
+        snip = t["snippet"].encode()
+        n = src.count(snip)
+        occ = t.get("occurrence")
+        if n == 0:
+            errors.append(f"{t['id']}: snippet not found in {t['file']}: {t['snippet']!r} (re-anchor it)")
+            continue
+        if occ is None and n != 1:
+            errors.append(f"{t['id']}: snippet occurs {n} times in {t['file']}: add `occurrence`")
+            continue
+        k = 1 if occ is None else int(occ)
+        if not 1 <= k <= n:
+            errors.append(f"{t['id']}: occurrence {k} of {n} in {t['file']}")
+            continue
+        a = -1
+        for _ in range(k):
+            a = src.index(snip, a + 1)
+        out.append(Mutant(f"templates::{t['id']}", "templates", t["file"], a, a + len(snip),
+                          t["replacement"].encode(), src[:a].count(b"\n") + 1, t["reason"]))
+    return out, errors
+
+
+# ---------------------------------------------------------------- selection
+
+def _sampled(mid: str, every: int) -> bool:
+    """Deterministic 1-in-``every`` sample by a hash of the id: a mutant's membership does not
+    change when other code is edited (ids name function, operator and occurrence, not lines)."""
+    return every <= 1 or zlib.crc32(mid.encode()) % every == 0
+
+def all_mutants(root: Path, cfg: dict) -> tuple[list[Mutant], list[str]]:
+    ops = cfg["python"].get("operators")
+    muts = []
+    for f in python_files(root, cfg):
+        muts += python_mutants(root, f, ops)
+    every = int(cfg["python"].get("sample_every", 1))
+    for m in muts:
+        m.sampled = _sampled(m.id, every)
+    tm, errors = template_mutants(root, cfg)
+    muts += tm
+    quick = set(cfg["quick"].get("ids", []))
+    by_id = {m.id: m for m in muts}
+    for q in quick:
+        if q in by_id:
+            by_id[q].quick = True
+        else:
+            errors.append(f"[quick] id {q!r} is not a mutant (re-anchor it)")
+    for e in cfg.get("equivalent", []):
+        if e.get("id") not in by_id:
+            errors.append(f"[[equivalent]] id {e.get('id')!r} is not a mutant (re-anchor or remove it)")
+        elif not e.get("reason"):
+            errors.append(f"[[equivalent]] {e['id']}: a reason is required")
+    return muts, errors
+
+
+# ---------------------------------------------------------------- running
+
+_SITE = '''\
+# written by symquad.mutation: import symquad and symquad.codegen from this scratch copy
+import importlib.util, sys
+_MAP = {{"symquad": {sq!r}, "symquad.codegen": {cg!r}}}
+class _ScratchFinder:
+    @classmethod
+    def find_spec(cls, name, path=None, target=None):
+        if name in _MAP:
+            return importlib.util.spec_from_file_location(
+                name, _MAP[name] + "/__init__.py", submodule_search_locations=[_MAP[name]])
+        return None
+sys.meta_path.insert(0, _ScratchFinder)
+'''
+
+
+def _repo_files(root: Path) -> list[str]:
+    r = subprocess.run(["git", "-C", str(root), "ls-files", "-z", "--cached", "--others",
+                        "--exclude-standard"], capture_output=True)
+    if r.returncode != 0:
+        raise MutationError(f"{root} is not a git checkout: {r.stderr.decode().strip()}")
+    return [f for f in r.stdout.decode().split("\0") if f and (root / f).is_file()]
+
+
+class Scratch:
+    """A copy of the repository's files (tracked and untracked, not ignored) in a temp folder."""
+
+    def __init__(self, root: Path, base: Path, n: int, files: list[str]):
+        self.root, self.dir = root, base / f"work{n}"
+        for f in files:
+            dst = self.dir / f
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(root / f, dst)
+        site = self.dir / ".mutation_site"
+        site.mkdir()
+        (site / "sitecustomize.py").write_text(_SITE.format(sq=str(self.dir / "symquad"),
+                                                            cg=str(self.dir / "codegen")))
+        self.env = dict(os.environ, PYTHONPATH=str(site), PYTHONDONTWRITEBYTECODE="1",
+                        XDG_CACHE_HOME=str(base / "cache"), MPLBACKEND="Agg")
+
+    def restore(self, file: str, regenerated: bool):
+        shutil.copy2(self.root / file, self.dir / file)
+        if regenerated:
+            fw = self.dir / "firmware_out"
+            shutil.rmtree(fw, ignore_errors=True)
+            shutil.copytree(self.root / "firmware_out", fw)
+
+
+def _run(cmd, cwd, env, timeout) -> tuple[str, int, str, float]:
+    t0 = time.monotonic()
+    p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         start_new_session=True)
+    try:
+        out, _ = p.communicate(timeout=timeout)
+        return "done", p.returncode, out.decode(errors="replace"), time.monotonic() - t0
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, _ = p.communicate()
+        return "timeout", -9, out.decode(errors="replace"), time.monotonic() - t0
+
+
+def pytest_cmd(cfg: dict, tests: list[str]) -> list[str]:
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header",
+           "-o", "addopts="]
+    for d in cfg["run"].get("deselect", []):
+        cmd += ["--deselect", d]
+    return cmd + tests
+
+
+def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float) -> dict:
+    target = sc.dir / m.file
+    original = target.read_bytes()
+    target.write_bytes(m.apply(original))
+    regen = regenerates(cfg, m.file)
+    try:
+        if regen:
+            st, rc, out, _ = _run([sys.executable, "-m", "symquad.cli", "generate"], sc.dir, sc.env, timeout)
+            if st == "timeout":
+                return {"status": "timeout", "detail": "symquad generate timed out"}
+            if rc != 0:
+                return {"status": "killed", "detail": "symquad generate failed: " + out.strip()[-300:]}
+        st, rc, out, dt = _run(pytest_cmd(cfg, tests_for(cfg, m.file)), sc.dir, sc.env, timeout)
+        if st == "timeout":
+            return {"status": "timeout", "seconds": round(dt, 1)}
+        if rc == 0:
+            return {"status": "survived", "seconds": round(dt, 1)}
+        if rc in (1, 2, 3):
+            lines = [ln for ln in out.splitlines() if ln.startswith(("FAILED", "ERROR"))]
+            return {"status": "killed", "seconds": round(dt, 1), "detail": (lines or [out.strip()[-200:]])[0]}
+        return {"status": "error", "detail": f"pytest exit {rc}: {out.strip()[-300:]}"}
+    finally:
+        sc.restore(m.file, regen)
+
+
+def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, out_dir: Path | None = None,
+        progress=None, keep: bool = False) -> dict:
+    muts, errors = all_mutants(root, cfg)
+    if errors:
+        raise MutationError("; ".join(errors))
+    if only:
+        unknown = [o for o in only if not any(fnmatch.fnmatch(m.id, o) for m in muts)]
+        if unknown:
+            raise MutationError(f"no mutant matches {', '.join(unknown)}")
+        muts = [m for m in muts if any(fnmatch.fnmatch(m.id, o) for o in only)]
+    elif quick:
+        muts = [m for m in muts if m.quick]
+    else:
+        enumerated = _count(muts)
+        muts = [m for m in muts if m.sampled]
+    equivalent = {e["id"]: e["reason"] for e in cfg.get("equivalent", [])}
+    todo = [m for m in muts if m.id not in equivalent]
+    results: dict[str, dict] = {m.id: {"status": "equivalent", "detail": equivalent[m.id]}
+                                for m in muts if m.id in equivalent}
+    base = Path(tempfile.mkdtemp(prefix="symquad-mutation-"))
+    files = _repo_files(root)
+    t_start = time.monotonic()
+    try:
+        jobs = max(1, min(jobs, len(todo) or 1))
+        scratches = [Scratch(root, base, i, files) for i in range(jobs)]
+        # baseline: every test set passes unmutated, and its time sets the mutants' timeout
+        rcfg = cfg["run"]
+        sets = sorted({tuple(tests_for(cfg, m.file)) for m in todo})
+        timeouts = {}
+        for s in sets:
+            st, rc, out, dt = _run(pytest_cmd(cfg, list(s)), scratches[0].dir, scratches[0].env,
+                                   float(rcfg.get("baseline_timeout", 900)))
+            if st != "done" or rc != 0:
+                raise MutationError(f"the unmutated tests fail ({' '.join(s)}): fix them first\n"
+                                    + out.strip()[-1500:])
+            timeouts[s] = max(float(rcfg.get("min_timeout", 60)), float(rcfg.get("timeout_factor", 3)) * dt)
+            if progress:
+                progress(f"baseline {' '.join(s)}: {dt:.1f} s")
+        free = list(scratches)
+        lock = threading.Lock()
+
+        def work(m: Mutant):
+            with lock:
+                sc = free.pop()
+            try:
+                r = run_one(m, sc, cfg, timeouts[tuple(tests_for(cfg, m.file))])
+            finally:
+                with lock:
+                    free.append(sc)
+            if progress:
+                progress(f"{r['status']:9s} {m.id}  ({m.reason}) {r.get('seconds', '')}")
+            return m, r
+
+        with concurrent.futures.ThreadPoolExecutor(jobs) as ex:
+            for m, r in ex.map(work, todo):
+                results[m.id] = r
+    finally:
+        if not keep:
+            shutil.rmtree(base, ignore_errors=True)
+    summary = summarise(muts, results)
+    if not (only or quick):
+        summary["enumerated"] = enumerated
+    summary["seconds"] = round(time.monotonic() - t_start, 1)
+    summary["set"] = "only" if only else "quick" if quick else "full"
+    if out_dir is not None:
+        write_report(root, out_dir, muts, results, summary)
+    return summary
+
+
+def _count(muts) -> dict:
+    c: dict[str, int] = {}
+    for m in muts:
+        c[m.package] = c.get(m.package, 0) + 1
+    return c
+
+
+def summarise(muts: list[Mutant], results: dict) -> dict:
+    def count(ms):
+        c = {k: 0 for k in ("mutants", "killed", "survived", "equivalent", "timeout", "errors")}
+        for m in ms:
+            c["mutants"] += 1
+            s = results[m.id]["status"]
+            c[{"error": "errors"}.get(s, s)] += 1
+        live = c["mutants"] - c["equivalent"]
+        c["score"] = round((c["killed"] + c["timeout"]) / live, 4) if live else 1.0
+        return c
+    out = count(muts)
+    out["packages"] = {p: count([m for m in muts if m.package == p])
+                       for p in sorted({m.package for m in muts})}
+    out["survivors"] = [m.id for m in muts if results[m.id]["status"] == "survived"]
+    return out
+
+
+def write_report(root: Path, out_dir: Path, muts, results, summary):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sv = out_dir / "survivors"
+    shutil.rmtree(sv, ignore_errors=True)
+    sv.mkdir()
+    for m in muts:
+        if results[m.id]["status"] in ("survived", "error"):
+            name = re.sub(r"[^A-Za-z0-9_.-]+", "_", m.id) + ".diff"
+            (sv / name).write_text(f"# {m.id}: {m.reason} ({results[m.id]['status']})\n" + m.diff(root))
+    detail = [{"id": m.id, "file": m.file, "line": m.line, "reason": m.reason, **results[m.id]} for m in muts]
+    (out_dir / "results.json").write_text(json.dumps({"summary": summary, "mutants": detail}, indent=1) + "\n")
+
+
+# ---------------------------------------------------------------- command line
+
+def add_arguments(p: argparse.ArgumentParser):
+    p.add_argument("--quick", action="store_true",
+                   help="only the reduced set of mutation.toml [quick] (CI); exit 1 below its recorded score")
+    p.add_argument("--only", action="append", metavar="ID",
+                   help="only the mutants whose id matches this glob (repeatable)")
+    p.add_argument("--list", action="store_true", help="list the mutants (id, line, reason) and exit")
+    p.add_argument("--json", action="store_true", help="print only the JSON summary")
+    p.add_argument("--out", metavar="DIR", default="mutation-out",
+                   help="folder for results.json and survivors/*.diff")
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="mutants run at once (scratch copies)")
+    p.add_argument("--keep", action="store_true", help="keep the scratch copies (their path is printed)")
+
+
+def command(args) -> int:
+    try:
+        root = find_root()
+        cfg = load_config(root)
+        if args.list:
+            muts, errors = all_mutants(root, cfg)
+            eq = {e["id"] for e in cfg.get("equivalent", [])}
+            for m in muts:
+                if (not args.quick or m.quick) and (not args.only or any(fnmatch.fnmatch(m.id, o) for o in args.only)):
+                    flag = ("E" if m.id in eq else "-") + ("Q" if m.quick else "-") + ("S" if m.sampled else "-")
+                    print(f"{flag} {m.id}  {m.file}:{m.line}  {m.reason}")
+            print(json.dumps({"enumerated": _count(muts), "full_run": _count([m for m in muts if m.sampled]),
+                              "quick": _count([m for m in muts if m.quick])}))
+            for e in errors:
+                print(f"symquad mutate: error: {e}", file=sys.stderr)
+            return 2 if errors else 0
+        log = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
+        out = Path(args.out)
+        summary = run(root, cfg, quick=args.quick, only=args.only, jobs=args.jobs,
+                      out_dir=out if out.is_absolute() else Path.cwd() / out, progress=log, keep=args.keep)
+    except MutationError as exc:
+        print(f"symquad mutate: error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary if args.json else {k: summary[k] for k in
+                     ("mutants", "killed", "survived", "equivalent", "timeout", "errors", "score",
+                      "packages", "enumerated", "seconds", "set") if k in summary}))
+    if summary["errors"]:
+        return 2
+    recorded = (None if args.only else cfg["quick"].get("score") if args.quick
+                else cfg.get("score", {}).get("full"))
+    if recorded is not None and summary["score"] < float(recorded):
+        print(f"symquad mutate: score {summary['score']:.4f} is below the recorded {float(recorded):.4f} "
+              f"({CONFIG_NAME}); survivors: {', '.join(summary['survivors'])}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m symquad.mutation", description=__doc__.split("\n\n")[0])
+    add_arguments(ap)
+    return command(ap.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
