@@ -1,0 +1,257 @@
+"""Exact statuses of the generated input checks, one bit per error, at and just past every
+bound and on every axis; ESC pulse rounding per rotor; the RC mapping per channel (issue 15:
+the mutants these kill survived the suite before).  Through the host build of the firmware C."""
+import ctypes
+import math
+
+import numpy as np
+import pytest
+
+from symquad import abi, compiled, params
+from symquad import attitude as att
+from symquad.codegen import generate
+from symquad.laws import LAWS, allocation
+
+S = abi.STATUS_VALUE
+L = generate.LIMITS
+F32 = np.float32
+
+
+def up(x) -> float:
+    """The next float32 above x (x as float32)."""
+    return float(np.nextafter(F32(x), F32(np.inf)))
+
+
+def down(x) -> float:
+    return float(np.nextafter(F32(x), F32(-np.inf)))
+
+
+@pytest.fixture(scope="module")
+def lib():
+    lib = compiled.library()
+    for name in ("symquad_check_meas", "symquad_check_ref_euler", "symquad_check_ref_quat"):
+        getattr(lib, name).restype = ctypes.c_int
+        getattr(lib, name).argtypes = [ctypes.c_void_p]
+    lib.symquad_check_common.restype = ctypes.c_int
+    lib.symquad_check_common.argtypes = [ctypes.c_void_p, ctypes.c_float]
+    lib.symquad_collective_thrust.restype = ctypes.c_float
+    lib.symquad_collective_thrust.argtypes = [ctypes.c_void_p]
+    return lib
+
+
+def meas(q=(1.0, 0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0)):
+    m = compiled.Meas()
+    m.q[:] = [float(v) for v in q]
+    m.omega[:] = [float(v) for v in w]
+    return m
+
+
+def ref(**fields):
+    r = compiled.Ref()
+    r.q[0] = 1.0
+    r.thrust = 10.0
+    for k, v in fields.items():
+        if k == "thrust":
+            r.thrust = v
+        else:
+            getattr(r, k)[:] = [float(x) for x in v]
+    return r
+
+
+def test_status_values_are_distinct_bits():
+    vals = [v for _, v, _ in abi.STATUS]
+    assert vals == [0, 1, 2, 4, 8, 16, 32, 64]
+    assert abi.ERROR_MASK == 126 and abi.VALID_MAX == "SATURATED"
+    h = generate.render(params.load(), __import__("symquad.laws.gains", fromlist=["load"]).load())
+    header = h[f"{generate.SRC_DIR}/symquad.h"]
+    for name, v, _ in abi.STATUS:
+        assert f"#define SYMQUAD_{name:<12s} {v:3d}" in header
+    assert "#define SYMQUAD_IS_ERROR(status) ((status) > SYMQUAD_SATURATED)" in header
+
+
+def test_measurement_check_every_component_and_bound(lib):
+    ck = lambda m: lib.symquad_check_meas(ctypes.byref(m))
+    assert ck(meas()) == S["OK"]
+    for i in range(4):
+        q = [1.0, 0, 0, 0]
+        q[i] = math.nan
+        assert ck(meas(q=q)) == S["ERR_MEAS"], i
+        q[i] = math.inf
+        assert ck(meas(q=q)) == S["ERR_MEAS"], i
+    for i in range(3):
+        for sign in (1, -1):
+            w = [0.0, 0.0, 0.0]
+            w[i] = sign * float(F32(L["rate_max"]))              # exactly at the gyro range
+            assert ck(meas(w=w)) == S["OK"], (i, sign)
+            w[i] = sign * up(L["rate_max"])                       # one ulp past it
+            assert ck(meas(w=w)) == S["ERR_MEAS"], (i, sign)
+            w[i] = sign * math.nan
+            assert ck(meas(w=w)) == S["ERR_MEAS"], (i, sign)
+
+
+def test_quaternion_norm_both_bounds_and_every_component(lib):
+    ck = lambda q: lib.symquad_check_meas(ctypes.byref(meas(q=q)))
+    lo, hi = math.sqrt(L["quat_norm2_min"]), math.sqrt(L["quat_norm2_max"])
+    for i in range(4):
+        for scale, want in ((1.0, "OK"), (lo * 1.001, "OK"), (lo * 0.999, "ERR_QUAT"),
+                            (hi * 0.999, "OK"), (hi * 1.001, "ERR_QUAT"), (0.0, "ERR_QUAT")):
+            q = [0.0] * 4
+            q[i] = scale
+            assert ck(q) == S[want], (i, scale, want)
+    # the norm is of all four components: (0.6, 0.6, 0.6, 0.6) has |Q|^2 = 1.44
+    assert ck([0.6] * 4) == S["ERR_QUAT"] and ck([0.5] * 4) == S["OK"]
+    # a rate error is reported before a quaternion error
+    assert lib.symquad_check_meas(ctypes.byref(meas(q=[2, 0, 0, 0], w=[99, 0, 0]))) == S["ERR_MEAS"]
+
+
+def test_euler_reference_bounds_per_axis(lib):
+    ck = lambda **f: lib.symquad_check_ref_euler(ctypes.byref(ref(**f)))
+    assert ck() == S["OK"]
+    tilt, yaw = float(F32(L["tilt_max"])), float(F32(L["yaw_max"]))
+    for i in range(2):                                            # roll and pitch: the tilt bound
+        for sign in (1, -1):
+            e = [0.0, 0.0, 0.0]
+            e[i] = sign * tilt
+            assert ck(euler=e) == S["OK"], (i, sign)
+            e[i] = sign * up(tilt)
+            assert ck(euler=e) == S["ERR_REF"], (i, sign)
+    # yaw has its own, larger bound
+    assert ck(euler=[0, 0, tilt + 0.5]) == S["OK"] and ck(euler=[0, 0, -yaw]) == S["OK"]
+    assert ck(euler=[0, 0, up(yaw)]) == S["ERR_REF"] and ck(euler=[0, 0, -up(yaw)]) == S["ERR_REF"]
+    for field, bound in (("euler_rate", L["ref_rate_max"]), ("euler_acc", L["ref_acc_max"])):
+        for i in range(3):
+            v = [0.0, 0.0, 0.0]
+            v[i] = -float(F32(bound))
+            assert ck(**{field: v}) == S["OK"], (field, i)
+            v[i] = -up(bound)
+            assert ck(**{field: v}) == S["ERR_REF"], (field, i)
+            v[i] = math.nan
+            assert ck(**{field: v}) == S["ERR_REF"], (field, i)
+    for i in range(3):
+        e = [0.0, 0.0, 0.0]
+        e[i] = math.inf
+        assert ck(euler=e) == S["ERR_REF"], i
+
+
+def test_quaternion_reference_bounds_and_bits(lib):
+    ck = lambda **f: lib.symquad_check_ref_quat(ctypes.byref(ref(**f)))
+    assert ck() == S["OK"]
+    for i in range(3):
+        w = [0.0, 0.0, 0.0]
+        w[i] = float(F32(L["ref_rate_max"]))
+        assert ck(omega=w) == S["OK"], i
+        w[i] = up(L["ref_rate_max"])
+        assert ck(omega=w) == S["ERR_REF"], i
+    assert ck(q=[1.2, 0, 0, 0]) == S["ERR_QUAT"]                # a unit-norm error, not a range one
+    assert ck(q=[0, 0, 0, 0]) == S["ERR_QUAT"]
+    assert ck(q=[1, 0, math.nan, 0]) == S["ERR_REF"]
+
+
+def test_thrust_and_dt_bits_are_separate(lib):
+    T = float(F32(params.load().thrust_total))
+    ck = lambda thrust, dt: lib.symquad_check_common(ctypes.byref(ref(thrust=thrust)), dt)
+    dt_max = float(F32(L["dt_max"]))
+    assert ck(0.0, 0.0025) == S["OK"]
+    assert ck(-0.0, 0.0025) == S["OK"]                             # -0.0 is zero thrust
+    assert ck(T, 0.0025) == S["OK"] and ck(up(T), 0.0025) == S["ERR_THRUST"]
+    assert ck(-1e-30, 0.0025) == S["ERR_THRUST"] and ck(math.nan, 0.0025) == S["ERR_THRUST"]
+    assert ck(1.0, dt_max) == S["OK"] and ck(1.0, up(dt_max)) == S["ERR_DT"]
+    assert ck(1.0, 0.0) == S["ERR_DT"] and ck(1.0, -0.0) == S["ERR_DT"]
+    assert ck(1.0, 1e-40) == S["OK"]                               # the smallest positive dt passes
+    assert ck(math.inf, math.nan) == S["ERR_THRUST"] | S["ERR_DT"]
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_step_combines_the_bits_and_keeps_the_last_command(law):
+    c = compiled.load(law)
+    from symquad import laws
+    r = laws.reference(law, [0.1, -0.05, 0.2])
+    P = params.load()
+    good = [1.0, 0, 0, 0, 0.3, -0.2, 0.1]
+    cmd, st = c.step(good, r, P.mass * P.g, 0.0025)
+    assert st in (S["OK"], S["SATURATED"]) and np.any(cmd != 0)
+    steps = c._s.steps
+    bad = [1.0, 0, 0, 0, math.nan, 0, 0]
+    out, st = c.step(bad, r, -5.0, 0.0)
+    assert st == S["ERR_MEAS"] | S["ERR_THRUST"] | S["ERR_DT"]
+    assert np.array_equal(out, cmd) and c._s.steps == steps        # last valid command, no step
+    out, st = c.step([2.0, 0, 0, 0, 0, 0, 0], r, 1.0, 0.0025)
+    assert st == S["ERR_QUAT"] and np.array_equal(out, cmd)
+    # the step counter saturates instead of wrapping
+    c._s.steps = 0xFFFF
+    _, st = c.step(good, r, P.mass * P.g, 0.0025)
+    assert st in (S["OK"], S["SATURATED"]) and c._s.steps == 0xFFFF
+
+
+ADAPTIVE = [n for n in LAWS if compiled.load(n).n_state]
+
+
+@pytest.mark.parametrize("law", ADAPTIVE)
+def test_non_finite_adaptive_state_is_refused(law):
+    """A NaN adaptive state: ERR_NUMERIC, state and last command unchanged.  For afibs_euler
+    also a state driven to overflow, where the command stays finite (the rotors clip) but the
+    next state does not: only the check of x_next catches it."""
+    from symquad import laws
+    c = compiled.load(law)
+    P = params.load()
+    r = laws.reference(law, [0.3, -0.3, 0.3])
+    w = [1.0, 0, 0, 0, 5.0, -5.0, 5.0]
+    cmd, st = c.step(w, r, P.mass * P.g, 0.0025)
+    assert st in (S["OK"], S["SATURATED"])
+    c.state = np.full(c.n_state, np.nan, np.float32)
+    out, st = c.step(w, r, P.mass * P.g, 0.0025)
+    assert st == S["ERR_NUMERIC"] and np.all(np.isnan(c.state)) and np.array_equal(out, cmd)
+    if law == "afibs_euler":
+        for sign in (1.0, -1.0):
+            c.state = np.full(c.n_state, sign * 3.0e38, np.float32)
+            before = c.state.copy()
+            out, st = c.step(w, r, P.mass * P.g, 0.1)
+            assert st == S["ERR_NUMERIC"], sign
+            assert np.array_equal(c.state, before) and np.array_equal(out, cmd)
+
+
+def test_esc_pulses_per_rotor_round_to_nearest(lib):
+    P = params.load()
+    wm = P.omega_max
+    fr = [0.1003, 0.2507, 0.5, 1.5]                               # 1100.3, 1250.7, 1500, clipped
+    om = (ctypes.c_float * 4)(*[f * wm for f in fr])
+    us = (ctypes.c_uint16 * 4)()
+    lib.symquad_esc_pulses(om, us)
+    assert list(us) == [1100, 1251, 1500, 2000]
+    om = (ctypes.c_float * 4)(-1.0, 0.0, 0.0004 * wm, 0.9996 * wm)
+    lib.symquad_esc_pulses(om, us)
+    assert list(us) == [1000, 1000, 1000, 2000]
+    # the numpy form of the same mapping (symquad.laws.allocation.esc_pulse_us) agrees
+    from symquad.ops import NUMPY
+    got = [float(allocation.esc_pulse_us(f * wm, P.model_dict(), 1000.0, 2000.0, NUMPY)) for f in fr]
+    assert np.allclose(got, [1100.3, 1250.7, 1500.0, 2000.0])
+
+
+def test_rc_mapping_per_channel(lib):
+    P = params.load()
+    ppm = (ctypes.c_uint16 * 4)(1400, 1300, 1800, 1100)           # throttle, roll, pitch, yaw
+    r = compiled.Ref()
+    lib.symquad_rc_to_ref(ppm, ctypes.byref(r))
+    lo, hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
+    a, ay = P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    eta = [a * (1300 - mid) / half, a * (1800 - mid) / half, ay * (1100 - mid) / half]
+    assert np.allclose(r.euler[:], eta, rtol=1e-5)
+    assert eta[0] < 0 < eta[1] and eta[2] < eta[0]                # distinct channels
+    assert np.allclose(r.q[:], att.euler_to_quaternion(*eta), atol=1e-6)
+    assert math.isclose(r.thrust, (1400 - lo) / (hi - lo) * P.thrust_total, rel_tol=1e-5)
+    assert r.euler_rate[:] == [0, 0, 0] and r.euler_acc[:] == [0, 0, 0] and r.omega[:] == [0, 0, 0]
+
+
+def test_collective_thrust_at_large_tilt(lib):
+    P = params.load()
+    mg = P.mass * P.g
+    for phi, theta, want in ((0, 0, mg), (0.5, 0, mg / math.cos(0.5)),
+                             (0.4, -0.6, mg / (math.cos(0.4) * math.cos(0.6))),
+                             (math.radians(60), 0, 2 * mg), (0, math.radians(75), 2 * mg),
+                             (0, math.pi / 2, 2 * mg), (math.pi, 0, 2 * mg)):
+        q = att.euler_to_quaternion(phi, theta, 0.7)
+        got = lib.symquad_collective_thrust((ctypes.c_float * 4)(*q))
+        assert math.isclose(got, want, rel_tol=2e-5), (phi, theta, got, want)
+        from symquad.ops import NUMPY
+        assert math.isclose(float(allocation.collective_thrust(q, P.model_dict(), NUMPY)), want, rel_tol=1e-9)

@@ -1,0 +1,182 @@
+"""The mutation-testing tool (symquad/mutation.py, issue 15): operators, ids, the repository's
+own configuration, and one end-to-end run on a tiny repository."""
+import ast
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from symquad import mutation as mu
+
+ROOT = Path(__file__).resolve().parent.parent
+
+SRC = textwrap.dedent('''\
+    """docstring: 1 < 2 is not mutated"""
+    LIMIT = 3
+
+
+    def f(x: int = 4, *, y=(1, 2)) -> int:
+        """also not mutated: a - b"""
+        if x < LIMIT and not x == 0:
+            return min(x, LIMIT) + y[0]
+        return -x * 2
+
+
+    if __name__ == "__main__":
+        print(f(1 + 1))
+    ''')
+
+
+def _muts(tmp_path, src=SRC):
+    (tmp_path / "symquad").mkdir(exist_ok=True)
+    (tmp_path / "symquad" / "m.py").write_text(src)
+    return mu.python_mutants(tmp_path, "symquad/m.py")
+
+
+def test_python_operators_on_a_known_module(tmp_path):
+    muts = _muts(tmp_path)
+    got = {(m.id, m.apply(SRC.encode()).decode().splitlines()[m.line - 1].strip()) for m in muts}
+    assert got == {
+        ("symquad/m.py::<module>::num0", "LIMIT = 4"),
+        ("symquad/m.py::f::cmp0", "if x <= LIMIT and not x == 0:"),
+        ("symquad/m.py::f::cmp1", "if x < LIMIT and not x != 0:"),
+        ("symquad/m.py::f::neg0", "if x < LIMIT and x == 0:"),
+        ("symquad/m.py::f::num0", "if x < LIMIT and not x == 1:"),
+        ("symquad/m.py::f::arith0", "return min(x, LIMIT) - y[0]"),
+        ("symquad/m.py::f::bound0", "return (x) + y[0]"),
+        ("symquad/m.py::f::index0", "return min(x, LIMIT) + y[1]"),
+        ("symquad/m.py::f::arith1", "return -x / 2"),
+        ("symquad/m.py::f::neg1", "return x * 2"),
+        ("symquad/m.py::f::num1", "return -x * 3"),
+    }, sorted(got)
+    # defaults, annotations, docstrings and the __main__ block are left alone; every mutant parses
+    for m in muts:
+        ast.parse(m.apply(SRC.encode()))
+    assert mu._sampled("x", 1) and sum(mu._sampled(f"id{i}", 10) for i in range(1000)) in range(70, 130)
+
+
+def test_ids_survive_unrelated_edits(tmp_path):
+    before = {m.id: m.replacement for m in _muts(tmp_path)}
+    edited = SRC.replace("LIMIT = 3\n", "LIMIT = 3\nOTHER = 'text'\n\n\ndef g(a):\n    return a\n")
+    after = {m.id: m.replacement for m in _muts(tmp_path, edited)}
+    assert before == after
+
+
+def test_the_repository_configuration_applies():
+    """Every template operator's snippet is found exactly once, every [quick] and [[equivalent]]
+    id is a mutant, every mutated file maps to tests that exist.  A failure here after a merge
+    means: re-anchor the operator in mutation.toml."""
+    cfg = mu.load_config(ROOT)
+    muts, errors = mu.all_mutants(ROOT, cfg)
+    assert errors == []
+    assert {m.package for m in muts} == {"symquad", "codegen", "templates"}
+    quick = [m for m in muts if m.quick]
+    assert quick and {m.package for m in quick} >= {"templates"}
+    for m in muts:
+        for t in mu.tests_for(cfg, m.file):
+            assert (ROOT / t.split("::")[0]).exists(), (m.file, t)
+    assert cfg["quick"]["score"] > 0.5 and 0 < cfg["score"]["full"] <= 1
+
+
+def test_a_snippet_that_no_longer_matches_is_an_error(tmp_path):
+    (tmp_path / "t.j2").write_text("a < b\na < b\n")
+    cfg = {"template": [
+        {"id": "gone", "file": "t.j2", "snippet": "a > b", "replacement": "x", "reason": "r"},
+        {"id": "twice", "file": "t.j2", "snippet": "a < b", "replacement": "x", "reason": "r"},
+        {"id": "second", "file": "t.j2", "snippet": "a < b", "replacement": "a <= b", "reason": "r",
+         "occurrence": 2},
+    ]}
+    muts, errors = mu.template_mutants(tmp_path, cfg)
+    assert [m.id for m in muts] == ["templates::second"]
+    assert muts[0].apply(b"a < b\na < b\n") == b"a < b\na <= b\n" and muts[0].line == 2
+    assert "gone: snippet not found" in errors[0] and "twice: snippet occurs 2 times" in errors[1]
+
+
+def test_scratch_copy_imports_its_own_sources(tmp_path):
+    sc = mu.Scratch(ROOT, tmp_path, 0, mu._repo_files(ROOT))
+    r = subprocess.run([sys.executable, "-c", "import symquad, symquad.codegen.generate as g, "
+                        "symquad.laws.fuzzy as f; print(symquad.__file__, g.__file__, f.__file__)"],
+                       cwd=sc.dir, env=sc.env, capture_output=True, text=True, check=True)
+    paths = r.stdout.split()
+    assert len(paths) == 3 and all(p.startswith(str(sc.dir)) for p in paths), paths
+
+
+def _tiny_repo(tmp_path) -> Path:
+    root = tmp_path / "repo"
+    (root / "symquad").mkdir(parents=True)
+    (root / "codegen").mkdir()
+    (root / "tests").mkdir()
+    (root / "symquad" / "__init__.py").write_text("")
+    (root / "codegen" / "__init__.py").write_text("")
+    (root / "symquad" / "clamp.py").write_text(textwrap.dedent('''\
+        def clamp(x, lo, hi):
+            return max(lo, min(x, hi))
+
+
+        def scale(x):
+            return x * 1
+        '''))
+    (root / "codegen" / "t.c.j2").write_text("if (x > 3) return 1;\n")
+    (root / "tests" / "test_clamp.py").write_text(textwrap.dedent('''\
+        from pathlib import Path
+        from symquad.clamp import clamp, scale
+        def test_clamp():
+            assert clamp(5, 0, 3) == 3 and clamp(-1, 0, 3) == 0 and clamp(2, 0, 3) == 2
+            assert scale(2) == 2
+        def test_template():
+            assert "x > 3" in (Path(__file__).parent.parent / "codegen" / "t.c.j2").read_text()
+        '''))
+    (root / "mutation.toml").write_text(textwrap.dedent('''\
+        [run]
+        min_timeout = 30
+        [score]
+        full = 0.5
+        [python]
+        files = ["symquad/**/*.py"]
+        [quick]
+        score = 1.0
+        ids = ["templates::flip"]
+        [tests]
+        "*" = ["tests/test_clamp.py"]
+        [[template]]
+        id = "flip"
+        file = "codegen/t.c.j2"
+        snippet = "x > 3"
+        replacement = "x >= 3"
+        reason = "boundary"
+        [[equivalent]]
+        id = "symquad/clamp.py::scale::arith0"
+        reason = "x * 1 == x / 1"
+        '''))
+    subprocess.run(["git", "init", "-q", str(root)], check=True)
+    return root
+
+
+def test_end_to_end_on_a_tiny_repository(tmp_path, monkeypatch, capsys):
+    root = _tiny_repo(tmp_path)
+    cfg = mu.load_config(root)
+    s = mu.run(root, cfg, out_dir=tmp_path / "out", jobs=2)
+    # clamp: bound0 (max dropped) and bound1 (min dropped) killed; scale: num0 (1 -> 2) killed,
+    # arith0 (* -> /) listed as equivalent; the template flip is killed
+    assert (s["mutants"], s["killed"], s["survived"], s["equivalent"]) == (5, 4, 0, 1)
+    assert s["score"] == 1.0 and s["packages"]["templates"]["killed"] == 1
+    # a weaker test lets a mutant through: it is written with its diff, and the score drops
+    t = root / "tests" / "test_clamp.py"
+    t.write_text(t.read_text().replace("clamp(5, 0, 3) == 3 and ", ""))
+    s = mu.run(root, cfg, only=["symquad/clamp.py::clamp::*"], out_dir=tmp_path / "out", jobs=2)
+    assert s["survivors"] == ["symquad/clamp.py::clamp::bound1"] and s["score"] == 0.5
+    diff = (tmp_path / "out" / "survivors" / "symquad_clamp.py_clamp_bound1.diff").read_text()
+    assert "-    return max(lo, min(x, hi))\n+    return max(lo, (x))\n" in diff
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert {m["status"] for m in res["mutants"]} == {"killed", "survived"}
+    # the user's tree is never touched
+    assert "max(lo, min(x, hi))" in (root / "symquad" / "clamp.py").read_text()
+    # the command: below the recorded score exit 1, a stale operator exit 2 with one line
+    monkeypatch.chdir(root)
+    (root / "codegen" / "t.c.j2").write_text("if (x >= 4) return 1;\n")
+    assert mu.main(["--quick", "--out", str(tmp_path / "o2")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "flip: snippet not found in codegen/t.c.j2" in err
