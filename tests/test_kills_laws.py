@@ -1,0 +1,90 @@
+"""The laws' equivalence and closed-loop tests again with a different gain on every axis and
+an asymmetric fuzzy Z set (issue 15: with the shipped gains, equal on the three axes, and the
+symmetric Z, an axis-index or set-side mix-up generates identical code and passes)."""
+import numpy as np
+import pytest
+
+import test_laws as tl
+from symquad import attitude as att
+from symquad import compiled, laws
+from symquad.laws import fuzzy
+from symquad.ops import NUMPY
+
+# a partition of unity whose Z peaks off centre (at 0.5, falling to 0 at -2 and at 1)
+ASYM_FUZZY = {"N": [-1000.0, -999.0, -2.0, 0.5], "Z": [-2.0, 0.5, 0.5, 1.0], "P": [0.5, 1.0, 999.0, 1000.0]}
+
+
+@pytest.fixture(scope="module")
+def GA():
+    g = laws.load_gains()
+    g = g.replace("bs_euler", k=[2.0, 90.0, 3.0, 110.0, 1.5, 70.0])
+    g = g.replace("bs_quat", k=[3.0, 4.5, 6.0, 80.0, 100.0, 130.0])
+    g = g.replace("afibs_euler", ka=[8.0, 11.0, 14.0], k=[2.5, 95.0, 1.8, 120.0, 3.2, 80.0],
+                  gamma=[40.0, 55.0, 70.0], sigma=[0.01, 0.02, 0.03], **{"lambda": [9.0, 12.0, 15.0]},
+                  rho=[0.01, 0.015, 0.02])
+    g = g.replace("afbs_quat", k=[3.5, 4.0, 5.5, 90.0, 105.0, 120.0], gamma=[45.0, 50.0, 65.0],
+                  sigma=[0.012, 0.01, 0.02], **{"lambda": [8.0, 10.0, 13.0]}, rho=[0.02, 0.01, 0.03])
+    g = g.replace("fuzzy", **ASYM_FUZZY)
+    assert fuzzy.partition_of_unity(g.fuzzy)
+    return g
+
+
+def test_bs_euler_linear_error_dynamics_per_axis_gains(P, GA):
+    tl.test_bs_euler_closed_loop_equals_linear_error_dynamics(P, GA)
+
+
+def test_afibs_linear_error_dynamics_per_axis_gains(P, GA):
+    tl.test_afibs_frozen_exact_closed_loop_is_linear(P, GA)
+
+
+def test_afbs_quat_reduces_to_bs_quat_per_axis_gains(P, GA, rng):
+    tl.test_afbs_quat_frozen_exact_reduces_to_bs_quat(P, GA, rng)
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_optimised_forms_with_per_axis_gains_and_asymmetric_sets(law, P, GA, rng):
+    tl.test_optimised_forms_equal_the_printed_forms(law, P, GA, rng)
+
+
+def test_asymmetric_memberships_and_basis_by_hand():
+    fz = ASYM_FUZZY
+    # x = 0: muN = (0.5 - 0) / 2.5 = 0.2, muZ = 0.8, muP = 0; x = 0.75: muZ = muP = 0.5
+    for shortcut in (True, False):
+        assert np.allclose([float(v) for v in fuzzy.memberships(0.0, fz, NUMPY, shortcut)], [0.2, 0.8, 0.0])
+        assert np.allclose([float(v) for v in fuzzy.memberships(0.75, fz, NUMPY, shortcut)], [0.0, 0.5, 0.5])
+        assert np.allclose([float(v) for v in fuzzy.memberships(-3.0, fz, NUMPY, shortcut)], [1.0, 0.0, 0.0])
+        # rule k = 3 i + j pairs set i of x1 with set j of x2
+        S = np.asarray(fuzzy.basis(0.0, 0.75, fz, NUMPY, shortcut), float).ravel()
+        assert np.allclose(S, [0, 0.1, 0.1, 0, 0.4, 0.4, 0, 0, 0]), (shortcut, S)
+        S = np.asarray(fuzzy.basis(0.75, 0.0, fz, NUMPY, shortcut), float).ravel()
+        assert np.allclose(S, [0, 0, 0, 0.1, 0.4, 0, 0.1, 0.4, 0]), (shortcut, S)
+    # not a partition: the printed form divides by the sum D of the nine products
+    np_fz = {"N": [-3.0, -2.0, -1.0, 0.0], "Z": [-1.0, 0.0, 0.0, 2.0], "P": [0.0, 1.0, 2.0, 3.0]}
+    assert not fuzzy.partition_of_unity(np_fz)
+    m = [float(v) for v in fuzzy.memberships(0.5, np_fz, NUMPY)]
+    assert np.allclose(m, [0.0, 0.75, 0.5])
+    S = np.asarray(fuzzy.basis(0.5, 0.5, np_fz, NUMPY), float).ravel()
+    w = np.outer(m, m).ravel()
+    assert np.allclose(S, w / w.sum()) and S.sum() == pytest.approx(1.0)
+    assert fuzzy.estimate(list(range(9)), S, NUMPY) == pytest.approx(float(np.dot(range(9), S)))
+
+
+def test_compiled_step_equals_casadi_with_per_axis_gains(P, GA, rng):
+    """The generated C (rendered with these gains) against the CasADi step: an axis or set
+    mix-up in the generator or the templates shows here, not with equal gains."""
+    for law in laws.LAWS:
+        c = compiled.load(law, gains=GA)
+        step = laws.build_step(law, P, GA)
+        s0 = np.array(laws.initial_state(law, P, GA), np.float32)
+        for _ in range(8):
+            eta = rng.uniform(-0.5, 0.5, 3)
+            meas = np.r_[att.euler_to_quaternion(*eta), rng.uniform(-1.5, 1.5, 3)].astype(np.float32)
+            ref = np.array(laws.reference(law, rng.uniform(-0.3, 0.3, 3)), np.float32)
+            u1 = np.float32(P.mass * P.g)
+            c.reset()
+            om, status = c.step(meas, ref, u1, 0.0025)
+            r = step(s0, meas, ref, float(u1), np.zeros(4), 0.0025)
+            assert status == int(float(r[3]) > 0), law
+            assert np.allclose(om, np.array(r[0]).ravel(), rtol=1e-4, atol=1e-2), law
+            if s0.size:
+                assert np.allclose(c.state, np.array(r[1]).ravel(), rtol=1e-4, atol=1e-6), law
