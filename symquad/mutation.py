@@ -534,18 +534,24 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
         # baseline: every test set passes unmutated, and its time sets the mutants' timeout
         rcfg = cfg["run"]
         sets = sorted({tuple(tests_for(cfg, m.file)) for m in todo})
-        timeouts = {}
-        for s in sets:
-            st, rc, out, dt = _run(pytest_cmd(cfg, list(s)), scratches[0].dir, scratches[0].env,
-                                   float(rcfg.get("baseline_timeout", 900)))
-            if st != "done" or rc != 0:
-                raise MutationError(f"the unmutated tests fail ({' '.join(s)}): fix them first\n"
-                                    + out.strip()[-1500:])
-            timeouts[s] = max(float(rcfg.get("min_timeout", 60)), float(rcfg.get("timeout_factor", 3)) * dt)
-            if progress:
-                progress(f"baseline {' '.join(s)}: {dt:.1f} s")
         free = list(scratches)
         lock = threading.Lock()
+
+        def baseline(tests: tuple):
+            with lock:
+                sc = free.pop()
+            try:
+                st, rc, out, dt = _run(pytest_cmd(cfg, list(tests)), sc.dir, sc.env,
+                                       float(rcfg.get("baseline_timeout", 900)))
+            finally:
+                with lock:
+                    free.append(sc)
+            if st != "done" or rc != 0:
+                raise MutationError(f"the unmutated tests fail ({' '.join(tests)}): fix them first\n"
+                                    + out.strip()[-1500:])
+            if progress:
+                progress(f"baseline {' '.join(tests)}: {dt:.1f} s")
+            return tests, max(float(rcfg.get("min_timeout", 60)), float(rcfg.get("timeout_factor", 3)) * dt)
 
         def work(m: Mutant):
             with lock:
@@ -560,6 +566,10 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
             return m, r
 
         with concurrent.futures.ThreadPoolExecutor(jobs) as ex:
+            if quick and not cfg["quick"].get("baseline", True):
+                timeouts = {s: float(rcfg.get("min_timeout", 60)) for s in sets}
+            else:
+                timeouts = dict(ex.map(baseline, sets))
             for m, r in ex.map(work, todo):
                 results[m.id] = r
     finally:
