@@ -255,3 +255,32 @@ def test_collective_thrust_at_large_tilt(lib):
         assert math.isclose(got, want, rel_tol=2e-5), (phi, theta, got, want)
         from symquad.ops import NUMPY
         assert math.isclose(float(allocation.collective_thrust(q, P.model_dict(), NUMPY)), want, rel_tol=1e-9)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_one_clipped_rotor_is_saturated(law):
+    """A step where exactly one rotor clips (nsat = 1 in the CasADi step) reports SATURATED,
+    and one where none clips reports OK."""
+    from symquad import laws
+    P = params.load()
+    G = laws.load_gains()
+    step = laws.build_step(law, P, G)
+    c = compiled.load(law)
+    s0 = np.array(laws.initial_state(law, P, G), np.float32)
+    found = set()
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        eta, w = rng.uniform(-0.05, 0.05, 3), rng.uniform(-0.3, 0.3, 3)
+        meas = np.r_[att.euler_to_quaternion(*eta), w].astype(np.float32)
+        ref = np.array(laws.reference(law, [0.0, 0.0, 0.0]), np.float32)
+        u1 = np.float32(P.mass * P.g)
+        r = step(s0, meas, ref, float(u1), np.zeros(4), 0.0025)
+        nsat = int(round(float(r[3])))
+        if nsat in (0, 1) and nsat not in found:
+            c.reset()
+            _, st = c.step(meas, ref, u1, 0.0025)
+            assert st == (S["SATURATED"] if nsat else S["OK"]), (law, nsat, st)
+            found.add(nsat)
+        if found == {0, 1}:
+            break
+    assert found == {0, 1}, (law, found)

@@ -1,0 +1,44 @@
+"""The regulate claim and the bisection on the controller rate (symquad/closedloop.py), on a
+stand-in simulation whose settle time is known: exact durations, limits and bisection ends."""
+import math
+
+import pytest
+
+from symquad import closedloop
+
+
+class _Run:
+    def __init__(self, settle):
+        self.settle = settle
+
+    def metrics(self):
+        return {"axes": {a: {"settle_s": s} for a, s in zip("xyz", self.settle)}}
+
+
+def test_regulate_claim_runs_long_enough_and_checks_every_axis(monkeypatch):
+    calls = []
+
+    def fake(law, scenario, duration, rate_hz, **kw):
+        calls.append((law, scenario, duration, rate_hz, kw))
+        return _Run([1.0, 2.5, 3.0])
+
+    monkeypatch.setattr(closedloop, "run", fake)
+    assert closedloop.meets_regulate_claim("bs_quat", 250.0, plant_inertia_scale=1.3)
+    assert calls[-1] == ("bs_quat", "regulate", 5.0, 250.0, {"plant_inertia_scale": 1.3})
+    # a longer limit simulates 2 s past it; a settle time equal to the limit meets it
+    assert closedloop.meets_regulate_claim("bs_quat", 250.0, settle_limit=4.5)
+    assert calls[-1][2] == 6.5
+    assert not closedloop.meets_regulate_claim("bs_quat", 250.0, settle_limit=2.9)   # the z axis
+    monkeypatch.setattr(closedloop, "run", lambda *a, **k: _Run([1.0, math.inf, 0.0]))
+    assert not closedloop.meets_regulate_claim("bs_quat", 250.0)
+
+
+def test_find_min_rate_bisects_to_the_threshold(monkeypatch):
+    # settles within 3 s at and above 123.4 Hz
+    monkeypatch.setattr(closedloop, "meets_regulate_claim", lambda law, rate, **kw: rate >= 123.4)
+    r = closedloop.find_min_rate("bs_euler", lo=10.0, hi=1000.0, tol=1.0)
+    assert 123.4 <= r <= 124.4
+    assert closedloop.find_min_rate("bs_euler", lo=130.0, hi=1000.0) == 130.0        # lo already meets it
+    assert closedloop.find_min_rate("bs_euler", lo=10.0, hi=100.0) == math.inf      # hi does not
+    r = closedloop.find_min_rate("bs_euler", lo=10.0, hi=1000.0, tol=0.01)
+    assert 123.4 <= r <= 123.41
