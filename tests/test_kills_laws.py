@@ -88,3 +88,28 @@ def test_compiled_step_equals_casadi_with_per_axis_gains(P, GA, rng):
             assert np.allclose(om, np.array(r[0]).ravel(), rtol=1e-4, atol=1e-2), law
             if s0.size:
                 assert np.allclose(c.state, np.array(r[1]).ravel(), rtol=1e-4, atol=1e-6), law
+
+
+@pytest.mark.parametrize("law", ["afibs_euler", "afbs_quat"])
+def test_each_rule_base_pairs_the_thesis_inputs(law, P):
+    """S1(x2, x3), S2(x1, x3), S3(x1, x2) (5.23)–(5.25), (5.109)–(5.111): with the rates in
+    three different sets (x1 in N, x2 in Z, x3 in P) exactly one rule fires per axis, rule
+    k = 3 i + j of (set i of the first input, set j of the second): axis 1 (Z, P) = 5,
+    axis 2 (N, P) = 2, axis 3 (N, Z) = 1.  Only that rule centre moves the torque."""
+    G = laws.load_gains()
+    ctl = laws.build_control(law, P, G)
+    names = laws.MODULES[law].STATE
+    s0 = np.array(laws.initial_state(law, P, G), float)
+    meas = np.r_[1.0, 0.0, 0.0, 0.0, -3.0, 0.0, 3.0]        # level: Euler rates = body rates
+    ref = laws.reference(law, (0.0, 0.0, 0.0))
+    tau0 = np.array(ctl(s0, meas, ref, 0.0)[0]).ravel()
+    for axis, rule in ((0, 5), (1, 2), (2, 1)):
+        moved = []
+        for j in range(9):
+            s = s0.copy()
+            s[names.index(f"eta{axis + 1}{j + 1}")] = 1.0
+            d = np.array(ctl(s, meas, ref, 0.0)[0]).ravel() - tau0
+            if np.abs(d).max() > 1e-12:
+                moved.append(j)
+                assert np.abs(np.delete(d, axis)).max() < 1e-12       # only its own axis
+        assert moved == [rule], (law, axis, moved)
