@@ -34,3 +34,52 @@ def test_simulate_parses_every_step_line(monkeypatch, tmp_path):
     assert total == 2500
     assert steps == [{"cycles": 1200, "stack": 31, "kernel_cycles": 900, "out": b"\x0a\x0b"},
                      {"cycles": 1300, "stack": 33, "kernel_cycles": 950, "out": b""}]
+
+
+def test_no_pow_call_in_the_kernels():
+    """x^2 is printed as x * x: a powf() on the AVR costs thousands of cycles per call."""
+    P, G = params.load(), gains_mod.load()
+    files = generate.render(P, G)
+    n = 0
+    for name, text in files.items():
+        if name.endswith(".c"):
+            assert "pow" not in text, name
+            n += 1
+    assert n >= 5
+
+
+def test_harness_vector_classes():
+    """The verification vectors' classes are what harness.CLASSES says: envelope attitudes up
+    to 1.2 rad of tilt, the others within 0.3 rad; zero rates at the reference; the reference
+    opposite the attitude when saturating; near ±90° pitch for the Euler laws."""
+    import numpy as np
+    from symquad import attitude as att
+    from symquad.codegen import harness
+    P, G = params.load(), gains_mod.load()
+    vecs, classes = harness.vectors("bs_euler", P, G, 60, with_classes=True)
+    assert classes[:10] == list(harness.CLASSES)
+    lay = harness.layout("bs_euler")
+    tilt = {}
+    for v, c in zip(vecs, classes):
+        a = lay.split(v)
+        eta = att.quaternion_to_euler(np.asarray(a["meas"][:4]))
+        tilt.setdefault(c, []).append(np.abs(eta[:2]).max())
+        if c == "at_reference":
+            assert np.all(np.asarray(a["meas"][4:]) == 0)
+        if c == "near_singular":
+            assert np.pi / 2 - 0.21 < abs(eta[1]) < np.pi / 2 - 0.019
+    assert max(tilt["envelope"]) > 0.6
+    for c in ("at_reference", "saturating", "small_error"):
+        assert max(tilt[c]) <= 0.3 + 1e-6, c
+
+
+def test_batch_counts_error_steps_apart_from_saturated_ones():
+    import numpy as np
+    from symquad import compiled, laws
+    c = compiled.load("bs_euler")
+    x0 = np.zeros(13)
+    x0[6] = 1.0
+    bad = np.array(laws.reference("bs_euler", [0.0, 0.0, 0.0]), float)
+    bad[6] = 1e3                                                    # reference acceleration out of range
+    res = c.batch(np.array([x0]), bad, 12)
+    assert res["err_steps"].tolist() == [12] and res["sat_steps"].tolist() == [0]
