@@ -133,6 +133,22 @@ def bench_avr() -> str:
     return "\n".join(lines)
 
 
+def bench_328p() -> str:
+    """The ATmega328P target (Arduino Uno/Nano): which laws fit its 2 KB SRAM with their stack."""
+    from .codegen import bench
+    res = bench.run_avr_bench(target="atmega328p", baseline=False)
+    lines = ["| law | step cycles max | flash (B) | state (B) | stack (B) | fits 2 KB |",
+             "|---|---|---|---|---|---|"]
+    for law, e in res["laws"].items():
+        lines.append(f"| {law} | {_int(e['cycles']['max'])} | {_int(e['flash_bytes'])} | "
+                     f"{e['sram_bytes']} | {e['stack_bytes']} | {'yes' if e['fits_sram'] else 'no'} |")
+    fw = res["firmware"]
+    lines += ["", f"Example firmware ({fw['example_law']}, all laws compiled, unused code "
+              f"garbage-collected): {_int(fw['flash_bytes'])} B of the {_int(res['flash_bytes_total'])} B "
+              f"flash, {fw['sram_bytes']} B static SRAM."]
+    return "\n".join(lines)
+
+
 def arduino() -> str:
     import tempfile
     from .codegen import arduino as ard, generate
@@ -201,6 +217,8 @@ SECTIONS = {s.name: s for s in (
     Section("sine", "sine tracking, afibs_euler with the thesis gains", sine),
     Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False),
     Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr),
+    Section("bench_328p", "ATmega328P step cycles, flash, state and stack (simavr)", bench_328p,
+            cheap=False),
     Section("arduino", "the Arduino example's flash and SRAM (Arduino core build)", arduino),
     Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
     Section("audit", "derivation audit counts", audit),
