@@ -133,6 +133,12 @@ def bench_avr() -> str:
     return "\n".join(lines)
 
 
+def law_table() -> str:
+    """The law table, from the law registry."""
+    from .laws import registry
+    return registry.markdown_table()
+
+
 def bench_328p() -> str:
     """The ATmega328P target (Arduino Uno/Nano): which laws fit its 2 KB SRAM with their stack."""
     from .codegen import bench
@@ -213,6 +219,7 @@ def host_bench() -> str:
 
 
 SECTIONS = {s.name: s for s in (
+    Section("law_table", "the control laws (the law registry)", law_table),
     Section("settle", "closed-loop settle times and saturation (regulate, 400 Hz)", settle),
     Section("sine", "sine tracking, afibs_euler with the thesis gains", sine),
     Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False),

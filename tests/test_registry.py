@@ -95,10 +95,3 @@ def test_registered_law_binds_on_the_host_and_closes_the_loop(pd_law):
     assert [f[0] for f in compiled.state_struct("pd_quat")._fields_] == \
         [f.name for f in abi.state_struct("pd_quat", 3).fields]
 
-
-def test_readme_law_table_is_the_registry():
-    from pathlib import Path
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
-    start = text.index("<!-- symquad:law-table")
-    body = text[text.index("\n", start) + 1:text.index("<!-- /symquad:law-table -->")].strip()
-    assert body == registry.markdown_table()

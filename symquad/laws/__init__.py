@@ -28,13 +28,31 @@ import casadi as ca
 
 from .. import models
 from ..ops import CASADI
-from . import afbs_quat, afibs_euler, allocation, bs_euler, bs_quat, common, registry
+from . import allocation, common, registry
 from .gains import Gains
 from .gains import load as load_gains
 from .registry import Gain, Law, register, unregister
 
-for _mod in (bs_euler, afibs_euler, bs_quat, afbs_quat):
-    registry.register(_mod.LAW, replace=True)
+
+def _discover() -> None:
+    """Register every module of this package that declares a ``LAW`` (a new law is one new
+    file), in the thesis order of their equations."""
+    import importlib
+    import pkgutil
+    found = []
+    for info in pkgutil.iter_modules(__path__):
+        mod = importlib.import_module(f"{__name__}.{info.name}")
+        if isinstance(getattr(mod, "LAW", None), Law):
+            found.append(mod.LAW)
+
+    def first_equation(law):
+        chap, num = law.equations.strip("()").split(")")[0].split(".")[:2]
+        return int(chap), int(num.split("-")[0].split("–")[0])
+    for law in sorted(found, key=first_equation):
+        registry.register(law, replace=True)
+
+
+_discover()
 
 
 class _LiveNames(Sequence):
