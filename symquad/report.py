@@ -245,7 +245,7 @@ def _pattern(name: str) -> re.Pattern:
 def read_sections(text: str) -> dict[str, str]:
     """The generated text of each marked section of a README."""
     found = {}
-    for m in re.finditer(r"<!-- symquad-report:([a-z_]+) -->\n(.*?)\n?<!-- /symquad-report:\1 -->", text, re.S):
+    for m in re.finditer(r"<!-- symquad-report:([a-z0-9_]+) -->\n(.*?)\n?<!-- /symquad-report:\1 -->", text, re.S):
         if m.group(1) in found:
             raise ReportError(f"section {m.group(1)!r} is marked twice")
         found[m.group(1)] = m.group(2)

@@ -20,7 +20,7 @@ def test_every_section_is_marked_once_in_the_readme():
         assert text.count(f"<!-- symquad-report:{name} -->") == 1, name
         assert text.count(f"<!-- /symquad-report:{name} -->") == 1, name
     assert set(report.read_sections(text)) == set(report.SECTIONS)
-    assert set(re.findall(r"<!-- symquad-report:([a-z_]+) -->", text)) == set(report.SECTIONS)
+    assert set(re.findall(r"<!-- symquad-report:([a-z0-9_]+) -->", text)) == set(report.SECTIONS)
 
 
 @pytest.mark.parametrize("name", [n for n, s in report.SECTIONS.items() if s.cheap and s.deterministic])
