@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 import symquad
 from symquad import laws as laws_mod
@@ -16,9 +17,11 @@ from symquad.laws import gains as gains_mod
 
 from . import avr, generate
 
-N_VECTORS = 24
+N_VECTORS = 40       # envelope + edge vectors (the generator of verify-firmware)
+N_HOVER = 60         # hover vectors: the worst case of the sparse rule bases and allocation
 SEED = 20261214
 REF_FULL = 16   # euler 3, euler_rate 3, euler_acc 3, q 4, omega 3
+HOVER_RATE = 1.3     # rad/s: |body rate| bound of the hover class (inside Z's support ±1.5)
 
 
 def input_vectors(law: str, P, G, n: int = N_VECTORS, seed: int = SEED) -> list[list[float]]:
@@ -26,6 +29,71 @@ def input_vectors(law: str, P, G, n: int = N_VECTORS, seed: int = SEED) -> list[
     ``verify-firmware``: random in the flight envelope plus its edge cases."""
     from symquad import verify
     return verify.vectors(law, P, G, n, seed)
+
+
+def _hover_ok(law: str, step, v, lay, P, G) -> bool:
+    """No rotor clipped (all four √ evaluated) and every fuzzy input strictly inside the
+    overlap of two sets (4 rules per basis fire)."""
+    from symquad.laws import common, fuzzy
+    ns = lay["n_state"]
+    r = step(v[:ns], v[lay["o_meas"]:lay["o_ref"]], v[lay["o_ref"]:lay["o_u1"]], v[lay["o_u1"]],
+             v[lay["o_wl"]:lay["o_dt"]], v[lay["o_dt"]])
+    if float(r[3]) != 0.0:
+        return False
+    q, w = np.array(v[lay["o_meas"]:lay["o_meas"] + 4]), np.array(v[lay["o_meas"] + 4:lay["o_ref"]])
+    if laws_mod.MODULES[law].REF == common.EULER_REF:
+        from symquad.ops import NUMPY
+        _, w = common.euler_and_rates_from_quaternion(q, w, NUMPY)
+    z = G.fuzzy["Z"]
+    inner = fuzzy.partition_of_unity(G.fuzzy)
+    return all(z[0] < x < z[3] and x not in (z[1], z[2]) for x in np.asarray(w, float)) if inner else True
+
+
+def hover_vectors(law: str, P, G, n: int = N_HOVER, seed: int = SEED + 1) -> list[list[float]]:
+    """Level flight: tilt within ±0.1 rad, any heading, body rates within ±HOVER_RATE, a
+    reference near the attitude, thrust m g ± 10 %, rotors near hover speed, adapted states
+    near their initial values; kept only when no rotor is clipped and 4 rules per fuzzy
+    basis fire (:func:`_hover_ok`, checked on the CasADi step).  The worst case of the
+    kernels: every √ evaluated, every active rule."""
+    from symquad import attitude as att
+    rng = np.random.default_rng(seed)
+    lay = layout(law)
+    step = laws_mod.build_step(law, P, G)
+    x0 = np.array(laws_mod.initial_state(law, P, G), float)
+    out = []
+    while len(out) < n:
+        eta = np.r_[rng.uniform(-0.1, 0.1, 2), rng.uniform(-np.pi, np.pi)]
+        w = rng.uniform(-HOVER_RATE, HOVER_RATE, 3)
+        eta_d = eta + rng.uniform(-0.05, 0.05, 3)
+        eta_dd = rng.uniform(-0.5, 0.5, 3)
+        q = att.euler_to_quaternion(*eta)
+        ref = laws_mod.reference(law, eta_d, eta_dd * 0.5)
+        full = [*eta_d, *(eta_dd * 0.5), 0.0, 0.0, 0.0] + list(laws_mod.reference("bs_quat", eta_d, eta_dd * 0.5))
+        if laws_mod.MODULES[law].REF == laws_mod.common.EULER_REF:
+            full[0:9] = ref
+        else:
+            full[9:16] = ref
+        state = x0.copy()
+        if state.size:
+            state[:-3] = rng.uniform(-0.05, 0.05, state.size - 3)
+            state[-3:] *= rng.uniform(0.8, 1.25, 3)
+        u1 = P.mass * P.g * rng.uniform(0.9, 1.1)
+        wl = P.omega_hover * rng.uniform(0.9, 1.1, 4)
+        v = np.array([*state, *q, *w, *ref, u1, *wl, 1.0 / G.rate_hz, *full], np.float32)
+        v = v.astype(np.float64).tolist()
+        if _hover_ok(law, step, v, lay, P, G):
+            out.append(v)
+    return out
+
+
+def bench_classes(law: str, P, G, n: int = N_VECTORS, n_hover: int = N_HOVER):
+    """(vectors, class of each): hover, envelope (random in the flight envelope) and edge
+    (zero rates at the reference, saturation, near ±90° pitch, small errors: the verify
+    generator's kinds 6–9)."""
+    hov = hover_vectors(law, P, G, n_hover)
+    rest = input_vectors(law, P, G, n)
+    cls = ["hover"] * len(hov) + ["envelope" if k % 10 < 6 else "edge" for k in range(len(rest))]
+    return hov + rest, cls
 
 
 def layout(law: str) -> dict:
@@ -89,8 +157,19 @@ def _cycles(steps) -> dict:
     return {"min": min(c), "median": int(statistics.median(c)), "max": max(c)}
 
 
+def _by_class(steps, classes, key="cycles") -> dict:
+    out = {}
+    for name in dict.fromkeys(classes):
+        sel = [{"cycles": s[key]} for s, c in zip(steps, classes) if c == name]
+        out[name] = {"n": len(sel), "cycles": _cycles(sel)}
+    return out
+
+
 def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_dir=None,
-                  n_vectors: int = N_VECTORS, baseline: bool = True) -> dict:
+                  n_vectors: int = N_VECTORS, baseline: bool = True, n_hover: int = N_HOVER) -> dict:
+    """Per law: the whole step's cycles over all vectors and per class (hover, envelope,
+    edge), the kernel's, flash/SRAM/stack, and against the CasADi baseline on the same
+    vectors the ratio of the kernels' cycles (max and median)."""
     P = params_mod.load(params_path)
     G = gains_mod.load(gains_path)
     with tempfile.TemporaryDirectory(prefix="symquad-bench-") as tmp:
@@ -98,9 +177,10 @@ def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_di
         fw = work / "fw"
         files = generate.generate(fw, params_path, gains_path)
         result = {"mcu": avr.MCU, "f_cpu": avr.F_CPU, "rate_hz": G.rate_hz,
-                  "budget_cycles": int(avr.F_CPU / G.rate_hz), "vectors": n_vectors, "laws": {}}
+                  "budget_cycles": int(avr.F_CPU / G.rate_hz), "laws": {}}
         for law in laws:
-            vectors = input_vectors(law, P, G, n_vectors)
+            vectors, classes = bench_classes(law, P, G, n_vectors, n_hover)
+            result["vectors"] = len(vectors)
             elf = build_law_bench(law, fw, work, vectors, G)
             steps, _ = avr.simulate(elf)
             obj = work / f"{law}.o"
@@ -109,7 +189,9 @@ def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_di
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
             entry = {"cycles": _cycles(steps),
+                     "classes": _by_class(steps, classes),
                      "kernel_cycles": _cycles([{"cycles": s["kernel_cycles"]} for s in steps]),
+                     "kernel_classes": _by_class(steps, classes, "kernel_cycles"),
                      "flash_bytes": osz["text"] + osz["data"],
                      "sram_bytes": syms["bench_state"][1] + osz["data"] + osz["bss"],
                      "stack_bytes": max(s["stack"] for s in steps),
@@ -119,9 +201,13 @@ def run_avr_bench(params_path=None, gains_path=None, laws=laws_mod.LAWS, work_di
                 belf, bobj = build_baseline_bench(law, P, G, work, vectors)
                 bsteps, _ = avr.simulate(belf)
                 bsz = avr.section_sizes(bobj)
-                entry["baseline"] = {"cycles": _cycles(bsteps),
+                bc = _cycles(bsteps)
+                entry["baseline"] = {"cycles": bc, "classes": _by_class(bsteps, classes),
                                      "flash_bytes": bsz["text"] + bsz["data"],
                                      "stack_bytes": max(s["stack"] for s in bsteps)}
+                kc = entry["kernel_cycles"]
+                entry["kernel_vs_baseline"] = {"max": round(kc["max"] / bc["max"], 3),
+                                               "median": round(kc["median"] / bc["median"], 3)}
             result["laws"][law] = entry
         # the example firmware, built with its own Makefile flags
         fw_elf = work / "firmware.elf"

@@ -10,12 +10,17 @@ from __future__ import annotations
 import numpy as np
 
 from .graph import Instr, Kernel, Operand
+from .graph import int_slots as graph_int_slots
 
 INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
 CMP = {"lt": "<", "le": "<=", "eq": "==", "ne": "!="}
 FUNC1 = {"sqrt": "sqrtf", "sin": "sinf", "cos": "cosf", "tan": "tanf", "asin": "asinf",
          "acos": "acosf", "atan": "atanf", "fabs": "fabsf", "exp": "expf", "log": "logf",
          "floor": "floorf", "ceil": "ceilf"}
+MATH1: dict[str, str] = {}
+MATH2 = {"atan2": "symquad_atan2f"}
+"""Functions of the generated math library (codegen/mathlib.py) instead of libm's: the same
+float32 bits on the host and the AVR."""
 FUNC2 = {"atan2": "atan2f", "fmin": "fminf", "fmax": "fmaxf", "pow": "powf",
          "constpow": "powf", "copysign": "copysignf", "fmod": "fmodf"}
 
@@ -63,15 +68,49 @@ def operand(a: Operand) -> str:
     return f"w{a.value}"
 
 
-def statement(ins: Instr, kernel: Kernel) -> str:
+def _cmp_const(x: str, op: str, c: float) -> str:
+    """x < c or x > c for a constant c on the bit patterns (c >= 0) or as a float compare."""
+    if c >= 0.0 and not str(c).startswith("-"):
+        return f"symquad_bits({x}) {op} symquad_bits({float_literal(c)})"
+    return f"{x} {op} {operand(Operand('c', c))}"
+
+
+def condition(ins: Instr) -> str | None:
+    """A comparison or logic instruction as a C condition (value 0 or 1), else None."""
+    op, a = ins.op, ins.args
+    if op == "lt" and _nonneg_const(a[1]):
+        return f"symquad_bits({operand(a[0])}) < symquad_bits({operand(a[1])})"
+    if op == "lt" and _nonneg_const(a[0]):
+        return f"symquad_bits({operand(a[1])}) > symquad_bits({operand(a[0])})"
+    if op in CMP:
+        return f"{operand(a[0])} {CMP[op]} {operand(a[1])}"
+    if op == "not":
+        return f"{operand(a[0])} == 0"
+    if op == "and":
+        return f"{operand(a[0])} != 0 && {operand(a[1])} != 0"
+    if op == "or":
+        return f"{operand(a[0])} != 0 || {operand(a[1])} != 0"
+    return None
+
+
+def statement(ins: Instr, kernel: Kernel, ints: frozenset = frozenset(), out_map=None) -> str:
     op, a = ins.op, ins.args
     if op == "input":
         i, nz = a
         return f"w{ins.out} = {kernel.inputs[i][0]}[{nz}];"
     if op == "output":
         i, nz = ins.out
-        return f"{kernel.outputs[i][0]}[{nz}] = {operand(a[0])};"
+        name = kernel.outputs[i][0]
+        idx = out_map[name][nz] if out_map and name in out_map else nz
+        return f"{name}[{idx}] = {operand(a[0])};"
     lhs = f"w{ins.out}"
+    if ins.out in ints:
+        cond = condition(ins)
+        if cond is not None:
+            return f"{lhs} = {cond};"
+        if op == "add":
+            return f"{lhs} = {operand_int(a[0])} + {operand_int(a[1])};"
+        raise NotImplementedError(op)  # pragma: no cover - graph.int_slots admits no other op
     if op in INFIX:
         rhs = f"{operand(a[0])} {INFIX[op]} {operand(a[1])}"
     elif op == "neg":
@@ -84,6 +123,10 @@ def statement(ins: Instr, kernel: Kernel) -> str:
         rhs = f"1.0f / {operand(a[0])}"
     elif op == "assign":
         rhs = operand(a[0])
+    elif op in MATH1:
+        rhs = f"{MATH1[op]}({operand(a[0])})"
+    elif op in MATH2:
+        rhs = f"{MATH2[op]}({operand(a[0])}, {operand(a[1])})"
     elif op in FUNC1:
         rhs = f"{FUNC1[op]}({operand(a[0])})"
     elif op in ("fmin", "fmax") and (_nonneg_const(a[0]) or _nonneg_const(a[1])):
@@ -110,26 +153,76 @@ def statement(ins: Instr, kernel: Kernel) -> str:
     return f"{lhs} = {rhs};"
 
 
+def operand_int(a: Operand) -> str:
+    return str(int(a.value)) if a.is_const() else f"w{a.value}"
+
+
 def uses_prelude(kernel: Kernel) -> bool:
     return any("symquad_" in statement(i, kernel) and i.op not in ("input", "output")
                for i in kernel.body)
 
 
-def kernel_function(kernel: Kernel, storage: str = "static") -> str:
-    """``void name(const float *in..., float *out...)`` computing the kernel."""
-    params = [f"const float *{n}" for n, _ in kernel.inputs] + [f"float *{n}" for n, _ in kernel.outputs]
-    used = {kernel.inputs[ins.args[0]][0] for ins in kernel.body if ins.op == "input"}
-    lines = [f"{storage} void {kernel.name}({', '.join(params)})", "{"]
-    written = {kernel.outputs[ins.out[0]][0] for ins in kernel.body if ins.op == "output"}
+KERNEL_OPT = "O2"
+"""Optimisation level of the generated kernels (a function attribute, so the wrapper and
+the rest of the firmware keep the Makefile's -Os): measured in simavr, -O2 saves about 1k
+cycles per step on the laws for a few hundred bytes of flash (README "Benchmark")."""
+
+
+def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
+                    local_arrays: dict | None = None, out_map: dict | None = None,
+                    out_types: dict | None = None, declare: list[str] = ()) -> str:
+    """``void name(const float *in..., float *out...)`` computing the kernel.
+
+    ``sections``: the body as a list of IR instruction lists and C text blocks (default: the
+    kernel's body); ``local_arrays``: inputs/outputs that are local ``float`` arrays of the
+    function instead of parameters (name -> length), read and written by the C blocks;
+    ``out_map``: output name -> element index for each nonzero (an output written sparsely);
+    ``out_types``: parameter type of an output other than float (its values are integer flags,
+    graph.int_slots); ``declare``: extra declarations the C blocks need."""
+    local_arrays = local_arrays or {}
+    out_types = out_types or {}
+    sections = sections if sections is not None else [kernel.body]
+    body = [ins for sec in sections if not isinstance(sec, str) for ins in sec]
+    ints = frozenset(graph_int_slots(body))
+    params = ([f"const float *{n}" for n, _ in kernel.inputs if n not in local_arrays]
+              + [f"{out_types.get(n, 'float')} *{n}" for n, _ in kernel.outputs if n not in local_arrays])
+    used = {kernel.inputs[ins.args[0]][0] for ins in body if ins.op == "input"}
+    written = {kernel.outputs[ins.out[0]][0] for ins in body if ins.op == "output"}
+    head = []
+    if KERNEL_OPT:
+        head = ["#if defined(__GNUC__) && !defined(__clang__)",
+                f'__attribute__((optimize("{KERNEL_OPT}")))', "#endif"]
+    lines = head + [f"{storage} void {kernel.name}({', '.join(params)})", "{"]
+    for n, size in local_arrays.items():
+        lines.append(f"  float {n}[{size}];")
+    lines += [f"  {d}" for d in declare]
     for n, _ in kernel.inputs:
-        if n not in used:
+        if n not in used and n not in local_arrays and not any(
+                isinstance(sec, str) and n in sec for sec in sections):
             lines.append(f"  (void){n};")
     for n, _ in kernel.outputs:
-        if n not in written:
+        if n not in written and n not in local_arrays and not any(
+                isinstance(sec, str) and n in sec for sec in sections):
             lines.append(f"  (void){n};")
-    slots = sorted({ins.out for ins in kernel.body if ins.op != "output"})
-    for i in range(0, len(slots), 12):
-        lines.append("  float " + ", ".join(f"w{s}" for s in slots[i:i + 12]) + ";")
-    lines += ["  " + statement(ins, kernel) for ins in kernel.body]
+    for n, _ in kernel.outputs:
+        if n in out_types:
+            for ins in body:
+                if ins.op == "output" and kernel.outputs[ins.out[0]][0] == n:
+                    a = ins.args[0]
+                    if not ((a.kind == "w" and a.value in ints) or a.is_const()):
+                        raise ValueError(f"{kernel.name}: output {n} is declared {out_types[n]} "
+                                         "but is not an integer flag count")
+    slots = sorted({ins.out for ins in body if ins.op != "output"})
+    fl = [s for s in slots if s not in ints]
+    it = [s for s in slots if s in ints]
+    for i in range(0, len(fl), 12):
+        lines.append("  float " + ", ".join(f"w{s}" for s in fl[i:i + 12]) + ";")
+    for i in range(0, len(it), 12):
+        lines.append("  uint8_t " + ", ".join(f"w{s}" for s in it[i:i + 12]) + ";")
+    for sec in sections:
+        if isinstance(sec, str):
+            lines += [("  " + ln) if ln else "" for ln in sec.rstrip("\n").split("\n")]
+        else:
+            lines += ["  " + statement(ins, kernel, ints, out_map) for ins in sec]
     lines.append("}")
     return "\n".join(lines) + "\n"

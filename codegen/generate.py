@@ -29,7 +29,7 @@ from symquad.laws import allocation, common
 from symquad.laws import gains as gains_mod
 from symquad.ops import CASADI
 
-from . import c_printer, graph
+from . import c_printer, fuzzy_rules, graph
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 DEFAULT_OUT = Path("firmware_out")   # relative: ./firmware_out of the current folder
@@ -67,7 +67,8 @@ class GenerateError(RuntimeError):
 # and in an installed wheel, so both render the same tree
 SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/attitude.py", "symquad/models.py",
            "symquad/params.py", "symquad/laws/*.py", "codegen/generate.py", "codegen/graph.py",
-           "codegen/c_printer.py", "codegen/templates/*.j2")
+           "codegen/c_printer.py", "codegen/fuzzy_rules.py", "codegen/mathlib.py",
+           "codegen/templates/*.j2")
 PACKAGE_ROOTS = {"symquad": Path(symquad.__file__).resolve().parent,
                  "codegen": Path(__file__).resolve().parent}
 
@@ -135,10 +136,9 @@ def wrapper_ops_line(meta: dict) -> str:
             f"{meta['name']}_init: no float operation")
 
 
-def law_kernel(law: str, P, G) -> graph.Kernel:
-    k = graph.optimise(laws_mod.build_step(law, P, G), f"symquad_{law}_kernel")
-    graph.finite_constants(k)
-    return k
+def law_kernel(law: str, P, G) -> fuzzy_rules.LawKernel:
+    """The law's step kernel (codegen/fuzzy_rules.py: rule bases evaluated sparsely)."""
+    return fuzzy_rules.law_kernel(law, P, G)
 
 
 def esc_kernel(P) -> graph.Kernel:
@@ -216,7 +216,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
     for meta in metas:
         k = law_kernel(meta["name"], P, G)
         files[f"symquad_{meta['name']}.c"] = law_t.render(
-            **common_ctx, law=meta, kernel_name=k.name, kernel_code=c_printer.kernel_function(k),
+            **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
             + ops_lines(k) + [wrapper_ops_line(meta)])
     files["main_avr.c"] = env.get_template("main_avr.c.j2").render(

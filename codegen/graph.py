@@ -169,3 +169,66 @@ def finite_constants(kernel: Kernel) -> None:
             if isinstance(a, Operand) and a.is_const() and not math.isfinite(a.value):
                 raise ValueError(f"{kernel.name}: non-finite constant {a.value} in the step "
                                  "(a gain or parameter of 0 or infinity?)")
+
+
+INT_OPS = {"lt", "le", "eq", "ne", "not", "and", "or"}
+"""Operations whose value is 0 or 1: the printer keeps such values (and sums of them) as
+small integers, e.g. the count of clipped rotors, instead of soft-float additions."""
+
+
+def ssa(kernel: Kernel) -> Kernel:
+    """The same program with one work slot per definition (CasADi reuses slots), so that
+    instructions can be reordered by their dependencies alone (:func:`schedule`)."""
+    current: dict[int, int] = {}
+    body: list[Instr] = []
+    n = 0
+
+    def ren(a):
+        return Operand("w", current[a.value]) if isinstance(a, Operand) and a.kind == "w" else a
+
+    for ins in kernel.body:
+        if ins.op == "output":
+            body.append(Instr("output", ins.out, tuple(ren(a) for a in ins.args)))
+            continue
+        args = ins.args if ins.op == "input" else tuple(ren(a) for a in ins.args)
+        current[ins.out] = n
+        body.append(Instr(ins.op, n, args))
+        n += 1
+    return Kernel(kernel.name, kernel.inputs, kernel.outputs, n, body)
+
+
+def schedule(kernel: Kernel, late_inputs: set[int]) -> tuple[list[Instr], list[Instr]]:
+    """Split an SSA body (:func:`ssa`) into the instructions that do not depend on the
+    ``late_inputs`` (computed first) and those that do, each in its original order: the
+    generator puts code that produces the late inputs between the two (the sparse rule
+    evaluation of :mod:`symquad.codegen.fuzzy_rules`).  Raises if an output the late code
+    needs (any output read before the split) would depend on a late input: that is
+    checked by the caller, which knows which outputs feed it."""
+    late: set[int] = set()
+    early_body, late_body = [], []
+    for ins in kernel.body:
+        if ins.op == "input":
+            is_late = ins.args[0] in late_inputs
+        else:
+            is_late = any(isinstance(a, Operand) and a.kind == "w" and a.value in late for a in ins.args)
+        if is_late:
+            if ins.op != "output":
+                late.add(ins.out)
+            late_body.append(ins)
+        else:
+            early_body.append(ins)
+    return early_body, late_body
+
+
+def int_slots(body: list[Instr]) -> set[int]:
+    """Work slots whose value is an integer 0/1 flag or a sum of such flags."""
+    ints: set[int] = set()
+    for ins in body:
+        if ins.op in INT_OPS:
+            ints.add(ins.out)
+        elif ins.op == "add" and all((a.kind == "w" and a.value in ints)
+                                     or (a.is_const() and float(a.value).is_integer())
+                                     for a in ins.args) \
+                and any(a.kind == "w" for a in ins.args):
+            ints.add(ins.out)
+    return ints

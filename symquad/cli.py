@@ -235,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     sb.add_argument("--json", action="store_true")
     sb.add_argument("--params", metavar="FILE")
     sb.add_argument("--gains", metavar="FILE")
-    sb.add_argument("--vectors", type=int, default=24, help="input vectors per law (avr)")
+    sb.add_argument("--vectors", type=int, default=40, help="envelope + edge vectors per law (avr; plus 60 hover)")
     sb.set_defaults(func=_cmd_bench)
 
     sv = sub.add_parser("verify-firmware", help="CasADi vs host C vs AVR (simavr), per output")

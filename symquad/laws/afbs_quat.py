@@ -31,7 +31,7 @@ def initial_state(P: Mapping, G) -> list[float]:
 
 
 def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact_estimator=False,
-            naive=False):
+            naive=False, rules=None):
     k = G["k"]
     fz = G["fuzzy"]
     qe, we, w_star, w_star_dot, w = bs_quat.errors(meas, ref, k, ops)
@@ -42,15 +42,14 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
     centres, inertias = common.StateRate(), common.StateRate()
     for i in range(3):
         s = we[i] - w_star[i]
-        eta_hat = [state[9 * i + j] for j in range(9)]
         xi_hat = state[27 + i]
         a, b = PAIRS[i]
-        S = fuzzy.basis(w[a], w[b], fz, ops, shortcut=not naive)                      # (5.109)–(5.111)
-        f_hat = coupling[i] if exact_estimator else fuzzy.estimate(eta_hat, S, ops)
+        f_hat, S = fuzzy.estimator(state, 9 * i, w[a], w[b], fz, ops, naive, rules)  # (5.109)–(5.111)
+        if exact_estimator:
+            f_hat = coupling[i]
         u_bar = w_star_dot[i] - qe[i] - f_hat - (0.5 + k[3 + i]) * s   # rebuilt (5.143)
         tau.append(xi_hat * u_bar + ga[i])                         # rebuilt (5.145)–(5.146)
         g = (1.0 / G["gamma"][i]) * s
-        for j in range(9):
-            centres.add(-G["sigma"][i], g, S[j])                     # (5.131)
+        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules)            # (5.131)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * s)  # (5.132) corrected
     return ops.vector(tau), common.StateRate.concat(centres, inertias)

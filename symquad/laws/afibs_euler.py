@@ -27,7 +27,7 @@ def initial_state(P: Mapping, G) -> list[float]:
 
 
 def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact_estimator=False,
-            naive=False):
+            naive=False, rules=None):
     ka, k = G["ka"], G["k"]
     fz = G["fuzzy"]
     eta, eta_dot = common.euler_from_meas(meas, ops, naive)
@@ -44,16 +44,16 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         eb1 = e1 + kai * e_int                        # ē1 (5.40)
         eb2 = e2 + (kai + k1) * e1 + (k1 * kai + 1) * e_int   # ē2 (5.47), (5.83)
         alpha2_dot = -kai * e2 - k1 * (e2 + kai * e1) - e1     # α̇2 (5.82)
-        eta_hat = [state[3 + 9 * i + j] for j in range(9)]
         xi_hat = state[30 + i]
         a, b = PAIRS[i]
-        S = fuzzy.basis(eta_dot[a], eta_dot[b], fz, ops, shortcut=not naive)        # (5.23)–(5.25)
-        f_hat = coupling[i] if exact_estimator else fuzzy.estimate(eta_hat, S, ops)
+        f_hat, S = fuzzy.estimator(state, 3 + 9 * i, eta_dot[a], eta_dot[b], fz, ops, naive,
+                                   rules)                                          # (5.23)–(5.25)
+        if exact_estimator:
+            f_hat = coupling[i]
         u_bar = alpha2_dot + ref[6 + i] - eb1 - f_hat - (0.5 + k2) * eb2   # ū (5.71)
         tau.append(xi_hat * u_bar + ga[i])           # (5.79)–(5.80): u = ξ̂ ū, τ = u + Ga
         integrals.add(0, e1)                                       # ėa = e1 (5.36)
         g = (1.0 / G["gamma"][i]) * eb2
-        for j in range(9):
-            centres.add(-G["sigma"][i], g, S[j])                    # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
+        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules)          # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * eb2)  # ξ̂̇ (5.61)
     return ops.vector(tau), common.StateRate.concat(integrals, centres, inertias)

@@ -48,12 +48,18 @@ class StateRate:
         return ops.vector([self.decay[i] * state[i] + self.gain[i] * self.basis[i]
                            for i in range(len(self.decay))])
 
+    @staticmethod
+    def euler_factors(decay, gain, dt):
+        """(keep, push) of sᵢ + dt ṡᵢ = sᵢ keep + push basisᵢ; keep is None for no decay."""
+        keep = None if (isinstance(decay, (int, float)) and decay == 0) else 1 + dt * decay
+        return keep, dt * gain
+
     def euler_step(self, state, dt, ops=CASADI):
         out = []
         for i in range(len(self.decay)):
-            keep = state[i] if self.decay[i] == 0 else state[i] * (1 + dt * self.decay[i])
-            push = dt * self.gain[i]
-            out.append(keep + (push if isinstance(self.basis[i], float) and self.basis[i] == 1.0
+            keep, push = self.euler_factors(self.decay[i], self.gain[i], dt)
+            held = state[i] if keep is None else state[i] * keep
+            out.append(held + (push if isinstance(self.basis[i], float) and self.basis[i] == 1.0
                                else push * self.basis[i]))
         return ops.vector(out)
 
@@ -69,10 +75,33 @@ def euler_from_meas(meas, ops=CASADI, naive=False):
     latter in its trig-free form (the attitude estimator delivers a unit quaternion), or with
     sin/cos/tan as printed when ``naive``."""
     q, w = split_meas(meas, ops)
-    eta = att.quaternion_to_euler(q, ops)
     if naive:
+        eta = att.quaternion_to_euler(q, ops)
         return eta, att.euler_rates(eta, w, ops)
-    return eta, att.euler_rates_from_quaternion(q, w, ops)
+    return euler_and_rates_from_quaternion(q, w, ops)
+
+
+def euler_and_rates_from_quaternion(q, w, ops=CASADI):
+    """(η, η̇) with the entries of R(Q) (2.20) and one square root shared: cθ = √(R32² + R33²),
+    φ = atan2(R32, R33), θ = atan2(−R31, cθ) (= asin(−R31) of the inverse of (2.27) for a unit
+    quaternion, |θ| < 90°, without the asin), ψ = atan2(R21, R11); η̇ = W(η)⁻¹ ω (3.24, rows
+    1–3) with sφ = R32/cθ, cφ = R33/cθ, tan θ = sθ/cθ (the form of
+    ``attitude.euler_rates_from_quaternion``, with 1/cθ from the same root)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    r31 = 2 * (q1 * q3 - q0 * q2)
+    r32 = 2 * (q0 * q1 + q2 * q3)
+    r33 = 1 - 2 * (q1 * q1 + q2 * q2)
+    r21 = 2 * (q1 * q2 + q0 * q3)
+    r11 = 1 - 2 * (q2 * q2 + q3 * q3)
+    ct = ops.sqrt(r32 * r32 + r33 * r33)          # cos θ
+    st = -r31
+    eta = ops.vector([ops.atan2(r32, r33), ops.atan2(st, ct), ops.atan2(r21, r11)])
+    ic = 1.0 / ct
+    ic2 = ic * ic
+    wy, wz = w[1], w[2]
+    a = r32 * wy + r33 * wz                        # cθ (sφ ω2 + cφ ω3)
+    rates = ops.vector([w[0] + st * ic2 * a, (r33 * wy - r32 * wz) * ic, a * ic2])
+    return eta, rates
 
 
 def drift(rate, omega_r, P: Mapping, ops=CASADI):

@@ -60,3 +60,27 @@ def basis(x1, x2, fuzzy, ops=CASADI, shortcut=True):
 def estimate(eta_hat, S, ops=CASADI):
     """f̂ = η̂ᵀ S (5.19)."""
     return sum(eta_hat[k] * S[k] for k in range(9))
+
+
+def estimator(state, offset: int, x1, x2, fuzzy, ops=CASADI, naive=False, rules=None):
+    """(f̂, S) of one rule base: the nine rule centres η̂ = state[offset:offset + 9] (5.26),
+    the basis S(x1, x2) (5.17) and f̂ = η̂ᵀS (5.19).
+
+    ``rules`` is the recorder of the structure-aware generator
+    (:mod:`symquad.codegen.fuzzy_rules`): it takes the rule base over (the estimate becomes
+    a symbol the generator computes from the active rules only, S placeholders), so the law
+    is still written once."""
+    if rules is not None:
+        return rules.estimate(offset, x1, x2, fuzzy)
+    S = basis(x1, x2, fuzzy, ops, shortcut=not naive)
+    return estimate([state[offset + j] for j in range(9)], S, ops), S
+
+
+def adapt(rate, decay, gain, S, rules=None):
+    """The centres' law η̂̇ₖ = decay η̂ₖ + gain Sₖ (σ-modification, (5.60) / (5.131)) for the
+    nine rules of the rule base ``S`` belongs to, appended to ``rate`` (a StateRate); with
+    ``rules`` the recorder also learns decay and gain (the generator's sparse update)."""
+    for j in range(9):
+        rate.add(decay, gain, S[j])
+    if rules is not None:
+        rules.adapt(S, decay, gain)

@@ -1,0 +1,259 @@
+"""Structure-aware generation of fuzzy rule bases: sparse evaluation and sparse update.
+
+A law declares its rule bases through ``symquad.laws.fuzzy.estimator`` / ``fuzzy.adapt``
+(3×3 rules over sets N, Z, P of two inputs, nine centres in the law's state, the
+σ-modification law of the centres).  Built with a :class:`Recorder`, the law's CasADi step
+no longer contains the basis: each estimate f̂ is a late input of the kernel, each rule
+base's inputs (x1, x2) and update factors (keep = 1 + dt·decay, push = dt·gain, the
+explicit Euler step of ``common.StateRate``) are extra outputs, and this module emits the
+C between them:
+
+* when N, Z, P are a partition of unity (``fuzzy.partition_of_unity``) at most two sets per
+  input are non-zero, so at most 4 of the 9 rules fire.  One comparison per input finds the
+  active pair of sets (N, Z) or (Z, P) and its two memberships (the same operations as the
+  dense ``fuzzy.memberships``), four products give the rule weights, and f̂ sums the four
+  active centres, indexed from the pair, in the dense order;
+* the update decays all nine centres (η̂ keep) and adds push·weight to the four active
+  ones: the inactive rules' push·0 of the dense form is left out.
+
+The values are those of the dense form bit for bit (zero terms dropped from sums and
+products by zero not formed; tests/test_fuzzy_rules.py checks ≥ 100k vectors including the
+set boundaries).  ``projection`` of a :class:`RuleBase` is the hook for a bound on the
+centres (parameter projection): a function of the C names of one updated centre and its
+C expression that returns the clamped C expression, applied to the centres the step
+changes (decayed and pushed ones alike)."""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import casadi as ca
+
+from symquad import laws as laws_mod
+from symquad.laws import fuzzy as fuzzy_mod
+
+from . import c_printer, graph, mathlib
+
+
+@dataclasses.dataclass
+class RuleBase:
+    offset: int                       # first centre in the law's state
+    x1: object                        # CasADi expressions of the two inputs
+    x2: object
+    fuzzy: dict                       # breakpoints of N, Z, P
+    f_hat: object                     # the symbol standing for the estimate
+    S: list                           # placeholder symbols of the nine basis functions
+    decay: object = None
+    gain: object = None
+    projection: Callable[[str], str] | None = None
+
+
+class Recorder:
+    """Passed to a law as ``rules=``: records each rule base the law declares."""
+
+    def __init__(self):
+        self.bases: list[RuleBase] = []
+
+    def estimate(self, offset, x1, x2, fuzzy):
+        if not fuzzy_mod.partition_of_unity(fuzzy):
+            raise ValueError("sparse rule evaluation needs N, Z, P to be a partition of unity")
+        b = len(self.bases)
+        rb = RuleBase(offset, x1, x2, fuzzy, ca.SX.sym(f"fhat{b}"),
+                      [ca.SX.sym(f"S{b}_{k}") for k in range(9)])
+        self.bases.append(rb)
+        return rb.f_hat, rb.S
+
+    def adapt(self, S, decay, gain):
+        for rb in self.bases:
+            if rb.S is S:
+                rb.decay, rb.gain = decay, gain
+                return
+        raise ValueError("fuzzy.adapt: S is not the basis of a recorded rule base")
+
+
+def declares_rule_bases(law: str) -> bool:
+    import inspect
+    return "rules" in inspect.signature(laws_mod.MODULES[law].control).parameters
+
+
+@dataclasses.dataclass
+class LawKernel:
+    """The step kernel of a law with its rule bases: IR before and after the rule
+    estimates, C blocks, and how the state outputs map to the state vector."""
+    kernel: graph.Kernel
+    early: list
+    late: list
+    bases: list[RuleBase]
+    kept: list[int]               # state indices written by the IR (the others: rule bases)
+    n_state: int
+    has_keep: list[bool]
+
+    @property
+    def name(self) -> str:
+        return self.kernel.name
+
+    def op_counts(self) -> dict[str, int]:
+        """Operation counts of the IR plus the rule bases' worst case (4 active rules)."""
+        c = dict(self.kernel.op_counts())
+        for i, rb in enumerate(self.bases):
+            # per input: 1 add 1 mul (membership) + 1 add (1 − µ); 4 weight products;
+            # estimate 4 mul 3 add; update 9 decay mul (if any) + 4 mul 4 add
+            c["add"] += 2 * 2 + 3 + 4
+            c["mul"] += 2 + 4 + 4 + (9 if self.has_keep[i] else 0) + 4
+            c["other"] += 2 * 2 + 2   # clamps, interval compares
+        return c
+
+    def estimated_cycles(self) -> int:
+        c = self.op_counts()
+        trig = c["trig"] - c["atan2"]
+        C = graph.CYCLES
+        return (c["mul"] * C["mul"] + c["add"] * C["add"] + c["div"] * C["div"]
+                + c["sqrt"] * C["sqrt"] + trig * C["trig"] + c["atan2"] * C["atan2"]
+                + c["other"] * C["other"])
+
+
+STEP_INPUTS = laws_mod.STEP_INPUTS
+KERNEL_OUTPUTS = ("omega", "x_next", "n_sat")
+
+
+def law_kernel(law: str, P, G, sparse: bool | None = None) -> LawKernel:
+    """The kernel of ``law``'s step: outputs Ω, the next state and the number of clipped
+    rotors (an integer); the torque τ of the step, read by nobody in the firmware, is not
+    computed.  Rule bases are evaluated sparsely when the law declares them and the sets
+    are a partition of unity (``sparse=None``: whenever possible)."""
+    Pd, Gd, state, meas, ref = laws_mod._symbols(law, P, G)
+    U1, omega_last, dt = ca.SX.sym("U1"), ca.SX.sym("omega_last", 4), ca.SX.sym("dt")
+    n = laws_mod.MODULES[law].N_STATE
+    if sparse is None:
+        sparse = declares_rule_bases(law) and fuzzy_mod.partition_of_unity(Gd["fuzzy"])
+    rec = Recorder() if sparse else None
+    opts = {"rules": rec} if rec is not None else {}
+    omega, state_next, _tau, n_sat = laws_mod.step_expressions(
+        law, Pd, Gd, state, meas, ref, U1, omega_last, dt, **opts)
+    bases = rec.bases if rec else []
+    centres = {rb.offset + k for rb in bases for k in range(9)}
+    kept = [i for i in range(n) if i not in centres]
+    ins = [state, meas, ref, U1, omega_last, dt]
+    names_in = list(STEP_INPUTS)
+    outs = [omega, ca.vertcat(*[state_next[i] for i in kept]) if kept else ca.SX(0, 1), n_sat]
+    names_out = list(KERNEL_OUTPUTS)
+    has_keep = []
+    if bases:
+        for rb in bases:
+            if rb.decay is None:
+                raise ValueError(f"{law}: rule base at state {rb.offset} has no update (fuzzy.adapt)")
+        ins.append(ca.vertcat(*[rb.f_hat for rb in bases]))
+        names_in.append("fz_fhat")
+        fx, fk, fp = [], [], []
+        for rb in bases:
+            keep, push = laws_mod.common.StateRate.euler_factors(rb.decay, rb.gain, dt)
+            fx += [rb.x1, rb.x2]
+            has_keep.append(keep is not None)
+            fk.append(keep if keep is not None else ca.SX(1.0))
+            fp.append(push)
+        outs += [ca.vertcat(*fx), ca.vertcat(*fk), ca.vertcat(*fp)]
+        names_out += ["fz_x", "fz_keep", "fz_push"]
+    fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
+    k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel"))
+    graph.finite_constants(k)
+    if bases:
+        early, late = graph.schedule(k, {len(STEP_INPUTS)})
+        for ins_ in late:
+            if ins_.op == "output" and k.outputs[ins_.out[0]][0] == "fz_x":
+                raise ValueError(f"{law}: a rule base input depends on a rule estimate")
+    else:
+        early, late = k.body, []
+    return LawKernel(k, early, late, bases, kept, n, has_keep)
+
+
+# --- C of the rule bases ----------------------------------------------------------------
+
+def _lit(x: float) -> str:
+    return c_printer.operand(graph.Operand("c", x))
+
+
+def _membership_c(b: int, j: int, fz: dict) -> list[str]:
+    """Active pair and memberships of input j of rule base b (fuzzy.memberships' formulas
+    and operation order: µN = clamp((Zb − x)/(Zb − Za)), µP = clamp((x − Zc)/(Zd − Zc)),
+    µZ = 1 − µN − µP with the other one 0)."""
+    za, zb, zc, zd = fz["Z"]
+    x = f"fz_x[{2 * b + j}]"
+    kn = 1.0 / (zb - za)
+    kp = 1.0 / (zd - zc)
+    rn = f"-{x}" if zb == 0.0 else f"{_lit(zb)} - {x}"
+    rp = x if zc == 0.0 else f"{x} - {_lit(zc)}"
+    lo, hi, i = f"fz_lo{j}", f"fz_hi{j}", f"fz_i{j}"
+    return [f"if ({c_printer._cmp_const(x, '>', zb)}) {{   /* (Z, P) */",
+            f"  {i} = 1;",
+            f"  {hi} = {rp};",
+            f"  {hi} = symquad_min_c(symquad_max_c({hi} * {c_printer.float_literal(kp)}, 0.0f), 1.0f);",
+            f"  {lo} = 1.0f - {hi};",
+            "} else {              /* (N, Z) */",
+            f"  {i} = 0;",
+            f"  {lo} = {rn};",
+            f"  {lo} = symquad_min_c(symquad_max_c({lo} * {c_printer.float_literal(kn)}, 0.0f), 1.0f);",
+            f"  {hi} = 1.0f - {lo};",
+            "}"]
+
+
+def estimate_block(lk: LawKernel) -> str:
+    """C computing fz_fhat[b] and the active rules (fz_a[b], fz_w[b][0..3]) of every base."""
+    out = []
+    for b, rb in enumerate(lk.bases):
+        off = rb.offset
+        out.append(f"/* rule base {b + 1}: centres state[{off}..{off + 8}], inputs fz_x[{2 * b}], "
+                   f"fz_x[{2 * b + 1}]; at most 4 of 9 rules fire */")
+        out += _membership_c(b, 0, rb.fuzzy)
+        out += _membership_c(b, 1, rb.fuzzy)
+        out += [f"fz_a[{b}] = (uint8_t)({off} + 3 * fz_i0 + fz_i1);",
+                f"fz_w[{b}][0] = fz_lo0 * fz_lo1;",
+                f"fz_w[{b}][1] = fz_lo0 * fz_hi1;",
+                f"fz_w[{b}][2] = fz_hi0 * fz_lo1;",
+                f"fz_w[{b}][3] = fz_hi0 * fz_hi1;",
+                f"fz_f = state[fz_a[{b}]] * fz_w[{b}][0];",
+                f"fz_f = fz_f + state[fz_a[{b}] + 1] * fz_w[{b}][1];",
+                f"fz_f = fz_f + state[fz_a[{b}] + 3] * fz_w[{b}][2];",
+                f"fz_f = fz_f + state[fz_a[{b}] + 4] * fz_w[{b}][3];",
+                f"fz_fhat[{b}] = fz_f;"]
+    return "\n".join(out) + "\n"
+
+
+RULE_OFFSETS = (0, 1, 3, 4)
+
+
+def update_block(lk: LawKernel) -> str:
+    """C of the centres' explicit Euler step: η̂ keep for all nine, + push·w for the
+    active four (then the projection hook, if any)."""
+    out = []
+    for b, rb in enumerate(lk.bases):
+        off = rb.offset
+        out.append(f"/* rule base {b + 1}: centres' update (common.StateRate.euler_step) */")
+        if lk.has_keep[b]:
+            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) x_next[fz_k] = state[fz_k] * fz_keep[{b}];")
+        else:
+            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) x_next[fz_k] = state[fz_k];")
+        for r, d in enumerate(RULE_OFFSETS):
+            idx = f"fz_a[{b}] + {d}" if d else f"fz_a[{b}]"
+            out.append(f"x_next[{idx}] = x_next[{idx}] + fz_push[{b}] * fz_w[{b}][{r}];")
+        if rb.projection is not None:
+            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) "
+                       f"x_next[fz_k] = {rb.projection('x_next[fz_k]')};")
+    return "\n".join(out) + "\n"
+
+
+def kernel_c(lk: LawKernel) -> str:
+    """The kernel function (plus the math library functions it calls)."""
+    k = lk.kernel
+    used = {ins.op for ins in lk.early + lk.late}
+    lib = mathlib.source_for(used)
+    out_map = {"x_next": lk.kept}
+    if not lk.bases:
+        return lib + c_printer.kernel_function(k, out_map=out_map, out_types={"n_sat": "uint8_t"},
+                                               sections=[lk.early])
+    nb = len(lk.bases)
+    local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
+    declare = [f"float fz_w[{nb}][4], fz_lo0, fz_hi0, fz_lo1, fz_hi1, fz_f;",
+               f"uint8_t fz_a[{nb}], fz_i0, fz_i1, fz_k;"]
+    return lib + c_printer.kernel_function(
+        k, sections=[lk.early, estimate_block(lk), lk.late, update_block(lk)],
+        local_arrays=local, out_map=out_map, out_types={"n_sat": "uint8_t"}, declare=declare)
