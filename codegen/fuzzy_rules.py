@@ -241,11 +241,11 @@ def update_block(lk: LawKernel) -> str:
     return "\n".join(out) + "\n"
 
 
-def kernel_c(lk: LawKernel) -> str:
+def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
     """The kernel function (plus the math library functions it calls)."""
     k = lk.kernel
     used = {ins.op for ins in lk.early + lk.late}
-    lib = mathlib.source_for(used)
+    lib = mathlib.source_for(used) if with_library else ""
     out_map = {"x_next": lk.kept}
     if not lk.bases:
         return lib + c_printer.kernel_function(k, out_map=out_map, out_types={"n_sat": "uint8_t"},

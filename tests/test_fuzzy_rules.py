@@ -1,0 +1,123 @@
+"""Stage 2 rewrites against the dense form, on the host build of the generated C.
+
+The sparse rule bases (codegen/fuzzy_rules.py) compute the same operations as the dense
+basis minus the zero terms, so the kernels must agree bit for bit (±0 equal) on every
+output; 120k vectors per adaptive law, a third of them on the sets' breakpoints (rates of
+exactly ±1.5, 0, ±0.0 and their float neighbours, at level attitude where the Euler laws'
+fuzzy inputs η̇ equal the body rates exactly).  Plus the shared atan2 against the
+correctly rounded one (codegen/mathlib.py)."""
+from __future__ import annotations
+
+import ctypes
+import subprocess
+
+import numpy as np
+import pytest
+
+from symquad import attitude as att
+from symquad import laws, params
+from symquad.codegen import c_printer, fuzzy_rules, mathlib
+from symquad.laws import gains as gains_mod
+
+N_VEC = 120_000
+
+
+def _build(law, P, G, tmp_path):
+    sparse = fuzzy_rules.law_kernel(law, P, G)
+    dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
+    assert sparse.bases and not dense.bases
+    sparse.kernel.name, dense.kernel.name = "k_sparse", "k_dense"
+    nr = len(laws.MODULES[law].REF)
+    n = laws.MODULES[law].N_STATE
+    src = ["#include <math.h>", "#include <stdint.h>", c_printer.PRELUDE,
+           mathlib.source_for({"atan2"}), fuzzy_rules.kernel_c(sparse, with_library=False),
+           fuzzy_rules.kernel_c(dense, with_library=False)]
+    w = n + 7 + nr + 1 + 4 + 1
+    src.append(f"""
+void run(int which, const float *v, float *out, long m)
+{{
+  long i;
+  for (i = 0; i < m; ++i) {{
+    const float *x = v + i * {w};
+    float *o = out + i * {4 + n + 1};
+    uint8_t ns;
+    if (which) k_sparse(x, x + {n}, x + {n + 7}, x + {n + 7 + nr}, x + {n + 8 + nr}, x + {n + 12 + nr}, o, o + 4, &ns);
+    else k_dense(x, x + {n}, x + {n + 7}, x + {n + 7 + nr}, x + {n + 8 + nr}, x + {n + 12 + nr}, o, o + 4, &ns);
+    o[{4 + n}] = (float)ns;
+  }}
+}}
+""")
+    c = tmp_path / f"{law}.c"
+    c.write_text("\n".join(src))
+    so = tmp_path / f"{law}.so"
+    r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
+                        "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
+                        "-Wno-unused-function", "-o", str(so), str(c)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return ctypes.CDLL(str(so)), w, 4 + n + 1
+
+
+def _vectors(law, P, G, rng, m):
+    mod = laws.MODULES[law]
+    n = mod.N_STATE
+    x0 = np.array(laws.initial_state(law, P, G))
+    z = G.fuzzy["Z"]
+    edges = np.array([z[0], z[1], z[2], z[3], 0.0, -0.0], np.float32)
+    edges = np.concatenate([edges, np.nextafter(edges, np.float32(np.inf)),
+                            np.nextafter(edges, np.float32(-np.inf))])
+    third = m // 3
+    eta = np.c_[rng.uniform(-1.2, 1.2, (m, 2)), rng.uniform(-3, 3, m)]
+    eta[:third] = 0.0                         # level: the Euler laws' η̇ = ω exactly
+    q = np.array([att.euler_to_quaternion(*e) for e in eta[third:]])
+    q = np.r_[np.tile([1.0, 0, 0, 0], (third, 1)), q]
+    w = rng.uniform(-4, 4, (m, 3))
+    w[:third] = rng.choice(edges, (third, 3))
+    mix = rng.random((third, 3)) < 0.3        # some inputs inside the sets, some on edges
+    w[:third][mix] = rng.uniform(-2, 2, mix.sum())
+    ref = np.array([laws.reference(law, rng.uniform(-0.5, 0.5, 3), rng.uniform(-1, 1, 3))
+                    for _ in range(2000)])[rng.integers(0, 2000, m)]
+    state = x0 + rng.normal(scale=0.3, size=(m, n))
+    u1 = P.mass * P.g * rng.uniform(0.5, 1.5, (m, 1))
+    wl = rng.uniform(0, P.omega_max, (m, 4))
+    dt = np.full((m, 1), 1.0 / G.rate_hz)
+    return np.ascontiguousarray(np.c_[state, q, w, ref, u1, wl, dt], np.float32)
+
+
+@pytest.mark.parametrize("law", ["afbs_quat", "afibs_euler"])
+def test_sparse_rule_bases_equal_the_dense_form_bit_for_bit(law, tmp_path, rng):
+    P, G = params.load(), gains_mod.load()
+    lib, w, nout = _build(law, P, G, tmp_path)
+    v = _vectors(law, P, G, rng, N_VEC)
+    outs = []
+    fp = ctypes.POINTER(ctypes.c_float)
+    for which in (0, 1):
+        o = np.empty((N_VEC, nout), np.float32)
+        lib.run(which, v.ctypes.data_as(fp), o.ctypes.data_as(fp), ctypes.c_long(N_VEC))
+        outs.append(o)
+    d, s = outs
+    fin = np.isfinite(d).all(axis=1)
+    assert fin.mean() > 0.99
+    u = mathlib.ulp(d[fin], s[fin])
+    assert u.max() == 0, f"{law}: sparse differs from dense by {u.max()} ulp"
+    assert np.array_equal(np.isfinite(d), np.isfinite(s))
+    # the edge vectors really exercised both sides of every breakpoint
+    n = laws.MODULES[law].N_STATE
+    rates = v[:, n + 4:n + 7]
+    assert (rates == 0).any() and (np.abs(rates) == 1.5).any() and (np.abs(rates) < 1.5).any()
+
+
+def test_shared_atan2_error_in_ulp(tmp_path):
+    """|atan2 − correctly rounded| ≤ ATAN2_MAX_ULP over 1M inputs across the finite range
+    (every direction at radii 2^-60…2^60, random bit patterns, axes, zeros, octant edges)."""
+    r = mathlib.measure_atan2_ulp(tmp_path)
+    assert r["n"] > 1_000_000
+    assert r["max_ulp"] <= mathlib.ATAN2_MAX_ULP
+    assert r["max_ulp"] >= 1            # a polynomial: not correctly rounded everywhere
+    assert r["exact_fraction"] > 0.75
+    lib = mathlib.host_library(tmp_path)
+    z = np.float32(0.0)
+    got = mathlib.atan2_host(lib, np.array([z, -z, z, -z, 1, -1], np.float32),
+                             np.array([z, z, -z, -z, 0, 0], np.float32))
+    assert np.array_equal(np.signbit(got[:4]), [False, True, False, True])
+    assert got[2] == np.float32(np.pi) and got[3] == -np.float32(np.pi)
+    assert got[4] == np.float32(np.pi / 2) and got[5] == -np.float32(np.pi / 2)
