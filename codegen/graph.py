@@ -101,8 +101,8 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
     uses: Counter = Counter()
     for k in range(fn.n_instructions()):
         op, ins, outs = NAMES.get(fn.instruction_id(k)), fn.instruction_input(k), fn.instruction_output(k)
-        if op == "div":
-            den_key[k] = (ins[1], version.get(ins[1], 0))
+        if op in ("div", "inv"):   # a reciprocal 1/x and divisions by x share one division
+            den_key[k] = (ins[1] if op == "div" else ins[0], version.get(ins[1] if op == "div" else ins[0], 0))
             uses[den_key[k]] += 1
         if op != "output":
             version[outs[0]] = version.get(outs[0], 0) + 1
@@ -143,6 +143,13 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
                 n_work += 1
                 body.append(Instr("inv", recip[key], (args[1],)))
             op, args = "mul", (args[0], Operand("w", recip[key]))
+        elif op == "inv" and not args[0].is_const() and uses[den_key[k]] > 1:
+            key = den_key[k]
+            if key not in recip:
+                recip[key] = n_work
+                n_work += 1
+                body.append(Instr("inv", recip[key], (args[0],)))
+            op, args = "assign", (Operand("w", recip[key]),)
         if op == "constpow" and args[1].is_const() and args[1].value == 2.0:
             op, args = "sq", (args[0],)
         if all(a.is_const() for a in args):

@@ -9,9 +9,9 @@ compute the same bits.  Its error against the correctly rounded atan2 is measure
 :data:`ATAN2_MAX_ULP` ulp over finite inputs.
 
 Method: octant reduction on |y|, |x| (integer compares of the bit patterns), then
-t = num/den or (num − den)/(num + den) so that t ∈ [0, tan π/8]; atan t = t + t z P(z),
-z = t², with Cephes' minimax P of degree 3 (atanf.c, S. L. Moshier); the angle is
-B ± r with one constant B per octant, the sign of y applied last.  Non-finite inputs give
+t = num/den ∈ [0, 1/2] or t = (num − den)/(num + den) ∈ (−1/3, 0] (one division either
+way); atan t = t + t z P(z), z = t², P of degree 4 (:data:`ATAN_P`); the angle is
+B_hi + (B_lo ± r) with the octant's constant B split in two floats, the sign of y last.  Non-finite inputs give
 NaN or the limit (the step's finite checks reject them before and after)."""
 from __future__ import annotations
 
@@ -21,11 +21,17 @@ import numpy as np
 
 from .c_printer import float_literal
 
-ATAN2_MAX_ULP = 3
+ATAN2_MAX_ULP = 2
 """Bound of the measured error (float32 ulp against the correctly rounded atan2)."""
 
-ATAN_P = (-3.33329491539e-1, 1.99777106478e-1, -1.38776856032e-1, 8.05374449538e-2)
-TAN_PI_8 = math.tan(math.pi / 8)
+ATAN_P = (-0.3333323430716145, 0.19994226719133124, -0.14175011113213434, 0.10160017352300092,
+          -0.051326009172388436)
+"""atan t = t + t z P(z), z = t², on |t| <= 1/2: P fitted for minimal relative error
+(iteratively reweighted least squares on Chebyshev nodes; 5.3e-9 = 0.09 ulp before float32
+rounding of the coefficients and the evaluation)."""
+REDUCE = 0.5
+"""num > REDUCE·den takes t = (num − den)/(num + den) ∈ (−1/3, 0]: then num − den is exact
+(Sterbenz) and the polynomial's domain is |t| <= 1/2."""
 
 
 def _bases() -> list[tuple[float, str]]:
@@ -36,22 +42,31 @@ def _bases() -> list[tuple[float, str]]:
             (4 * q, "-"), (3 * q, "-"), (2 * q, "+"), (3 * q, "+")]
 
 
+def _split(b: float) -> tuple[float, float]:
+    hi = float(np.float32(b))
+    return hi, float(np.float32(b - hi))
+
+
 def _atan2_c() -> str:
     lit = float_literal
-    c0, c1, c2, c3 = (lit(c) for c in ATAN_P)
+    c = [lit(x) for x in ATAN_P]
     cases = []
     for k, (b, sgn) in enumerate(_bases()):
         if b == 0.0:
             expr = "r"
         else:
-            expr = f"{lit(b)} {sgn} r"
+            hi, lo = _split(b)
+            expr = f"{lit(hi)} + ({lit(lo)} {sgn} r)"
         cases.append(f"    case {k}: r = {expr}; break;")
+    horner = [f"  p = {c[-1]} * z;"]
+    for ci in reversed(c[:-1]):
+        horner.append(f"  p = (p + ({ci})) * z;" if ci.startswith("-") else f"  p = (p + {ci}) * z;")
     return f"""\
 /* atan2 in float32, the same bits on the host and the AVR (codegen/mathlib.py): error at most
  * {ATAN2_MAX_ULP} ulp against the correctly rounded atan2 over finite inputs (measured). */
 static float symquad_atan2f(float y, float x)
 {{
-  union {{ float f; uint32_t u; }} by, bx, bn, bd;
+  union {{ float f; uint32_t u; }} by, bx, bn, bd, b2;
   float t, z, p, r;
   uint8_t k = 0;
   by.f = y;
@@ -68,7 +83,8 @@ static float symquad_atan2f(float y, float x)
     r = (bx.u & 0x80000000UL) ? {lit(math.pi)} : 0.0f;
     return (by.u & 0x80000000UL) ? -r : r;
   }}
-  if (bn.f > {lit(TAN_PI_8)} * bd.f) {{
+  b2.f = bn.f + bn.f;           /* 2 num > den, on the bit patterns (both >= 0) */
+  if (b2.u > bd.u) {{
     if (bd.u >= 0x7E800000UL) {{   /* |x|, |y| >= 2^126: num + den would overflow */
       bn.f = bn.f * 0.25f;
       bd.f = bd.f * 0.25f;
@@ -80,10 +96,7 @@ static float symquad_atan2f(float y, float x)
   }}
   if (bx.u & 0x80000000UL) k |= 4;
   z = t * t;
-  p = {c3} * z;
-  p = (p + ({c2})) * z;
-  p = (p + {c1}) * z;
-  p = (p + ({c0})) * z;
+{chr(10).join(horner)}
   r = p * t + t;
   switch (k) {{
 {chr(10).join(cases)}
@@ -161,7 +174,7 @@ def atan2_inputs(n: int = 1 << 20, seed: int = 11) -> tuple[np.ndarray, np.ndarr
     s = np.array([0.0, -0.0, 1.0, -1.0, 1e-30, -1e-30, 3e38, -3e38])
     ys, xs = np.meshgrid(s, s)
     r = np.exp2(rng.uniform(-30, 30, 4096))
-    e = np.float32(TAN_PI_8)
+    e = np.float32(REDUCE)
     near = np.concatenate([r * np.nextafter(e, 0), r * e, r * np.nextafter(e, 1), r, -r])
     y = np.concatenate([y1, yb[ok], ys.ravel(), near, r])
     x = np.concatenate([x1, xb[ok], xs.ravel(), np.concatenate([r] * 3 + [r, r]), -near[:4096]])

@@ -113,13 +113,11 @@ def test_verify_firmware_targets():
         assert set(h) >= {"max_abs", "max_rel"} and set(a) >= {"max_abs", "max_rel", "max_ulp"}
         assert h["max_rel"] <= 2e-4, law
     q = res["laws"]
-    # no trigonometry in the quaternion laws: AVR soft-float == host IEEE float32, bit for bit
-    assert q["bs_quat"]["avr_vs_host"]["max_ulp"] == 0
-    assert q["afbs_quat"]["avr_vs_host"]["max_ulp"] == 0
-    # the Euler laws go through avr-libc's asin/atan2 (asin up to 7 ulp from correctly rounded)
-    for law in ("bs_euler", "afibs_euler"):
-        assert q[law]["avr_vs_host"]["ulp_le_4_fraction"] > 0.95
-        assert q[law]["avr_vs_host"]["max_rel"] < 5e-4
+    # +, −, ×, ÷, √ and the generator's own atan2 (codegen/mathlib.py), no libm trigonometry:
+    # AVR soft-float == host IEEE float32, bit for bit, for every law
+    for law in laws.LAWS:
+        assert q[law]["avr_vs_host"]["max_ulp"] == 0, law
+        assert max(o["max_abs"] for o in q[law]["host_vs_casadi"]["outputs"].values()) <= 0.01, law
     for law in ("bs_euler", "afibs_euler", "afbs_quat"):
         assert q[law]["host_vs_casadi"]["max_rel"] <= 1e-4
 

@@ -33,7 +33,11 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, naive
     for i in range(3):
         e_ang = eta[i] - ref[i]                 # e1, e3, e5 (5.1)
         e_rate = eta_dot[i] - ref[3 + i]        # e2, e4, e6 (5.1)
-        eb = virtual_error(e_ang, e_rate, k[2 * i])
-        v.append(ref[6 + i] - k[2 * i] * e_rate - k[2 * i + 1] * eb - e_ang)
-    tau = common.inverse_dynamics(eta_dot, ops.vector(v), omega_r, P, ops)
+        if naive:
+            eb = virtual_error(e_ang, e_rate, k[2 * i])
+            v.append(ref[6 + i] - k[2 * i] * e_rate - k[2 * i + 1] * eb - e_ang)
+        else:   # the same with the gains collected: (k1 + k2) ė and (k1 k2 + 1) e
+            k1, k2 = k[2 * i], k[2 * i + 1]
+            v.append(ref[6 + i] - (k1 + k2) * e_rate - (k1 * k2 + 1) * e_ang)
+    tau = common.inverse_dynamics(eta_dot, ops.vector(v), omega_r, P, ops, naive)
     return tau, common.StateRate()

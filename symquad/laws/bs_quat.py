@@ -36,6 +36,10 @@ def errors(meas, ref, k, ops=CASADI):
 def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, naive=False):
     k = G["k"]
     qe, we, w_star, w_star_dot, w = errors(meas, ref, k, ops)
-    v = ops.vector([-k[3 + i] * (we[i] - w_star[i]) - qe[i] + w_star_dot[i] for i in range(3)])  # (5.102)
-    tau = common.inverse_dynamics(w, v, omega_r, P, ops)          # (5.103)–(5.104)
+    if naive:
+        v = ops.vector([-k[3 + i] * (we[i] - w_star[i]) - qe[i] + w_star_dot[i] for i in range(3)])  # (5.102)
+    else:   # the same with ω* = −k1 qe substituted: −k4 ωe − (k4 k1 + 1) qe + ω̇*
+        v = ops.vector([w_star_dot[i] - k[3 + i] * we[i] - (k[3 + i] * k[i] + 1) * qe[i]
+                        for i in range(3)])
+    tau = common.inverse_dynamics(w, v, omega_r, P, ops, naive)   # (5.103)–(5.104)
     return tau, common.StateRate()

@@ -110,11 +110,22 @@ def drift(rate, omega_r, P: Mapping, ops=CASADI):
     return models.angular_accel(rate, ops.vector([0, 0, 0]), omega_r, P, ops)
 
 
-def inverse_dynamics(rate, v, omega_r, P: Mapping, ops=CASADI):
-    """τ with ṙate = v under ṙate = drift + I⁻¹ τ: τᵢ = Iᵢ (vᵢ − driftᵢ) (5.12, 5.104)."""
-    d = drift(rate, omega_r, P, ops)
+def inverse_dynamics(rate, v, omega_r, P: Mapping, ops=CASADI, naive=False):
+    """τ with ṙate = v under ṙate = drift + I⁻¹ τ: τᵢ = Iᵢ (vᵢ − driftᵢ) (5.12, 5.104).
+
+    Evaluated as (3.18, 3.20) solved for τ, τ = I v + ω × I ω + Ga, factored per axis:
+    τφ = Iφ v1 + ω2 (Jr Ωr − (Iθ − Iψ) ω3), τθ = Iθ v2 − ω1 ((Iψ − Iφ) ω3 + Jr Ωr),
+    τψ = Iψ v3 − (Iφ − Iθ) ω1 ω2 (10 mul 5 add instead of 15 mul 8 add); ``naive`` keeps
+    Iᵢ (vᵢ − driftᵢ) with the drift of ``models.angular_accel``."""
     I = (P["Ixx"], P["Iyy"], P["Izz"])
-    return ops.vector([I[i] * (v[i] - d[i]) for i in range(3)])
+    if naive:
+        d = drift(rate, omega_r, P, ops)
+        return ops.vector([I[i] * (v[i] - d[i]) for i in range(3)])
+    w = rate
+    jo = P["Jr"] * omega_r
+    return ops.vector([I[0] * v[0] + w[1] * (jo - (I[1] - I[2]) * w[2]),
+                       I[1] * v[1] - w[0] * ((I[2] - I[0]) * w[2] + jo),
+                       I[2] * v[2] - ((I[0] - I[1]) * w[0]) * w[1]])
 
 
 def quaternion_error_kinematics(qe0, qe, we, ops=CASADI):
