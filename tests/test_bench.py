@@ -1,0 +1,40 @@
+"""The AVR bench (simavr, cycle-exact, deterministic): vector classes and per-law cycle bounds.
+
+The bounds are the measured maxima of the whole public step (README "Benchmark") plus 1 %:
+a change to the generator, the laws or the wrapper that costs cycles fails here."""
+from __future__ import annotations
+
+import pytest
+
+from symquad import laws
+from symquad.codegen import bench
+
+# law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
+MEASURED = {"bs_euler": (26056, 0.651), "afibs_euler": (52618, 0.570),
+            "bs_quat": (19277, 0.800), "afbs_quat": (40240, 0.544)}
+
+
+@pytest.fixture(scope="module")
+def res():
+    return bench.run_avr_bench()   # the README run: 60 hover + 40 envelope/edge vectors
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_step_cycles_within_the_measured_bound(res, law):
+    e = res["laws"][law]
+    bound, ratio = MEASURED[law]
+    assert e["cycles"]["max"] <= bound * 1.01, e["cycles"]
+    assert e["cycles"]["max"] > bound * 0.9        # the bound is the measurement, not slack
+    # the hover class is the worst case: every √ and 4 rules per fuzzy basis
+    assert e["classes"]["hover"]["n"] >= 50
+    assert e["classes"]["hover"]["cycles"]["max"] == e["cycles"]["max"]
+    assert set(e["classes"]) == {"hover", "envelope", "edge"}
+    assert sum(c["n"] for c in e["classes"].values()) == res["vectors"]
+    assert e["kernel_vs_baseline"]["max"] <= ratio + 0.01
+    assert e["kernel_vs_baseline"]["max"] == pytest.approx(
+        e["kernel_cycles"]["max"] / e["baseline"]["cycles"]["max"], abs=1e-3)
+
+
+def test_hover_vectors_clip_no_rotor(res):
+    assert all(s == [0] for s in (sorted({st for st in res["laws"][l]["statuses"]})[:1]
+                                  for l in laws.LAWS))
