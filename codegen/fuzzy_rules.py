@@ -18,15 +18,16 @@ C between them:
 
 The values are those of the dense form bit for bit (zero terms dropped from sums and
 products by zero not formed; tests/test_fuzzy_rules.py checks ≥ 100k vectors including the
-set boundaries).  ``projection`` of a :class:`RuleBase` is the hook for a bound on the
-centres (parameter projection): a function of the C names of one updated centre and its
-C expression that returns the clamped C expression, applied to the centres the step
-changes (decayed and pushed ones alike)."""
+set boundaries).  Parameter projection of the centres is declared by the law with
+``fuzzy.adapt(..., bound=b)``: the dense step clamps |η̂ₖ| <= b after the Euler step
+(``common.StateRate``), the generated update clamps the nine centres the same way.  The
+centres' next values of the law's own step are dropped from the kernel and replaced by this
+module's update, so :func:`law_kernel` first checks, at random points, that they are
+exactly that update: a law that changes the centres' update in another way (a projection
+not declared through ``fuzzy.adapt``) fails generation instead of being silently lost."""
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
-
 import casadi as ca
 
 from symquad import laws as laws_mod
@@ -45,7 +46,7 @@ class RuleBase:
     S: list                           # placeholder symbols of the nine basis functions
     decay: object = None
     gain: object = None
-    projection: Callable[[str], str] | None = None
+    bound: float | None = None        # projection |η̂ₖ| <= bound (fuzzy.adapt)
 
 
 class Recorder:
@@ -63,10 +64,10 @@ class Recorder:
         self.bases.append(rb)
         return rb.f_hat, rb.S
 
-    def adapt(self, S, decay, gain):
+    def adapt(self, S, decay, gain, bound=None):
         for rb in self.bases:
             if rb.S is S:
-                rb.decay, rb.gain = decay, gain
+                rb.decay, rb.gain, rb.bound = decay, gain, bound
                 return
         raise ValueError("fuzzy.adapt: S is not the basis of a recorded rule base")
 
@@ -91,6 +92,11 @@ class LawKernel:
     @property
     def name(self) -> str:
         return self.kernel.name
+
+    @property
+    def body(self) -> list:
+        """The IR instructions in print order (the rule bases' C sits between the parts)."""
+        return self.early + self.late
 
     def op_counts(self) -> dict[str, int]:
         """Operation counts of the IR plus the rule bases' worst case (4 active rules)."""
@@ -153,6 +159,8 @@ def law_kernel(law: str, P, G, sparse: bool | None = None) -> LawKernel:
             fp.append(push)
         outs += [ca.vertcat(*fx), ca.vertcat(*fk), ca.vertcat(*fp)]
         names_out += ["fz_x", "fz_keep", "fz_push"]
+    if bases:
+        _check_update_form(law, bases, state, dt, state_next, ins[:6])
     fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
     k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel"))
     graph.finite_constants(k)
@@ -164,6 +172,33 @@ def law_kernel(law: str, P, G, sparse: bool | None = None) -> LawKernel:
     else:
         early, late = k.body, []
     return LawKernel(k, early, late, bases, kept, n, has_keep)
+
+
+def _check_update_form(law, bases, state, dt, state_next, step_ins, n_points: int = 5):
+    """The law's centres' next values must be keep·η̂ₖ + push·Sₖ (clamped to ±bound): the
+    form the sparse update computes.  Checked at random points of every input."""
+    import numpy as np
+    rng = np.random.default_rng(0)
+    syms = step_ins + [rb.f_hat for rb in bases] + [s for rb in bases for s in rb.S]
+    got, want = [], []
+    for rb in bases:
+        keep, push = laws_mod.common.StateRate.euler_factors(rb.decay, rb.gain, dt)
+        for k in range(9):
+            i = rb.offset + k
+            m = (state[i] if keep is None else state[i] * keep) + push * rb.S[k]
+            if rb.bound is not None:
+                m = ca.fmin(ca.fmax(m, -rb.bound), rb.bound)
+            got.append(state_next[i])
+            want.append(m)
+    f = ca.Function("check", [ca.vertcat(*[ca.vec(s) for s in syms])],
+                    [ca.vertcat(*got) - ca.vertcat(*want)])
+    n = f.sparsity_in(0).nnz()
+    for _ in range(n_points):
+        x = rng.uniform(-2.0, 2.0, n)
+        d = np.abs(np.array(f(x)).ravel()).max()
+        if not d <= 1e-12:
+            raise ValueError(f"{law}: the rule centres' update is not keep·η + push·S "
+                             "(declare a projection through fuzzy.adapt(bound=...))")
 
 
 # --- C of the rule bases ----------------------------------------------------------------
@@ -235,9 +270,12 @@ def update_block(lk: LawKernel) -> str:
         for r, d in enumerate(RULE_OFFSETS):
             idx = f"fz_a[{b}] + {d}" if d else f"fz_a[{b}]"
             out.append(f"x_next[{idx}] = x_next[{idx}] + fz_push[{b}] * fz_w[{b}][{r}];")
-        if rb.projection is not None:
-            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) "
-                       f"x_next[fz_k] = {rb.projection('x_next[fz_k]')};")
+        if rb.bound is not None:   # projection: clamp, NaN kept (the finite checks see it)
+            b = c_printer.float_literal(rb.bound)
+            out += [f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) {{",
+                    f"  if (x_next[fz_k] < -{b}) x_next[fz_k] = -{b};",
+                    f"  else if (x_next[fz_k] > {b}) x_next[fz_k] = {b};",
+                    "}"]
     return "\n".join(out) + "\n"
 
 

@@ -83,18 +83,22 @@ def _vectors(law, P, G, rng, m):
     return np.ascontiguousarray(np.c_[state, q, w, ref, u1, wl, dt], np.float32)
 
 
+def _run_both(lib, v, nout):
+    outs = []
+    fp = ctypes.POINTER(ctypes.c_float)
+    for which in (0, 1):
+        o = np.empty((len(v), nout), np.float32)
+        lib.run(which, v.ctypes.data_as(fp), o.ctypes.data_as(fp), ctypes.c_long(len(v)))
+        outs.append(o)
+    return outs
+
+
 @pytest.mark.parametrize("law", ["afbs_quat", "afibs_euler"])
 def test_sparse_rule_bases_equal_the_dense_form_bit_for_bit(law, tmp_path, rng):
     P, G = params.load(), gains_mod.load()
     lib, w, nout = _build(law, P, G, tmp_path)
     v = _vectors(law, P, G, rng, N_VEC)
-    outs = []
-    fp = ctypes.POINTER(ctypes.c_float)
-    for which in (0, 1):
-        o = np.empty((N_VEC, nout), np.float32)
-        lib.run(which, v.ctypes.data_as(fp), o.ctypes.data_as(fp), ctypes.c_long(N_VEC))
-        outs.append(o)
-    d, s = outs
+    d, s = _run_both(lib, v, nout)
     fin = np.isfinite(d).all(axis=1)
     assert fin.mean() > 0.99
     u = mathlib.ulp(d[fin], s[fin])
@@ -104,6 +108,45 @@ def test_sparse_rule_bases_equal_the_dense_form_bit_for_bit(law, tmp_path, rng):
     n = laws.MODULES[law].N_STATE
     rates = v[:, n + 4:n + 7]
     assert (rates == 0).any() and (np.abs(rates) == 1.5).any() and (np.abs(rates) < 1.5).any()
+
+
+def test_projection_of_the_centres(tmp_path, rng, monkeypatch):
+    """A bound declared through fuzzy.adapt is applied by the dense step and by the sparse
+    update alike (bit for bit), and it binds."""
+    from symquad.laws import fuzzy
+    orig = fuzzy.adapt
+    monkeypatch.setattr(fuzzy, "adapt", lambda rate, d, g, S, rules=None, bound=None:
+                        orig(rate, d, g, S, rules, 0.15))
+    P, G = params.load(), gains_mod.load()
+    lib, w, nout = _build("afbs_quat", P, G, tmp_path)
+    v = _vectors("afbs_quat", P, G, rng, 20_000)
+    d, s = _run_both(lib, v, nout)
+    assert mathlib.ulp(d, s).max() == 0
+    centres = s[:, 4:4 + 27]
+    assert np.abs(centres).max() == np.float32(0.15)
+    assert (np.abs(v[:, :27]) > 0.2).any()       # states outside the bound were clamped
+
+
+def test_an_undeclared_change_of_the_centres_update_fails_generation(monkeypatch):
+    from symquad.laws import common
+    orig = common.StateRate.euler_step
+    monkeypatch.setattr(common.StateRate, "euler_step",
+                        lambda self, state, dt, ops=None: 0.5 * orig(self, state, dt))
+    P, G = params.load(), gains_mod.load()
+    with pytest.raises(ValueError, match="not keep"):
+        fuzzy_rules.law_kernel("afbs_quat", P, G)
+
+
+def test_kernels_have_no_tau_and_count_clipped_rotors_as_an_integer():
+    P, G = params.load(), gains_mod.load()
+    for law in laws.LAWS:
+        lk = fuzzy_rules.law_kernel(law, P, G)
+        assert [n for n, _ in lk.kernel.outputs][:3] == ["omega", "x_next", "n_sat"]
+        c = fuzzy_rules.kernel_c(lk)
+        assert "uint8_t *n_sat" in c and "tau" not in c
+        assert c.count("sqrtf(") == (5 if "euler" in law else 4)
+        assert ("symquad_atan2f(" in c) == ("euler" in law) and "atan2f(" not in c.replace("symquad_atan2f(", "")
+        assert "asinf" not in c
 
 
 def test_shared_atan2_error_in_ulp(tmp_path):

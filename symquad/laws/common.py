@@ -27,7 +27,7 @@ class StateRate:
     centres of an estimator are formed once."""
 
     def __init__(self):
-        self.decay, self.gain, self.basis = [], [], []
+        self.decay, self.gain, self.basis, self.bound = [], [], [], []
 
     @classmethod
     def concat(cls, *parts: "StateRate") -> "StateRate":
@@ -37,12 +37,16 @@ class StateRate:
             out.decay += part.decay
             out.gain += part.gain
             out.basis += part.basis
+            out.bound += part.bound
         return out
 
-    def add(self, decay, gain, basis=1.0):
+    def add(self, decay, gain, basis=1.0, bound=None):
+        """``bound``: the projection |sᵢ| <= bound applied after each discrete step (None:
+        none); the continuous ``rate`` does not see it."""
         self.decay.append(decay)
         self.gain.append(gain)
         self.basis.append(basis)
+        self.bound.append(bound)
 
     def rate(self, state, ops=CASADI):
         return ops.vector([self.decay[i] * state[i] + self.gain[i] * self.basis[i]
@@ -59,8 +63,11 @@ class StateRate:
         for i in range(len(self.decay)):
             keep, push = self.euler_factors(self.decay[i], self.gain[i], dt)
             held = state[i] if keep is None else state[i] * keep
-            out.append(held + (push if isinstance(self.basis[i], float) and self.basis[i] == 1.0
-                               else push * self.basis[i]))
+            nxt = held + (push if isinstance(self.basis[i], float) and self.basis[i] == 1.0
+                          else push * self.basis[i])
+            if self.bound[i] is not None:
+                nxt = ops.fmin(ops.fmax(nxt, -self.bound[i]), self.bound[i])
+            out.append(nxt)
         return ops.vector(out)
 
 

@@ -76,11 +76,13 @@ def estimator(state, offset: int, x1, x2, fuzzy, ops=CASADI, naive=False, rules=
     return estimate([state[offset + j] for j in range(9)], S, ops), S
 
 
-def adapt(rate, decay, gain, S, rules=None):
+def adapt(rate, decay, gain, S, rules=None, bound=None):
     """The centres' law η̂̇ₖ = decay η̂ₖ + gain Sₖ (σ-modification, (5.60) / (5.131)) for the
     nine rules of the rule base ``S`` belongs to, appended to ``rate`` (a StateRate); with
-    ``rules`` the recorder also learns decay and gain (the generator's sparse update)."""
+    ``rules`` the recorder also learns decay and gain (the generator's sparse update).
+    ``bound``: parameter projection |η̂ₖ| <= bound after each discrete step (the generator
+    clamps the nine centres the same way)."""
     for j in range(9):
-        rate.add(decay, gain, S[j])
+        rate.add(decay, gain, S[j], bound)
     if rules is not None:
-        rules.adapt(S, decay, gain)
+        rules.adapt(S, decay, gain, bound)
