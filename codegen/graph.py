@@ -239,3 +239,4 @@ def int_slots(body: list[Instr]) -> set[int]:
                 and any(a.kind == "w" for a in ins.args):
             ints.add(ins.out)
     return ints
+

@@ -22,10 +22,14 @@ from symquad.laws import gains as gains_mod
 N_VEC = 120_000
 
 
-def _build(law, P, G, tmp_path):
-    sparse = fuzzy_rules.law_kernel(law, P, G)
-    dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
-    assert sparse.bases and not dense.bases
+def _build(law, P, G, tmp_path, pair=None):
+    """Host library running kernel 1 (sparse) or 0 (dense), or the ``pair`` given."""
+    if pair is None:
+        sparse = fuzzy_rules.law_kernel(law, P, G)
+        dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
+        assert sparse.bases and not dense.bases
+    else:
+        sparse, dense = pair
     sparse.kernel.name, dense.kernel.name = "k_sparse", "k_dense"
     nr = len(laws.MODULES[law].REF)
     n = laws.MODULES[law].N_STATE
@@ -47,9 +51,9 @@ void run(int which, const float *v, float *out, long m)
   }}
 }}
 """)
-    c = tmp_path / f"{law}.c"
+    c = tmp_path / f"{law}_{id(sparse)}.c"
     c.write_text("\n".join(src))
-    so = tmp_path / f"{law}.so"
+    so = tmp_path / f"{law}_{id(sparse)}.so"
     r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
                         "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
                         "-Wno-unused-function", "-o", str(so), str(c)], capture_output=True, text=True)
