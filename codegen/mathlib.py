@@ -64,6 +64,9 @@ def _atan2_c() -> str:
     return f"""\
 /* atan2 in float32, the same bits on the host and the AVR (codegen/mathlib.py): error at most
  * {ATAN2_MAX_ULP} ulp against the correctly rounded atan2 over finite inputs (measured). */
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O2")))
+#endif
 static float symquad_atan2f(float y, float x)
 {{
   union {{ float f; uint32_t u; }} by, bx, bn, bd, b2;
@@ -83,7 +86,9 @@ static float symquad_atan2f(float y, float x)
     r = (bx.u & 0x80000000UL) ? {lit(math.pi)} : 0.0f;
     return (by.u & 0x80000000UL) ? -r : r;
   }}
-  b2.f = bn.f + bn.f;           /* 2 num > den, on the bit patterns (both >= 0) */
+  /* 2 num > den on the bit patterns (both >= 0): doubling is +1 in the exponent field of a
+   * normal number (the maximum becomes the pattern of infinity) and a shift of a subnormal */
+  b2.u = (bn.u >= 0x00800000UL) ? bn.u + 0x00800000UL : bn.u << 1;
   if (b2.u > bd.u) {{
     if (bd.u >= 0x7E800000UL) {{   /* |x|, |y| >= 2^126: num + den would overflow */
       bn.f = bn.f * 0.25f;
