@@ -50,11 +50,7 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
                                    rules)                                          # (5.23)–(5.25)
         if exact_estimator:
             f_hat = coupling[i]
-        if naive:
-            u_bar = alpha2_dot + ref[6 + i] - eb1 - f_hat - (0.5 + k2) * eb2   # ū (5.71)
-        else:   # the same with α̇2 − ē1 collected: −(ka + k1) e2 − (k1 ka + 2) e1 − ka ea
-            u_bar = (ref[6 + i] - (kai + k1) * e2 - (k1 * kai + 2) * e1 - kai * e_int
-                     - f_hat - (0.5 + k2) * eb2)
+        u_bar = alpha2_dot + ref[6 + i] - eb1 - f_hat - (0.5 + k2) * eb2   # ū (5.71)
         tau.append(xi_hat * u_bar + ga[i])           # (5.79)–(5.80): u = ξ̂ ū, τ = u + Ga
         integrals.add(0, e1)                                       # ėa = e1 (5.36)
         g = (1.0 / G["gamma"][i]) * eb2

@@ -15,8 +15,7 @@ def rotor_speeds_squared(U1, tau, P: Mapping, ops=CASADI):
     r = tau[0] * (0.5 / (b * l))
     p = tau[1] * (0.5 / (b * l))
     y = tau[2] * (0.25 / k)
-    ty, tmy = t + y, t - y            # shared: 6 additions instead of 8
-    return ops.vector([ty + p, tmy + r, ty - p, tmy - r])
+    return ops.vector([t + p + y, t + r - y, t - p + y, t - r - y])
 
 
 def allocate(U1, tau, P: Mapping, ops=CASADI):
