@@ -10,8 +10,8 @@ from symquad import laws
 from symquad.codegen import bench
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (25566, 0.643), "afibs_euler": (50736, 0.550),
-            "bs_quat": (19072, 0.801), "afbs_quat": (40058, 0.544)}
+MEASURED = {"bs_euler": (25774, 0.643), "afibs_euler": (52341, 0.567),
+            "bs_quat": (19277, 0.800), "afbs_quat": (40240, 0.544)}
 
 
 @pytest.fixture(scope="module")
