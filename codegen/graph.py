@@ -208,9 +208,8 @@ def schedule(kernel: Kernel, late_inputs: set[int]) -> tuple[list[Instr], list[I
     """Split an SSA body (:func:`ssa`) into the instructions that do not depend on the
     ``late_inputs`` (computed first) and those that do, each in its original order: the
     generator puts code that produces the late inputs between the two (the sparse rule
-    evaluation of :mod:`symquad.codegen.fuzzy_rules`).  Raises if an output the late code
-    needs (any output read before the split) would depend on a late input: that is
-    checked by the caller, which knows which outputs feed it."""
+    evaluation of :mod:`symquad.codegen.fuzzy_rules`).  Whether an output the code in
+    between reads landed in the first part is checked by the caller, which knows them."""
     late: set[int] = set()
     early_body, late_body = [], []
     for ins in kernel.body:
