@@ -122,11 +122,13 @@ STEP_INPUTS = laws_mod.STEP_INPUTS
 KERNEL_OUTPUTS = ("omega", "x_next", "n_sat")
 
 
-def law_kernel(law: str, P, G, sparse: bool | None = None) -> LawKernel:
+def law_kernel(law: str, P, G, sparse: bool | None = None,
+               share_reciprocals: bool = True) -> LawKernel:
     """The kernel of ``law``'s step: outputs Ω, the next state and the number of clipped
     rotors (an integer); the torque τ of the step, read by nobody in the firmware, is not
     computed.  Rule bases are evaluated sparsely when the law declares them and the sets
-    are a partition of unity (``sparse=None``: whenever possible)."""
+    are a partition of unity (``sparse=None``: whenever possible); ``share_reciprocals``
+    as graph.to_ir (False: the reference the tests compare with)."""
     Pd, Gd, state, meas, ref = laws_mod._symbols(law, P, G)
     U1, omega_last, dt = ca.SX.sym("U1"), ca.SX.sym("omega_last", 4), ca.SX.sym("dt")
     n = laws_mod.MODULES[law].N_STATE
@@ -162,7 +164,7 @@ def law_kernel(law: str, P, G, sparse: bool | None = None) -> LawKernel:
     if bases:
         _check_update_form(law, bases, state, dt, state_next, ins[:6])
     fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
-    k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel"))
+    k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel", share_reciprocals=share_reciprocals))
     graph.finite_constants(k)
     if bases:
         early, late = graph.schedule(k, {len(STEP_INPUTS)})

@@ -88,9 +88,12 @@ def dense_function(fn: ca.Function, name: str | None = None, cse: bool = True) -
     return ca.Function(name or fn.name(), ins, outs, fn.name_in(), fn.name_out())
 
 
-def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
+def to_ir(fn: ca.Function, name: str | None = None, share_reciprocals: bool = True) -> Kernel:
     """Straight-line IR of an SX function (constants inlined, divisions by constants
-    turned into multiplications by reciprocals)."""
+    turned into multiplications by reciprocals; with ``share_reciprocals`` several
+    divisions by one value, and a reciprocal 1/x with divisions by x, share one division:
+    not bit-identical, x·(1/y) rounds twice, checked within a stated ulp bound in
+    tests/test_fuzzy_rules.py)."""
     if not fn.is_a("SXFunction"):
         raise TypeError(f"{fn.name()}: stage 2 needs an SX function")
     const_of: dict[int, float] = {}
@@ -135,7 +138,7 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
             raise NotImplementedError(f"{fn.name()}: operation {op or code} has no C form")
         if op == "div" and args[1].is_const():
             op, args = "mul", (args[0], Operand("c", 1.0 / args[1].value))
-        elif op == "div" and uses[den_key[k]] > 1:
+        elif op == "div" and share_reciprocals and uses[den_key[k]] > 1:
             # several divisions by one value: one reciprocal, then multiplications
             key = den_key[k]
             if key not in recip:
@@ -143,7 +146,7 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
                 n_work += 1
                 body.append(Instr("inv", recip[key], (args[1],)))
             op, args = "mul", (args[0], Operand("w", recip[key]))
-        elif op == "inv" and not args[0].is_const() and uses[den_key[k]] > 1:
+        elif op == "inv" and share_reciprocals and not args[0].is_const() and uses[den_key[k]] > 1:
             key = den_key[k]
             if key not in recip:
                 recip[key] = n_work
@@ -165,9 +168,10 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
     return Kernel(name or fn.name(), inputs, outputs, n_work, body)
 
 
-def optimise(fn: ca.Function, name: str | None = None, cse: bool = True) -> Kernel:
+def optimise(fn: ca.Function, name: str | None = None, cse: bool = True,
+             share_reciprocals: bool = True) -> Kernel:
     """Stage 2 entry point."""
-    return to_ir(dense_function(fn, name, cse=cse), name)
+    return to_ir(dense_function(fn, name, cse=cse), name, share_reciprocals)
 
 
 def finite_constants(kernel: Kernel) -> None:

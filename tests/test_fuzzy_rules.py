@@ -114,6 +114,36 @@ def test_sparse_rule_bases_equal_the_dense_form_bit_for_bit(law, tmp_path, rng):
     assert (rates == 0).any() and (np.abs(rates) == 1.5).any() and (np.abs(rates) < 1.5).any()
 
 
+RECIPROCAL_MAX_ULP = 8192
+"""Stated bound of the shared reciprocal (x·(1/y) for x/y, ≤ 1.5 ulp where it happens) on
+any kernel output after the laws' gains and the allocation's cancellation amplify it."""
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_shared_reciprocals_within_the_stated_bound(law, tmp_path, rng):
+    """graph.to_ir's shared reciprocals against separate divisions, on 100k vectors: most
+    outputs bit-identical, every output within RECIPROCAL_MAX_ULP, Ω within 0.02 rad/s
+    (1/45 of one ESC step)."""
+    P, G = params.load(), gains_mod.load()
+    pair = (fuzzy_rules.law_kernel(law, P, G),
+            fuzzy_rules.law_kernel(law, P, G, share_reciprocals=False))
+    lib, w, nout = _build(law, P, G, tmp_path, pair)
+    v = _vectors(law, P, G, rng, 100_000)
+    sep, shared = _run_both(lib, v, nout)
+    fin = np.isfinite(sep).all(axis=1)
+    assert np.array_equal(fin, np.isfinite(shared).all(axis=1))
+    u = mathlib.ulp(sep[fin], shared[fin])
+    assert u.max() <= RECIPROCAL_MAX_ULP
+    assert (u == 0).mean() > 0.998
+    assert np.abs(sep[fin, :4] - shared[fin, :4]).max() <= 0.02
+    n_inv = sum(1 for i in pair[0].body if i.op == "inv")
+    if "euler" in law:   # 1/cos θ and the divisions by cos θ: one division
+        assert n_inv == 1 and sum(1 for i in pair[1].body if i.op in ("inv", "div")) == 2
+        assert u.max() > 0
+    else:
+        assert u.max() == 0
+
+
 def test_projection_of_the_centres(tmp_path, rng, monkeypatch):
     """A bound declared through fuzzy.adapt is applied by the dense step and by the sparse
     update alike (bit for bit), and it binds."""
