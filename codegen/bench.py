@@ -18,7 +18,8 @@ from symquad.laws import gains as gains_mod
 from . import avr, generate, harness
 from . import targets as targets_mod
 
-N_VECTORS = 24
+N_VECTORS = 40       # envelope + edge vectors (the generator of verify-firmware)
+N_HOVER = 60         # hover vectors: the worst case of the sparse rule bases and allocation
 
 
 def input_vectors(law: str, P, G, n: int = N_VECTORS, seed: int = harness.SEED_BENCH):
@@ -73,9 +74,20 @@ def _cycles(values) -> dict:
     return {"min": min(c), "median": int(statistics.median(c)), "max": max(c)}
 
 
+def _by_class(steps, classes, key="cycles") -> dict:
+    out = {}
+    for name in dict.fromkeys(classes):
+        sel = [s[key] for s, c in zip(steps, classes) if c == name]
+        out[name] = {"n": len(sel), "cycles": _cycles(sel)}
+    return out
+
+
 def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
-                  n_vectors: int = N_VECTORS, baseline: bool = True,
+                  n_vectors: int = N_VECTORS, baseline: bool = True, n_hover: int = N_HOVER,
                   target: str = targets_mod.DEFAULT) -> dict:
+    """Per law: the whole step's cycles over all vectors and per class (hover, the envelope
+    and its edge classes), the kernel's, flash/SRAM/stack, and against the CasADi baseline on
+    the same vectors the ratio of the kernels' cycles (max and median)."""
     tgt = targets_mod.get(target)
     if tgt.family != "avr":
         raise ValueError(f"target {tgt.name}: no simulator bench (avr family only)")
@@ -89,12 +101,12 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
                                   example_law=generate.EXAMPLE_LAW if generate.EXAMPLE_LAW in laws
                                   else laws[0], target=tgt.name)
         result = {"mcu": tgt.mcu, "target": tgt.name, "f_cpu": tgt.f_cpu, "rate_hz": G.rate_hz,
-                  "budget_cycles": int(tgt.f_cpu / G.rate_hz), "vectors": n_vectors,
+                  "budget_cycles": int(tgt.f_cpu / G.rate_hz),
                   "sram_bytes_total": tgt.sram_bytes, "flash_bytes_total": tgt.flash_bytes,
                   "laws": {}}
         for law in laws:
-            vectors, classes = harness.vectors(law, P, G, n_vectors, harness.SEED_BENCH,
-                                               with_classes=True)
+            vectors, classes = harness.bench_vectors(law, P, G, n_vectors, n_hover)
+            result["vectors"] = len(vectors)
             elf = build_law_bench(law, fw, work, vectors, G, target=tgt)
             steps, _ = avr.simulate(elf, target=tgt)
             obj = work / f"{law}.o"
@@ -103,15 +115,12 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
             osz = avr.section_sizes(obj)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
-            per_class = {}
-            for c in sorted(set(classes)):
-                cyc = [s["cycles"] for s, k in zip(steps, classes) if k == c]
-                per_class[c] = {"n": len(cyc), "cycles": _cycles(cyc)}
             state_bytes = syms["bench_state"][1]
             stack = max(s["stack"] for s in steps)
             entry = {"cycles": _cycles(s["cycles"] for s in steps),
+                     "classes": _by_class(steps, classes),
                      "kernel_cycles": _cycles(s["kernel_cycles"] for s in steps),
-                     "classes": per_class,
+                     "kernel_classes": _by_class(steps, classes, "kernel_cycles"),
                      "flash_bytes": osz["text"] + osz["data"],
                      "sram_bytes": state_bytes + osz["data"] + osz["bss"],
                      "stack_bytes": stack,
@@ -122,11 +131,13 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
                 belf, bobj = build_baseline_bench(law, P, G, work, vectors, target=tgt)
                 bsteps, _ = avr.simulate(belf, target=tgt)
                 bsz = avr.section_sizes(bobj)
-                entry["baseline"] = {"cycles": _cycles(s["cycles"] for s in bsteps),
+                bc = _cycles(s["cycles"] for s in bsteps)
+                entry["baseline"] = {"cycles": bc, "classes": _by_class(bsteps, classes),
                                      "flash_bytes": bsz["text"] + bsz["data"],
                                      "stack_bytes": max(s["stack"] for s in bsteps)}
-                entry["kernel_vs_baseline"] = round(entry["kernel_cycles"]["median"]
-                                                    / entry["baseline"]["cycles"]["median"], 3)
+                kc = entry["kernel_cycles"]
+                entry["kernel_vs_baseline"] = {"max": round(kc["max"] / bc["max"], 3),
+                                               "median": round(kc["median"] / bc["median"], 3)}
             result["laws"][law] = entry
         # the example firmware, built with its own Makefile's sources and the target's flags
         fw_elf = work / "firmware.elf"

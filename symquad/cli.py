@@ -424,7 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
                     + ", ".join(n for n in _target_names() if n != "host"))
     sb.add_argument("--json", action="store_true", help="print the result as one JSON object")
     _files(sb)
-    sb.add_argument("--vectors", type=int, default=24, help="input vectors per law (avr)")
+    sb.add_argument("--vectors", type=int, default=40,
+                    help="envelope + edge vectors per law (avr; plus the 60 hover vectors)")
     sb.set_defaults(func=_cmd_bench)
 
     sv = _command(sub, "verify-firmware", "CasADi vs host C vs AVR (simavr), per output",

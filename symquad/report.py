@@ -113,20 +113,25 @@ def min_rate() -> str:
 def bench_avr() -> str:
     from .codegen import bench
     res = bench.run_avr_bench()
-    lines = ["| law | step cycles min / median / max | max rate (Hz) | kernel median | baseline median "
-             "| flash (B) | baseline flash | SRAM (B) | stack (B) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| law | step cycles min / median / max | hover max | envelope max | edge max | max rate (Hz) "
+             "| kernel max | baseline max | kernel / baseline | flash (B) | SRAM (B) | stack (B) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for law, e in res["laws"].items():
-        c, b = e["cycles"], e["baseline"]
+        c, b, cl = e["cycles"], e["baseline"], e["classes"]
+        edge = max(v["cycles"]["max"] for k, v in cl.items() if k not in ("hover", "envelope"))
         lines.append(f"| {law} | {_int(c['min'])} / {_int(c['median'])} / {_int(c['max'])} | "
-                     f"{res['f_cpu'] / c['max']:.0f} | {_int(e['kernel_cycles']['median'])} | "
-                     f"{_int(b['cycles']['median'])} | {_int(e['flash_bytes'])} | {_int(b['flash_bytes'])} | "
-                     f"{e['sram_bytes']} | {e['stack_bytes']} |")
+                     f"{_int(cl['hover']['cycles']['max'])} | {_int(cl['envelope']['cycles']['max'])} | "
+                     f"{_int(edge)} | {res['f_cpu'] / c['max']:.0f} | {_int(e['kernel_cycles']['max'])} | "
+                     f"{_int(b['cycles']['max'])} | {e['kernel_vs_baseline']['max']:.2f} | "
+                     f"{_int(e['flash_bytes'])} | {e['sram_bytes']} | {e['stack_bytes']} |")
     fw = res["firmware"]
+    n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
-    lines += ["", f"Budget ({res['rate_hz']:g} Hz = {_int(res['budget_cycles'])} cycles per step, "
-              f"max rate at the slowest vector): within it {', '.join(within) or 'none'}; "
-              f"above it {', '.join(l for l in res['laws'] if l not in within) or 'none'}.",
+    lines += ["", f"Vectors per law: {res['vectors']} ({', '.join(f'{v} {k}' for k, v in n.items())}). "
+              f"Budget ({res['rate_hz']:g} Hz = {_int(res['budget_cycles'])} cycles per step, at the "
+              f"slowest vector): within it {', '.join(within) or 'none'}; above it "
+              f"{', '.join(l for l in res['laws'] if l not in within) or 'none'}.  The four law "
+              f"objects take {_int(sum(e['flash_bytes'] for e in res['laws'].values()))} B of flash together.",
               "", f"Example firmware ({fw['example_law']}, all four laws compiled, unused code "
               f"garbage-collected): {_int(fw['flash_bytes'])} B flash, {fw['sram_bytes']} B static SRAM "
               "(the controller state lives in `main`'s frame)."]
