@@ -52,15 +52,50 @@ def _load_gains(args):
     return g
 
 
+def _floats3(text: str):
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) not in (1, 3):
+        raise argparse.ArgumentTypeError(f"expected V or X,Y,Z (numbers), got {text!r}")
+    return tuple(vals * 3 if len(vals) == 1 else vals)
+
+
+def _run_values(args) -> dict:
+    """The run parameters (symquad.sweep.PARAMETERS) given by simulate options."""
+    from .sweep import SIMULATE_OPTIONS
+    out = {}
+    for opt, names in SIMULATE_OPTIONS:
+        val = getattr(args, opt[2:].replace("-", "_"))
+        if val is None:
+            continue
+        for name, v in zip(names, val if isinstance(val, tuple) else (val,)):
+            out[name] = float(v)
+    return out
+
+
 def _cmd_simulate(args) -> int:
     import math
 
     from . import closedloop as cl
+    from . import sweep
     P = params_mod.load(args.params)
     G = _load_gains(args)
-    plant = P.with_inertia_scale(args.plant_inertia_scale) if args.plant_inertia_scale != 1.0 else P
-    kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=args.noise_gyro,
-              noise_attitude=args.noise_attitude, motor_tau=args.motor_tau, seed=args.seed)
+    values = _run_values(args)
+    if args.compiled and not args.find_min_rate:
+        # the compiled closed loop: the firmware step and the plant in C (the sweep loop)
+        from . import compiled
+        ctl = compiled.load(args.controller, params=P, gains=G)
+        m, res = sweep.simulate_compiled(args.controller, values, args.seed, args.scenario,
+                                         args.duration, params=P, gains=G, controller=ctl)
+        return _report_simulate(args, m, res)
+    plant = sweep.scaled_params(P, values)
+    kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=values.get("gyro_noise", 0.0),
+              noise_attitude=values.get("attitude_noise", 0.0), motor_tau=values.get("motor_tau", 0.0),
+              seed=args.seed, gyro_bias=tuple(values.get(f"gyro_bias_{a}", 0.0) for a in "xyz"))
+    if "roll0" in values:
+        kw["eta0"] = (values["roll0"], values["pitch0"], values["yaw0"])
     if args.compiled:
         from . import compiled
         kw["controller"] = compiled.load(args.controller, params=P, gains=G)
@@ -74,7 +109,11 @@ def _cmd_simulate(args) -> int:
             print(f"{args.controller}: lowest rate meeting the regulate claim: {out['min_rate_hz']} Hz")
         return 0
     res = cl.run(args.controller, args.scenario, duration=args.duration, rate_hz=args.rate, **kw)
-    m = res.metrics()
+    return _report_simulate(args, res.metrics(), res)
+
+
+def _report_simulate(args, m, res) -> int:
+    from . import closedloop as cl
     if args.plot:
         cl.plot(res, args.plot)
     if args.json:
@@ -87,6 +126,38 @@ def _cmd_simulate(args) -> int:
               f"{a['final_error_rad']:>10.2e}")
     print(f"  saturated_fraction {m['saturated_fraction']:.3f} (saturation ends at "
           f"{m['saturation_end_s']:.3f} s), max_omega {m['max_omega']:.1f} rad/s")
+    if "run" in m:
+        r = m["run"]
+        print(f"  compiled closed loop, seed {m['seed']}: diverged {r['diverged']}, success "
+              f"{r['success']}, max |error| {r['max_error_rad']:.4f} rad")
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    from . import sweep
+    table, summary = sweep.run(args.controller, args.n, args.scenario, args.uncertainty or (),
+                               seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                               duration=args.duration, chunk=args.chunk, params_path=args.params,
+                               gains_path=args.gains)
+    if args.out:
+        sweep.write_table(table, args.out)
+    if args.plot:
+        sweep.plot(table, summary, args.plot)
+    if args.json:
+        print(json.dumps(_finite(summary), allow_nan=False))
+        return 0
+    s = summary
+    print(f"{s['controller']} / {s['scenario']}: {s['runs']} runs on {s['workers']} worker(s) in "
+          f"{s['wall_s']:.2f} s ({s['runs_per_s']:,.0f} runs/s, {s['steps_per_s']:,.0f} steps/s)")
+    print(f"  success {100 * s['success_rate']:.2f} % ({s['success_definition']}); "
+          f"diverged {s['diverged']}")
+    fmt = lambda v: "never" if v is None else f"{v:.3f} s"  # noqa: E731
+    print(f"  settle time (slowest axis): p50 {fmt(s['settle_s']['p50'])}, p95 "
+          f"{fmt(s['settle_s']['p95'])}, max {fmt(s['settle_s']['max'])}")
+    print("  worst runs (reproduce each alone with its command):")
+    for w in s["worst"]:
+        print(f"    run {w['run']}: settle {fmt(w['settle_s'])}, diverged {w['diverged']}")
+        print(f"      {w['command']}")
     return 0
 
 
@@ -95,6 +166,8 @@ def _finite(obj):
     import math
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
@@ -215,12 +288,45 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument("--noise-gyro", type=float, default=0.0, metavar="RAD_S")
     ss.add_argument("--noise-attitude", type=float, default=0.0, metavar="RAD")
     ss.add_argument("--motor-tau", type=float, default=0.0, metavar="S")
-    ss.add_argument("--plant-inertia-scale", type=float, default=1.0, metavar="F",
-                    help="plant inertias = F x the controller's (model uncertainty)")
-    ss.add_argument("--seed", type=int, default=0)
+    ss.add_argument("--plant-inertia-scale", type=_floats3, default=None, metavar="F|FX,FY,FZ",
+                    help="plant inertias = F x the controller's (model uncertainty), or per axis")
+    ss.add_argument("--plant-mass-scale", type=float, default=None, metavar="F")
+    ss.add_argument("--plant-arm-scale", type=float, default=None, metavar="F")
+    ss.add_argument("--plant-thrust-scale", type=float, default=None, metavar="F",
+                    help="plant thrust factor b = F x the controller's")
+    ss.add_argument("--plant-drag-scale", type=float, default=None, metavar="F",
+                    help="plant drag factor k = F x the controller's")
+    ss.add_argument("--gyro-bias", type=_floats3, default=None, metavar="BX,BY,BZ",
+                    help="constant gyro offsets (rad/s)")
+    ss.add_argument("--eta0", type=_floats3, default=None, metavar="ROLL,PITCH,YAW",
+                    help="initial attitude (rad; default the thesis' 0.2,0.1,0.3)")
+    ss.add_argument("--seed", type=int, default=0,
+                    help="noise seed (with --compiled: the sweep loop's generator, as a sweep run)")
     ss.add_argument("--compiled", action="store_true",
-                    help="close the loop through the compiled firmware C (host build)")
+                    help="the compiled closed loop: firmware C and plant in C (host build), "
+                         "as one run of `symquad sweep`")
     ss.set_defaults(func=_cmd_simulate)
+
+    sw = sub.add_parser("sweep", help="Monte Carlo robustness sweep of a compiled controller (Dask)")
+    sw.add_argument("--controller", required=True, choices=LAWS)
+    sw.add_argument("--n", type=int, required=True, metavar="N", help="number of runs")
+    sw.add_argument("--scenario", default="regulate", choices=SCENARIOS)
+    sw.add_argument("--uncertainty", action="append", metavar="NAME=SPEC",
+                    help="e.g. mass=uniform:0.9,1.1, motor_tau=fixed:0.03, rate=choice:200,400, "
+                         "gyro_noise=normal:0.005,0.001 (README 'Monte Carlo sweeps')")
+    sw.add_argument("--seed", type=int, default=0, help="master seed of parameters and run seeds")
+    grp = sw.add_mutually_exclusive_group()
+    grp.add_argument("--workers", type=int, default=2, metavar="W",
+                     help="LocalCluster worker processes (default 2; 0 = in this process, no Dask)")
+    grp.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    sw.add_argument("--duration", type=float, default=5.0, metavar="S")
+    sw.add_argument("--chunk", type=int, default=None, metavar="RUNS", help="runs per Dask task")
+    sw.add_argument("--json", action="store_true")
+    sw.add_argument("--plot", metavar="FILE.png")
+    sw.add_argument("--out", metavar="FILE", help="per-run results (.parquet or .csv)")
+    sw.add_argument("--params", metavar="FILE")
+    sw.add_argument("--gains", metavar="FILE")
+    sw.set_defaults(func=_cmd_sweep)
 
     sg = sub.add_parser("generate", help="regenerate the firmware sources (firmware_out/)")
     sg.add_argument("--params", metavar="FILE")

@@ -53,16 +53,18 @@ class CasadiController:
         return omega, int(float(out[3]))
 
 
-def reference(scenario: str, t: float):
-    """(ηd, η̇d, η̈d) of a scenario at time t."""
+def reference(scenario: str, t: float, ops=None):
+    """(ηd, η̇d, η̈d) of a scenario at time t (``ops``: a backend of symquad.ops for a
+    symbolic ``t``, e.g. the C of the sweep loop; default plain floats)."""
     if scenario == "regulate":
         z = (0.0, 0.0, 0.0)
         return z, z, z
     if scenario == "sine":
+        sin, cos = (ops.sin, ops.cos) if ops is not None else (math.sin, math.cos)
         w = 2 * math.pi / SINE_PERIOD
         a = SINE_AMPLITUDE
-        return (tuple(ai * math.sin(w * t) for ai in a), tuple(ai * w * math.cos(w * t) for ai in a),
-                tuple(-ai * w * w * math.sin(w * t) for ai in a))
+        return (tuple(ai * sin(w * t) for ai in a), tuple(ai * w * cos(w * t) for ai in a),
+                tuple(-ai * w * w * sin(w * t) for ai in a))
     raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
 
 
@@ -101,22 +103,51 @@ class Result:
         return out
 
 
+def settle_times(t, e, band, abs_e=None):
+    """First time after which |e| stays below ``band`` (inf if it never does), for each row
+    of ``e`` (..., T) sampled at ``t`` (T,), ``band`` one per row.  A NaN sample is outside
+    the band.  ``abs_e``: |e| when the caller has it already."""
+    ae = np.abs(np.asarray(e, float)) if abs_e is None else abs_e
+    band = np.asarray(band, float)
+    outside = ~(ae < band[..., None])
+    last = ae.shape[-1] - 1 - np.argmax(outside[..., ::-1], axis=-1)
+    after = np.append(np.asarray(t, float), math.inf)      # t[last + 1]; inf past the end
+    return np.where(outside.any(axis=-1), after[last + 1], 0.0)
+
+
 def settle_time(t, e, band) -> float:
-    """First time after which |e| stays below ``band`` (inf if it never does)."""
-    outside = np.nonzero(np.abs(e) >= band)[0]
-    if len(outside) == 0:
-        return 0.0
-    last = outside[-1]
-    return float(t[last + 1]) if last + 1 < len(t) else math.inf
+    """:func:`settle_times` of one signal."""
+    return float(settle_times(t, e, band))
+
+
+def axes_metrics(t, e, scenario, iae: bool = True) -> dict:
+    """Settle time, overshoot, IAE, final and largest error of each row of ``e`` (..., T),
+    the error of one axis sampled at ``t`` (T,).  ``regulate``: settled within 2 % of the
+    initial error; ``sine``: within SINE_SETTLE_BAND; overshoot: the largest excursion past
+    zero against the initial error's sign."""
+    e = np.asarray(e, float)
+    ae = np.abs(e)
+    e0 = e[..., 0]
+    band = (REGULATE_SETTLE_FRACTION * ae[..., 0] if scenario == "regulate"
+            else np.full(e0.shape, SINE_SETTLE_BAND))
+    sign = np.where(e0 != 0, np.sign(e0), 1.0)
+    out = {"settle_s": settle_times(t, e, band, abs_e=ae),
+           "overshoot_rad": np.maximum(0.0, np.max(-sign[..., None] * e, axis=-1))}
+    if iae:
+        out["iae"] = np.trapezoid(ae, t, axis=-1)
+    out["final_error_rad"] = ae[..., -1]
+    out["max_error_rad"] = np.max(ae, axis=-1)
+    return out
 
 
 def axis_metrics(t, e, scenario) -> dict:
-    band = (REGULATE_SETTLE_FRACTION * abs(e[0]) if scenario == "regulate" else SINE_SETTLE_BAND)
-    sign = np.sign(e[0]) if e[0] != 0 else 1.0
-    return {"settle_s": settle_time(t, e, band),
-            "overshoot_rad": float(max(0.0, np.max(-sign * e))),
-            "iae": float(np.trapezoid(np.abs(e), t)),
-            "final_error_rad": float(abs(e[-1]))}
+    """:func:`axes_metrics` of one signal, as floats."""
+    return {k: float(v) for k, v in axes_metrics(t, e, scenario).items()}
+
+
+def plant_substeps(rate_hz: float, plant_min_hz: float = 1000.0) -> int:
+    """Plant RK4 steps per control period: the fewest that keep the plant at ≥ plant_min_hz."""
+    return max(1, math.ceil(1.0 / rate_hz * plant_min_hz - 1e-9))
 
 
 def thrust_command(q, P) -> float:
@@ -127,10 +158,11 @@ def thrust_command(q, P) -> float:
 def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: float | None = None,
         params=None, plant_params=None, gains=None, controller=None, eta0=INITIAL_ETA,
         noise_gyro: float = 0.0, noise_attitude: float = 0.0, motor_tau: float = 0.0,
-        seed: int = 0, plant_min_hz: float = 1000.0) -> Result:
+        seed: int = 0, plant_min_hz: float = 1000.0, gyro_bias=(0.0, 0.0, 0.0)) -> Result:
     """Simulate one closed loop.  ``params``: the controller's model; ``plant_params``: the
     plant's (default the same); noise: gyro std (rad/s) and attitude std (rad, a random
-    small rotation); ``motor_tau``: first-order motor lag time constant (s), 0 = none."""
+    small rotation); ``gyro_bias``: constant gyro offsets (rad/s); ``motor_tau``: first-order
+    motor lag time constant (s), 0 = none."""
     from . import params as params_mod
     P = params if params is not None else params_mod.load()
     Pp = plant_params if plant_params is not None else P
@@ -144,7 +176,7 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
     ctrl = controller if controller is not None else CasadiController(law, P, gains)
     ctrl.reset()
     T = 1.0 / rate
-    n_sub = max(1, math.ceil(T * plant_min_hz - 1e-9))
+    n_sub = plant_substeps(rate, plant_min_hz)
     h = T / n_sub
     step = sim.rk4_step_function(Pp, h)
     n_ctrl = int(round(duration * rate))
@@ -164,6 +196,8 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
             q = att.quaternion_multiply(q, dq / np.linalg.norm(dq))
         if noise_gyro > 0:
             w = w + rng.normal(scale=noise_gyro, size=3)
+        if any(gyro_bias):
+            w = w + np.asarray(gyro_bias, float)
         eta_d, eta_d_dot, eta_d_ddot = reference(scenario, t)
         ref = laws_mod.reference(law, eta_d, eta_d_dot, eta_d_ddot)
         omega_cmd, nsat = ctrl.step(np.r_[q, w], ref, thrust_command(q, P), T)

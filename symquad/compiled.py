@@ -27,6 +27,14 @@ HOST_CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno
                "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion"]
 PLANT_PARAMS = ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr")
 """Per-vehicle plant parameters of the batch loop, in this order."""
+SWEEP_CONFIG = ("T", "h", "n_sub", "n_steps", "motor_lag", "omega_init", "gyro_sigma",
+                "gyro_bias_x", "gyro_bias_y", "gyro_bias_z", "att_sigma")
+"""Per-vehicle settings of the sweep loop (host_sweep.c.j2), in this order: control period
+(s), plant step (s), plant steps per control period, control steps, motor lag factor
+exp(-h/tau) (0: no lag), rotor speed at t = 0 (rad/s), gyro noise std (rad/s), gyro biases
+(rad/s), attitude noise std (rad)."""
+DOUBLE_SOURCES = ("plant.c", "sweep_aux.c")
+"""CasADi-generated double code, compiled with its own flags (not -Wdouble-promotion material)."""
 
 
 class CompileError(RuntimeError):
@@ -57,6 +65,47 @@ def plant_source() -> tuple[str, int, int]:
         return (Path(d) / "plant.c").read_text(), fn.sz_w(), fn.sz_iw()
 
 
+def sweep_aux_source() -> tuple[str, int, int]:
+    """C (double) of what the sweep loop adds around the plant, from the one Python source of
+    each: sweep_meas(x[13], nz[6], bias[3], sig[2]) -> meas[7], the measurement with gyro
+    noise sig[0]·nz[0:3] and bias and the small-rotation attitude noise of
+    ``closedloop.run`` (sig[1]·nz[3:6]); sweep_err(q[4], eta_d[3]) -> e[3], the Z-Y-X Euler
+    error wrapped to [-pi, pi); sweep_ref_<kind>_<scenario>(t) -> (ref, eta_d[3]), the
+    reference of ``closedloop.reference`` in the law's form (``laws.reference``).  Returns
+    the source and the largest work sizes (sz_w, sz_iw)."""
+    from . import attitude as att
+    from . import closedloop as cl
+    from .laws import common
+    from .ops import CASADI
+    x = ca.SX.sym("x", 13)
+    nz = ca.SX.sym("nz", 6)
+    bias = ca.SX.sym("bias", 3)
+    sig = ca.SX.sym("sig", 2)
+    dq = ca.vertcat(1.0, 0.5 * (sig[1] * nz[3:6]))
+    qm = att.quaternion_multiply(x[6:10], dq / ca.norm_2(dq), CASADI)
+    wm = x[10:13] + sig[0] * nz[0:3] + bias
+    fns = [ca.Function("sweep_meas", [x, nz, bias, sig], [ca.vertcat(qm, wm)])]
+    q = ca.SX.sym("q", 4)
+    eta_d = ca.SX.sym("eta_d", 3)
+    e = att.quaternion_to_euler(q, CASADI) - eta_d
+    fns.append(ca.Function("sweep_err", [q, eta_d],
+                           [e - 2 * ca.pi * ca.floor((e + ca.pi) / (2 * ca.pi))]))
+    t = ca.SX.sym("t")
+    for scenario in cl.SCENARIOS:
+        ed, edd, eddd = cl.reference(scenario, t, CASADI)
+        for kind, ref in (("euler", common.euler_reference(ed, edd, eddd)),
+                          ("quat", common.quaternion_reference(ed, edd, CASADI))):
+            fns.append(ca.Function(f"sweep_ref_{kind}_{scenario}", [t],
+                                   [ca.vertcat(*ref), ca.vertcat(*ed)]))
+    with tempfile.TemporaryDirectory() as d:
+        cg = ca.CodeGenerator("sweep_aux.c", {"with_header": False})
+        for fn in fns:
+            cg.add(fn)
+        cg.generate(d + "/")
+        return ((Path(d) / "sweep_aux.c").read_text(), max(fn.sz_w() for fn in fns),
+                max(fn.sz_iw() for fn in fns))
+
+
 def build_library(params_path=None, gains_path=None) -> Path:
     """Compile (once per source hash) the firmware sources rendered from these parameter and
     gains files — byte for byte ``firmware_out/`` for the shipped defaults, which the test
@@ -72,12 +121,18 @@ def build_library(params_path=None, gains_path=None) -> Path:
     files = generate.render(P, G)
     srcs = {n: t for n, t in files.items() if n.endswith((".c", ".h")) and n != "main_avr.c"}
     srcs["plant.c"], sz_w, sz_iw = plant_source()
+    srcs["sweep_aux.c"], aux_w, aux_iw = sweep_aux_source()
     env = generate.template_env()
-    for law in laws_mod.LAWS:
-        meta = generate.law_meta(law, P, G)
+    metas = [generate.law_meta(law, P, G) for law in laws_mod.LAWS]
+    for meta in metas:
+        law = meta["name"]
         srcs[f"batch_{law}.c"] = env.get_template("host_batch.c.j2").render(
             version=symquad.__version__, law=law, n_plant=len(PLANT_PARAMS), n_ref=meta["n_ref"],
             ref_kind=meta["ref_kind"], sz_w=sz_w, sz_iw=sz_iw)
+    from .closedloop import SCENARIOS
+    srcs["sweep.c"] = env.get_template("host_sweep.c.j2").render(
+        version=symquad.__version__, laws=metas, scenarios=SCENARIOS, n_plant=len(PLANT_PARAMS),
+        config=SWEEP_CONFIG, sz_w=max(sz_w, aux_w), sz_iw=max(sz_iw, aux_iw))
     h = hashlib.sha256(" ".join(HOST_CFLAGS).encode())
     for n in sorted(srcs):
         h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")
@@ -87,22 +142,24 @@ def build_library(params_path=None, gains_path=None) -> Path:
     with tempfile.TemporaryDirectory(prefix="symquad-host-") as d:
         for n, t in srcs.items():
             (Path(d) / n).write_text(t)
-        cmd = [gcc, *HOST_CFLAGS, f"-I{d}", "-o", str(lib) + ".tmp",
-               *[str(Path(d) / n) for n in sorted(srcs) if n.endswith(".c") and n != "plant.c"], "-lm"]
+        cmd = [gcc, *HOST_CFLAGS, f"-I{d}", "-o", f"{lib}.{os.getpid()}.tmp",
+               *[str(Path(d) / n) for n in sorted(srcs) if n.endswith(".c") and n not in DOUBLE_SOURCES],
+               "-lm"]
+        # the CasADi plant and sweep helpers are double code and not -Wdouble-promotion
+        # material: their own flags
+        objs = []
+        for name in DOUBLE_SOURCES:
+            obj = Path(d) / (name[:-2] + ".o")
+            r2 = subprocess.run([gcc, "-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-c", "-o", str(obj),
+                                 str(Path(d) / name)], capture_output=True, text=True)
+            if r2.returncode != 0:
+                raise CompileError(f"host build of {name} failed:\n{r2.stderr}")
+            objs.append(str(obj))
+        cmd = cmd[:-1] + objs + ["-lm"]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             raise CompileError(f"host build failed:\n{r.stderr}")
-        # the CasADi plant is double code and not -Wdouble-promotion material: its own flags
-        obj = Path(d) / "plant.o"
-        r2 = subprocess.run([gcc, "-std=c99", "-O2", "-fPIC", "-c", "-o", str(obj), str(Path(d) / "plant.c")],
-                            capture_output=True, text=True)
-        if r2.returncode != 0:
-            raise CompileError(f"host build of the plant failed:\n{r2.stderr}")
-        cmd = cmd[:-1] + [str(obj), "-lm"]
-        r = subprocess.run(cmd, capture_output=True, text=True)
-        if r.returncode != 0:
-            raise CompileError(f"host build failed:\n{r.stderr}")
-        os.replace(str(lib) + ".tmp", lib)
+        os.replace(f"{lib}.{os.getpid()}.tmp", lib)
     return lib
 
 
@@ -234,6 +291,62 @@ class CompiledController:
         if traj is not None:
             out["traj"] = traj
         return out
+
+    def sweep(self, x0, plant, cfg, seeds, scenario: str = "regulate", trajectory: bool = False):
+        """Run N vehicles of the sweep loop (host_sweep.c.j2) in C.  ``x0``: (N, 13);
+        ``plant``: (N, 9) in PLANT_PARAMS order; ``cfg``: (N, len(SWEEP_CONFIG)); ``seeds``:
+        (N,) unsigned 64-bit; ``scenario``: one of closedloop.SCENARIOS.  Returns dict(err
+        (N, 3, M+1) Euler error (roll, pitch, yaw) at t = k T, sat_steps, rej_steps, last_sat, max_omega,
+        x_final[, traj (N, M+1, 13), omega_cmd (N, M, 4), status (N, M)]) with M the
+        largest step count."""
+        from .closedloop import SCENARIOS
+        if scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
+        x0 = np.ascontiguousarray(np.atleast_2d(x0), dtype=np.float64)
+        n = x0.shape[0]
+        plant = np.ascontiguousarray(np.atleast_2d(plant), dtype=np.float64)
+        cfg = np.ascontiguousarray(np.atleast_2d(cfg), dtype=np.float64)
+        seeds = np.ascontiguousarray(np.atleast_1d(seeds), dtype=np.uint64)
+        if plant.shape != (n, len(PLANT_PARAMS)) or cfg.shape != (n, len(SWEEP_CONFIG)) \
+                or seeds.shape != (n,):
+            raise ValueError(f"sweep: x0 {x0.shape}, plant {plant.shape}, cfg {cfg.shape} and "
+                             f"seeds {seeds.shape} do not describe the same vehicles")
+        m_max = int(cfg[:, SWEEP_CONFIG.index("n_steps")].max()) if n else 0
+        out = {"err": np.zeros((n, 3, m_max + 1)), "sat_steps": np.zeros(n, np.int32),
+               "rej_steps": np.zeros(n, np.int32), "last_sat": np.zeros(n, np.int32),
+               "max_omega": np.zeros(n), "x_final": np.zeros((n, 13))}
+        if trajectory:
+            out.update(traj=np.zeros((n, m_max + 1, 13)), omega_cmd=np.zeros((n, m_max, 4), np.float32),
+                       status=np.zeros((n, m_max), np.int32))
+        dp = ctypes.POINTER(ctypes.c_double)
+        ip = ctypes.POINTER(ctypes.c_int)
+        fp = ctypes.POINTER(ctypes.c_float)
+        fn = getattr(self.lib, f"symquad_sweep_{self.law}")
+        fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, dp, dp, dp,
+                       ctypes.POINTER(ctypes.c_uint64), dp, ip, ip, ip, dp, dp, dp, fp, ip]
+        ptr = lambda a, t: a.ctypes.data_as(t) if a is not None else None  # noqa: E731
+        rc = fn(n, SCENARIOS.index(scenario), m_max, ptr(x0, dp), ptr(plant, dp), ptr(cfg, dp),
+                ptr(seeds, ctypes.POINTER(ctypes.c_uint64)), ptr(out["err"], dp),
+                ptr(out["sat_steps"], ip), ptr(out["rej_steps"], ip), ptr(out["last_sat"], ip),
+                ptr(out["max_omega"], dp), ptr(out["x_final"], dp), ptr(out.get("traj"), dp),
+                ptr(out.get("omega_cmd"), fp), ptr(out.get("status"), ip))
+        if rc != n:
+            raise RuntimeError(f"symquad_sweep_{self.law} returned {rc} for {n} vehicles")
+        return out
+
+
+def sweep_normals(seed: int, stream: int, n: int) -> np.ndarray:
+    """The first ``n`` standard normals of the sweep loop's generator for ``seed`` and
+    ``stream`` (0: gyro, 1: attitude), straight from the C."""
+    lib = library()
+    fn = lib.symquad_sweep_normals
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_uint64, ctypes.c_int, ctypes.c_int, ctypes.POINTER(ctypes.c_double)]
+    out = np.zeros(n)
+    if fn(seed, stream, n, out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))) != n:
+        raise ValueError(f"sweep_normals: stream must be 0 or 1, got {stream!r}")
+    return out
 
 
 def load(law: str, params=None, gains=None) -> CompiledController:

@@ -1,0 +1,622 @@
+"""Monte Carlo robustness sweeps of the compiled controllers (``symquad sweep``).
+
+Each run is one vehicle of the C sweep loop (``codegen/templates/host_sweep.c.j2``): the
+unchanged firmware step of the law, the double-precision RK4 plant of ``symquad.sim`` with
+the run's own parameters, first-order motor lag, gyro noise and bias, attitude noise, its
+own control rate and initial attitude.  The noise comes from generators seeded by the run's
+seed alone, so a run's result is a function of (seed, parameters): chunking, worker count
+and scheduler do not enter (tests/test_sweep.py checks it bit for bit), and every run is
+reproduced alone by ``symquad simulate --compiled`` with the options of
+:func:`simulate_command`, which goes through the same code (:func:`run_vehicles`).
+
+The parameters of the runs are drawn on the client from ``--seed`` (one generator per
+parameter, so changing one specification leaves the others' draws as they were), then the
+runs are split into chunks executed on Dask (a ``LocalCluster`` of single-threaded worker
+processes, or an existing scheduler).  Metrics per run and axis are those of
+``symquad.closedloop.axes_metrics`` on the Euler error sampled at the control instants.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+
+import numpy as np
+
+from . import closedloop as cl
+from . import compiled
+from . import params as params_mod
+from . import sim
+
+SETTLE_LIMIT_S = 3.0        # issue 13 / thesis 5.1.2: success = every axis settled within 3 s
+DIVERGED_ERROR_RAD = math.pi / 2   # an attitude error of 90 degrees or more counts as lost
+DEFAULT_DURATION_S = 5.0    # closedloop.run's default horizon
+WORST = 5                   # worst runs listed in the summary
+
+
+class SpecError(params_mod.ParamError):
+    """A bad --uncertainty specification (one line, naming the parameter and the value)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Parameter:
+    name: str
+    unit: str
+    lo: float                 # domain: lo <= value <= hi (bounds included unless open_lo)
+    hi: float
+    default: str              # default specification ("gains" = the gains file's rate)
+    source: str               # why the default
+    open_lo: bool = False
+
+
+_INERTIA_SRC = ("assumption: the inertias are a lumped-mass model of assumed components "
+                "(default_params.toml), not a measurement; ±20 % per axis covers the spread of "
+                "such models against swing tests of comparable frames")
+PARAMETERS: tuple[Parameter, ...] = (
+    Parameter("inertia_x", "scale", 0.0, 10.0, "uniform:0.8,1.2", _INERTIA_SRC, open_lo=True),
+    Parameter("inertia_y", "scale", 0.0, 10.0, "uniform:0.8,1.2", _INERTIA_SRC, open_lo=True),
+    Parameter("inertia_z", "scale", 0.0, 10.0, "uniform:0.8,1.2", _INERTIA_SRC, open_lo=True),
+    Parameter("mass", "scale", 0.0, 10.0, "uniform:0.95,1.05",
+              "assumption: 1.535 kg is the weighed vehicle (thesis 4.4); ±5 % is a different "
+              "battery pack, camera or wiring", open_lo=True),
+    Parameter("arm", "scale", 0.0, 10.0, "uniform:0.97,1.03",
+              "assumption: l = 0.30 m is inferred from the frame size (default_params.toml); "
+              "±1 cm of motor mount position", open_lo=True),
+    Parameter("thrust_coef", "scale", 0.0, 10.0, "uniform:0.9,1.1",
+              "assumption: b comes from the tabulated C_T (Table 4.3); static thrust of "
+              "nominally equal props scatters by about ±10 %", open_lo=True),
+    Parameter("drag_coef", "scale", 0.0, 10.0, "uniform:0.85,1.15",
+              "assumption: k comes from the tabulated C_P (Table 4.3), less certain than C_T; "
+              "±15 %", open_lo=True),
+    Parameter("motor_tau", "s", 0.0, 1.0, "uniform:0.02,0.05",
+              "assumption: rotor-speed time constant of a 10-inch propeller on a 2212-class "
+              "outrunner with a hobby ESC, 20-50 ms (typical of published step responses; not "
+              "measured on this vehicle); the laws assume an instant rotor"),
+    Parameter("gyro_noise", "rad/s", 0.0, 1.0, "uniform:0.0009,0.009",
+              "MPU-6000 datasheet: total RMS rate noise 0.05 deg/s = 8.7e-4 rad/s; up to 10x "
+              "that for frame vibration"),
+    Parameter("gyro_bias_x", "rad/s", -1.0, 1.0, "uniform:-0.005,0.005",
+              "assumption: residual bias after start-up calibration and the attitude "
+              "estimator's bias tracking, ±0.3 deg/s (the raw MPU-6000 offset drifts about "
+              "0.16 deg/s per deg C, datasheet ±20 deg/s over -40..85 C)"),
+    Parameter("gyro_bias_y", "rad/s", -1.0, 1.0, "uniform:-0.005,0.005", "as gyro_bias_x"),
+    Parameter("gyro_bias_z", "rad/s", -1.0, 1.0, "uniform:-0.005,0.005", "as gyro_bias_x"),
+    Parameter("attitude_noise", "rad", 0.0, 0.5, "uniform:0,0.003",
+              "assumption: white noise of the attitude estimate up to 0.17 deg RMS (a "
+              "complementary/DCM filter's short-term jitter; its slow drift is not modelled)"),
+    Parameter("roll0", "rad", -1.2, 1.2, "uniform:0.1,0.3",
+              "thesis 5.1.2 initial roll 0.2 rad, ±50 %"),
+    Parameter("pitch0", "rad", -1.2, 1.2, "uniform:0.05,0.15",
+              "thesis 5.1.2 initial pitch 0.1 rad, ±50 %"),
+    Parameter("yaw0", "rad", -3.1, 3.1, "uniform:0.15,0.45",
+              "thesis 5.1.2 initial yaw 0.3 rad, ±50 %"),
+    Parameter("rate", "Hz", 10.0, 10000.0, "gains",
+              "the gains file's control.rate_hz (400 Hz), held: the firmware's tick is "
+              "crystal-timed; sweep it to try a slower loop (e.g. rate=choice:200,250,400)"),
+)
+BY_NAME = {p.name: p for p in PARAMETERS}
+PLANT_SCALES = {"mass": "mass", "arm": "l", "thrust_coef": "b", "drag_coef": "k",
+                "inertia_x": "Ixx", "inertia_y": "Iyy", "inertia_z": "Izz"}
+"""Uncertain parameter -> the plant parameter (PLANT_PARAMS) it scales."""
+
+SIMULATE_OPTIONS = (
+    ("--plant-inertia-scale", ("inertia_x", "inertia_y", "inertia_z")),
+    ("--plant-mass-scale", ("mass",)),
+    ("--plant-arm-scale", ("arm",)),
+    ("--plant-thrust-scale", ("thrust_coef",)),
+    ("--plant-drag-scale", ("drag_coef",)),
+    ("--motor-tau", ("motor_tau",)),
+    ("--noise-gyro", ("gyro_noise",)),
+    ("--gyro-bias", ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")),
+    ("--noise-attitude", ("attitude_noise",)),
+    ("--eta0", ("roll0", "pitch0", "yaw0")),
+    ("--rate", ("rate",)),
+)
+"""``symquad simulate`` options that set each parameter of a run (one source for the CLI
+and for the reproduction command of every worst run)."""
+
+
+def nominal(name: str, rate_hz: float) -> float:
+    """A parameter's value when it is not uncertain: scales 1, no lag/noise/bias, the
+    thesis' initial attitude, the gains file's rate."""
+    if name == "rate":
+        return float(rate_hz)
+    if name in PLANT_SCALES:
+        return 1.0
+    if name in ("roll0", "pitch0", "yaw0"):
+        return float(cl.INITIAL_ETA[("roll0", "pitch0", "yaw0").index(name)])
+    return 0.0
+
+
+# -- specifications ---------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Spec:
+    """fixed:V (or V), uniform:LO,HI, normal:MEAN,STD (clipped to ±3 STD), choice:A,B,..."""
+
+    kind: str
+    values: tuple[float, ...]
+
+    def support(self) -> tuple[float, float]:
+        if self.kind == "normal":
+            return self.values[0] - 3 * self.values[1], self.values[0] + 3 * self.values[1]
+        return min(self.values), max(self.values)
+
+    def varies(self) -> bool:
+        lo, hi = self.support()
+        return hi > lo
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        v = self.values
+        if self.kind == "fixed":
+            return np.full(n, v[0])
+        if self.kind == "uniform":
+            return rng.uniform(v[0], v[1], n)
+        if self.kind == "normal":
+            return np.clip(rng.normal(v[0], v[1], n), *self.support())
+        return np.asarray(v)[rng.integers(0, len(v), n)]
+
+    def text(self) -> str:
+        return f"{self.kind}:{','.join(repr(float(x)) for x in self.values)}"
+
+
+_ARITY = {"fixed": (1, 1), "uniform": (2, 2), "normal": (2, 2), "choice": (1, 10_000)}
+
+
+def parse_spec(name: str, text: str) -> Spec:
+    """A specification of parameter ``name``; SpecError (one line) when it is not valid."""
+    if name not in BY_NAME:
+        raise SpecError(f"--uncertainty: unknown parameter {name!r}; expected one of "
+                        f"{', '.join(BY_NAME)}")
+    p = BY_NAME[name]
+    kind, sep, rest = text.partition(":")
+    if not sep:
+        kind, rest = "fixed", text
+    if kind not in _ARITY:
+        raise SpecError(f"--uncertainty {name}={text}: unknown distribution {kind!r}; expected "
+                        "fixed:V, uniform:LO,HI, normal:MEAN,STD or choice:A,B,...")
+    try:
+        values = tuple(float(x) for x in rest.split(","))
+    except ValueError:
+        raise SpecError(f"--uncertainty {name}={text}: {rest!r} is not a list of numbers") from None
+    lo_n, hi_n = _ARITY[kind]
+    if not lo_n <= len(values) <= hi_n:
+        need = str(lo_n) if lo_n == hi_n else f"at least {lo_n}"
+        raise SpecError(f"--uncertainty {name}={text}: {kind} takes {need} value(s), got {len(values)}")
+    if not all(math.isfinite(x) for x in values):
+        raise SpecError(f"--uncertainty {name}={text}: values must be finite")
+    if kind == "uniform" and not values[1] > values[0]:
+        raise SpecError(f"--uncertainty {name}={text}: uniform needs LO < HI")
+    if kind == "normal" and not values[1] > 0:
+        raise SpecError(f"--uncertainty {name}={text}: normal needs STD > 0")
+    spec = Spec(kind, values)
+    lo, hi = spec.support()
+    if lo < p.lo or (p.open_lo and lo <= p.lo) or hi > p.hi:
+        dom = f"{'(' if p.open_lo else '['}{p.lo:g}, {p.hi:g}]"
+        raise SpecError(f"--uncertainty {name}={text}: values from {lo:g} to {hi:g} leave the "
+                        f"domain {dom} {p.unit}")
+    return spec
+
+
+def parse_uncertainty(text: str) -> tuple[str, Spec]:
+    name, sep, spec = text.partition("=")
+    if not sep or not spec:
+        raise SpecError(f"--uncertainty expects NAME=SPEC, e.g. mass=uniform:0.9,1.1; got {text!r}")
+    return name.strip(), parse_spec(name.strip(), spec.strip())
+
+
+def specifications(overrides=(), rate_hz: float = 400.0) -> dict[str, Spec]:
+    """Every parameter's specification: the defaults, then ``overrides`` ((name, Spec) or
+    "NAME=SPEC" strings) in order."""
+    specs = {p.name: parse_spec(p.name, f"fixed:{float(rate_hz)!r}" if p.default == "gains" else p.default)
+             for p in PARAMETERS}
+    for o in overrides:
+        name, spec = parse_uncertainty(o) if isinstance(o, str) else o
+        specs[name] = spec
+    return specs
+
+
+def sample(specs: dict[str, Spec], n: int, seed: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Run seeds (non-negative int64) and the parameters of ``n`` runs from ``seed``."""
+    if n < 1:
+        raise SpecError(f"--n must be at least 1, got {n}")
+    if seed < 0:
+        raise SpecError(f"--seed must be >= 0, got {seed}")
+    seeds = np.random.default_rng([seed, len(PARAMETERS)]).integers(0, 2**63 - 1, n, dtype=np.int64)
+    values = {p.name: specs[p.name].sample(np.random.default_rng([seed, i]), n)
+              for i, p in enumerate(PARAMETERS)}
+    return seeds, values
+
+
+# -- one or many vehicles in C -----------------------------------------------------------
+def vehicle_arrays(P, values: dict[str, np.ndarray], duration: float):
+    """x0 (N, 13), plant (N, 9) and cfg (N, len(SWEEP_CONFIG)) of the sweep loop for runs
+    with these parameter values (arrays of one length, every parameter present)."""
+    if not duration > 0:
+        raise SpecError(f"--duration must be > 0, got {duration!r}")
+    v = {k: np.asarray(values[k], float) for k in BY_NAME}
+    n = len(v["rate"])
+    pd = P.model_dict()
+    plant = np.empty((n, len(compiled.PLANT_PARAMS)))
+    for j, key in enumerate(compiled.PLANT_PARAMS):
+        plant[:, j] = pd[key]
+    for name, key in PLANT_SCALES.items():
+        plant[:, compiled.PLANT_PARAMS.index(key)] *= v[name]
+    col = {c: i for i, c in enumerate(compiled.SWEEP_CONFIG)}
+    cfg = np.zeros((n, len(compiled.SWEEP_CONFIG)))
+    x0 = np.empty((n, 13))
+    for i in range(n):
+        rate = float(v["rate"][i])
+        T = 1.0 / rate
+        n_sub = cl.plant_substeps(rate)
+        h = T / n_sub
+        tau = float(v["motor_tau"][i])
+        m, g, b = (plant[i, compiled.PLANT_PARAMS.index(k)] for k in ("mass", "g", "b"))
+        cfg[i, col["T"]] = T
+        cfg[i, col["h"]] = h
+        cfg[i, col["n_sub"]] = n_sub
+        cfg[i, col["n_steps"]] = int(round(duration * rate))
+        cfg[i, col["motor_lag"]] = math.exp(-h / tau) if tau > 0 else 0.0
+        cfg[i, col["omega_init"]] = params_mod.hover_rotor_speed(m, g, b)
+        x0[i] = sim.initial_state((v["roll0"][i], v["pitch0"][i], v["yaw0"][i]))
+    cfg[:, col["gyro_sigma"]] = v["gyro_noise"]
+    for axis in "xyz":
+        cfg[:, col[f"gyro_bias_{axis}"]] = v[f"gyro_bias_{axis}"]
+    cfg[:, col["att_sigma"]] = v["attitude_noise"]
+    return x0, plant, cfg
+
+
+METRIC_COLUMNS = tuple(
+    [f"{m}_{a}" for a in cl.AXES for m in ("settle_s", "overshoot_rad", "final_error_rad",
+                                            "max_error_rad")]
+    + ["settle_s", "max_error_rad", "saturated_fraction", "saturation_end_s", "max_omega",
+       "rejected_steps", "diverged", "success"])
+
+
+def metrics(out: dict, cfg: np.ndarray, scenario: str) -> dict[str, np.ndarray]:
+    """Per-run metrics of a sweep-loop result (METRIC_COLUMNS): closedloop.axes_metrics of
+    each axis on the Euler error at t = k T, k = 0..n_steps, for the runs of one (T,
+    n_steps) at a time."""
+    n = cfg.shape[0]
+    col = {c: i for i, c in enumerate(compiled.SWEEP_CONFIG)}
+    T = cfg[:, col["T"]]
+    steps = cfg[:, col["n_steps"]].astype(int)
+    res = {c: np.zeros(n) for c in METRIC_COLUMNS}
+    for key in sorted(set(zip(T.tolist(), steps.tolist()))):
+        idx = np.nonzero((T == key[0]) & (steps == key[1]))[0]
+        t = np.arange(key[1] + 1) * key[0]
+        for a, axis in enumerate(cl.AXES):
+            e = out["err"][idx, a, :key[1] + 1]
+            for name, val in cl.axes_metrics(t, e, scenario, iae=False).items():
+                res[f"{name}_{axis}"][idx] = val
+    res["settle_s"] = np.max([res[f"settle_s_{a}"] for a in cl.AXES], axis=0)
+    res["max_error_rad"] = np.max([res[f"max_error_rad_{a}"] for a in cl.AXES], axis=0)
+    res["saturated_fraction"] = out["sat_steps"] / steps
+    last = out["last_sat"]
+    res["saturation_end_s"] = np.where(last >= 0, last * T + T, 0.0)
+    res["max_omega"] = out["max_omega"].copy()
+    res["rejected_steps"] = out["rej_steps"].astype(np.int64)
+    finite = np.all(np.isfinite(out["x_final"]), axis=1)
+    res["diverged"] = ~finite | (out["rej_steps"] > 0) | ~(res["max_error_rad"] < DIVERGED_ERROR_RAD)
+    res["success"] = ~res["diverged"] & (res["settle_s"] <= SETTLE_LIMIT_S)
+    return res
+
+
+def run_vehicles(controller, P, values, seeds, scenario: str, duration: float,
+                 trajectory: bool = False):
+    """Runs with these parameters and seeds through the sweep loop: (metrics, raw output,
+    cfg)."""
+    x0, plant, cfg = vehicle_arrays(P, values, duration)
+    out = controller.sweep(x0, plant, cfg, np.asarray(seeds, np.int64).astype(np.uint64), scenario,
+                           trajectory=trajectory)
+    return metrics(out, cfg, scenario), out, cfg
+
+
+def simulate_compiled(law: str, values: dict[str, float], seed: int, scenario: str = "regulate",
+                      duration: float = DEFAULT_DURATION_S, params=None, gains=None,
+                      controller=None):
+    """One run of the compiled closed loop (``symquad simulate --compiled``): the metrics in
+    the form of closedloop.Result.metrics plus the run's row, and a closedloop.Result (the
+    states at the control instants) for plotting."""
+    from . import attitude as att
+    from . import laws as laws_mod
+    P = params if params is not None else params_mod.load()
+    G = gains if gains is not None else laws_mod.load_gains()
+    full = {p.name: float(values.get(p.name, nominal(p.name, G.rate_hz))) for p in PARAMETERS}
+    for name, val in full.items():
+        parse_spec(name, repr(val))       # the same domain checks as the sweep
+    ctl = controller if controller is not None else compiled.load(law, params=P, gains=G)
+    row, out, cfg = run_vehicles(ctl, P, {k: np.array([v]) for k, v in full.items()}, [seed],
+                                 scenario, duration, trajectory=True)
+    row = {k: v[0].item() for k, v in row.items()}
+    rate = full["rate"]
+    col = {c: i for i, c in enumerate(compiled.SWEEP_CONFIG)}
+    m = int(cfg[0, col["n_steps"]])
+    t = np.arange(m + 1) * cfg[0, col["T"]]
+    iae = {a: float(cl.axes_metrics(t, out["err"][0, i, :m + 1], scenario)["iae"])
+           for i, a in enumerate(cl.AXES)}
+    x = out["traj"][0, :m + 1]
+    res = cl.Result(law, scenario, rate, duration, t, x,
+                    np.array([att.quaternion_to_euler(q) for q in x[:, 6:10]]),
+                    np.array([cl.reference(scenario, tt)[0] for tt in t]), t[:-1],
+                    out["omega_cmd"][0, :m].astype(float), (out["status"][0, :m] == 1).astype(int))
+    report = {"controller": law, "scenario": scenario, "rate_hz": rate, "duration_s": duration,
+              "axes": {a: {"settle_s": row[f"settle_s_{a}"], "overshoot_rad": row[f"overshoot_rad_{a}"],
+                           "iae": iae[a], "final_error_rad": row[f"final_error_rad_{a}"],
+                           "max_error_rad": row[f"max_error_rad_{a}"]} for a in cl.AXES},
+              "saturated_fraction": row["saturated_fraction"],
+              "saturation_end_s": row["saturation_end_s"], "max_omega": row["max_omega"],
+              "seed": int(seed), "params": full, "run": row}
+    if scenario == "sine":
+        report["reference"] = {"amplitude_rad": list(cl.SINE_AMPLITUDE), "period_s": cl.SINE_PERIOD}
+    return report, res
+
+
+def scaled_params(P, values: dict[str, float]):
+    """The plant of one run as a Params (for the CasADi path of ``symquad simulate``): the
+    PLANT_SCALES factors applied, hover speed recomputed."""
+    d = dict(P.derived)
+    for name, key in PLANT_SCALES.items():
+        f = float(values.get(name, 1.0))
+        if f != 1.0:
+            d[key] = dataclasses.replace(d[key], value=d[key].value * f,
+                                         source=f"{d[key].source}; scaled by {f!r}")
+    d["omega_hover"] = dataclasses.replace(
+        d["omega_hover"], value=params_mod.hover_rotor_speed(d["mass"].value, d["g"].value, d["b"].value))
+    return params_mod.Params(P.path, P.raw, d)
+
+
+def simulate_command(law: str, scenario: str, duration: float, seed: int, params: dict,
+                     params_path=None, gains_path=None) -> str:
+    """The ``symquad simulate --compiled`` command line that reproduces one run."""
+    parts = ["symquad", "simulate", "--compiled", "--controller", law, "--scenario", scenario,
+             "--duration", repr(float(duration)), "--seed", str(int(seed))]
+    for opt, names in SIMULATE_OPTIONS:
+        parts += [opt, ",".join(repr(float(params[n])) for n in names)]
+    if params_path:
+        parts += ["--params", str(params_path)]
+    if gains_path:
+        parts += ["--gains", str(gains_path)]
+    return " ".join(parts)
+
+
+# -- chunks on Dask ----------------------------------------------------------------------
+_WORKER: dict = {}
+
+
+def _controller(law, params_path, gains_path):
+    key = (law, params_path, gains_path)
+    if key not in _WORKER:
+        _WORKER[key] = (compiled.load(law, params_path, gains_path), params_mod.load(params_path))
+    return _WORKER[key]
+
+
+def run_chunk(law, params_path, gains_path, scenario, duration, values, seeds):
+    """One chunk on a worker: the metrics of its runs (dict of arrays)."""
+    ctl, P = _controller(law, params_path, gains_path)
+    res, _, _ = run_vehicles(ctl, P, values, seeds, scenario, duration)
+    return res
+
+
+def _warm(law, params_path, gains_path):
+    _controller(law, params_path, gains_path)
+    return True
+
+
+class _Progress:
+    """A one-line progress bar on stderr, only when stderr is a terminal."""
+
+    def __init__(self, total: int, enabled=None):
+        self.total = total
+        self.on = sys.stderr.isatty() if enabled is None else enabled
+        self.t0 = time.perf_counter()
+
+    def update(self, done: int):
+        if not self.on:
+            return
+        frac = done / self.total
+        rate = done / max(time.perf_counter() - self.t0, 1e-9)
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\rsweep [{bar:<30}] {done}/{self.total} runs, {rate:,.0f} runs/s")
+        sys.stderr.flush()
+
+    def close(self):
+        if self.on:
+            sys.stderr.write("\n")
+
+
+def _client(workers: int, scheduler: str | None):
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        client = Client(scheduler, timeout="20s")
+        return client, None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def default_chunk(n: int, workers: int) -> int:
+    """Runs per chunk: eight chunks per worker for the balance, at most 500 runs (memory)."""
+    return max(1, min(500, math.ceil(n / (8 * max(workers, 1)))))
+
+
+def run(law: str, n: int, scenario: str = "regulate", uncertainty=(), seed: int = 0,
+        workers: int = 2, scheduler: str | None = None, duration: float = DEFAULT_DURATION_S,
+        chunk: int | None = None, params_path=None, gains_path=None, progress=None):
+    """A sweep: (table: dict of per-run columns, summary dict).  ``workers`` = 0 runs the
+    chunks in this process, without Dask."""
+    from . import laws as laws_mod
+    if law not in laws_mod.MODULES:
+        raise SpecError(f"unknown controller {law!r}; expected one of {', '.join(laws_mod.LAWS)}")
+    if scenario not in cl.SCENARIOS:
+        raise SpecError(f"unknown scenario {scenario!r}; expected one of {', '.join(cl.SCENARIOS)}")
+    if workers < 0:
+        raise SpecError(f"--workers must be >= 0, got {workers}")
+    if chunk is not None and chunk < 1:
+        raise SpecError(f"--chunk must be >= 1, got {chunk}")
+    G = laws_mod.load_gains(gains_path)
+    P = params_mod.load(params_path)
+    specs = specifications(uncertainty, G.rate_hz)
+    seeds, values = sample(specs, n, seed)
+    vehicle_arrays(P, {k: v[:1] for k, v in values.items()}, duration)   # argument checks
+    pp = str(params_path) if params_path else None
+    gp = str(gains_path) if gains_path else None
+    compiled.build_library(pp, gp)       # once, before the workers load it
+    client = cluster = None
+    if scheduler or workers > 0:
+        client, cluster = _client(workers, scheduler)
+        n_workers = len(client.scheduler_info()["workers"])
+    else:
+        n_workers = 0
+    size = chunk or default_chunk(n, max(n_workers, 1))
+    bounds = [(a, min(a + size, n)) for a in range(0, n, size)]
+    bar = _Progress(n, progress)
+    parts: dict[int, dict] = {}
+    try:
+        if client is not None:
+            client.run(_warm, law, pp, gp)
+            from dask.distributed import as_completed
+            t0 = time.perf_counter()
+            futs = {}
+            for i, (a, b) in enumerate(bounds):
+                f = client.submit(run_chunk, law, pp, gp, scenario, duration,
+                                  {k: v[a:b] for k, v in values.items()}, seeds[a:b],
+                                  key=f"symquad-sweep-{law}-{seed}-{n}-{a}-{time.time_ns()}")
+                futs[f] = i
+            done = 0
+            for f in as_completed(futs):
+                i = futs[f]
+                parts[i] = f.result()
+                done += bounds[i][1] - bounds[i][0]
+                bar.update(done)
+        else:
+            _warm(law, pp, gp)
+            t0 = time.perf_counter()
+            for i, (a, b) in enumerate(bounds):
+                parts[i] = run_chunk(law, pp, gp, scenario, duration,
+                                     {k: v[a:b] for k, v in values.items()}, seeds[a:b])
+                bar.update(b)
+        wall = time.perf_counter() - t0
+    finally:
+        bar.close()
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    table = {"run": np.arange(n), "seed": seeds}
+    table.update(values)
+    for c in METRIC_COLUMNS:
+        table[c] = np.concatenate([parts[i][c] for i in range(len(bounds))])
+    steps = int(sum(round(duration * r) for r in values["rate"]))
+    summary = summarise(table, law, scenario, n, duration, seed, specs, params_path, gains_path)
+    summary.update(runs_per_s=n / wall, steps_per_s=steps / wall, wall_s=wall,
+                   workers=n_workers, chunks=len(bounds), chunk_runs=size)
+    return table, summary
+
+
+def _finite_or_none(x: float):
+    return float(x) if math.isfinite(x) else None
+
+
+def summarise(table, law, scenario, n, duration, seed, specs, params_path=None, gains_path=None) -> dict:
+    settle = np.asarray(table["settle_s"], float)
+    q = lambda p: _finite_or_none(np.quantile(settle, p, method="inverted_cdf"))  # noqa: E731
+    order = sorted(range(n), key=lambda i: (not table["diverged"][i], -settle[i],
+                                            -np.nan_to_num(table["max_error_rad"][i], nan=np.inf), i))
+    worst = []
+    for i in order[:min(WORST, n)]:
+        p = {name: float(table[name][i]) for name in BY_NAME}
+        worst.append({"run": int(i), "seed": int(table["seed"][i]), "params": p,
+                      "settle_s": _finite_or_none(settle[i]),
+                      "settle_axes_s": {a: _finite_or_none(table[f"settle_s_{a}"][i]) for a in cl.AXES},
+                      "max_error_rad": _finite_or_none(table["max_error_rad"][i]),
+                      "diverged": bool(table["diverged"][i]),
+                      "command": simulate_command(law, scenario, duration, table["seed"][i], p,
+                                                  params_path, gains_path)})
+    return {"controller": law, "scenario": scenario, "n": n, "runs": int(len(settle)),
+            "duration_s": duration, "seed": seed,
+            "success_rate": float(np.mean(table["success"])),
+            "success_definition": f"every axis settled within {SETTLE_LIMIT_S:g} s (closedloop "
+                                  "settle definition) and not diverged",
+            "diverged": int(np.sum(table["diverged"])),
+            "settle_s": {"p50": q(0.5), "p95": q(0.95), "max": _finite_or_none(float(np.max(settle)))},
+            "uncertainty": {k: s.text() for k, s in specs.items()},
+            "worst": worst}
+
+
+def write_table(table: dict, path: str) -> None:
+    """Per-run results as Parquet (``.parquet``) or CSV (``.csv``), through pyarrow."""
+    import pyarrow as pa
+    if not str(path).endswith((".parquet", ".csv")):
+        raise SpecError(f"--out {path}: expected a .parquet or .csv file name")
+    t = pa.table({k: np.asarray(v) for k, v in table.items()})
+    try:
+        if str(path).endswith(".parquet"):
+            import pyarrow.parquet as pq
+            pq.write_table(t, path)
+        else:
+            import pyarrow.csv as pcsv
+            pcsv.write_csv(t, path)
+    except OSError as exc:
+        raise SpecError(f"--out {path}: cannot write ({exc})") from None
+
+
+def plot(table: dict, summary: dict, path: str) -> None:
+    """Settle-time distribution and success rate against each parameter that varies."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    varying = [p for p in PARAMETERS if np.ptp(table[p.name]) > 0]
+    ncols = 4
+    nrows = 1 + math.ceil(len(varying) / ncols)
+    fig = plt.figure(figsize=(3.6 * ncols, 2.6 * nrows + 0.6))
+    gs = fig.add_gridspec(nrows, ncols)
+    ax = fig.add_subplot(gs[0, :2])
+    settle = np.asarray(table["settle_s"], float)
+    fin = settle[np.isfinite(settle)]
+    if fin.size:
+        ax.hist(fin, bins=60, color="C0")
+    ax.axvline(SETTLE_LIMIT_S, color="C3", ls="--", lw=1, label=f"{SETTLE_LIMIT_S:g} s limit")
+    ax.set_xlabel("settle time, slowest axis (s)")
+    ax.set_ylabel("runs")
+    ax.set_title(f"settle-time distribution ({np.sum(~np.isfinite(settle))} runs never settled)",
+                 fontsize=9)
+    ax.legend(fontsize=8)
+    ax2 = fig.add_subplot(gs[0, 2:])
+    for i, axis in enumerate(cl.AXES):
+        s = np.asarray(table[f"settle_s_{axis}"], float)
+        s = np.sort(np.where(np.isfinite(s), s, np.inf))
+        ax2.step(s, np.arange(1, len(s) + 1) / len(s), where="post", label=axis, color=f"C{i}")
+    ax2.axvline(SETTLE_LIMIT_S, color="C3", ls="--", lw=1)
+    ax2.set_xlabel("settle time (s)")
+    ax2.set_ylabel("fraction of runs settled")
+    ax2.set_xlim(0, summary["duration_s"])
+    ax2.legend(fontsize=8)
+    ax2.grid(True, alpha=0.3)
+    success = np.asarray(table["success"], float)
+    for j, p in enumerate(varying):
+        a = fig.add_subplot(gs[1 + j // ncols, j % ncols])
+        x = np.asarray(table[p.name], float)
+        edges = np.unique(np.quantile(x, np.linspace(0, 1, 11)))
+        if len(edges) < 3:
+            vals = np.unique(x)
+            rates = [success[x == v].mean() for v in vals]
+            a.plot(vals, rates, "o-")
+        else:
+            k = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(edges) - 2)
+            centres = 0.5 * (edges[:-1] + edges[1:])
+            rates = [success[k == i].mean() if np.any(k == i) else np.nan for i in range(len(centres))]
+            a.plot(centres, rates, "o-", ms=3)
+        a.set_ylim(-0.02, 1.02)
+        a.set_xlabel(f"{p.name} ({p.unit})", fontsize=8)
+        a.set_ylabel("success rate", fontsize=8)
+        a.tick_params(labelsize=7)
+        a.grid(True, alpha=0.3)
+    fig.suptitle(f"{summary['controller']}, {summary['scenario']}: {summary['runs']} runs, "
+                 f"success {100 * summary['success_rate']:.1f} % (settled ≤ {SETTLE_LIMIT_S:g} s, "
+                 "not diverged)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
