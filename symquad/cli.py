@@ -135,6 +135,8 @@ def _report_simulate(args, m, res) -> int:
 
 def _cmd_sweep(args) -> int:
     from . import sweep
+    if args.out:
+        sweep.check_out_path(args.out)
     table, summary = sweep.run(args.controller, args.n, args.scenario, args.uncertainty or (),
                                seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                                duration=args.duration, chunk=args.chunk, params_path=args.params,

@@ -30,7 +30,7 @@ from . import params as params_mod
 from . import sim
 
 SETTLE_LIMIT_S = 3.0        # issue 13 / thesis 5.1.2: success = every axis settled within 3 s
-DIVERGED_ERROR_RAD = math.pi / 2   # an attitude error of 90 degrees or more counts as lost
+DIVERGED_ERROR_RAD = math.pi / 2   # an axis error past 90 degrees (or its initial error) = lost
 DEFAULT_DURATION_S = 5.0    # closedloop.run's default horizon
 WORST = 5                   # worst runs listed in the summary
 
@@ -297,7 +297,10 @@ def metrics(out: dict, cfg: np.ndarray, scenario: str) -> dict[str, np.ndarray]:
     res["max_omega"] = out["max_omega"].copy()
     res["rejected_steps"] = out["rej_steps"].astype(np.int64)
     finite = np.all(np.isfinite(out["x_final"]), axis=1)
-    res["diverged"] = ~finite | (out["rej_steps"] > 0) | ~(res["max_error_rad"] < DIVERGED_ERROR_RAD)
+    lost = np.zeros(n, bool)
+    for a, axis in enumerate(cl.AXES):
+        lost |= ~(res[f"max_error_rad_{axis}"] <= np.maximum(DIVERGED_ERROR_RAD, np.abs(out["err"][:, a, 0])))
+    res["diverged"] = ~finite | (out["rej_steps"] > 0) | lost
     res["success"] = ~res["diverged"] & (res["settle_s"] <= SETTLE_LIMIT_S)
     return res
 
@@ -546,11 +549,15 @@ def summarise(table, law, scenario, n, duration, seed, specs, params_path=None, 
             "worst": worst}
 
 
+def check_out_path(path) -> None:
+    if not str(path).endswith((".parquet", ".csv")):
+        raise SpecError(f"--out {path}: expected a .parquet or .csv file name")
+
+
 def write_table(table: dict, path: str) -> None:
     """Per-run results as Parquet (``.parquet``) or CSV (``.csv``), through pyarrow."""
     import pyarrow as pa
-    if not str(path).endswith((".parquet", ".csv")):
-        raise SpecError(f"--out {path}: expected a .parquet or .csv file name")
+    check_out_path(path)
     t = pa.table({k: np.asarray(v) for k, v in table.items()})
     try:
         if str(path).endswith(".parquet"):
