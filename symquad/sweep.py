@@ -50,9 +50,8 @@ class Parameter:
     open_lo: bool = False
 
 
-_INERTIA_SRC = ("assumption: the inertias are a lumped-mass model of assumed components "
-                "(default_params.toml), not a measurement; ±20 % per axis covers the spread of "
-                "such models against swing tests of comparable frames")
+_INERTIA_SRC = ("assumption: the inertias come from a lumped-mass model of assumed component "
+                "masses and positions (default_params.toml), not from a measurement; ±20 % per axis")
 PARAMETERS: tuple[Parameter, ...] = (
     Parameter("inertia_x", "scale", 0.0, 10.0, "uniform:0.8,1.2", _INERTIA_SRC, open_lo=True),
     Parameter("inertia_y", "scale", 0.0, 10.0, "uniform:0.8,1.2", _INERTIA_SRC, open_lo=True),
@@ -64,15 +63,15 @@ PARAMETERS: tuple[Parameter, ...] = (
               "assumption: l = 0.30 m is inferred from the frame size (default_params.toml); "
               "±1 cm of motor mount position", open_lo=True),
     Parameter("thrust_coef", "scale", 0.0, 10.0, "uniform:0.9,1.1",
-              "assumption: b comes from the tabulated C_T (Table 4.3); static thrust of "
-              "nominally equal props scatters by about ±10 %", open_lo=True),
+              "assumption: b comes from one tabulated C_T and sea-level rho (Table 4.3); "
+              "±10 % covers propeller-to-propeller spread and air density (-9 % at 1000 m)", open_lo=True),
     Parameter("drag_coef", "scale", 0.0, 10.0, "uniform:0.85,1.15",
-              "assumption: k comes from the tabulated C_P (Table 4.3), less certain than C_T; "
-              "±15 %", open_lo=True),
+              "assumption: k comes from the tabulated C_P (Table 4.3), the less certain "
+              "coefficient (rho as for b, plus the torque-to-power conversion); ±15 %", open_lo=True),
     Parameter("motor_tau", "s", 0.0, 1.0, "uniform:0.02,0.05",
               "assumption: rotor-speed time constant of a 10-inch propeller on a 2212-class "
-              "outrunner with a hobby ESC, 20-50 ms (typical of published step responses; not "
-              "measured on this vehicle); the laws assume an instant rotor"),
+              "outrunner with a hobby ESC, 20-50 ms (the range usually quoted for this class; "
+              "not measured on this vehicle); the laws assume an instant rotor"),
     Parameter("gyro_noise", "rad/s", 0.0, 1.0, "uniform:0.0009,0.009",
               "MPU-6000 datasheet: total RMS rate noise 0.05 deg/s = 8.7e-4 rad/s; up to 10x "
               "that for frame vibration"),
@@ -115,6 +114,15 @@ SIMULATE_OPTIONS = (
 )
 """``symquad simulate`` options that set each parameter of a run (one source for the CLI
 and for the reproduction command of every worst run)."""
+
+
+def parameters_markdown() -> str:
+    """The README's table of the uncertain parameters and their defaults (a test keeps the
+    README equal to it)."""
+    rows = ["| parameter | unit | default | why |", "|---|---|---|---|"]
+    for p in PARAMETERS:
+        rows.append(f"| `{p.name}` | {p.unit} | `{p.default}` | {p.source} |")
+    return "\n".join(rows)
 
 
 def nominal(name: str, rate_hz: float) -> float:
@@ -395,9 +403,12 @@ def _controller(law, params_path, gains_path):
 
 
 def run_chunk(law, params_path, gains_path, scenario, duration, values, seeds):
-    """One chunk on a worker: the metrics of its runs (dict of arrays)."""
+    """One chunk on a worker: the metrics of its runs (dict of arrays) and the CPU time the
+    worker spent on them (``_cpu_s``; the per-core figure, insensitive to other load)."""
+    c0 = time.process_time()
     ctl, P = _controller(law, params_path, gains_path)
     res, _, _ = run_vehicles(ctl, P, values, seeds, scenario, duration)
+    res["_cpu_s"] = time.process_time() - c0
     return res
 
 
@@ -508,6 +519,7 @@ def run(law: str, n: int, scenario: str = "regulate", uncertainty=(), seed: int 
             client.close()
         if cluster is not None:
             cluster.close()
+    cpu = sum(parts[i].pop("_cpu_s") for i in range(len(bounds)))
     table = {"run": np.arange(n), "seed": seeds}
     table.update(values)
     for c in METRIC_COLUMNS:
@@ -515,7 +527,8 @@ def run(law: str, n: int, scenario: str = "regulate", uncertainty=(), seed: int 
     steps = int(sum(round(duration * r) for r in values["rate"]))
     summary = summarise(table, law, scenario, n, duration, seed, specs, params_path, gains_path)
     summary.update(runs_per_s=n / wall, steps_per_s=steps / wall, wall_s=wall,
-                   workers=n_workers, chunks=len(bounds), chunk_runs=size)
+                   worker_cpu_s=cpu, steps_per_cpu_s=steps / cpu, workers=n_workers,
+                   chunks=len(bounds), chunk_runs=size)
     return table, summary
 
 
@@ -526,8 +539,10 @@ def _finite_or_none(x: float):
 def summarise(table, law, scenario, n, duration, seed, specs, params_path=None, gains_path=None) -> dict:
     settle = np.asarray(table["settle_s"], float)
     q = lambda p: _finite_or_none(np.quantile(settle, p, method="inverted_cdf"))  # noqa: E731
-    order = sorted(range(n), key=lambda i: (not table["diverged"][i], -settle[i],
-                                            -np.nan_to_num(table["max_error_rad"][i], nan=np.inf), i))
+    # worst first: diverged, then the slowest to settle, then (never settled) the furthest
+    # from the reference at the end
+    final = np.nan_to_num(np.max([table[f"final_error_rad_{a}"] for a in cl.AXES], axis=0), nan=np.inf)
+    order = sorted(range(n), key=lambda i: (not table["diverged"][i], -settle[i], -final[i], i))
     worst = []
     for i in order[:min(WORST, n)]:
         p = {name: float(table[name][i]) for name in BY_NAME}
@@ -535,6 +550,7 @@ def summarise(table, law, scenario, n, duration, seed, specs, params_path=None, 
                       "settle_s": _finite_or_none(settle[i]),
                       "settle_axes_s": {a: _finite_or_none(table[f"settle_s_{a}"][i]) for a in cl.AXES},
                       "max_error_rad": _finite_or_none(table["max_error_rad"][i]),
+                      "final_error_rad": _finite_or_none(final[i]),
                       "diverged": bool(table["diverged"][i]),
                       "command": simulate_command(law, scenario, duration, table["seed"][i], p,
                                                   params_path, gains_path)})
