@@ -382,8 +382,8 @@ def simulate_command(law: str, scenario: str, duration: float, seed: int, params
     """The ``symquad simulate --compiled`` command line that reproduces one run."""
     parts = ["symquad", "simulate", "--compiled", "--controller", law, "--scenario", scenario,
              "--duration", repr(float(duration)), "--seed", str(int(seed))]
-    for opt, names in SIMULATE_OPTIONS:
-        parts += [opt, ",".join(repr(float(params[n])) for n in names)]
+    for opt, names in SIMULATE_OPTIONS:      # OPT=V: a value may start with '-'
+        parts.append(f"{opt}=" + ",".join(repr(float(params[n])) for n in names))
     if params_path:
         parts += ["--params", str(params_path)]
     if gains_path:

@@ -208,7 +208,7 @@ def test_one_run_sweep_equals_simulate_compiled(tmp_path):
     assert p["gyro_noise"] > 0 and p["motor_tau"] > 0 and p["attitude_noise"] > 0
     opts = []
     for opt, names in sweep.SIMULATE_OPTIONS:
-        opts += [opt, ",".join(repr(p[n]) for n in names)]
+        opts.append(f"{opt}=" + ",".join(repr(p[n]) for n in names))
     m = json.loads(run("simulate", "--compiled", "--controller", "bs_euler", "--seed", str(row["seed"]),
                        "--json", *opts))
     assert m["run"]["settle_s"] == (None if math.isinf(row["settle_s"]) else row["settle_s"])
