@@ -561,6 +561,9 @@ def summarise(table, law, scenario, n, duration, seed, specs, params_path=None, 
                                   "settle definition) and not diverged",
             "diverged": int(np.sum(table["diverged"])),
             "settle_s": {"p50": q(0.5), "p95": q(0.95), "max": _finite_or_none(float(np.max(settle)))},
+            "final_error_rad": {"p50": _finite_or_none(np.quantile(final, 0.5, method="inverted_cdf")),
+                                "p95": _finite_or_none(np.quantile(final, 0.95, method="inverted_cdf")),
+                                "max": _finite_or_none(float(np.max(final)))},
             "uncertainty": {k: s.text() for k, s in specs.items()},
             "worst": worst}
 

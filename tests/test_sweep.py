@@ -217,3 +217,12 @@ def test_one_run_sweep_equals_simulate_compiled(tmp_path):
         assert m["run"][f"overshoot_rad_{axis}"] == row[f"overshoot_rad_{axis}"]
     assert m["run"]["success"] == row["success"]
     assert m["max_omega"] == row["max_omega"]
+
+
+def test_readme_lists_the_parameters_as_the_code_has_them():
+    from pathlib import Path
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    assert sweep.parameters_markdown() in readme
+    specs = sweep.specifications((), 400.0)
+    assert specs["rate"].text() == "fixed:400.0" and not specs["rate"].varies()
+    assert all(specs[p.name].varies() for p in sweep.PARAMETERS if p.name != "rate")
