@@ -83,6 +83,7 @@ def _cmd_simulate(args) -> int:
     P = params_mod.load(args.params)
     G = _load_gains(args)
     values = _run_values(args)
+    sweep.check_values(values)
     if args.compiled and not args.find_min_rate:
         # the compiled closed loop: the firmware step and the plant in C (the sweep loop)
         from . import compiled

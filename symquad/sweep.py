@@ -334,8 +334,7 @@ def simulate_compiled(law: str, values: dict[str, float], seed: int, scenario: s
     P = params if params is not None else params_mod.load()
     G = gains if gains is not None else laws_mod.load_gains()
     full = {p.name: float(values.get(p.name, nominal(p.name, G.rate_hz))) for p in PARAMETERS}
-    for name, val in full.items():
-        parse_spec(name, repr(val))       # the same domain checks as the sweep
+    check_values(full)
     ctl = controller if controller is not None else compiled.load(law, params=P, gains=G)
     row, out, cfg = run_vehicles(ctl, P, {k: np.array([v]) for k, v in full.items()}, [seed],
                                  scenario, duration, trajectory=True)
@@ -361,6 +360,20 @@ def simulate_compiled(law: str, values: dict[str, float], seed: int, scenario: s
     if scenario == "sine":
         report["reference"] = {"amplitude_rad": list(cl.SINE_AMPLITUDE), "period_s": cl.SINE_PERIOD}
     return report, res
+
+
+def check_values(values: dict[str, float]) -> None:
+    """The sweep's domain checks on the parameters of one run, naming the simulate option."""
+    for opt, names in SIMULATE_OPTIONS:
+        for name in names:
+            if name not in values:
+                continue
+            try:
+                parse_spec(name, repr(float(values[name])))
+            except SpecError:
+                p = BY_NAME[name]
+                raise SpecError(f"{opt}: {name} = {values[name]!r} is outside "
+                                f"{'(' if p.open_lo else '['}{p.lo:g}, {p.hi:g}] {p.unit}") from None
 
 
 def scaled_params(P, values: dict[str, float]):

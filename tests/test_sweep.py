@@ -154,6 +154,29 @@ def test_bad_specs_are_one_line_errors(capsys, argv, needle):
     assert err.count("\n") == 1 and err.startswith("symquad: error: ") and needle in err, err
 
 
+@pytest.mark.parametrize("argv,needle", [
+    (["--plant-mass-scale=-1"], "--plant-mass-scale: mass = -1.0 is outside (0, 10] scale"),
+    (["--gyro-bias=0,2,0"], "--gyro-bias: gyro_bias_y = 2.0 is outside [-1, 1] rad/s"),
+])
+@pytest.mark.parametrize("compiled_", [["--compiled"], []])
+def test_bad_simulate_options_are_one_line_errors(capsys, argv, needle, compiled_):
+    rc, out, err = run_main(capsys, "simulate", *compiled_, "--controller", "bs_quat",
+                            "--duration", "0.5", *argv)
+    assert rc == 2 and out == ""
+    assert err.count("\n") == 1 and needle in err, err
+
+
+def test_three_axis_options_take_one_or_three_values(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["simulate", "--controller", "bs_quat", "--eta0=0.1,0.2"])
+    assert exc.value.code == 2 and "expected V or X,Y,Z" in capsys.readouterr().err
+    args = cli.build_parser().parse_args(["simulate", "--controller", "bs_quat",
+                                          "--plant-inertia-scale", "1.3", "--eta0=0.1,-0.2,0.3"])
+    v = cli._run_values(args)
+    assert [v[f"inertia_{a}"] for a in "xyz"] == [1.3, 1.3, 1.3]
+    assert (v["roll0"], v["pitch0"], v["yaw0"]) == (0.1, -0.2, 0.3)
+
+
 def test_worst_run_reproduced_by_simulate_compiled(capsys, tmp_path):
     """The command printed for the worst run, run as it is, gives that run's metrics exactly;
     the per-run table is a Parquet file."""
