@@ -33,6 +33,7 @@ SETTLE_LIMIT_S = 3.0        # issue 13 / thesis 5.1.2: success = every axis sett
 DIVERGED_ERROR_RAD = math.pi / 2   # an axis error past 90 degrees (or its initial error) = lost
 DEFAULT_DURATION_S = 5.0    # closedloop.run's default horizon
 WORST = 5                   # worst runs listed in the summary
+CONNECT_TIMEOUT = "20s"     # --scheduler: give up connecting after this long
 
 
 class SpecError(params_mod.ParamError):
@@ -454,11 +455,16 @@ class _Progress:
 
 def _client(workers: int, scheduler: str | None):
     import logging
-
-    from dask.distributed import Client, LocalCluster
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise SpecError("symquad sweep runs on dask.distributed, which is not installed: "
+                        "pip install 'symquad[sweep]' (or --workers 0)") from None
     if scheduler:
-        client = Client(scheduler, timeout="20s")
-        return client, None
+        try:
+            return Client(scheduler, timeout=CONNECT_TIMEOUT), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SpecError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=logging.ERROR)
     return Client(cluster), cluster
@@ -588,8 +594,11 @@ def check_out_path(path) -> None:
 
 def write_table(table: dict, path: str) -> None:
     """Per-run results as Parquet (``.parquet``) or CSV (``.csv``), through pyarrow."""
-    import pyarrow as pa
     check_out_path(path)
+    try:
+        import pyarrow as pa
+    except ImportError:
+        raise SpecError("--out needs pyarrow, which is not installed: pip install 'symquad[sweep]'") from None
     t = pa.table({k: np.asarray(v) for k, v in table.items()})
     try:
         if str(path).endswith(".parquet"):

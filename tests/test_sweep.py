@@ -146,9 +146,13 @@ def run_main(capsys, *argv):
     (["--n", "0"], "--n must be at least 1"),
     (["--workers", "-1"], "--workers must be >= 0"),
     (["--out", "results.xlsx"], "expected a .parquet or .csv"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler tcp://127.0.0.1:1: cannot connect"),
 ])
-def test_bad_specs_are_one_line_errors(capsys, argv, needle):
-    args = ["sweep", "--controller", "bs_quat", "--n", "2", "--workers", "0", "--duration", "0.5"]
+def test_bad_specs_are_one_line_errors(capsys, monkeypatch, argv, needle):
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", "1s")
+    args = ["sweep", "--controller", "bs_quat", "--n", "2", "--duration", "0.5"]
+    if "--scheduler" not in argv:
+        args += ["--workers", "0"]
     rc, out, err = run_main(capsys, *args, *argv)
     assert rc == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("symquad: error: ") and needle in err, err
