@@ -108,12 +108,16 @@ def test_a_lost_vehicle_is_diverged(P):
     assert res["max_error_rad"][3] > math.pi / 2
 
 
-def test_determinism_across_chunks_workers_and_a_local_cluster():
+def test_determinism_across_chunks_workers_schedulers_and_a_local_cluster():
     kw = dict(uncertainty=WIDE, seed=3, duration=3.5)
     ref, s0 = sweep.run("bs_quat", 24, workers=0, chunk=24, **kw)
     one, _ = sweep.run("bs_quat", 24, workers=0, chunk=1, **kw)
     _same(ref, one)
-    single, s1 = sweep.run("bs_quat", 24, workers=1, chunk=7, **kw)
+    # an existing cluster by its address (--scheduler), one worker
+    from dask.distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        single, s1 = sweep.run("bs_quat", 24, scheduler=cluster.scheduler_address, chunk=7, **kw)
     _same(ref, single)
     two, s2 = sweep.run("bs_quat", 24, workers=2, chunk=5, **kw)
     _same(ref, two)
