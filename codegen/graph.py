@@ -30,6 +30,14 @@ COST_CLASS = {"add": "add", "sub": "add", "twice": "add", "mul": "mul", "sq": "m
               "tan": "trig", "asin": "trig", "acos": "trig", "atan": "trig", "atan2": "trig"}
 
 
+def cycles_of(c: dict[str, int], costs: dict[str, int]) -> int:
+    """Operation counts (:meth:`Kernel.op_counts`) × a cost table: the estimated cycles."""
+    trig = c["trig"] - c["atan2"]
+    return (c["mul"] * costs["mul"] + c["add"] * costs["add"] + c["div"] * costs["div"]
+            + c["sqrt"] * costs["sqrt"] + trig * costs["trig"]
+            + c["atan2"] * costs["atan2"] + c["other"] * costs["other"])
+
+
 @dataclasses.dataclass(frozen=True)
 class Operand:
     kind: str          # "w" work variable, "c" constant
@@ -71,11 +79,7 @@ class Kernel:
 
     def estimated_cycles(self, costs: dict[str, int]) -> int:
         """Operation count × a target's cost table (cycles per cost class)."""
-        c = self.op_counts()
-        trig = c["trig"] - c["atan2"]
-        return (c["mul"] * costs["mul"] + c["add"] * costs["add"] + c["div"] * costs["div"]
-                + c["sqrt"] * costs["sqrt"] + trig * costs["trig"]
-                + c["atan2"] * costs["atan2"] + c["other"] * costs["other"])
+        return cycles_of(self.op_counts(), costs)
 
 
 def dense_function(fn: ca.Function, name: str | None = None, cse: bool = True) -> ca.Function:
@@ -87,9 +91,12 @@ def dense_function(fn: ca.Function, name: str | None = None, cse: bool = True) -
     return ca.Function(name or fn.name(), ins, outs, fn.name_in(), fn.name_out())
 
 
-def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
+def to_ir(fn: ca.Function, name: str | None = None, share_reciprocals: bool = True) -> Kernel:
     """Straight-line IR of an SX function (constants inlined, divisions by constants
-    turned into multiplications by reciprocals)."""
+    turned into multiplications by reciprocals; with ``share_reciprocals`` several
+    divisions by one value, and a reciprocal 1/x with divisions by x, share one division:
+    not bit-identical, x·(1/y) rounds twice, checked within a stated ulp bound in
+    tests/test_fuzzy_rules.py)."""
     if not fn.is_a("SXFunction"):
         raise TypeError(f"{fn.name()}: stage 2 needs an SX function")
     const_of: dict[int, float] = {}
@@ -100,8 +107,8 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
     uses: Counter = Counter()
     for k in range(fn.n_instructions()):
         op, ins, outs = NAMES.get(fn.instruction_id(k)), fn.instruction_input(k), fn.instruction_output(k)
-        if op == "div":
-            den_key[k] = (ins[1], version.get(ins[1], 0))
+        if op in ("div", "inv"):   # a reciprocal 1/x and divisions by x share one division
+            den_key[k] = (ins[1] if op == "div" else ins[0], version.get(ins[1] if op == "div" else ins[0], 0))
             uses[den_key[k]] += 1
         if op != "output":
             version[outs[0]] = version.get(outs[0], 0) + 1
@@ -134,7 +141,7 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
             raise NotImplementedError(f"{fn.name()}: operation {op or code} has no C form")
         if op == "div" and args[1].is_const():
             op, args = "mul", (args[0], Operand("c", 1.0 / args[1].value))
-        elif op == "div" and uses[den_key[k]] > 1:
+        elif op == "div" and share_reciprocals and uses[den_key[k]] > 1:
             # several divisions by one value: one reciprocal, then multiplications
             key = den_key[k]
             if key not in recip:
@@ -142,6 +149,13 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
                 n_work += 1
                 body.append(Instr("inv", recip[key], (args[1],)))
             op, args = "mul", (args[0], Operand("w", recip[key]))
+        elif op == "inv" and share_reciprocals and not args[0].is_const() and uses[den_key[k]] > 1:
+            key = den_key[k]
+            if key not in recip:
+                recip[key] = n_work
+                n_work += 1
+                body.append(Instr("inv", recip[key], (args[0],)))
+            op, args = "assign", (Operand("w", recip[key]),)
         if op == "constpow" and args[1].is_const() and args[1].value == 2.0:
             op, args = "sq", (args[0],)
         if all(a.is_const() for a in args):
@@ -157,9 +171,10 @@ def to_ir(fn: ca.Function, name: str | None = None) -> Kernel:
     return Kernel(name or fn.name(), inputs, outputs, n_work, body)
 
 
-def optimise(fn: ca.Function, name: str | None = None, cse: bool = True) -> Kernel:
+def optimise(fn: ca.Function, name: str | None = None, cse: bool = True,
+             share_reciprocals: bool = True) -> Kernel:
     """Stage 2 entry point."""
-    return to_ir(dense_function(fn, name, cse=cse), name)
+    return to_ir(dense_function(fn, name, cse=cse), name, share_reciprocals)
 
 
 def finite_constants(kernel: Kernel) -> None:
@@ -168,3 +183,66 @@ def finite_constants(kernel: Kernel) -> None:
             if isinstance(a, Operand) and a.is_const() and not math.isfinite(a.value):
                 raise ValueError(f"{kernel.name}: non-finite constant {a.value} in the step "
                                  "(a gain or parameter of 0 or infinity?)")
+
+
+INT_OPS = {"lt", "le", "eq", "ne", "not", "and", "or"}
+"""Operations whose value is 0 or 1: the printer keeps such values (and sums of them) as
+small integers, e.g. the count of clipped rotors, instead of soft-float additions."""
+
+
+def ssa(kernel: Kernel) -> Kernel:
+    """The same program with one work slot per definition (CasADi reuses slots), so that
+    instructions can be reordered by their dependencies alone (:func:`schedule`)."""
+    current: dict[int, int] = {}
+    body: list[Instr] = []
+    n = 0
+
+    def ren(a):
+        return Operand("w", current[a.value]) if isinstance(a, Operand) and a.kind == "w" else a
+
+    for ins in kernel.body:
+        if ins.op == "output":
+            body.append(Instr("output", ins.out, tuple(ren(a) for a in ins.args)))
+            continue
+        args = ins.args if ins.op == "input" else tuple(ren(a) for a in ins.args)
+        current[ins.out] = n
+        body.append(Instr(ins.op, n, args))
+        n += 1
+    return Kernel(kernel.name, kernel.inputs, kernel.outputs, n, body)
+
+
+def schedule(kernel: Kernel, late_inputs: set[int]) -> tuple[list[Instr], list[Instr]]:
+    """Split an SSA body (:func:`ssa`) into the instructions that do not depend on the
+    ``late_inputs`` (computed first) and those that do, each in its original order: the
+    generator puts code that produces the late inputs between the two (the sparse rule
+    evaluation of :mod:`symquad.codegen.fuzzy_rules`).  Whether an output the code in
+    between reads landed in the first part is checked by the caller, which knows them."""
+    late: set[int] = set()
+    early_body, late_body = [], []
+    for ins in kernel.body:
+        if ins.op == "input":
+            is_late = ins.args[0] in late_inputs
+        else:
+            is_late = any(isinstance(a, Operand) and a.kind == "w" and a.value in late for a in ins.args)
+        if is_late:
+            if ins.op != "output":
+                late.add(ins.out)
+            late_body.append(ins)
+        else:
+            early_body.append(ins)
+    return early_body, late_body
+
+
+def int_slots(body: list[Instr]) -> set[int]:
+    """Work slots whose value is an integer 0/1 flag or a sum of such flags."""
+    ints: set[int] = set()
+    for ins in body:
+        if ins.op in INT_OPS:
+            ints.add(ins.out)
+        elif ins.op == "add" and all((a.kind == "w" and a.value in ints)
+                                     or (a.is_const() and float(a.value).is_integer())
+                                     for a in ins.args) \
+                and any(a.kind == "w" for a in ins.args):
+            ints.add(ins.out)
+    return ints
+

@@ -138,3 +138,69 @@ def vectors(law: str, P, G, n: int, seed: int = SEED_VERIFY, with_classes: bool 
         classes.append(kind)
     f32 = np.array(out, dtype=np.float32).astype(np.float64)  # every path sees float32 inputs
     return (f32.tolist(), classes) if with_classes else f32.tolist()
+
+
+HOVER_RATE = 1.3     # rad/s: |body rate| bound of the hover class (inside Z's support ±1.5)
+
+
+def _hover_ok(law: str, step, v, lay: Layout, G) -> bool:
+    """No rotor clipped (all four √ evaluated) and, for a fuzzy law, every fuzzy input strictly
+    inside the overlap of two sets (4 rules per basis fire)."""
+    from symquad.laws import common, fuzzy
+    from symquad.ops import NUMPY
+    a = lay.split(v)
+    r = step(a["state"], a["meas"], a["ref"], a["U1"], a["omega_last"], a["dt"])
+    if float(r[3]) != 0.0:
+        return False
+    if not registry.get(law).uses_fuzzy:
+        return True
+    q, w = np.array(a["meas"][:4]), np.array(a["meas"][4:])
+    if registry.get(law).ref_kind == "euler":
+        _, w = common.euler_and_rates_from_quaternion(q, w, NUMPY)
+    z = G.fuzzy["Z"]
+    if not fuzzy.partition_of_unity(G.fuzzy):
+        return True
+    return all(z[0] < x < z[3] and x not in (z[1], z[2]) for x in np.asarray(w, float))
+
+
+def hover_vectors(law: str, P, G, n: int, seed: int = SEED_BENCH + 1) -> list[list[float]]:
+    """Level flight, the kernels' worst case: tilt within ±0.1 rad, any heading, body rates
+    within ±HOVER_RATE, a reference near the attitude, thrust m g ± 10 %, rotors near hover
+    speed, adapted states near their initial values; kept only when no rotor is clipped and 4
+    rules per fuzzy basis fire (checked on the CasADi step)."""
+    rng = np.random.default_rng(seed)
+    lay = layout(law)
+    step = laws_mod.build_step(law, P, G)
+    x0 = np.array(laws_mod.initial_state(law, P, G), float)
+    euler_law = registry.get(law).ref_kind == "euler"
+    out = []
+    while len(out) < n:
+        eta = np.r_[rng.uniform(-0.1, 0.1, 2), rng.uniform(-np.pi, np.pi)]
+        w = rng.uniform(-HOVER_RATE, HOVER_RATE, 3)
+        eta_d = eta + rng.uniform(-0.05, 0.05, 3)
+        eta_dd = rng.uniform(-0.5, 0.5, 3)
+        q = att.euler_to_quaternion(*eta)
+        qref = laws_mod.reference("bs_quat", eta_d, eta_dd * 0.5)
+        ref = {"euler": list(eta_d), "euler_rate": list(eta_dd * 0.5), "euler_acc": [0.0] * 3,
+               "q": qref[:4], "omega": qref[4:]}
+        if euler_law:
+            ref["euler_acc"] = list(laws_mod.reference(law, eta_d, eta_dd * 0.5))[6:9]
+        state = x0.copy()
+        if state.size:
+            state[:-3] = rng.uniform(-0.05, 0.05, state.size - 3)
+            state[-3:] *= rng.uniform(0.8, 1.25, 3)
+        ref["thrust"] = P.mass * P.g * rng.uniform(0.9, 1.1)
+        wl = P.omega_hover * rng.uniform(0.9, 1.1, 4)
+        v = np.array(encode(law, state, [*q, *w], ref, wl, 1.0 / G.rate_hz), np.float32)
+        v = v.astype(np.float64).tolist()
+        if _hover_ok(law, step, v, lay, G):
+            out.append(v)
+    return out
+
+
+def bench_vectors(law: str, P, G, n: int, n_hover: int):
+    """(vectors, class of each): ``n_hover`` hover vectors, then ``n`` of :func:`vectors`
+    (the flight envelope and its edge classes)."""
+    hov = hover_vectors(law, P, G, n_hover)
+    rest, cls = vectors(law, P, G, n, SEED_BENCH, with_classes=True)
+    return hov + rest, ["hover"] * len(hov) + cls

@@ -113,23 +113,50 @@ def min_rate() -> str:
 def bench_avr() -> str:
     from .codegen import bench
     res = bench.run_avr_bench()
-    lines = ["| law | step cycles min / median / max | max rate (Hz) | kernel median | baseline median "
-             "| flash (B) | baseline flash | SRAM (B) | stack (B) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| law | step cycles min / median / max | hover max | envelope max | edge max | max rate (Hz) "
+             "| kernel max | baseline max | kernel / baseline | flash (B) | SRAM (B) | stack (B) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for law, e in res["laws"].items():
-        c, b = e["cycles"], e["baseline"]
+        c, b, cl = e["cycles"], e["baseline"], e["classes"]
+        edge = max(v["cycles"]["max"] for k, v in cl.items() if k not in ("hover", "envelope"))
         lines.append(f"| {law} | {_int(c['min'])} / {_int(c['median'])} / {_int(c['max'])} | "
-                     f"{res['f_cpu'] / c['max']:.0f} | {_int(e['kernel_cycles']['median'])} | "
-                     f"{_int(b['cycles']['median'])} | {_int(e['flash_bytes'])} | {_int(b['flash_bytes'])} | "
-                     f"{e['sram_bytes']} | {e['stack_bytes']} |")
+                     f"{_int(cl['hover']['cycles']['max'])} | {_int(cl['envelope']['cycles']['max'])} | "
+                     f"{_int(edge)} | {res['f_cpu'] / c['max']:.0f} | {_int(e['kernel_cycles']['max'])} | "
+                     f"{_int(b['cycles']['max'])} | {e['kernel_vs_baseline']['max']:.2f} | "
+                     f"{_int(e['flash_bytes'])} | {e['sram_bytes']} | {e['stack_bytes']} |")
     fw = res["firmware"]
+    n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
-    lines += ["", f"Budget ({res['rate_hz']:g} Hz = {_int(res['budget_cycles'])} cycles per step, "
-              f"max rate at the slowest vector): within it {', '.join(within) or 'none'}; "
-              f"above it {', '.join(l for l in res['laws'] if l not in within) or 'none'}.",
+    lines += ["", f"Vectors per law: {res['vectors']} ({', '.join(f'{v} {k}' for k, v in n.items())}). "
+              f"Budget ({res['rate_hz']:g} Hz = {_int(res['budget_cycles'])} cycles per step, at the "
+              f"slowest vector): within it {', '.join(within) or 'none'}; above it "
+              f"{', '.join(l for l in res['laws'] if l not in within) or 'none'}.  The four law "
+              f"objects take {_int(sum(e['flash_bytes'] for e in res['laws'].values()))} B of flash together.",
               "", f"Example firmware ({fw['example_law']}, all four laws compiled, unused code "
               f"garbage-collected): {_int(fw['flash_bytes'])} B flash, {fw['sram_bytes']} B static SRAM "
               "(the controller state lives in `main`'s frame)."]
+    return "\n".join(lines)
+
+
+def law_table() -> str:
+    """The law table, from the law registry."""
+    from .laws import registry
+    return registry.markdown_table()
+
+
+def bench_328p() -> str:
+    """The ATmega328P target (Arduino Uno/Nano): which laws fit its 2 KB SRAM with their stack."""
+    from .codegen import bench
+    res = bench.run_avr_bench(target="atmega328p", baseline=False)
+    lines = ["| law | step cycles max | flash (B) | state (B) | stack (B) | fits 2 KB |",
+             "|---|---|---|---|---|---|"]
+    for law, e in res["laws"].items():
+        lines.append(f"| {law} | {_int(e['cycles']['max'])} | {_int(e['flash_bytes'])} | "
+                     f"{e['sram_bytes']} | {e['stack_bytes']} | {'yes' if e['fits_sram'] else 'no'} |")
+    fw = res["firmware"]
+    lines += ["", f"Example firmware ({fw['example_law']}, all laws compiled, unused code "
+              f"garbage-collected): {_int(fw['flash_bytes'])} B of the {_int(res['flash_bytes_total'])} B "
+              f"flash, {fw['sram_bytes']} B static SRAM."]
     return "\n".join(lines)
 
 
@@ -197,10 +224,13 @@ def host_bench() -> str:
 
 
 SECTIONS = {s.name: s for s in (
+    Section("law_table", "the control laws (the law registry)", law_table),
     Section("settle", "closed-loop settle times and saturation (regulate, 400 Hz)", settle),
     Section("sine", "sine tracking, afibs_euler with the thesis gains", sine),
     Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False),
     Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr),
+    Section("bench_328p", "ATmega328P step cycles, flash, state and stack (simavr)", bench_328p,
+            cheap=False),
     Section("arduino", "the Arduino example's flash and SRAM (Arduino core build)", arduino),
     Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
     Section("audit", "derivation audit counts", audit),
@@ -220,7 +250,7 @@ def _pattern(name: str) -> re.Pattern:
 def read_sections(text: str) -> dict[str, str]:
     """The generated text of each marked section of a README."""
     found = {}
-    for m in re.finditer(r"<!-- symquad-report:([a-z_]+) -->\n(.*?)\n?<!-- /symquad-report:\1 -->", text, re.S):
+    for m in re.finditer(r"<!-- symquad-report:([a-z0-9_]+) -->\n(.*?)\n?<!-- /symquad-report:\1 -->", text, re.S):
         if m.group(1) in found:
             raise ReportError(f"section {m.group(1)!r} is marked twice")
         found[m.group(1)] = m.group(2)

@@ -11,6 +11,7 @@ of the thesis, with no other file edited.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import sys
 from typing import Any, Callable
@@ -134,6 +135,10 @@ def late(module: str, attr: str) -> Callable:
         return getattr(sys.modules[module], attr)(*args, **kwargs)
     call.__module__ = module
     call.__name__ = call.__qualname__ = attr
+    target = getattr(sys.modules.get(module), attr, None)
+    if target is not None:            # the law module defines it above its LAW
+        call.__signature__ = inspect.signature(target)
+        call.__doc__ = target.__doc__
     return call
 
 
