@@ -58,7 +58,8 @@ OPERATORS = {
     "index": "constant subscript off by one (x[k] -> x[k+1], x[0] -> x[1], x[-1] -> x[-2])",
     "neg": "unary minus or `not` dropped",
     "bound": "a min/max/fmin/fmax/minimum/maximum/clip call replaced by its first argument",
-    "swap": "the first two elements of a tuple or list display swapped",
+    "swap": "the first two elements of a tuple or list display swapped (not of two strings, nor of "
+            "the right side of `in`)",
 }
 
 _BOUND_CALLS = {"min", "max", "fmin", "fmax", "minimum", "maximum", "clip"}
@@ -143,6 +144,7 @@ class _Collector(ast.NodeVisitor):
         self.scope: list[str] = []
         self.found: list[tuple[str, str, int, int, bytes, int, str]] = []
         self.skip: set[int] = set()          # ids of nodes not to mutate (annotations, defaults)
+        self.noswap: set[int] = set()        # tuples whose order cannot matter
 
     def off(self, lineno: int, col: int) -> int:
         return self.lines[lineno - 1] + col
@@ -216,6 +218,9 @@ class _Collector(ast.NodeVisitor):
         self.add(op, a, b, new_gap.encode(), right.lineno, f"{old} -> {new}")
 
     def visit_Compare(self, node):
+        for cop, right in zip(node.ops, node.comparators):
+            if isinstance(cop, (ast.In, ast.NotIn)) and isinstance(right, (ast.Tuple, ast.List, ast.Set)):
+                self.noswap.add(id(right))         # the order of a membership tuple never matters
         if id(node) not in self.skip:
             operands = [node.left, *node.comparators]
             for i, cop in enumerate(node.ops):
@@ -287,7 +292,7 @@ class _Collector(ast.NodeVisitor):
         self.generic_visit(node)
 
     def _swap(self, node):
-        if id(node) in self.skip or len(node.elts) < 2:
+        if id(node) in self.skip or id(node) in self.noswap or len(node.elts) < 2:
             return
         x, y = node.elts[0], node.elts[1]
         if isinstance(x, ast.Starred) or isinstance(y, ast.Starred):

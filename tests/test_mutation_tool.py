@@ -20,7 +20,7 @@ SRC = textwrap.dedent('''\
 
     def f(x: int = 4, *, y=(1, 2)) -> int:
         """also not mutated: a - b"""
-        if x < LIMIT and not x == 0:
+        if x < LIMIT and not x == 0 and x not in (5, 6):
             return min(x, LIMIT) + y[0]
         return -x * 2
 
@@ -41,18 +41,22 @@ def test_python_operators_on_a_known_module(tmp_path):
     got = {(m.id, m.apply(SRC.encode()).decode().splitlines()[m.line - 1].strip()) for m in muts}
     assert got == {
         ("symquad/m.py::<module>::num0", "LIMIT = 4"),
-        ("symquad/m.py::f::cmp0", "if x <= LIMIT and not x == 0:"),
-        ("symquad/m.py::f::cmp1", "if x < LIMIT and not x != 0:"),
-        ("symquad/m.py::f::neg0", "if x < LIMIT and x == 0:"),
-        ("symquad/m.py::f::num0", "if x < LIMIT and not x == 1:"),
+        ("symquad/m.py::f::cmp0", "if x <= LIMIT and not x == 0 and x not in (5, 6):"),
+        ("symquad/m.py::f::cmp1", "if x < LIMIT and not x != 0 and x not in (5, 6):"),
+        ("symquad/m.py::f::cmp2", "if x < LIMIT and not x == 0 and x in (5, 6):"),
+        ("symquad/m.py::f::neg0", "if x < LIMIT and x == 0 and x not in (5, 6):"),
+        ("symquad/m.py::f::num0", "if x < LIMIT and not x == 1 and x not in (5, 6):"),
+        ("symquad/m.py::f::num1", "if x < LIMIT and not x == 0 and x not in (6, 6):"),
+        ("symquad/m.py::f::num2", "if x < LIMIT and not x == 0 and x not in (5, 7):"),
         ("symquad/m.py::f::arith0", "return min(x, LIMIT) - y[0]"),
         ("symquad/m.py::f::bound0", "return (x) + y[0]"),
         ("symquad/m.py::f::index0", "return min(x, LIMIT) + y[1]"),
         ("symquad/m.py::f::arith1", "return -x / 2"),
         ("symquad/m.py::f::neg1", "return x * 2"),
-        ("symquad/m.py::f::num1", "return -x * 3"),
+        ("symquad/m.py::f::num3", "return -x * 3"),
     }, sorted(got)
-    # defaults, annotations, docstrings and the __main__ block are left alone; every mutant parses
+    # defaults, annotations, docstrings, the __main__ block and the order of a membership
+    # tuple are left alone; every mutant parses
     for m in muts:
         ast.parse(m.apply(SRC.encode()))
     assert mu._sampled("x", 1) and sum(mu._sampled(f"id{i}", 10) for i in range(1000)) in range(70, 130)
