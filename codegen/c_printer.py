@@ -16,7 +16,7 @@ CMP = {"lt": "<", "le": "<=", "eq": "==", "ne": "!="}
 FUNC1 = {"sqrt": "sqrtf", "sin": "sinf", "cos": "cosf", "tan": "tanf", "asin": "asinf",
          "acos": "acosf", "atan": "atanf", "fabs": "fabsf", "exp": "expf", "log": "logf",
          "floor": "floorf", "ceil": "ceilf"}
-FUNC2 = {"atan2": "atan2f", "fmin": "fminf", "fmax": "fmaxf", "pow": "powf",
+FUNC2 = {"atan2": "atan2f", "fmin": "symquad_fmin", "fmax": "symquad_fmax", "pow": "powf",
          "constpow": "powf", "copysign": "copysignf", "fmod": "fmodf"}
 
 
@@ -38,15 +38,42 @@ PRELUDE = """\
 /* Comparisons with a non-negative constant on the IEEE-754 bit patterns: for c >= 0 and any
  * finite x, x < c exactly when (int32)bits(x) < (int32)bits(c) (negative x have negative
  * patterns, non-negative ones are ordered like the integers).  A 32-bit integer compare
- * instead of a soft-float call on the AVR; identical results on the host build. */
+ * instead of a soft-float call on the AVR; identical results on the host build.
+ * min/max propagate a NaN of either sign (never clamp it to a finite value), so the
+ * finite check of the step sees every NaN that entered the kernel (README "Bad input"). */
 static inline int32_t symquad_bits(float x)
 {
   union { float f; int32_t i; } u;
   u.f = x;
   return u.i;
 }
-static inline float symquad_min_c(float x, float c) { return symquad_bits(x) < symquad_bits(c) ? x : c; }
-static inline float symquad_max_c(float x, float c) { return symquad_bits(x) > symquad_bits(c) ? x : c; }
+static inline int symquad_isnan_bits(int32_t b) { return (b & 0x7FFFFFFFL) > 0x7F800000L; }
+/* total order of the non-NaN floats as int32: negative patterns reversed */
+static inline int32_t symquad_key(int32_t b) { return b < 0 ? (b ^ 0x7FFFFFFFL) : b; }
+static inline float symquad_min_c(float x, float c)
+{
+  int32_t b = symquad_bits(x);
+  return (b < symquad_bits(c) || symquad_isnan_bits(b)) ? x : c;
+}
+static inline float symquad_max_c(float x, float c)
+{
+  int32_t b = symquad_bits(x);
+  return (b > symquad_bits(c) || symquad_isnan_bits(b)) ? x : c;
+}
+static inline float symquad_fmin(float x, float y)
+{
+  int32_t a = symquad_bits(x), b = symquad_bits(y);
+  if (symquad_isnan_bits(a)) return x;
+  if (symquad_isnan_bits(b)) return y;
+  return symquad_key(a) < symquad_key(b) ? x : y;
+}
+static inline float symquad_fmax(float x, float y)
+{
+  int32_t a = symquad_bits(x), b = symquad_bits(y);
+  if (symquad_isnan_bits(a)) return x;
+  if (symquad_isnan_bits(b)) return y;
+  return symquad_key(a) > symquad_key(b) ? x : y;
+}
 static inline float symquad_lt_c(float x, float c) { return symquad_bits(x) < symquad_bits(c) ? 1.0f : 0.0f; }
 static inline float symquad_gt_c(float x, float c) { return symquad_bits(x) > symquad_bits(c) ? 1.0f : 0.0f; }
 """

@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import shutil
+import struct
 from pathlib import Path
 
 import casadi as ca
 import jinja2
+import numpy as np
 
 import symquad
 from symquad import laws as laws_mod
@@ -45,7 +48,8 @@ LIMITS = {
     "ref_rate_max": 10.0,        # rad/s
     "ref_acc_max": 100.0,        # rad/s²
     "dt_max": 0.1,               # s
-}
+    "pitch_max": 1.4835,         # rad: 85°, measured pitch beyond which the Euler laws reject
+}                                # (gimbal lock at 90°, 3.1; SYMQUAD_ERR_PITCH)
 
 LAW_INFO = {
     "bs_euler": ("backstepping with Euler angles", "(5.1)-(5.14)"),
@@ -168,14 +172,61 @@ def rc_kernel(P) -> graph.Kernel:
     return graph.optimise(ca.Function("symquad_rc_kernel", [ppm], [out], ["ppm"], ["ref"]))
 
 
+def f32_bits(x: float) -> int:
+    """The IEEE-754 single bit pattern of x as a signed 32-bit integer (the C int32 view)."""
+    return struct.unpack("<i", struct.pack("<f", x))[0]
+
+
+FLT_MAX_BITS = 0x7F7FFFFF
+
+
+def state_groups(law: str, P, G) -> list[dict]:
+    """The state check of the generated step: the projection box of the law's state, or
+    'finite' for the thesis-exact law, as bit-pattern bounds."""
+    mod = laws_mod.MODULES[law]
+    if not mod.N_STATE:
+        return []
+    groups = laws_mod.state_bounds(law, P, G)
+    if not groups:
+        return [{"off": 0, "n": mod.N_STATE, "symmetric": True, "hi_bits": FLT_MAX_BITS,
+                 "hi_doc": "FLT_MAX"}]
+    merged: list[list] = []
+    for off, n, lo, hi in groups:          # neighbours with equal bounds: one loop
+        if merged and merged[-1][0] + merged[-1][1] == off and merged[-1][2:] == [lo, hi]:
+            merged[-1][1] += n
+        else:
+            merged.append([off, n, lo, hi])
+    out = []
+    for off, n, lo, hi in merged:
+        lo32, hi32 = float(np.float32(lo)), float(np.float32(hi))
+        if lo32 == -hi32:
+            out.append({"off": off, "n": n, "symmetric": True, "hi_bits": f32_bits(hi32),
+                        "hi_doc": c_printer.float_literal(hi32)})
+        else:
+            if lo32 <= 0:
+                raise GenerateError(f"{law}: a state box [{lo}, {hi}] must be symmetric or positive")
+            out.append({"off": off, "n": n, "symmetric": False, "lo_bits": f32_bits(lo32),
+                        "hi_bits": f32_bits(hi32), "lo_doc": c_printer.float_literal(lo32),
+                        "hi_doc": c_printer.float_literal(hi32)})
+    return out
+
+
 def law_meta(law: str, P, G) -> dict:
     mod = laws_mod.MODULES[law]
     x0 = laws_mod.initial_state(law, P, G)
     title, eqs = LAW_INFO[law]
+    groups = state_groups(law, P, G)
+    if not mod.N_STATE:
+        rule = "no adaptive state"
+    elif len(groups) == 1 and groups[0]["hi_bits"] == FLT_MAX_BITS:
+        rule = "every element finite (thesis-exact law, projection = false)"
+    else:
+        rule = "every element within its projection box (gains file, README \"Bounded adaptation\")"
     return {"name": law, "title": title, "equations": eqs, "n_state": mod.N_STATE,
             "state_doc": ", ".join(mod.STATE[:3]) + (" ..." if len(mod.STATE) > 3 else ""),
             "n_ref": len(mod.REF), "ref_kind": "euler" if mod.REF == common.EULER_REF else "quat",
-            "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0]}
+            "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0],
+            "state_groups": groups, "state_rule": rule}
 
 
 def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
@@ -196,7 +247,9 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
     ppm_lo, ppm_hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
     hover_ppm = int(round(ppm_lo + (ppm_hi - ppm_lo) * P.mass * P.g / P.thrust_total))
     common_ctx = dict(prelude=c_printer.PRELUDE, desc_hash=dh, version=version, laws=metas, rate_hz=int(G.rate_hz)
-                      if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law)
+                      if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law,
+                      omega_last_bits=f32_bits(float(np.float32(P.omega_max)) * (1 + 1e-6)))
+    cos2q = math.cos(LIMITS["pitch_max"]) ** 2 / 4
     files: dict[str, str] = {}
     files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"
     files["symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
@@ -210,6 +263,9 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
                                  "(symquad/laws/allocation.py, (2.27))."]
         + ops_lines(ek) + ops_lines(rk) + ops_lines(tk),
+        cos2_quarter_bits=f32_bits(cos2q),
+        cos2_quarter_doc=f"cos^2({LIMITS['pitch_max']} rad) / 4 = {c_printer.float_literal(cos2q)}",
+        safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
         thrust_code=c_printer.kernel_function(tk))
     law_t = env.get_template("law.c.j2")

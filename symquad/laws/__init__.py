@@ -60,6 +60,8 @@ def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, ome
         state_next = state + dt * rate.rate(state, ops)
     else:
         state_next = rate.euler_step(state, dt, ops)
+    if mod.N_STATE:
+        state_next = mod.project(state_next, P, G, ops)     # bounded adaptation (README)
     return omega_cmd, state_next, tau, n_sat
 
 
@@ -98,6 +100,15 @@ def build_control(law: str, params, gains: Gains | Mapping | None = None, **opti
                        ["state", "meas", "ref", "omega_r"], ["tau", "state_dot"])
 
 
+def state_bounds(law: str, params, gains: Gains | Mapping | None = None) -> list:
+    """The projection box of the law's state, (offset, n, lo, hi) per group ([]: none)."""
+    mod = MODULES[law]
+    if not mod.N_STATE:
+        return []
+    gains = gains if gains is not None else load_gains()
+    return mod.state_bounds(_pdict(params), law_gains(law, gains))
+
+
 def initial_state(law: str, params, gains: Gains | Mapping | None = None) -> list[float]:
     gains = gains if gains is not None else load_gains()
     return MODULES[law].initial_state(_pdict(params), law_gains(law, gains))
@@ -111,4 +122,4 @@ def reference(law: str, eta_d, eta_d_dot=(0.0, 0.0, 0.0), eta_d_ddot=(0.0, 0.0, 
 
 
 __all__ = ["LAWS", "MODULES", "build_step", "build_control", "initial_state", "reference", "law_gains",
-           "step_expressions", "load_gains", "Gains"]
+           "step_expressions", "load_gains", "Gains", "state_bounds"]

@@ -57,3 +57,25 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
             centres.add(-G["sigma"][i], g, S[j])                    # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * eb2)  # ξ̂̇ (5.61)
     return ops.vector(tau), common.StateRate.concat(integrals, centres, inertias)
+
+
+def state_bounds(P: Mapping, G: Mapping) -> list[tuple[int, int, float, float]]:
+    """The projection box of the state, (offset, n, lo, hi) per group, or [] for the
+    thesis-exact law (``projection = false``)."""
+    if not G.get("projection", False):
+        return []
+    groups = []
+    for i in range(3):
+        groups.append((i, 1, -G["integral_max"][i], G["integral_max"][i]))
+    for i in range(3):
+        groups.append((3 + 9 * i, 9, -G["eta_max"][i], G["eta_max"][i]))
+    lo, hi = G["xi_bounds"]
+    for i, inertia in enumerate((P["Ixx"], P["Iyy"], P["Izz"])):
+        groups.append((30 + i, 1, lo * inertia, hi * inertia))
+    return groups
+
+
+def project(state_next, P: Mapping, G: Mapping, ops=CASADI):
+    """The state after the update step, projected onto :func:`state_bounds`."""
+    groups = state_bounds(P, G)
+    return fuzzy.project_estimates(state_next, groups, ops) if groups else state_next

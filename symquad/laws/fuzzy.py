@@ -60,3 +60,19 @@ def basis(x1, x2, fuzzy, ops=CASADI, shortcut=True):
 def estimate(eta_hat, S, ops=CASADI):
     """f̂ = η̂ᵀ S (5.19)."""
     return sum(eta_hat[k] * S[k] for k in range(9))
+
+
+def clamp(x, lo, hi, ops=CASADI):
+    """x limited to [lo, hi] by min/max (generated as the firmware's NaN-propagating clamps)."""
+    return ops.fmin(ops.fmax(x, lo), hi)
+
+
+def project_estimates(state, groups, ops=CASADI):
+    """Parameter projection of an adaptive state after its update step: element i of
+    ``state`` limited to the box ``groups`` gives for it, a list of (offset, n, lo, hi)
+    (symquad's bounded adaptation; README "Bounded adaptation")."""
+    out = [state[i] for i in range(sum(n for _, n, _, _ in groups))]
+    for off, n, lo, hi in groups:
+        for i in range(off, off + n):
+            out[i] = clamp(state[i], lo, hi, ops)
+    return ops.vector(out)
