@@ -96,11 +96,7 @@ def source_hash() -> str:
 def describe(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
              example_law: str = EXAMPLE_LAW) -> dict:
     """The build description: everything the generated tree depends on."""
-    for law in laws:
-        if law not in laws_mod.MODULES:
-            raise GenerateError(f"unknown law {law!r}; expected one of {', '.join(laws_mod.LAWS)}")
-    if example_law not in laws:
-        raise GenerateError(f"example law {example_law!r} is not among the generated laws")
+    validate(P, G, laws, example_law)
     pj = P.as_json()
     pj.pop("file")
     return {
@@ -142,6 +138,13 @@ def wrapper_ops_line(meta: dict) -> str:
 def law_kernel(law: str, P, G) -> graph.Kernel:
     k = graph.optimise(laws_mod.build_step(law, P, G), f"symquad_{law}_kernel")
     graph.finite_constants(k)
+    for ins in k.body:
+        for a in ins.args:
+            if isinstance(a, graph.Operand) and a.is_const():
+                why = _f32_problem(a.value)
+                if why:
+                    raise GenerateError(f"{P.path}, {G.path}: a constant of the {law} step, "
+                                        f"{a.value!r}, {why} (a parameter or gain out of scale?)")
     return k
 
 
@@ -290,37 +293,226 @@ def template_env() -> jinja2.Environment:
     return env
 
 
+TIMER_PRESCALER = 8         # main_avr.c.j2: Timer5 CTC, prescaler 8, OCR5A = F_CPU/8/rate - 1
+TIMER_TOP_MAX = 0xFFFF      # OCR5A is 16 bits
+RATE_TOLERANCE = 1e-3       # the tick's period within 0.1 % of the dt the step is given
+ESC_PERIOD_US = 2500        # main_avr.c.j2: ESC frame (pulse_max must fit in it)
+FLT_MAX = float(np.finfo(np.float32).max)
+FLT_MIN_NORMAL = float(np.finfo(np.float32).tiny)
+
+
+def _f32_problem(v) -> str | None:
+    """Why v cannot be a float32 constant of the firmware (None: it can)."""
+    if isinstance(v, bool):
+        return None
+    v = float(v)
+    if not math.isfinite(v):
+        return "is not finite"
+    if abs(v) > FLT_MAX:
+        return f"overflows float32 (|x| > {FLT_MAX:.6g})"
+    if v != 0.0 and abs(v) < FLT_MIN_NORMAL:
+        return f"is non-zero but below the float32 normal range ({FLT_MIN_NORMAL:.6g}): it would round to 0 or lose its precision"
+    return None
+
+
+def timer_top(rate_hz: float, f_cpu: int = 16000000) -> int:
+    """OCR5A of the example firmware (main_avr.c.j2, integer division as the C does)."""
+    return f_cpu // TIMER_PRESCALER // int(rate_hz) - 1
+
+
+def validate(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
+             example_law: str = EXAMPLE_LAW) -> None:
+    """Every check of a build before anything is rendered or written; the first failure
+    raises GenerateError with one line naming file, key and value."""
+    pf, gf = P.path, G.path
+    for law in laws:
+        if law not in laws_mod.MODULES:
+            raise GenerateError(f"unknown law {law!r}; expected one of {', '.join(laws_mod.LAWS)}")
+    if example_law not in laws:
+        raise GenerateError(f"example law {example_law!r} is not among the generated laws")
+    for section, entries in P.raw.items():
+        for key, q in entries.items():
+            why = _f32_problem(q.value)
+            if why:
+                raise GenerateError(f"{pf}: {section}.{key} = {q.value!r} {why}")
+    for name, q in P.derived.items():
+        why = _f32_problem(q.value)
+        if why:
+            raise GenerateError(f"{pf}: derived {name} = {q.value!r} {why} (from the parameter file)")
+    for section, entries in G.data.items():
+        for key, val in entries.items():
+            for v in (val if isinstance(val, tuple) else (val,)):
+                why = _f32_problem(v)
+                if why:
+                    raise GenerateError(f"{gf}: {section}.{key} = {v!r} {why}")
+    hover = P.mass * P.g
+    if not hover < P.thrust_total:
+        raise GenerateError(f"{pf}: vehicle.mass = {P.mass!r}: hover thrust m g = {hover:.6g} N is not "
+                            f"below the rotors' maximum {P.thrust_total:.6g} N")
+    rate = G.rate_hz
+    where = f"{gf}: control.rate_hz = {rate!r}"
+    if not float(rate).is_integer():
+        raise GenerateError(f"{where}: must be a whole number of Hz (the firmware's timer constant "
+                            f"is F_CPU/{TIMER_PRESCALER}/rate_hz in integers)")
+    dt = 1.0 / rate
+    if not dt <= LIMITS["dt_max"]:
+        raise GenerateError(f"{where}: dt = 1/rate_hz = {dt:g} s is above the step's limit "
+                            f"dt_max = {LIMITS['dt_max']} s (every step would be rejected)")
+    top = timer_top(rate)
+    if not 1 <= top <= TIMER_TOP_MAX:
+        lo = 16000000 // TIMER_PRESCALER // (TIMER_TOP_MAX + 1) + 1
+        raise GenerateError(f"{where}: Timer5 cannot tick at this rate (OCR5A = {top} is outside "
+                            f"1..{TIMER_TOP_MAX}; rates from {lo} Hz)")
+    tick = (top + 1) * TIMER_PRESCALER / 16000000
+    if abs(tick - dt) > RATE_TOLERANCE * dt:
+        raise GenerateError(f"{where}: Timer5 ticks every {tick * 1e6:.1f} us, not the step's dt = "
+                            f"{dt * 1e6:.1f} us (more than {RATE_TOLERANCE:.1%} apart)")
+    for key, limit, name in (("max_angle", LIMITS["tilt_max"], "tilt_max"),
+                             ("max_yaw_angle", LIMITS["yaw_max"], "yaw_max")):
+        v = P.get("rc", key)
+        if not v <= limit:
+            raise GenerateError(f"{pf}: rc.{key} = {v!r} rad: full stick would be a reference the "
+                                f"step rejects (reference limit {name} = {limit} rad)")
+    pmax = P.get("esc", "pulse_max")
+    if not pmax < ESC_PERIOD_US:
+        raise GenerateError(f"{pf}: esc.pulse_max = {pmax!r} us does not fit in the ESC frame of "
+                            f"{ESC_PERIOD_US} us")
+
+
+def _is_symquad_description(path: Path) -> bool:
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return (isinstance(d, dict) and isinstance(d.get("generator"), dict)
+            and d["generator"].get("name") == "symquad" and "description_hash" in d
+            and "laws" in d)
+
+
 def _is_generated_tree(out: Path) -> bool:
-    return (out / "build.json").is_file() or not any(out.iterdir())
+    """A folder generate() may replace: empty, or holding a symquad build description."""
+    return not any(out.iterdir()) or _is_symquad_description(out / "build.json")
+
+
+def _renameat2_exchange():
+    """The Linux renameat2(RENAME_EXCHANGE) call (atomic swap of two folders), or None."""
+    import ctypes
+    import ctypes.util
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+
+    def exchange(a: Path, b: Path) -> bool:
+        AT_FDCWD, RENAME_EXCHANGE = -100, 2
+        if fn(AT_FDCWD, os.fsencode(a), AT_FDCWD, os.fsencode(b), RENAME_EXCHANGE) == 0:
+            return True
+        return False   # not supported by this file system: the caller falls back
+    return exchange
+
+
+LOCK_TIMEOUT_S = 120.0
+
+
+class _Lock:
+    """An exclusive fcntl lock on ``.NAME.lock`` beside the output folder: concurrent runs
+    on one folder wait for each other (GenerateError after LOCK_TIMEOUT_S)."""
+
+    def __init__(self, out: Path):
+        self.path = out.parent / f".{out.name}.lock"
+
+    def __enter__(self):
+        import fcntl
+        import time
+        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        t0 = time.monotonic()
+        while True:
+            try:
+                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return self
+            except BlockingIOError:
+                if time.monotonic() - t0 > LOCK_TIMEOUT_S:
+                    os.close(self.fd)
+                    raise GenerateError(f"{self.path}: another `symquad generate` has held this "
+                                        f"lock for {LOCK_TIMEOUT_S:.0f} s; giving up") from None
+                time.sleep(0.05)
+
+    def __exit__(self, *exc):
+        import fcntl
+        fcntl.flock(self.fd, fcntl.LOCK_UN)
+        os.close(self.fd)
+
+
+def _recover(out: Path, new: Path, old: Path) -> None:
+    """Leftovers of a run killed part-way: put the old tree back if the folder is missing,
+    then remove every leftover (also the per-process names of earlier versions)."""
+    if not out.exists() and old.is_dir() and _is_generated_tree(old):
+        old.rename(out)
+    leftovers = [new, old] + sorted(out.parent.glob(f".{out.name}.tmp-*")) + \
+        sorted(out.parent.glob(f".{out.name}.old-*"))
+    for d in leftovers:
+        if d.is_dir() and not d.is_symlink() and _is_generated_tree(d):
+            shutil.rmtree(d)
+        elif d.is_dir() and not d.is_symlink():
+            # a partly written tree has no build.json yet (written last): only our file names
+            if all(p.is_file() and p.name in _tree_names() for p in d.iterdir()):
+                shutil.rmtree(d)
+
+
+def _tree_names() -> set[str]:
+    return set(FILES) | {f"symquad_{law}.c" for law in laws_mod.LAWS}
 
 
 def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
              laws=laws_mod.LAWS, example_law: str = EXAMPLE_LAW) -> dict[str, str]:
-    """Render and write the tree; the target is replaced only once everything succeeded."""
+    """Validate, render and write the tree.  The new tree is written beside the target
+    (``.NAME.new``) and swapped in; a run killed at any point leaves the old or the new
+    tree in place (the next run cleans up); concurrent runs are serialised by a lock."""
     out = Path(out_dir).resolve()
-    if out.exists() and (not out.is_dir() or not _is_generated_tree(out)):
-        raise GenerateError(f"{out}: exists and is not a symquad firmware tree (no build.json); "
-                            "refusing to replace it")
     P = params_mod.load(params_path)
     G = gains_mod.load(gains_path)
+    validate(P, G, laws, example_law)
     files = render(P, G, laws, example_law)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
-    old = out.parent / f".{out.name}.old-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
+    if not out.parent.is_dir():
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise GenerateError(f"{out.parent}: cannot create the output's parent folder "
+                                f"({exc.strerror})") from None
+    new = out.parent / f".{out.name}.new"
+    old = out.parent / f".{out.name}.old"
     try:
-        tmp.mkdir()
-        for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8", newline="\n")
-        if out.exists():
-            out.rename(old)
-        tmp.rename(out)
-    except BaseException:
-        if old.exists() and not out.exists():
-            old.rename(out)
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
+        lock = _Lock(out)
+        lock.__enter__()
+    except OSError as exc:
+        raise GenerateError(f"{out.parent}: cannot create the lock file ({exc.strerror})") from None
+    try:
+        _recover(out, new, old)
+        if out.exists() and (out.is_symlink() or not out.is_dir() or not _is_generated_tree(out)):
+            raise GenerateError(f"{out}: exists and is not a symquad firmware tree (no symquad "
+                                "build.json); refusing to replace it")
+        try:
+            new.mkdir()
+            # build.json last: a folder with it is complete
+            for name in sorted(files, key=lambda n: n == "build.json"):
+                (new / name).write_text(files[name], encoding="utf-8", newline="\n")
+            exchange = _renameat2_exchange() if out.exists() else None
+            if exchange is not None and exchange(new, out):
+                shutil.rmtree(new)          # now the old tree
+            else:
+                if out.exists():
+                    out.rename(old)
+                new.rename(out)
+                shutil.rmtree(old, ignore_errors=True)
+        except BaseException:
+            if old.exists() and not out.exists():
+                old.rename(out)
+            shutil.rmtree(new, ignore_errors=True)
+            raise
+    finally:
+        lock.__exit__(None, None, None)
     return files
 
 

@@ -26,38 +26,118 @@ def _cmd_params(args) -> int:
     return 0
 
 
+# Limits of the resource-bounded options (README "Command line")
+SIM_MAX_DURATION_S = 600.0
+SIM_RATE_HZ = (1.0, 10000.0)
+SIM_MAX_STEPS = 2_000_000         # duration x rate (memory of the recorded trajectory)
+VERIFY_MAX_N = 100_000
+BENCH_MAX_VECTORS = 200           # PROGMEM vectors of one bench ELF (64 KB near flash)
+NOISE_GYRO_MAX = 34.9             # rad/s: the gyro range
+NOISE_ATTITUDE_MAX = 3.1416       # rad
+MOTOR_TAU_MAX = 10.0              # s
+INERTIA_SCALE = (0.01, 100.0)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2), the same for every subcommand."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _number(lo: float, hi: float, lo_open: bool = False):
+    """An argparse type: a finite float within [lo, hi] (lo excluded when ``lo_open``)."""
+    import math
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is outside {'(' if lo_open else '['}{lo:g}, {hi:g}]")
+        return v
+    return parse
+
+
+def _count(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is outside [{lo}, {hi}]")
+        return v
+    return parse
+
+
 def _parse_gain(text: str):
     try:
         lhs, rhs = text.split("=", 1)
         law, key = lhs.split(".", 1)
-        vals = [float(v) for v in rhs.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"--gain expects LAW.KEY=V[,V...], e.g. afibs_euler.lambda=1e4,1e4,1e4; got {text!r}")
-    return law, key, vals
+    return law, key, [v.strip() for v in rhs.split(",")]
 
 
 def _load_gains(args):
+    """The gains file with the --gain overrides, each through the file's validation
+    (symquad.laws.gains.check_entry)."""
     from .laws import gains as gains_mod
     g = gains_mod.load(args.gains)
-    for law, key, vals in args.gain or []:
+    for law, key, texts in args.gain or []:
         if law not in g.data or key not in g.data[law]:
             raise params_mod.ParamError(f"--gain: unknown gain {law}.{key}")
+        where = f"--gain {law}.{key}"
+        kind = gains_mod.SCHEMA[law][key]
         cur = g.data[law][key]
+        if kind == "bool":
+            if len(texts) != 1:
+                raise params_mod.ParamError(f"{where}: expected on or off, got {','.join(texts)!r}")
+            g = g.replace(law, **{key: gains_mod.check_entry(where, law, key, texts[0])})
+            continue
+        try:
+            vals = [float(t) for t in texts]
+        except ValueError:
+            raise params_mod.ParamError(f"{where}: expected numbers, got {','.join(texts)!r}") from None
         if isinstance(cur, tuple) and len(vals) == 1:
             vals = vals * len(cur)
-        if isinstance(cur, tuple) and len(vals) != len(cur):
-            raise params_mod.ParamError(f"--gain: {law}.{key} needs {len(cur)} values, got {len(vals)}")
-        g = g.replace(law, **{key: vals if isinstance(cur, tuple) else vals[0]})
+        val = vals if isinstance(cur, tuple) else (vals[0] if len(vals) == 1 else vals)
+        g = g.replace(law, **{key: gains_mod.check_entry(where, law, key, val)})
     return g
+
+
+def _check_plot_path(path: str) -> None:
+    """--plot is checked before the run: a writable folder and a .png name."""
+    import os
+    from pathlib import Path
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        raise params_mod.ParamError(f"--plot {path}: expected a .png file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise params_mod.ParamError(f"--plot {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise params_mod.ParamError(f"--plot {path}: folder {parent} is not writable")
 
 
 def _cmd_simulate(args) -> int:
     import math
 
     from . import closedloop as cl
+    if args.plot:
+        _check_plot_path(args.plot)
     P = params_mod.load(args.params)
     G = _load_gains(args)
+    rate = args.rate if args.rate is not None else G.rate_hz
+    if not SIM_RATE_HZ[0] <= rate <= SIM_RATE_HZ[1]:
+        raise params_mod.ParamError(f"rate {rate:g} Hz is outside [{SIM_RATE_HZ[0]:g}, {SIM_RATE_HZ[1]:g}]")
+    if args.duration * rate > SIM_MAX_STEPS:
+        raise params_mod.ParamError(f"--duration {args.duration:g} s at {rate:g} Hz is "
+                                    f"{args.duration * rate:.0f} steps; the limit is {SIM_MAX_STEPS}")
     plant = P.with_inertia_scale(args.plant_inertia_scale) if args.plant_inertia_scale != 1.0 else P
     kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=args.noise_gyro,
               noise_attitude=args.noise_attitude, motor_tau=args.motor_tau, seed=args.seed)
@@ -168,6 +248,12 @@ def _cmd_verify(args) -> int:
 
 def _cmd_check(args) -> int:
     from . import audit
+    if args.only:
+        known = {c[0] for c in audit.CHECKS}
+        unknown = sorted(set(args.only) - known)
+        if unknown:
+            raise params_mod.ParamError(f"--only: unknown check(s) {', '.join(unknown)} "
+                                        "(`symquad check --json` lists the ids)")
     results = audit.run(only=set(args.only) if args.only else None)
     if args.report:
         from pathlib import Path
@@ -187,7 +273,7 @@ def _cmd_check(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="symquad", description=__doc__)
+    ap = _Parser(prog="symquad", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     sp = sub.add_parser("params", help="show the parameters, derived values included")
@@ -201,9 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
     ss = sub.add_parser("simulate", help="closed-loop simulation of one law")
     ss.add_argument("--controller", required=True, choices=LAWS)
     ss.add_argument("--scenario", default="regulate", choices=SCENARIOS)
-    ss.add_argument("--duration", type=float, default=5.0, metavar="S")
-    ss.add_argument("--rate", type=float, default=None, metavar="HZ",
-                    help="controller rate (default: control.rate_hz of the gains file)")
+    ss.add_argument("--duration", type=_number(0.0, SIM_MAX_DURATION_S, lo_open=True), default=5.0,
+                    metavar="S", help=f"simulated time, (0, {SIM_MAX_DURATION_S:g}] s")
+    ss.add_argument("--rate", type=_number(*SIM_RATE_HZ), default=None, metavar="HZ",
+                    help="controller rate (default: control.rate_hz of the gains file), "
+                         f"[{SIM_RATE_HZ[0]:g}, {SIM_RATE_HZ[1]:g}] Hz, duration x rate <= {SIM_MAX_STEPS}")
     ss.add_argument("--plot", metavar="FILE.png")
     ss.add_argument("--json", action="store_true")
     ss.add_argument("--find-min-rate", action="store_true",
@@ -212,10 +300,10 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument("--gains", metavar="FILE")
     ss.add_argument("--gain", action="append", type=_parse_gain, metavar="LAW.KEY=V[,V...]",
                     help="override a gain, e.g. afibs_euler.lambda=1e4")
-    ss.add_argument("--noise-gyro", type=float, default=0.0, metavar="RAD_S")
-    ss.add_argument("--noise-attitude", type=float, default=0.0, metavar="RAD")
-    ss.add_argument("--motor-tau", type=float, default=0.0, metavar="S")
-    ss.add_argument("--plant-inertia-scale", type=float, default=1.0, metavar="F",
+    ss.add_argument("--noise-gyro", type=_number(0.0, NOISE_GYRO_MAX), default=0.0, metavar="RAD_S")
+    ss.add_argument("--noise-attitude", type=_number(0.0, NOISE_ATTITUDE_MAX), default=0.0, metavar="RAD")
+    ss.add_argument("--motor-tau", type=_number(0.0, MOTOR_TAU_MAX), default=0.0, metavar="S")
+    ss.add_argument("--plant-inertia-scale", type=_number(*INERTIA_SCALE), default=1.0, metavar="F",
                     help="plant inertias = F x the controller's (model uncertainty)")
     ss.add_argument("--seed", type=int, default=0)
     ss.add_argument("--compiled", action="store_true",
@@ -235,14 +323,16 @@ def build_parser() -> argparse.ArgumentParser:
     sb.add_argument("--json", action="store_true")
     sb.add_argument("--params", metavar="FILE")
     sb.add_argument("--gains", metavar="FILE")
-    sb.add_argument("--vectors", type=int, default=24, help="input vectors per law (avr)")
+    sb.add_argument("--vectors", type=_count(1, BENCH_MAX_VECTORS), default=24,
+                    help=f"input vectors per law (avr), 1..{BENCH_MAX_VECTORS}")
     sb.set_defaults(func=_cmd_bench)
 
     sv = sub.add_parser("verify-firmware", help="CasADi vs host C vs AVR (simavr), per output")
     sv.add_argument("--json", action="store_true")
     sv.add_argument("--params", metavar="FILE")
     sv.add_argument("--gains", metavar="FILE")
-    sv.add_argument("-n", type=int, default=1000, help="input vectors per law (default 1000)")
+    sv.add_argument("-n", type=_count(1, VERIFY_MAX_N), default=1000,
+                    help=f"input vectors per law (default 1000), 1..{VERIFY_MAX_N}")
     sv.add_argument("--no-avr", action="store_true", help="skip the simavr runs")
     sv.set_defaults(func=_cmd_verify)
 
@@ -258,7 +348,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (params_mod.ParamError, ValueError, RuntimeError) as exc:
+    except (params_mod.ParamError, ValueError, RuntimeError, OSError) as exc:
         print(f"symquad: error: {exc}", file=sys.stderr)
         return 2
 

@@ -75,6 +75,8 @@ SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
                        "thrust_total_kg": ("mass", True), "battery_max_current": ("current", True)},
 }
 
+FLOAT32_MAX = 3.4028234663852886e38
+FLOAT32_MIN_NORMAL = 1.1754943508222875e-38
 SI_UNIT = {dim: next(iter(units)) for dim, units in UNITS.items()}
 
 
@@ -209,6 +211,8 @@ def read_toml(path: Path, what: str = "parameter file") -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParamError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ParamError(f"{path}: {what} is not UTF-8 text (byte {exc.start})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -238,6 +242,9 @@ def _entry(path: Path, section: str, key: str, entry: Any, dim: str, positive: b
         raise ParamError(f"{where}: source must be a non-empty string")
     if positive and value <= 0:
         raise ParamError(f"{where}: must be > 0, got {value!r}")
+    if value != 0 and not FLOAT32_MIN_NORMAL <= abs(value) <= FLOAT32_MAX:
+        raise ParamError(f"{where}: {value!r} is outside the float32 range of the firmware "
+                         f"({FLOAT32_MIN_NORMAL:.6g} .. {FLOAT32_MAX:.6g})")
     return Quantity(float(value) * UNITS[dim][unit], SI_UNIT[dim], source)
 
 
