@@ -148,6 +148,15 @@ def law_kernel(law: str, P, G) -> graph.Kernel:
     return k
 
 
+def state_in_place(kernel: graph.Kernel) -> bool:
+    """True when the kernel reads every element of its state input (input 0) before it
+    writes any of its next state (output 1): the step can then let it write the state in
+    place (no copy; on a non-finite result the step resets the state anyway)."""
+    reads = [i for i, ins in enumerate(kernel.body) if ins.op == "input" and ins.args[0] == 0]
+    writes = [i for i, ins in enumerate(kernel.body) if ins.op == "output" and ins.out[0] == 1]
+    return bool(writes) and (not reads or max(reads) < min(writes))
+
+
 def esc_kernel(P) -> graph.Kernel:
     omega = ca.SX.sym("omega", 4)
     lo, hi = P.get("esc", "pulse_min"), P.get("esc", "pulse_max")
@@ -276,6 +285,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         k = law_kernel(meta["name"], P, G)
         files[f"symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=c_printer.kernel_function(k),
+            state_in_place=state_in_place(k),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
             + ops_lines(k) + [wrapper_ops_line(meta)])
     files["main_avr.c"] = env.get_template("main_avr.c.j2").render(

@@ -272,6 +272,30 @@ def _cmd_check(args) -> int:
     return 1 if any(r.status == "fail" for r in results) else 0
 
 
+def _cmd_fuzz(args) -> int:
+    from . import fuzz
+    res = fuzz.run(args.n, args.seed, args.params, args.gains)
+    ok = fuzz.passed(res)
+    if args.json:
+        print(json.dumps(res["laws"] | {"helpers": res["helpers"]}, indent=2))
+        return 0 if ok else 1
+    print(f"fuzz: {res['n']} cases per law (seed {res['seed']}), ASan + UBSan")
+    print(f"  {'law':<12} {'accepted':>9} {'rejected':>9} {'resets':>7} {'non-fin':>7} {'range':>6} "
+          f"{'chg-rej':>7} {'sanit':>5} {'max|x|':>9}  bounds")
+    for law, e in res["laws"].items():
+        b = e.get("state_within_projection_bounds")
+        print(f"  {law:<12} {e['accepted']:>9} {e['rejected']:>9} {e['state_resets']:>7} "
+              f"{e['non_finite_outputs']:>7} {e['out_of_range_outputs']:>6} "
+              f"{e['state_changed_on_reject']:>7} {e['sanitizer_errors']:>5} {e['max_abs_state']:>9.4g}  "
+              f"{'-' if b is None else ('within' if b else 'VIOLATED')}")
+    h = res["helpers"]
+    print(f"  helpers: esc {h['esc']['bad_pulses']} bad pulses / {h['esc']['bad_masks']} bad masks, "
+          f"thrust {h['thrust']['bad']} bad, rc {h['rc']['rejected_references']} rejected references, "
+          f"{h['sanitizer_errors']} sanitizer errors ({h['esc']['cases']} cases each)")
+    print("passed" if ok else "FAILED")
+    return 0 if ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="symquad", description=__doc__)
     ap.add_argument("--version", action="version", version=f"symquad {__version__}")
@@ -335,6 +359,16 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"input vectors per law (default 1000), 1..{VERIFY_MAX_N}")
     sv.add_argument("--no-avr", action="store_true", help="skip the simavr runs")
     sv.set_defaults(func=_cmd_verify)
+
+    from .fuzz import N_DEFAULT as FUZZ_N, N_MAX as FUZZ_N_MAX, SEED as FUZZ_SEED
+    sz = sub.add_parser("fuzz", help="every step and I/O helper under ASan + UBSan on edge-class inputs")
+    sz.add_argument("--n", type=_count(1, FUZZ_N_MAX), default=FUZZ_N,
+                    help=f"cases per law (default {FUZZ_N}), 1..{FUZZ_N_MAX}")
+    sz.add_argument("--seed", type=_count(0, 2**63 - 1), default=FUZZ_SEED)
+    sz.add_argument("--json", action="store_true")
+    sz.add_argument("--params", metavar="FILE")
+    sz.add_argument("--gains", metavar="FILE")
+    sz.set_defaults(func=_cmd_fuzz)
 
     sc = sub.add_parser("check", help="verify the thesis equation by equation")
     sc.add_argument("--json", action="store_true")

@@ -94,7 +94,8 @@ def test_failed_generation_leaves_the_tree_as_it_was(tree, tmp_path, monkeypatch
         generate.generate(target)
     monkeypatch.undo()
     assert read_tree(target) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "fw"]  # no temp folders left
+    # no temp folders left (the lock file of concurrent runs stays)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".fw.lock", "bad.toml", "fw"]
 
 
 def test_refuses_to_replace_a_foreign_folder(tmp_path):

@@ -182,16 +182,31 @@ def test_esc_and_rc_mappings(P):
 
 
 def test_step_discretisation_is_explicit_euler(P, G, rng):
-    step = laws.build_step("afibs_euler", P, G)
-    ctl = laws.build_control("afibs_euler", P, G)
+    """Thesis-exact (projection off): s + dt ṡ; bounded adaptation (the default): the same
+    step clipped to the box of the gains file."""
+    exact = G.replace("afibs_euler", projection=False)
+    step = laws.build_step("afibs_euler", P, exact)
+    ctl = laws.build_control("afibs_euler", P, exact)
     s = np.array(laws.initial_state("afibs_euler", P, G))
     meas = np.r_[att.euler_to_quaternion(0.2, 0.1, 0.3), 0.1, 0.2, -0.3]
     ref = np.zeros(9)
     wl = np.array([500.0, 520.0, 510.0, 505.0])
     om, sn, tau, nsat = step(s, meas, ref, 15.0, wl, 0.0025)
     tau2, sd = ctl(s, meas, ref, -500 + 520 - 510 + 505)
-    assert np.allclose(np.array(sn).ravel(), s + 0.0025 * np.array(sd).ravel())
+    euler = s + 0.0025 * np.array(sd).ravel()
+    assert np.allclose(np.array(sn).ravel(), euler)
     assert np.allclose(np.array(tau), np.array(tau2))
+    # one step from the nominal inertias at this error leaves the box: ξ̂ ends on its bound
+    lo = np.zeros(33) - np.inf
+    hi = np.zeros(33) + np.inf
+    for off, n, a, b in laws.state_bounds("afibs_euler", P, G):
+        lo[off:off + n], hi[off:off + n] = a, b
+    assert np.any(euler > hi)
+    projected = laws.build_step("afibs_euler", P, G)(s, meas, ref, 15.0, wl, 0.0025)[1]
+    assert np.allclose(np.array(projected).ravel(), np.clip(euler, lo, hi))
+    xi = np.array(projected).ravel()[30:]
+    nominal = np.array([P.Ixx, P.Iyy, P.Izz])
+    assert xi[0] == pytest.approx(5.0 * nominal[0]) and xi[2] == pytest.approx(5.0 * nominal[2])
 
 
 def test_gains_file_validation(tmp_path):

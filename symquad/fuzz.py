@@ -1,0 +1,141 @@
+"""``symquad fuzz``: every law's generated step and the ESC, RC and thrust helpers under
+AddressSanitizer + UndefinedBehaviorSanitizer (host gcc), on seeded edge-class inputs.
+
+The C driver (``codegen/templates/host_fuzz.c.j2``) draws its own cases from a seed, so a
+million cases cost seconds; this module renders the firmware sources from the parameter
+and gains files (byte for byte ``firmware_out/`` for the defaults), builds the driver once per
+source hash, runs it per law and checks the adaptive states against the projection box of
+the gains file.  Every figure comes from the run."""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import laws as laws_mod
+from . import params as params_mod
+
+SAN_FLAGS = ["-fsanitize=address,undefined", "-fno-sanitize-recover=address",
+             "-fsanitize-recover=undefined", "-fno-omit-frame-pointer", "-g", "-O1"]
+CFLAGS = ["-std=c99", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-Werror",
+          "-Wdouble-promotion", "-Wno-double-promotion"]
+N_DEFAULT = 100_000
+N_MAX = 100_000_000
+SEED = 20261214
+KEYS = ("cases", "accepted", "rejected", "non_finite_outputs", "out_of_range_outputs",
+        "state_changed_on_reject", "sanitizer_errors", "max_abs_state")
+
+
+class FuzzError(RuntimeError):
+    pass
+
+
+def build(params_path=None, gains_path=None) -> Path:
+    """The sanitised fuzz driver of the firmware rendered from these files (cached)."""
+    from symquad.codegen import generate
+    import symquad
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        raise FuzzError("symquad fuzz needs gcc with ASan/UBSan (Debian: apt-get install gcc)")
+    P = params_mod.load(params_path)
+    G = laws_mod.load_gains(gains_path)
+    files = generate.render(P, G)
+    srcs = {n: t for n, t in files.items() if n.endswith((".c", ".h")) and n != "main_avr.c"}
+    metas = [generate.law_meta(law, P, G) for law in laws_mod.LAWS]
+    srcs["fuzz_main.c"] = generate.template_env().get_template("host_fuzz.c.j2").render(
+        version=symquad.__version__, laws=metas, pitch_max=generate.LIMITS["pitch_max"])
+    h = hashlib.sha256(" ".join(SAN_FLAGS + CFLAGS).encode())
+    for n in sorted(srcs):
+        h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")
+    from .compiled import _cache_dir
+    exe = _cache_dir() / f"fuzz-{h.hexdigest()[:16]}"
+    if exe.is_file():
+        return exe
+    with tempfile.TemporaryDirectory(prefix="symquad-fuzz-") as d:
+        for n, t in srcs.items():
+            (Path(d) / n).write_text(t)
+        cmd = [gcc, *CFLAGS, *SAN_FLAGS, f"-I{d}", "-o", str(exe) + ".tmp",
+               *[str(Path(d) / n) for n in sorted(srcs) if n.endswith(".c")], "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise FuzzError(f"fuzz build failed:\n{r.stderr}")
+        Path(str(exe) + ".tmp").replace(exe)
+    return exe
+
+
+def _sanitizer_errors(stderr: str) -> int:
+    return sum(1 for line in stderr.splitlines()
+               if "runtime error:" in line or "ERROR: AddressSanitizer" in line
+               or "ERROR: LeakSanitizer" in line)
+
+
+def _run(exe: Path, what: str, n: int, seed: int) -> tuple[dict, int, str]:
+    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=0"}
+    import os
+    r = subprocess.run([str(exe), what, str(n), str(seed)], capture_output=True, text=True,
+                       env={**os.environ, **env})
+    errors = _sanitizer_errors(r.stderr)
+    if r.returncode != 0 and errors == 0:
+        raise FuzzError(f"fuzz driver failed on {what} ({r.returncode}): {r.stderr.strip()[:500]}")
+    try:
+        out = json.loads(r.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        out = {}
+    return out, errors, r.stderr
+
+
+def run(n: int = N_DEFAULT, seed: int = SEED, params_path=None, gains_path=None,
+        laws=laws_mod.LAWS) -> dict:
+    """Per law the counts of the issue-10 acceptance (KEYS) plus state resets, the state's
+    range against the projection box, and the helpers' counts."""
+    if not 1 <= n <= N_MAX:
+        raise ValueError(f"fuzz: n = {n} is outside [1, {N_MAX}]")
+    exe = build(params_path, gains_path)
+    P = params_mod.load(params_path)
+    G = laws_mod.load_gains(gains_path)
+    result: dict = {"seed": seed, "n": n, "laws": {}}
+    for i, law in enumerate(laws):
+        out, errors, _ = _run(exe, law, n, seed + i)
+        entry = {k: out.get(k) for k in KEYS if k != "sanitizer_errors"}
+        entry["sanitizer_errors"] = errors
+        entry["state_resets"] = out.get("state_resets")
+        entry["non_finite_state"] = out.get("non_finite_state")
+        bounds = laws_mod.state_bounds(law, P, G)
+        if bounds and out:
+            # %.9g round-trips a float32: compare as float32, as the firmware does
+            lo = np.array(out["state_min"], float).astype(np.float32)
+            hi = np.array(out["state_max"], float).astype(np.float32)
+            ok = True
+            names = laws_mod.MODULES[law].STATE
+            for off, k, a, b in bounds:
+                a32, b32 = np.float32(a), np.float32(b)
+                ok &= bool(np.all(lo[off:off + k] >= a32) and np.all(hi[off:off + k] <= b32))
+            xi = [j for j, nm in enumerate(names) if nm.startswith("xi")]
+            entry["xi_range"] = [float(lo[xi].min()), float(hi[xi].max())]
+            entry["xi_bounds"] = [[float(np.float32(a)), float(np.float32(b))]
+                                  for off, k, a, b in bounds if off in xi]
+            entry["state_within_projection_bounds"] = ok
+        result["laws"][law] = {k: entry[k] for k in list(KEYS) + [k for k in entry if k not in KEYS]}
+    out, errors, _ = _run(exe, "helpers", n, seed + 99)
+    out.pop("law", None)
+    out["sanitizer_errors"] = errors
+    result["helpers"] = out
+    return result
+
+
+def passed(res: dict) -> bool:
+    """The acceptance of issue 10 on a fuzz result."""
+    for e in res["laws"].values():
+        if any(e[k] != 0 for k in ("non_finite_outputs", "out_of_range_outputs",
+                                   "state_changed_on_reject", "sanitizer_errors", "non_finite_state")):
+            return False
+        if e.get("state_within_projection_bounds") is False:
+            return False
+    h = res["helpers"]
+    return (h["sanitizer_errors"] == 0 and h["esc"]["bad_pulses"] == 0 and h["esc"]["bad_masks"] == 0
+            and h["thrust"]["bad"] == 0 and h["rc"]["rejected_references"] == 0)
