@@ -105,6 +105,7 @@ def run(n: int = N_DEFAULT, seed: int = SEED, params_path=None, gains_path=None,
         entry["sanitizer_errors"] = errors
         entry["state_resets"] = out.get("state_resets")
         entry["non_finite_state"] = out.get("non_finite_state")
+        entry["accepted_non_finite_input"] = out.get("accepted_non_finite_input")
         bounds = laws_mod.state_bounds(law, P, G)
         if bounds and out:
             # %.9g round-trips a float32: compare as float32, as the firmware does
@@ -132,10 +133,81 @@ def passed(res: dict) -> bool:
     """The acceptance of issue 10 on a fuzz result."""
     for e in res["laws"].values():
         if any(e[k] != 0 for k in ("non_finite_outputs", "out_of_range_outputs",
-                                   "state_changed_on_reject", "sanitizer_errors", "non_finite_state")):
+                                   "state_changed_on_reject", "sanitizer_errors", "non_finite_state",
+                                   "accepted_non_finite_input")):
             return False
         if e.get("state_within_projection_bounds") is False:
             return False
     h = res["helpers"]
     return (h["sanitizer_errors"] == 0 and h["esc"]["bad_pulses"] == 0 and h["esc"]["bad_masks"] == 0
             and h["thrust"]["bad"] == 0 and h["rc"]["rejected_references"] == 0)
+
+
+def avr_vs_host(law: str, n_vectors: int = 1000, seed: int = SEED, params_path=None,
+                gains_path=None) -> dict:
+    """The same edge-class cases through the ATmega2560 build (simavr) and the host build:
+    the AVR draws the cases with the fuzz generator and records inputs and outputs; the host
+    replays each recorded input (state included) bit for bit.  Returns the number of cases,
+    of status mismatches, of rotor commands more than 4 ulp apart, the largest ulp and
+    absolute (rad/s) distances, and the AVR's status histogram."""
+    import ctypes
+    import struct as st
+    import symquad
+    from symquad.codegen import avr, generate
+    from . import compiled
+    from .verify import ulp_distance
+    if not 1 <= n_vectors <= 65535:
+        raise ValueError(f"n_vectors = {n_vectors} is outside [1, 65535]")
+    P = params_mod.load(params_path)
+    G = laws_mod.load_gains(gains_path)
+    meta = generate.law_meta(law, P, G)
+    n = meta["n_state"]
+    host = compiled.load(law, params_path, gains_path)
+    with tempfile.TemporaryDirectory(prefix="symquad-edge-") as d:
+        work = Path(d)
+        fw = work / "fw"
+        generate.generate(fw, params_path, gains_path)
+        src = work / f"edge_{law}.c"
+        src.write_text(generate.template_env().get_template("bench_edge.c.j2").render(
+            version=symquad.__version__, law=meta, n_vectors=n_vectors, seed=seed,
+            pitch_max=generate.LIMITS["pitch_max"]))
+        elf = work / f"edge_{law}.elf"
+        avr.compile_elf([src, fw / "symquad_io.c", fw / f"symquad_{law}.c"], elf, include=[fw],
+                        werror=False)
+        steps, _ = avr.simulate(elf)
+    lib = host.lib
+    step = getattr(lib, f"symquad_{law}_step")
+    step.restype = ctypes.c_int
+    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_float, ctypes.c_void_p]
+    State = compiled.state_struct(n)
+    status_mismatch = command_mismatch = 0
+    worst = 0
+    worst_abs = 0.0
+    statuses: dict[int, int] = {}
+    for s in steps:
+        raw = s["out"]
+        f32 = st.unpack(f"<{len(raw) // 4}f", raw)
+        state = State()            # x[n] then omega_last[4]: the recorded bytes as they are
+        ctypes.memmove(ctypes.byref(state), raw[:4 * (n + 4)], 4 * (n + 4))
+        meas = compiled.Meas()
+        ctypes.memmove(ctypes.byref(meas), raw[4 * (n + 4):4 * (n + 11)], 28)
+        ref = compiled.Ref()
+        ctypes.memmove(ctypes.byref(ref), raw[4 * (n + 11):4 * (n + 28)], 68)
+        dt = ctypes.c_float()
+        ctypes.memmove(ctypes.byref(dt), raw[4 * (n + 28):4 * (n + 29)], 4)
+        out = (ctypes.c_float * 4)()
+        hs = step(ctypes.byref(state), ctypes.byref(meas), ctypes.byref(ref), dt, out)
+        a_status = int(f32[n + 33])
+        statuses[a_status] = statuses.get(a_status, 0) + 1
+        if hs != a_status:
+            status_mismatch += 1
+        for i in range(4):
+            u = ulp_distance(np.float32(out[i]), np.float32(f32[n + 29 + i]))
+            worst = max(worst, int(u))
+            worst_abs = max(worst_abs, abs(float(out[i]) - f32[n + 29 + i]))
+            if u > 4:
+                command_mismatch += 1
+    return {"cases": len(steps), "status_mismatches": status_mismatch,
+            "command_mismatches_over_4_ulp": command_mismatch, "max_command_ulp": worst,
+            "max_command_abs_diff": worst_abs,
+            "statuses": dict(sorted(statuses.items()))}
