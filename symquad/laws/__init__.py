@@ -56,11 +56,10 @@ def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, ome
     omega_cmd, n_sat = allocation.allocate(U1, tau, P, ops)
     if not mod.N_STATE:
         state_next = state
-    elif options.get("naive"):
-        state_next = state + dt * rate.rate(state, ops)
     else:
-        state_next = rate.euler_step(state, dt, ops)
-    if mod.N_STATE:
+        # bounded adaptation (README): no integration or adaptation while a rotor clips
+        h = dt * (1 - ops.fmin(n_sat, 1)) if mod.freezes(G) else dt
+        state_next = state + h * rate.rate(state, ops) if options.get("naive") else rate.euler_step(state, h, ops)
         state_next = mod.project(state_next, P, G, ops)     # bounded adaptation (README)
     return omega_cmd, state_next, tau, n_sat
 

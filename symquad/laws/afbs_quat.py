@@ -74,3 +74,8 @@ def project(state_next, P: Mapping, G: Mapping, ops=CASADI):
     """The state after the update step, projected onto :func:`state_bounds`."""
     groups = state_bounds(P, G)
     return fuzzy.project_estimates(state_next, groups, ops) if groups else state_next
+
+
+def freezes(G: Mapping) -> bool:
+    """Adaptation (and integration) paused while a rotor clips: part of the bounded form."""
+    return bool(G.get("projection", False) and G.get("freeze_on_saturation", False))

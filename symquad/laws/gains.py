@@ -16,10 +16,12 @@ SCHEMA: dict[str, dict[str, int | str]] = {
     "control": {"rate_hz": 0},
     "bs_euler": {"k": 6},
     "afibs_euler": {"ka": 3, "k": 6, "gamma": 3, "sigma": 3, "lambda": 3, "rho": 3,
-                    "projection": "bool", "xi_bounds": 2, "eta_max": 3, "integral_max": 3},
+                    "projection": "bool", "freeze_on_saturation": "bool", "xi_bounds": 2,
+                    "eta_max": 3, "integral_max": 3},
     "bs_quat": {"k": 6},
     "afbs_quat": {"k": 6, "gamma": 3, "sigma": 3, "lambda": 3, "rho": 3,
-                  "projection": "bool", "xi_bounds": 2, "eta_max": 3},
+                  "projection": "bool", "freeze_on_saturation": "bool", "xi_bounds": 2,
+                  "eta_max": 3},
     "fuzzy": {"N": 4, "Z": 4, "P": 4},
 }
 """Entry -> number of values (0: one number, "bool": true/false)."""

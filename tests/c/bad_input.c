@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <string.h>
 #include "symquad.h"
+#include "symquad_internal.h"
 
 static int failures;
 
@@ -133,6 +134,21 @@ int main(void)
   uint16_t pulse[4];
   uint8_t bad;
   int st, i;
+  /* the kernels' clamps propagate a NaN of either sign (issue 10: they laundered it) */
+  {
+    const float nans[2] = {NAN, -NAN};
+    for (i = 0; i < 2; ++i) {
+      CHECK(isnan(symquad_min_c(nans[i], 1.0f)), "min_c(%d NaN) is a number", i);
+      CHECK(isnan(symquad_max_c(nans[i], 0.0f)), "max_c(%d NaN) is a number", i);
+      CHECK(isnan(symquad_fmin(nans[i], -1.0f)) && isnan(symquad_fmin(-1.0f, nans[i])), "fmin NaN %d", i);
+      CHECK(isnan(symquad_fmax(nans[i], -1.0f)) && isnan(symquad_fmax(-1.0f, nans[i])), "fmax NaN %d", i);
+    }
+    CHECK(symquad_min_c(-3.0f, 1.0f) == -3.0f && symquad_min_c(3.0f, 1.0f) == 1.0f, "min_c values");
+    CHECK(symquad_max_c(-3.0f, 0.0f) == 0.0f && symquad_max_c(3.0f, 0.0f) == 3.0f, "max_c values");
+    CHECK(symquad_fmin(-3.0f, -1.0f) == -3.0f && symquad_fmax(-3.0f, -1.0f) == -1.0f, "fmin/fmax negative");
+    CHECK(symquad_fmin(2.0f, -INFINITY) == -INFINITY && symquad_fmax(2.0f, INFINITY) == INFINITY, "inf");
+    CHECK(symquad_fmax(-0.5f, 0.25f) == 0.25f && symquad_fmin(-0.5f, 0.25f) == -0.5f, "mixed signs");
+  }
   LAW_TEST(bs_euler, 1);
   LAW_TEST(afibs_euler, 1);
   LAW_TEST(bs_quat, 0);
