@@ -35,8 +35,8 @@ def vectors(law: str, P, G, n: int = N_DEFAULT, seed: int = 7) -> list[list[floa
         elif kind == 7:                                # far from the reference: saturation
             eta_d = -eta
             eta_d[:2] = np.clip(eta_d[:2], -1.3, 1.3)
-        elif kind == 8 and euler_law:                  # near the ±90° pitch singularity
-            eta[1] = rng.choice([-1, 1]) * (np.pi / 2 - rng.uniform(0.02, 0.2))
+        elif kind == 8 and euler_law:                  # near the ±90° pitch singularity,
+            eta[1] = rng.choice([-1, 1]) * (np.pi / 2 - rng.uniform(0.1, 0.2))  # inside the 85° limit
         elif kind == 9:                                # small errors, small rates
             eta_d = eta + rng.normal(scale=0.02, size=3)
             eta_d[:2] = np.clip(eta_d[:2], -1.3, 1.3)

@@ -10,8 +10,9 @@ import pytest
 from symquad import closedloop as cl
 from symquad import laws
 
-# afibs_euler with the thesis' λ = 10 does not meet the regulate claim within the rotor
-# limits (see test_afibs_thesis_gains_stay_saturated); λ = 1e4 does.
+# afibs_euler with the thesis' λ = 10 in its thesis-exact form does not meet the regulate claim
+# within the rotor limits (see test_afibs_thesis_gains_stay_saturated); λ = 1e4 does, and so
+# does λ = 10 with the default bounded adaptation (tests/test_safety.py).
 AFIBS_PLATFORM = {"lambda": [1e4, 1e4, 1e4]}
 
 
@@ -37,9 +38,10 @@ def test_regulate_settles_within_3_s(law, P, G):
 
 
 def test_afibs_thesis_gains_stay_saturated(P, G):
-    """With λ = 10 (5.2.2) the inertia estimates grow ~1000-fold within a second (ξ̂̇ = −ū ē2/λ
-    with ū ≈ −250, ē2 ≈ 2.4 at the start), the demanded torque never fits the rotors and roll
-    does not settle within 3 s."""
+    """Thesis-exact (projection off): with λ = 10 (5.2.2) the inertia estimates grow ~1000-fold
+    within a second (ξ̂̇ = −ū ē2/λ with ū ≈ −250, ē2 ≈ 2.4 at the start), the demanded torque
+    never fits the rotors and roll does not settle within 3 s."""
+    G = G.replace("afibs_euler", projection=False)
     ctl = cl.CasadiController("afibs_euler", P, G)
     m = cl.run("afibs_euler", "regulate", 3.0, params=P, gains=G, controller=ctl).metrics()
     assert m["saturated_fraction"] == 1.0
@@ -60,8 +62,9 @@ def test_inertia_30_percent_off(law, factor, P, G):
     """Section 5.2's claim under a plant whose inertias are 30 % off the controller's:
     errors stay bounded and settle.  Observed: the inertia estimates rise in both cases
     (toward the truth only when it is above the nominal value), i.e. ξ̂ acts as an adaptive
-    gain driven by the error energy, not as an identifier."""
-    g = platform_gains(G)
+    gain driven by the error energy, not as an identifier (the thesis-exact form: with the
+    default bounded adaptation the estimates do not move while the rotors clip)."""
+    g = platform_gains(G).replace(law, projection=False)
     ctl = cl.CasadiController(law, P, g)
     r = cl.run(law, "regulate", 5.0, params=P, plant_params=P.with_inertia_scale(factor), gains=g,
                controller=ctl)

@@ -202,8 +202,13 @@ def test_step_discretisation_is_explicit_euler(P, G, rng):
     for off, n, a, b in laws.state_bounds("afibs_euler", P, G):
         lo[off:off + n], hi[off:off + n] = a, b
     assert np.any(euler > hi)
-    projected = laws.build_step("afibs_euler", P, G)(s, meas, ref, 15.0, wl, 0.0025)[1]
+    boxed = G.replace("afibs_euler", freeze_on_saturation=False)
+    projected = laws.build_step("afibs_euler", P, boxed)(s, meas, ref, 15.0, wl, 0.0025)[1]
     assert np.allclose(np.array(projected).ravel(), np.clip(euler, lo, hi))
+    # the default also freezes the state on a step that clips a rotor (this one does)
+    assert float(nsat) > 0
+    frozen = laws.build_step("afibs_euler", P, G)(s, meas, ref, 15.0, wl, 0.0025)[1]
+    assert np.array_equal(np.array(frozen).ravel(), s)
     xi = np.array(projected).ravel()[30:]
     nominal = np.array([P.Ixx, P.Iyy, P.Izz])
     assert xi[0] == pytest.approx(5.0 * nominal[0]) and xi[2] == pytest.approx(5.0 * nominal[2])

@@ -50,8 +50,10 @@ def test_compiled_step_never_emits_nan(controllers, law, meas, ref, u1, dt):
     om, status = c.step(meas, ref[:n_ref], u1, dt)
     assert np.all(np.isfinite(om))
     assert np.all(np.isfinite(c.state))
-    if status > 1:  # rejected: the last valid command, the state untouched
-        assert np.array_equal(om, om0)
+    if status > 1:  # rejected: the safe command, the state untouched (unless reset, README)
+        w2 = (max(float(np.float32(u1)), 0.0) / (4 * P.b) if not status & 16
+              else float(np.mean(np.float64(c.omega_last) ** 2)))
+        assert np.allclose(om, math.sqrt(min(w2, P.omega_max ** 2)), rtol=1e-5, atol=1e-6)
         assert np.array_equal(c.state, state0)
     else:
         assert np.all(om >= 0) and np.all(om <= np.float32(P.omega_max) * (1 + 1e-6))

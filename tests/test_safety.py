@@ -188,14 +188,6 @@ def test_thesis_gains_meet_the_regulate_claim_with_the_default_modification(P, G
     assert np.all(c.state[30:33] >= 0.5 * nominal * (1 - 1e-9))
 
 
-def test_thesis_exact_form_is_still_available(P, G):
-    exact = G.replace("afibs_euler", projection=False)
-    c = cl.CasadiController("afibs_euler", P, exact)
-    m = cl.run("afibs_euler", "regulate", 3.0, params=P, gains=exact, controller=c).metrics()
-    assert m["saturated_fraction"] == 1.0 and m["axes"]["roll"]["settle_s"] > 3.0
-    assert np.all(c.state[30:33] > 100 * np.array([P.Ixx, P.Iyy, P.Izz]))
-
-
 def _arming_gesture(P, g):
     """Throttle 0, full yaw stick, on the ground (level, at rest) for 5 s at 400 Hz: the RC
     mapping of the firmware (allocation.rc_*) gives U1 = 0 and ψd = max_yaw_angle."""
