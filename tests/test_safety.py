@@ -249,6 +249,25 @@ def test_persistent_error_keeps_the_estimates_in_their_box(ctl, P, G, law):
     assert np.all(s >= lo) and np.all(s <= hi)
 
 
+def test_gyro_noise_keeps_afbs_quat_bounded(P, G):
+    """Was: afbs_quat with gyro noise 0.05 rad/s settled at ξ̂ ≈ 4000 × nominal with 99.96 % of
+    the steps saturated (noise makes −ū s > 0 on average, so ξ̂ drifts up).  Now ξ̂ ends on or
+    below its bound, the errors stay small, less than half the steps clip."""
+    nominal = np.array([P.Ixx, P.Iyy, P.Izz])
+    runs = {}
+    for proj in (True, False):
+        g = G.replace("afbs_quat", projection=proj)
+        c = cl.CasadiController("afbs_quat", P, g)
+        m = cl.run("afbs_quat", "regulate", 5.0, params=P, gains=g, noise_gyro=0.05,
+                   controller=c).metrics()
+        runs[proj] = (c.state[27:] / nominal, m)
+    xi, m = runs[True]
+    assert np.all(xi <= 5.0 + 1e-9) and m["saturated_fraction"] < 0.5
+    assert all(a["final_error_rad"] < 0.005 for a in m["axes"].values())
+    xi, m = runs[False]
+    assert xi.max() > 50 and m["saturated_fraction"] > 0.9          # the thesis-exact drift
+
+
 def test_projection_gains_are_validated(tmp_path):
     bad = tmp_path / "g.toml"
     bad.write_text(GAINS_TEXT.replace("xi_bounds = [0.5, 5.0]", "xi_bounds = [2.0, 5.0]", 1))
