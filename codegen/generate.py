@@ -129,10 +129,11 @@ def ops_lines(kernel: graph.Kernel) -> list[str]:
 def wrapper_ops_line(meta: dict) -> str:
     """Operation counts of the templated step around the kernel (symquad_io.c's checks)."""
     norms = 2 if meta["ref_kind"] == "quat" else 1
-    return (f"symquad_{meta['name']}_step: the kernel plus input checks with {4 * norms} mul, "
-            f"{3 * norms} add ({norms} quaternion norm{'s' if norms > 1 else ''}); every other "
-            "check is an integer test on the float bit patterns; symquad_"
-            f"{meta['name']}_init: no float operation")
+    pitch = "; the pitch test: 6 mul, 4 add" if meta["ref_kind"] == "euler" else ""
+    return (f"symquad_{meta['name']}_step: the kernel plus input checks: {norms} quaternion "
+            f"norm{'s' if norms > 1 else ''} on integers (4 mul, 3 add each only within "
+            f"2^-{NORM_MARGIN_LOG2} of a limit){pitch}; every other check is an integer test on "
+            f"the float bit patterns; symquad_{meta['name']}_init: no float operation")
 
 
 def law_kernel(law: str, P, G) -> graph.Kernel:
@@ -155,6 +156,20 @@ def state_in_place(kernel: graph.Kernel) -> bool:
     reads = [i for i, ins in enumerate(kernel.body) if ins.op == "input" and ins.args[0] == 0]
     writes = [i for i, ins in enumerate(kernel.body) if ins.op == "output" and ins.out[0] == 1]
     return bool(writes) and (not reads or max(reads) < min(writes))
+
+
+NORM_MARGIN_LOG2 = 10     # the quaternion norm's integer fast path decides 2^-10 from a limit
+
+
+def norm_fast_bounds() -> tuple[int, int, int, int]:
+    """(accept from, accept to, reject below, reject above) of the fast path of quat_norm_ok
+    in units of 2^-28 of |Q|^2: the limits moved inward (accept) and outward (reject) by
+    2^-NORM_MARGIN_LOG2, far more than the three float32 roundings of the computed norm."""
+    lo, hi = LIMITS["quat_norm2_min"], LIMITS["quat_norm2_max"]
+    d = 2.0 ** -NORM_MARGIN_LOG2
+    s = 2.0 ** 28
+    return (math.ceil((lo + d) * s), math.floor((hi - d) * s), math.floor((lo - d) * s),
+            math.ceil((hi + d) * s))
 
 
 def esc_kernel(P) -> graph.Kernel:
@@ -275,7 +290,8 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=laws_mod.LAWS,
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
                                  "(symquad/laws/allocation.py, (2.27))."]
         + ops_lines(ek) + ops_lines(rk) + ops_lines(tk),
-        cos2_quarter_bits=f32_bits(cos2q),
+        cos2_quarter_bits=f32_bits(cos2q), norm_fast=norm_fast_bounds(),
+        norm_margin_doc=f"2^-{NORM_MARGIN_LOG2} in |Q|^2",
         cos2_quarter_doc=f"cos^2({LIMITS['pitch_max']} rad) / 4 = {c_printer.float_literal(cos2q)}",
         safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),

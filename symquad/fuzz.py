@@ -140,7 +140,8 @@ def passed(res: dict) -> bool:
             return False
     h = res["helpers"]
     return (h["sanitizer_errors"] == 0 and h["esc"]["bad_pulses"] == 0 and h["esc"]["bad_masks"] == 0
-            and h["thrust"]["bad"] == 0 and h["rc"]["rejected_references"] == 0)
+            and h["thrust"]["bad"] == 0 and h["rc"]["rejected_references"] == 0
+            and h["quat_norm"]["mismatches"] == 0)
 
 
 def avr_vs_host(law: str, n_vectors: int = 1000, seed: int = SEED, params_path=None,

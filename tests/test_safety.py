@@ -486,6 +486,7 @@ def test_fuzz_100k_cases_per_law():
             assert e["state_resets"] > 0
     h = res["helpers"]
     assert h["esc"]["cases"] == 100_000 and h["esc"]["bad_pulses"] == 0 and h["thrust"]["bad"] == 0
+    assert h["quat_norm"]["cases"] == 100_000 and h["quat_norm"]["mismatches"] == 0
 
 
 def test_fuzz_finds_the_laundering_clamps_of_issue_10(monkeypatch):
@@ -514,3 +515,12 @@ def test_fuzz_finds_the_laundering_clamps_of_issue_10(monkeypatch):
     res = fuzz.run(20_000, laws=["bs_quat"])
     e = res["laws"]["bs_quat"]
     assert e["accepted_non_finite_input"] > 0 and not fuzz.passed(res)
+
+
+def test_fuzz_checks_the_integer_norm_fast_path(monkeypatch):
+    """The quaternion norm's integer fast path must give the float computation's answer; a
+    fast path that accepts 2^-10 too early is caught."""
+    real = generate.norm_fast_bounds()
+    monkeypatch.setattr(generate, "norm_fast_bounds", lambda: (real[2], real[1], real[2], real[3]))
+    res = fuzz.run(20_000, laws=["bs_quat"])
+    assert res["helpers"]["quat_norm"]["mismatches"] > 0 and not fuzz.passed(res)
