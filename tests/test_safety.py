@@ -227,17 +227,28 @@ def test_arming_gesture_stays_bounded_and_takes_off_straight(P, G):
     assert xi_max > 1e4 * P.Izz and yaw_end > 0.5
 
 
+@pytest.fixture(scope="module")
+def no_freeze_gains(tmp_path_factory):
+    """A gains file with projection but without the freeze (the box alone bounds ξ̂)."""
+    f = tmp_path_factory.mktemp("gains") / "no_freeze.toml"
+    f.write_text(GAINS_TEXT.replace("freeze_on_saturation = true", "freeze_on_saturation = false"))
+    return f
+
+
+@pytest.mark.parametrize("freeze", [True, False])
 @pytest.mark.parametrize("law", ["afibs_euler", "afbs_quat"])
-def test_persistent_error_keeps_the_estimates_in_their_box(ctl, P, G, law):
-    """Was: ξ̂ ≈ 1.4e11 after 1e5 steps of persistent error.  The compiled step, 1e5 steps
-    at a fixed 0.3 rad roll error with hover thrust (no rotor clipping the whole time)."""
-    c = ctl[law]
+def test_persistent_error_keeps_the_estimates_in_their_box(ctl, P, G, no_freeze_gains, law, freeze):
+    """Was: ξ̂ ≈ 1.4e11 after 1e5 steps of persistent error.  The compiled step, 1e5 steps at
+    a fixed 0.3 rad roll error (the vehicle does not move).  With the default the rotors clip
+    and nothing adapts; with the box alone ξ̂ runs into its upper bound and stays there."""
+    c = ctl[law] if freeze else compiled.load(law, gains=str(no_freeze_gains))
+    g = G if freeze else gains_mod.load(no_freeze_gains)
     c.reset()
     ref = laws.reference(law, (0.0, 0.0, 0.0))
     meas = np.r_[np.cos(0.15), np.sin(0.15), 0.0, 0.0, 0.2, -0.1, 0.05]
     lo = np.full(laws.MODULES[law].N_STATE, -np.inf)
     hi = np.full_like(lo, np.inf)
-    for off, n, a, b in laws.state_bounds(law, P, G):
+    for off, n, a, b in laws.state_bounds(law, P, g):
         lo[off:off + n], hi[off:off + n] = np.float32(a), np.float32(b)
     for k in range(100_000):
         _, st = c.step(meas, ref, 0.8 * P.mass * P.g, 0.0025)
@@ -247,6 +258,9 @@ def test_persistent_error_keeps_the_estimates_in_their_box(ctl, P, G, law):
             assert np.all(s >= lo) and np.all(s <= hi)
     s = c.state
     assert np.all(s >= lo) and np.all(s <= hi)
+    xi = s[-3:]
+    if not freeze:
+        assert xi[0] == hi[-3]                  # roll's estimate on its bound, not at 1e11
 
 
 def test_gyro_noise_keeps_afbs_quat_bounded(P, G):
