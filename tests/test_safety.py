@@ -538,3 +538,17 @@ def test_fuzz_checks_the_integer_norm_fast_path(monkeypatch):
     monkeypatch.setattr(generate, "norm_fast_bounds", lambda: (real[2], real[1], real[2], real[3]))
     res = fuzz.run(20_000, laws=["bs_quat"])
     assert res["helpers"]["quat_norm"]["mismatches"] > 0 and not fuzz.passed(res)
+
+
+def test_the_fuzz_sanitizers_report(tmp_path):
+    """The driver's flags do catch undefined behaviour and memory errors (a count that
+    cannot be non-zero would prove nothing)."""
+    src = tmp_path / "ub.c"
+    src.write_text("#include <limits.h>\n#include <stdlib.h>\n"
+                   "int main(int argc, char **argv) { int x = INT_MAX - 1 + argc; int *p = malloc(4);\n"
+                   "  (void)argv; x += argc; free(p); return p[argc - 1] + x; }\n")
+    exe = tmp_path / "ub"
+    subprocess.run(["gcc", *[f for f in fuzz.CFLAGS if f != "-Werror"], *fuzz.SAN_FLAGS, "-o", str(exe), str(src)],
+                   check=True, capture_output=True)
+    r = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert fuzz._sanitizer_errors(r.stderr) >= 2, r.stderr     # overflow, then use after free
