@@ -32,6 +32,7 @@ import casadi as ca
 
 from symquad import laws as laws_mod
 from symquad.laws import fuzzy as fuzzy_mod
+from symquad.ops import CASADI
 
 from . import c_printer, graph, mathlib
 
@@ -135,6 +136,7 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
     omega, state_next, _tau, n_sat = laws_mod.step_expressions(
         law, Pd, Gd, state, meas, ref, U1, omega_last, dt, **opts)
     bases = rec.bases if rec else []
+    h = laws_mod.update_step(law, Gd, dt, n_sat, CASADI)     # the step the centres advance by
     centres = {rb.offset + k for rb in bases for k in range(9)}
     kept = [i for i in range(n) if i not in centres]
     ins = [state, meas, ref, U1, omega_last, dt]
@@ -150,7 +152,7 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         names_in.append("fz_fhat")
         fx, fk, fp = [], [], []
         for rb in bases:
-            keep, push = laws_mod.common.StateRate.euler_factors(rb.decay, rb.gain, dt)
+            keep, push = laws_mod.common.StateRate.euler_factors(rb.decay, rb.gain, h)
             fx += [rb.x1, rb.x2]
             has_keep.append(keep is not None)
             fk.append(keep if keep is not None else ca.SX(1.0))
@@ -158,7 +160,7 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         outs += [ca.vertcat(*fx), ca.vertcat(*fk), ca.vertcat(*fp)]
         names_out += ["fz_x", "fz_keep", "fz_push"]
     if bases:
-        _check_update_form(law, bases, state, dt, state_next, ins[:6])
+        _check_update_form(law, bases, state, h, state_next, ins[:6])
     fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
     k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel", share_reciprocals=share_reciprocals))
     graph.finite_constants(k)

@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import shutil
+import struct
 from pathlib import Path
 
 import casadi as ca
 import jinja2
+import numpy as np
 
 import symquad
 from symquad import laws as laws_mod
@@ -49,7 +52,8 @@ LIMITS = {
     "ref_rate_max": 10.0,        # rad/s
     "ref_acc_max": 100.0,        # rad/s²
     "dt_max": 0.1,               # s
-}
+    "pitch_max": 1.4835,         # rad: 85°, measured pitch beyond which the Euler laws reject
+}                                # (gimbal lock at 90°, 3.1; SYMQUAD_ERR_PITCH)
 
 
 # The tree is an Arduino library (1.5 format: library.properties, the sources under src/, an
@@ -118,10 +122,7 @@ def describe(P: params_mod.Params, G: gains_mod.Gains, laws=None,
              example_law: str = EXAMPLE_LAW, target: str = targets_mod.DEFAULT) -> dict:
     """The build description: everything the generated tree depends on."""
     laws = _laws(laws)
-    for law in laws:
-        registry.get(law)
-    if example_law not in laws:
-        raise GenerateError(f"example law {example_law!r} is not among the generated laws")
+    validate(P, G, laws, example_law, target)
     tgt = targets_mod.get(target)
     pj = P.as_json()
     pj.pop("file")
@@ -157,15 +158,51 @@ def ops_lines(kernel: graph.Kernel, tgt: targets_mod.Target) -> list[str]:
 def wrapper_ops_line(meta: dict) -> str:
     """Operation counts of the templated step around the kernel (symquad_io.c's checks)."""
     norms = 2 if meta["ref_kind"] == "quat" else 1
-    return (f"symquad_{meta['name']}_step: the kernel plus input checks with {4 * norms} mul, "
-            f"{3 * norms} add ({norms} quaternion norm{'s' if norms > 1 else ''}); every other "
-            "check is an integer test on the float bit patterns; symquad_"
-            f"{meta['name']}_init: no float operation")
+    pitch = "; the pitch test: 6 mul, 4 add" if meta["ref_kind"] == "euler" else ""
+    return (f"symquad_{meta['name']}_step: the kernel plus input checks: {norms} quaternion "
+            f"norm{'s' if norms > 1 else ''} on integers (4 mul, 3 add each only within "
+            f"2^-{NORM_MARGIN_LOG2} of a limit){pitch}; every other check is an integer test on "
+            f"the float bit patterns; symquad_{meta['name']}_init: no float operation")
 
 
 def law_kernel(law: str, P, G) -> fuzzy_rules.LawKernel:
-    """The law's step kernel (codegen/fuzzy_rules.py: rule bases evaluated sparsely)."""
-    return fuzzy_rules.law_kernel(law, P, G)
+    """The law's step kernel (codegen/fuzzy_rules.py: rule bases evaluated sparsely); every
+    constant must be a float32 the firmware can hold."""
+    k = fuzzy_rules.law_kernel(law, P, G)
+    for ins in k.body:
+        for a in ins.args:
+            if isinstance(a, graph.Operand) and a.is_const():
+                why = _f32_problem(a.value)
+                if why:
+                    raise GenerateError(f"{P.path}, {G.path}: a constant of the {law} step, "
+                                        f"{a.value!r}, {why} (a parameter or gain out of scale?)")
+    return k
+
+
+def state_in_place(kernel: graph.Kernel) -> bool:
+    """True when the kernel reads every element of its state input (input 0) before it
+    writes any of its next state (output 1): the step can then let it write the state in
+    place (no copy; on a non-finite result the step resets the state anyway).  A kernel with
+    sparse rule bases updates its centres in its own C, outside the IR: it keeps the copy."""
+    if getattr(kernel, "bases", None):
+        return False
+    reads = [i for i, ins in enumerate(kernel.body) if ins.op == "input" and ins.args[0] == 0]
+    writes = [i for i, ins in enumerate(kernel.body) if ins.op == "output" and ins.out[0] == 1]
+    return bool(writes) and (not reads or max(reads) < min(writes))
+
+
+NORM_MARGIN_LOG2 = 10     # the quaternion norm's integer fast path decides 2^-10 from a limit
+
+
+def norm_fast_bounds() -> tuple[int, int, int, int]:
+    """(accept from, accept to, reject below, reject above) of the fast path of quat_norm_ok
+    in units of 2^-28 of |Q|^2: the limits moved inward (accept) and outward (reject) by
+    2^-NORM_MARGIN_LOG2, far more than the three float32 roundings of the computed norm."""
+    lo, hi = LIMITS["quat_norm2_min"], LIMITS["quat_norm2_max"]
+    d = 2.0 ** -NORM_MARGIN_LOG2
+    s = 2.0 ** 28
+    return (math.ceil((lo + d) * s), math.floor((hi - d) * s), math.floor((lo - d) * s),
+            math.ceil((hi + d) * s))
 
 
 def esc_kernel(P) -> graph.Kernel:
@@ -195,17 +232,64 @@ def rc_kernel(P) -> graph.Kernel:
     return graph.optimise(ca.Function("symquad_rc_kernel", [ppm], [out], ["ppm"], ["ref"]))
 
 
+def f32_bits(x: float) -> int:
+    """The IEEE-754 single bit pattern of x as a signed 32-bit integer (the C int32 view)."""
+    return struct.unpack("<i", struct.pack("<f", x))[0]
+
+
+FLT_MAX_BITS = 0x7F7FFFFF
+
+
+def state_groups(law: str, P, G) -> list[dict]:
+    """The state check of the generated step: the projection box of the law's state, or
+    'finite' for the thesis-exact law, as bit-pattern bounds."""
+    mod = laws_mod.MODULES[law]
+    if not mod.N_STATE:
+        return []
+    groups = laws_mod.state_bounds(law, P, G)
+    if not groups:
+        return [{"off": 0, "n": mod.N_STATE, "symmetric": True, "hi_bits": FLT_MAX_BITS,
+                 "hi_doc": "FLT_MAX"}]
+    merged: list[list] = []
+    for off, n, lo, hi in groups:          # neighbours with equal bounds: one loop
+        if merged and merged[-1][0] + merged[-1][1] == off and merged[-1][2:] == [lo, hi]:
+            merged[-1][1] += n
+        else:
+            merged.append([off, n, lo, hi])
+    out = []
+    for off, n, lo, hi in merged:
+        lo32, hi32 = float(np.float32(lo)), float(np.float32(hi))
+        if lo32 == -hi32:
+            out.append({"off": off, "n": n, "symmetric": True, "hi_bits": f32_bits(hi32),
+                        "hi_doc": c_printer.float_literal(hi32)})
+        else:
+            if lo32 <= 0:
+                raise GenerateError(f"{law}: a state box [{lo}, {hi}] must be symmetric or positive")
+            out.append({"off": off, "n": n, "symmetric": False, "lo_bits": f32_bits(lo32),
+                        "hi_bits": f32_bits(hi32), "lo_doc": c_printer.float_literal(lo32),
+                        "hi_doc": c_printer.float_literal(hi32)})
+    return out
+
+
 def law_meta(law: str, P, G) -> dict:
     """What the templates need of one law, from the registry and the ABI description."""
     spec = registry.get(law)
     x0 = laws_mod.initial_state(law, P, G)
     n = spec.n_state
+    groups = state_groups(law, P, G)
+    if not n:
+        rule = "no adaptive state"
+    elif len(groups) == 1 and groups[0]["hi_bits"] == FLT_MAX_BITS:
+        rule = "every element finite (thesis-exact law, projection = false)"
+    else:
+        rule = "every element within its projection box (gains file, README \"Bounded adaptation\")"
     return {"name": law, "title": spec.title, "equations": spec.equations, "n_state": n,
             "state_doc": ", ".join(spec.state[:3]) + (" ..." if n > 3 else ""),
             "n_ref": len(spec.REF), "ref_kind": spec.ref_kind,
             "ref_fields": [(f, abi.REF.field(f).length) for f in abi.REF_KINDS[spec.ref_kind]],
             "struct": abi.state_struct(law, n, ", ".join(spec.state[:3]) + (" ..." if n > 3 else "")),
-            "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0]}
+            "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0],
+            "state_groups": groups, "state_rule": rule}
 
 
 def abi_context() -> dict:
@@ -234,7 +318,9 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
     hover_ppm = int(round(ppm_lo + (ppm_hi - ppm_lo) * P.mass * P.g / P.thrust_total))
     common_ctx = dict(prelude=c_printer.PRELUDE, desc_hash=dh, version=version, laws=metas, rate_hz=int(G.rate_hz)
                       if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law,
-                      target=tgt, **abi_context())
+                      target=tgt, **abi_context(),
+                      omega_last_bits=f32_bits(float(np.float32(P.omega_max)) * (1 + 1e-6)))
+    cos2q = math.cos(LIMITS["pitch_max"]) ** 2 / 4
     files: dict[str, str] = {}
     files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"
     files[f"{SRC_DIR}/symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
@@ -248,6 +334,10 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
                                  "(symquad/laws/allocation.py, (2.27))."]
         + ops_lines(ek, tgt) + ops_lines(rk, tgt) + ops_lines(tk, tgt),
+        cos2_quarter_bits=f32_bits(cos2q), norm_fast=norm_fast_bounds(),
+        norm_margin_doc=f"2^-{NORM_MARGIN_LOG2} in |Q|^2",
+        cos2_quarter_doc=f"cos^2({LIMITS['pitch_max']} rad) / 4 = {c_printer.float_literal(cos2q)}",
+        safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
         thrust_code=c_printer.kernel_function(tk))
     law_t = env.get_template("law.c.j2")
@@ -255,6 +345,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         k = law_kernel(meta["name"], P, G)
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k),
+            state_in_place=state_in_place(k),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
             + ops_lines(k, tgt) + [wrapper_ops_line(meta)])
     centre_ppm = int(round(0.5 * (ppm_lo + ppm_hi)))
@@ -289,39 +380,227 @@ def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:
     return env
 
 
+RATE_TOLERANCE = 1e-3       # the tick's period within 0.1 % of the dt the step is given
+ESC_PERIOD_US = 2500        # main_avr.c.j2: ESC frame (pulse_max must fit in it)
+FLT_MAX = float(np.finfo(np.float32).max)
+FLT_MIN_NORMAL = float(np.finfo(np.float32).tiny)
+
+
+def _f32_problem(v) -> str | None:
+    """Why v cannot be a float32 constant of the firmware (None: it can)."""
+    if isinstance(v, bool):
+        return None
+    v = float(v)
+    if not math.isfinite(v):
+        return "is not finite"
+    if abs(v) > FLT_MAX:
+        return f"overflows float32 (|x| > {FLT_MAX:.6g})"
+    if v != 0.0 and abs(v) < FLT_MIN_NORMAL:
+        return f"is non-zero but below the float32 normal range ({FLT_MIN_NORMAL:.6g}): it would round to 0 or lose its precision"
+    return None
+
+
+def validate(P: params_mod.Params, G: gains_mod.Gains, laws=None,
+             example_law: str = EXAMPLE_LAW, target: str = targets_mod.DEFAULT) -> None:
+    """Every check of a build before anything is rendered or written; the first failure
+    raises GenerateError with one line naming file, key and value."""
+    pf, gf = P.path, G.path
+    laws = _laws(laws)
+    tgt = targets_mod.get(target)
+    for law in laws:
+        if law not in laws_mod.MODULES:
+            raise GenerateError(f"unknown law {law!r}; expected one of {', '.join(laws_mod.LAWS)}")
+    if example_law not in laws:
+        raise GenerateError(f"example law {example_law!r} is not among the generated laws")
+    for section, entries in P.raw.items():
+        for key, q in entries.items():
+            why = _f32_problem(q.value)
+            if why:
+                raise GenerateError(f"{pf}: {section}.{key} = {q.value!r} {why}")
+    for name, q in P.derived.items():
+        why = _f32_problem(q.value)
+        if why:
+            raise GenerateError(f"{pf}: derived {name} = {q.value!r} {why} (from the parameter file)")
+    for section, entries in G.data.items():
+        for key, val in entries.items():
+            for v in (val if isinstance(val, tuple) else (val,)):
+                why = _f32_problem(v)
+                if why:
+                    raise GenerateError(f"{gf}: {section}.{key} = {v!r} {why}")
+    hover = P.mass * P.g
+    if not hover < P.thrust_total:
+        raise GenerateError(f"{pf}: vehicle.mass = {P.mass!r}: hover thrust m g = {hover:.6g} N is not "
+                            f"below the rotors' maximum {P.thrust_total:.6g} N")
+    rate = G.rate_hz
+    where = f"{gf}: control.rate_hz = {rate!r}"
+    if not float(rate).is_integer():
+        raise GenerateError(f"{where}: must be a whole number of Hz (the firmware's timer constant "
+                            f"and the sketch's period are integers)")
+    dt = 1.0 / rate
+    if not dt <= LIMITS["dt_max"]:
+        raise GenerateError(f"{where}: dt = 1/rate_hz = {dt:g} s is above the step's limit "
+                            f"dt_max = {LIMITS['dt_max']} s (every step would be rejected)")
+    if tgt.family == "avr":
+        fw = tgt.firmware
+        tick = tgt.timer_tick(rate)
+        if not 2 <= tick["counts"] <= tick["max_counts"]:
+            lo = tgt.f_cpu // fw["timer_prescaler"] // tick["max_counts"] + 1
+            raise GenerateError(f"{where}: {fw['tick_timer']} of the {tgt.name} cannot tick at this "
+                                f"rate (compare value {tick['top']} is outside 1..{tick['max_counts'] - 1}; "
+                                f"rates from {lo} Hz)")
+        if tick["rel_error"] > RATE_TOLERANCE:
+            raise GenerateError(f"{where}: {fw['tick_timer']} ticks every {1e6 / tick['rate_hz']:.1f} us, "
+                                f"not the step's dt = {dt * 1e6:.1f} us (more than {RATE_TOLERANCE:.1%} apart)")
+    for key, limit, name in (("max_angle", LIMITS["tilt_max"], "tilt_max"),
+                             ("max_yaw_angle", LIMITS["yaw_max"], "yaw_max")):
+        v = P.get("rc", key)
+        if not v <= limit:
+            raise GenerateError(f"{pf}: rc.{key} = {v!r} rad: full stick would be a reference the "
+                                f"step rejects (reference limit {name} = {limit} rad)")
+    pmax = P.get("esc", "pulse_max")
+    if not pmax < ESC_PERIOD_US:
+        raise GenerateError(f"{pf}: esc.pulse_max = {pmax!r} us does not fit in the ESC frame of "
+                            f"{ESC_PERIOD_US} us")
+
+
+def _is_symquad_description(path: Path) -> bool:
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return (isinstance(d, dict) and isinstance(d.get("generator"), dict)
+            and d["generator"].get("name") == "symquad" and "description_hash" in d
+            and "laws" in d)
+
+
 def _is_generated_tree(out: Path) -> bool:
-    return (out / "build.json").is_file() or not any(out.iterdir())
+    """A folder generate() may replace: empty, or holding a symquad build description."""
+    return not any(out.iterdir()) or _is_symquad_description(out / "build.json")
+
+
+def _renameat2_exchange():
+    """The Linux renameat2(RENAME_EXCHANGE) call (atomic swap of two folders), or None."""
+    import ctypes
+    import ctypes.util
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+
+    def exchange(a: Path, b: Path) -> bool:
+        AT_FDCWD, RENAME_EXCHANGE = -100, 2
+        if fn(AT_FDCWD, os.fsencode(a), AT_FDCWD, os.fsencode(b), RENAME_EXCHANGE) == 0:
+            return True
+        return False   # not supported by this file system: the caller falls back
+    return exchange
+
+
+LOCK_TIMEOUT_S = 120.0
+
+
+class _Lock:
+    """An exclusive fcntl lock on ``.NAME.lock`` beside the output folder: concurrent runs
+    on one folder wait for each other (GenerateError after LOCK_TIMEOUT_S)."""
+
+    def __init__(self, out: Path):
+        self.path = out.parent / f".{out.name}.lock"
+
+    def __enter__(self):
+        import fcntl
+        import time
+        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        t0 = time.monotonic()
+        while True:
+            try:
+                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return self
+            except BlockingIOError:
+                if time.monotonic() - t0 > LOCK_TIMEOUT_S:
+                    os.close(self.fd)
+                    raise GenerateError(f"{self.path}: another `symquad generate` has held this "
+                                        f"lock for {LOCK_TIMEOUT_S:.0f} s; giving up") from None
+                time.sleep(0.05)
+
+    def __exit__(self, *exc):
+        import fcntl
+        fcntl.flock(self.fd, fcntl.LOCK_UN)
+        os.close(self.fd)
+
+
+def _recover(out: Path, new: Path, old: Path) -> None:
+    """Leftovers of a run killed part-way: put the old tree back if the folder is missing,
+    then remove every leftover (also the per-process names of earlier versions)."""
+    if not out.exists() and old.is_dir() and _is_generated_tree(old):
+        old.rename(out)
+    leftovers = [new, old] + sorted(out.parent.glob(f".{out.name}.tmp-*")) + \
+        sorted(out.parent.glob(f".{out.name}.old-*"))
+    for d in leftovers:
+        if d.is_dir() and not d.is_symlink() and _is_generated_tree(d):
+            shutil.rmtree(d)
+        elif d.is_dir() and not d.is_symlink():
+            # a partly written tree has no build.json yet (written last): only our file names
+            if all(p.name in _tree_names() for p in d.iterdir()):
+                shutil.rmtree(d)
+
+
+def _tree_names() -> set[str]:
+    """The top-level names of a generated tree (files and folders)."""
+    return {n.split("/")[0] for n in FILES}
 
 
 def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
              laws=None, example_law: str = EXAMPLE_LAW, target: str = targets_mod.DEFAULT,
              gains: gains_mod.Gains | None = None) -> dict[str, str]:
-    """Render and write the tree; the target is replaced only once everything succeeded."""
+    """Validate, render and write the tree.  The new tree is written beside the target
+    (``.NAME.new``) and swapped in; a run killed at any point leaves the old or the new
+    tree in place (the next run cleans up); concurrent runs are serialised by a lock."""
     out = Path(out_dir).resolve()
-    if out.exists() and (not out.is_dir() or not _is_generated_tree(out)):
-        raise GenerateError(f"{out}: exists and is not a symquad firmware tree (no build.json); "
-                            "refusing to replace it")
     P = params_mod.load(params_path)
     G = gains if gains is not None else gains_mod.load(gains_path)
+    laws = _laws(laws)
+    validate(P, G, laws, example_law, target)
     files = render(P, G, laws, example_law, target)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
-    old = out.parent / f".{out.name}.old-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
+    if not out.parent.is_dir():
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise GenerateError(f"{out.parent}: cannot create the output's parent folder "
+                                f"({exc.strerror})") from None
+    new = out.parent / f".{out.name}.new"
+    old = out.parent / f".{out.name}.old"
     try:
-        tmp.mkdir()
-        for name, text in files.items():
-            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / name).write_text(text, encoding="utf-8", newline="\n")
-        if out.exists():
-            out.rename(old)
-        tmp.rename(out)
-    except BaseException:
-        if old.exists() and not out.exists():
-            old.rename(out)
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
+        lock = _Lock(out)
+        lock.__enter__()
+    except OSError as exc:
+        raise GenerateError(f"{out.parent}: cannot create the lock file ({exc.strerror})") from None
+    try:
+        _recover(out, new, old)
+        if out.exists() and (out.is_symlink() or not out.is_dir() or not _is_generated_tree(out)):
+            raise GenerateError(f"{out}: exists and is not a symquad firmware tree (no symquad "
+                                "build.json); refusing to replace it")
+        try:
+            new.mkdir()
+            # build.json last: a folder with it is complete
+            for name in sorted(files, key=lambda n: n == "build.json"):
+                (new / name).parent.mkdir(parents=True, exist_ok=True)
+                (new / name).write_text(files[name], encoding="utf-8", newline="\n")
+            exchange = _renameat2_exchange() if out.exists() else None
+            if exchange is not None and exchange(new, out):
+                shutil.rmtree(new)          # now the old tree
+            else:
+                if out.exists():
+                    out.rename(old)
+                new.rename(out)
+                shutil.rmtree(old, ignore_errors=True)
+        except BaseException:
+            if old.exists() and not out.exists():
+                old.rename(out)
+            shutil.rmtree(new, ignore_errors=True)
+            raise
+    finally:
+        lock.__exit__(None, None, None)
     return files
 
 

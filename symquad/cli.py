@@ -74,29 +74,87 @@ def _cmd_params(args) -> int:
     return 0
 
 
+# Limits of the resource-bounded options (README "Command line")
+SIM_MAX_DURATION_S = 600.0
+SIM_RATE_HZ = (1.0, 10000.0)
+SIM_MAX_STEPS = 2_000_000         # duration x rate (memory of the recorded trajectory)
+VERIFY_MAX_N = 100_000
+BENCH_MAX_VECTORS = 200           # PROGMEM vectors of one bench ELF (64 KB near flash)
+NOISE_GYRO_MAX = 34.9             # rad/s: the gyro range
+NOISE_ATTITUDE_MAX = 3.1416       # rad
+MOTOR_TAU_MAX = 10.0              # s
+INERTIA_SCALE = (0.01, 100.0)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2), the same for every subcommand."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _number(lo: float, hi: float, lo_open: bool = False):
+    """An argparse type: a finite float within [lo, hi] (lo excluded when ``lo_open``)."""
+    import math
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is outside {'(' if lo_open else '['}{lo:g}, {hi:g}]")
+        return v
+    return parse
+
+
+def _count(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is outside [{lo}, {hi}]")
+        return v
+    return parse
+
+
 def _parse_gain(text: str):
     try:
         lhs, rhs = text.split("=", 1)
         law, key = lhs.split(".", 1)
-        vals = [float(v) for v in rhs.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"--gain expects LAW.KEY=V[,V...], e.g. afibs_euler.lambda=1e4,1e4,1e4; got {text!r}")
-    return law, key, vals
+    return law, key, [v.strip() for v in rhs.split(",")]
 
 
 def _load_gains(args):
+    """The gains file with the --gain overrides, each through the file's validation
+    (symquad.laws.gains.check_entry)."""
     from .laws import gains as gains_mod
     g = gains_mod.load(args.gains)
-    for law, key, vals in args.gain or []:
+    for law, key, texts in args.gain or []:
         if law not in g.data or key not in g.data[law]:
             raise params_mod.ParamError(f"--gain: unknown gain {law}.{key}")
+        where = f"--gain {law}.{key}"
+        kind = gains_mod.schema()[law][key]
         cur = g.data[law][key]
+        if kind == "bool":
+            if len(texts) != 1:
+                raise params_mod.ParamError(f"{where}: expected on or off, got {','.join(texts)!r}")
+            g = g.replace(law, **{key: gains_mod.check_entry(where, law, key, texts[0])})
+            continue
+        try:
+            vals = [float(t) for t in texts]
+        except ValueError:
+            raise params_mod.ParamError(f"{where}: expected numbers, got {','.join(texts)!r}") from None
         if isinstance(cur, tuple) and len(vals) == 1:
             vals = vals * len(cur)
-        if isinstance(cur, tuple) and len(vals) != len(cur):
-            raise params_mod.ParamError(f"--gain: {law}.{key} needs {len(cur)} values, got {len(vals)}")
-        g = g.replace(law, **{key: vals if isinstance(cur, tuple) else vals[0]})
+        val = vals if isinstance(cur, tuple) else (vals[0] if len(vals) == 1 else vals)
+        g = g.replace(law, **{key: gains_mod.check_entry(where, law, key, val)})
     return g
 
 
@@ -123,23 +181,45 @@ def _run_values(args) -> dict:
     return out
 
 
+def _check_plot_path(path: str) -> None:
+    """--plot is checked before the run: a writable folder and a .png name."""
+    import os
+    from pathlib import Path
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        raise params_mod.ParamError(f"--plot {path}: expected a .png file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise params_mod.ParamError(f"--plot {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise params_mod.ParamError(f"--plot {path}: folder {parent} is not writable")
+
+
 def _cmd_simulate(args) -> int:
     import math
 
     from . import closedloop as cl
     from . import sweep
+    if args.plot:
+        _check_plot_path(args.plot)
     P = params_mod.load(args.params)
     G = _load_gains(args)
+    rate = args.rate if args.rate is not None else G.rate_hz
+    if not SIM_RATE_HZ[0] <= rate <= SIM_RATE_HZ[1]:
+        raise params_mod.ParamError(f"rate {rate:g} Hz is outside [{SIM_RATE_HZ[0]:g}, {SIM_RATE_HZ[1]:g}]")
+    if args.duration * rate > SIM_MAX_STEPS:
+        raise params_mod.ParamError(f"--duration {args.duration:g} s at {rate:g} Hz is "
+                                    f"{args.duration * rate:.0f} steps; the limit is {SIM_MAX_STEPS}")
     values = _run_values(args)
     sweep.check_values(values)
+    plant = sweep.scaled_params(P, values)
     if args.compiled and not args.find_min_rate:
         # the compiled closed loop: the firmware step and the plant in C (the sweep loop)
         from . import compiled
         ctl = compiled.load(args.controller, params=P, gains=G)
         m, res = sweep.simulate_compiled(args.controller, values, args.seed, args.scenario,
                                          args.duration, params=P, gains=G, controller=ctl)
-        return _report_simulate(args, m, res)
-    plant = sweep.scaled_params(P, values)
+        return _report_simulate(args, m, res, plant.omega_max)
     kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=values.get("gyro_noise", 0.0),
               noise_attitude=values.get("attitude_noise", 0.0), motor_tau=values.get("motor_tau", 0.0),
               seed=args.seed, gyro_bias=tuple(values.get(f"gyro_bias_{a}", 0.0) for a in "xyz"))
@@ -163,13 +243,13 @@ def _cmd_simulate(args) -> int:
         return 0
     with _progress(f"{args.controller}/{args.scenario}: simulating"):
         res = cl.run(args.controller, args.scenario, duration=args.duration, rate_hz=args.rate, **kw)
-    return _report_simulate(args, res.metrics(), res)
+    return _report_simulate(args, res.metrics(), res, plant.omega_max)
 
 
-def _report_simulate(args, m, res) -> int:
+def _report_simulate(args, m, res, omega_max: float) -> int:
     from . import closedloop as cl
     if args.plot:
-        cl.plot(res, args.plot, omega_max=plant.omega_max)
+        cl.plot(res, args.plot, omega_max=omega_max)
     if args.json:
         print(json.dumps(_finite(m), allow_nan=False))
         return 0
@@ -304,6 +384,12 @@ def _cmd_verify(args) -> int:
 
 def _cmd_check(args) -> int:
     from . import audit
+    if args.only:
+        known = {c[0] for c in audit.CHECKS}
+        unknown = sorted(set(args.only) - known)
+        if unknown:
+            raise params_mod.ParamError(f"--only: unknown check(s) {', '.join(unknown)} "
+                                        "(`symquad check --json` lists the ids)")
     with _progress("check: running the derivation audit"):
         results = audit.run(only=set(args.only) if args.only else None)
     if args.report:
@@ -397,8 +483,32 @@ def _files(p, gains: bool = True):
                        help="gains file (TOML; default: symquad/data/default_gains.toml)")
 
 
+def _cmd_fuzz(args) -> int:
+    from . import fuzz
+    res = fuzz.run(args.n, args.seed, args.params, args.gains)
+    ok = fuzz.passed(res)
+    if args.json:
+        print(json.dumps(res["laws"] | {"helpers": res["helpers"]}, indent=2))
+        return 0 if ok else 1
+    print(f"fuzz: {res['n']} cases per law (seed {res['seed']}), ASan + UBSan")
+    print(f"  {'law':<12} {'accepted':>9} {'rejected':>9} {'resets':>7} {'non-fin':>7} {'range':>6} "
+          f"{'chg-rej':>7} {'sanit':>5} {'max|x|':>9}  bounds")
+    for law, e in res["laws"].items():
+        b = e.get("state_within_projection_bounds")
+        print(f"  {law:<12} {e['accepted']:>9} {e['rejected']:>9} {e['state_resets']:>7} "
+              f"{e['non_finite_outputs']:>7} {e['out_of_range_outputs']:>6} "
+              f"{e['state_changed_on_reject']:>7} {e['sanitizer_errors']:>5} {e['max_abs_state']:>9.4g}  "
+              f"{'-' if b is None else ('within' if b else 'VIOLATED')}")
+    h = res["helpers"]
+    print(f"  helpers: esc {h['esc']['bad_pulses']} bad pulses / {h['esc']['bad_masks']} bad masks, "
+          f"thrust {h['thrust']['bad']} bad, rc {h['rc']['rejected_references']} rejected references, "
+          f"{h['sanitizer_errors']} sanitizer errors ({h['esc']['cases']} cases each)")
+    print("passed" if ok else "FAILED")
+    return 0 if ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="symquad", description=__doc__, formatter_class=_Formatter,
         epilog="examples:\n  symquad simulate --controller bs_quat --plot bs_quat.png\n"
                "  symquad generate && make -C firmware_out hex\n"
@@ -432,9 +542,11 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument("--scenario", default="regulate", choices=SCENARIOS,
                     help="regulate: from (0.2, 0.1, 0.3) rad to level; sine: 0.2 sin(2 pi t / 4 s) "
                          "references on all three angles")
-    ss.add_argument("--duration", type=float, default=5.0, metavar="S", help="simulated time (s)")
-    ss.add_argument("--rate", type=float, default=None, metavar="HZ",
-                    help="controller rate (default: control.rate_hz of the gains file)")
+    ss.add_argument("--duration", type=_number(0.0, SIM_MAX_DURATION_S, lo_open=True), default=5.0,
+                    metavar="S", help=f"simulated time, (0, {SIM_MAX_DURATION_S:g}] s")
+    ss.add_argument("--rate", type=_number(*SIM_RATE_HZ), default=None, metavar="HZ",
+                    help="controller rate (default: control.rate_hz of the gains file), "
+                         f"[{SIM_RATE_HZ[0]:g}, {SIM_RATE_HZ[1]:g}] Hz, duration x rate <= {SIM_MAX_STEPS}")
     ss.add_argument("--plot", metavar="FILE.png",
                     help="write the thesis-style figure (angles and references, errors, body rates, "
                          "rotor speeds; settle band, saturated intervals shaded)")
@@ -445,12 +557,13 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument("--gain", action="append", type=_parse_gain, metavar="LAW.KEY=V[,V...]",
                     help="override a gain (repeatable; one value sets every component), "
                          "e.g. afibs_euler.lambda=1e4")
-    ss.add_argument("--noise-gyro", type=float, default=0.0, metavar="RAD_S",
-                    help="standard deviation of the gyro noise (rad/s)")
-    ss.add_argument("--noise-attitude", type=float, default=0.0, metavar="RAD",
-                    help="standard deviation of the attitude noise (rad, a random small rotation)")
-    ss.add_argument("--motor-tau", type=float, default=0.0, metavar="S",
-                    help="first-order motor lag time constant (s; 0 = none)")
+    ss.add_argument("--noise-gyro", type=_number(0.0, NOISE_GYRO_MAX), default=0.0, metavar="RAD_S",
+                    help=f"standard deviation of the gyro noise, [0, {NOISE_GYRO_MAX:g}] rad/s")
+    ss.add_argument("--noise-attitude", type=_number(0.0, NOISE_ATTITUDE_MAX), default=0.0, metavar="RAD",
+                    help="standard deviation of the attitude noise (a random small rotation), "
+                         f"[0, {NOISE_ATTITUDE_MAX:g}] rad")
+    ss.add_argument("--motor-tau", type=_number(0.0, MOTOR_TAU_MAX), default=0.0, metavar="S",
+                    help=f"first-order motor lag time constant, [0, {MOTOR_TAU_MAX:g}] s (0 = none)")
     ss.add_argument("--plant-inertia-scale", type=_floats3, default=None, metavar="F|FX,FY,FZ",
                     help="plant inertias = F x the controller's (model uncertainty), or per axis")
     ss.add_argument("--plant-mass-scale", type=float, default=None, metavar="F",
@@ -545,8 +658,9 @@ def build_parser() -> argparse.ArgumentParser:
                     + ", ".join(n for n in _target_names() if n != "host"))
     sb.add_argument("--json", action="store_true", help="print the result as one JSON object")
     _files(sb)
-    sb.add_argument("--vectors", type=int, default=40,
-                    help="envelope + edge vectors per law (avr; plus the 60 hover vectors)")
+    sb.add_argument("--vectors", type=_count(1, BENCH_MAX_VECTORS), default=40,
+                    help="envelope + edge vectors per law (avr; plus the 60 hover vectors), "
+                         f"1..{BENCH_MAX_VECTORS}")
     sb.set_defaults(func=_cmd_bench)
 
     sv = _command(sub, "verify-firmware", "CasADi vs host C vs AVR (simavr), per output",
@@ -557,9 +671,27 @@ def build_parser() -> argparse.ArgumentParser:
                    "symquad verify-firmware --json > verify.json"])
     sv.add_argument("--json", action="store_true", help="print the result as one JSON object")
     _files(sv)
-    sv.add_argument("-n", type=int, default=1000, help="input vectors per law")
+    sv.add_argument("-n", type=_count(1, VERIFY_MAX_N), default=1000,
+                    help=f"input vectors per law, 1..{VERIFY_MAX_N}")
     sv.add_argument("--no-avr", action="store_true", help="skip the simavr runs")
     sv.set_defaults(func=_cmd_verify)
+
+    from .fuzz import N_DEFAULT as FUZZ_N, N_MAX as FUZZ_N_MAX, SEED as FUZZ_SEED
+    sz = _command(sub, "fuzz", "every step and I/O helper under ASan + UBSan on edge-class inputs",
+                  "Build the generated steps and the ESC/RC/thrust helpers for the host with "
+                  "AddressSanitizer and UndefinedBehaviorSanitizer and drive them with seeded "
+                  "edge-class inputs (NaN, +-Inf, denormals, huge values, dt <= 0, non-unit "
+                  "quaternions, exact gimbal lock, garbage state, long noisy runs); print per law "
+                  "the accepted/rejected counts, non-finite and out-of-range outputs, state "
+                  "changes on reject, sanitizer errors and the largest adaptive state.  Exit 1 "
+                  "on any violation.",
+                  ["symquad fuzz", "symquad fuzz --n 1000000 --json", "symquad fuzz --seed 7"])
+    sz.add_argument("--n", type=_count(1, FUZZ_N_MAX), default=FUZZ_N,
+                    help=f"cases per law, 1..{FUZZ_N_MAX}")
+    sz.add_argument("--seed", type=_count(0, 2**63 - 1), default=FUZZ_SEED, help="seed of the case generator")
+    sz.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    _files(sz)
+    sz.set_defaults(func=_cmd_fuzz)
 
     sc = _command(sub, "check", "verify the thesis equation by equation",
                   "Run the derivation audit: every check of chapters 2-5 against the thesis' "

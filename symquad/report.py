@@ -51,7 +51,9 @@ def _configs():
     G = gains_mod.load()
     lam = G["afibs_euler"]["lambda"]
     return [("bs_euler", "thesis", G), ("bs_quat", "symquad", G), ("afbs_quat", "symquad", G),
-            ("afibs_euler", f"thesis (λ = {lam[0]:g})", G),
+            ("afibs_euler", f"thesis (λ = {lam[0]:g}), bounded adaptation (default)", G),
+            ("afibs_euler", f"thesis (λ = {lam[0]:g}), `projection=off` (thesis-exact)",
+             G.replace("afibs_euler", projection=False)),
             ("afibs_euler", "λ = 1e4", G.replace("afibs_euler", **{"lambda": (1e4, 1e4, 1e4)}))]
 
 

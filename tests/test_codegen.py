@@ -96,7 +96,8 @@ def test_failed_generation_leaves_the_tree_as_it_was(tree, tmp_path, monkeypatch
         generate.generate(target)
     monkeypatch.undo()
     assert read_tree(target) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "fw"]  # no temp folders left
+    # no temp folders left (the lock file of concurrent runs stays)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".fw.lock", "bad.toml", "fw"]
 
 
 def test_refuses_to_replace_a_foreign_folder(tmp_path):
@@ -200,8 +201,9 @@ def test_bench_avr_matches_casadi_and_is_deterministic():
     for law, e in res["laws"].items():
         c = e["cycles"]
         assert 5000 < c["min"] <= c["median"] <= c["max"] < 200000
-        # the input checks cost something, but less than 15 % of the budget
-        assert 0 < c["median"] - e["kernel_cycles"]["median"] < 6000
+        # the input and state checks cost something (measured up to 6.6k: afibs_euler's 33
+        # state bounds, the pitch check), but less than 20 % of the budget
+        assert 0 < c["median"] - e["kernel_cycles"]["median"] < 8000
         assert e["stack_bytes"] > 0 and e["flash_bytes"] > 1000
         assert e["sram_bytes"] >= 4 * (laws.MODULES[law].N_STATE + 4)
     assert res["laws"]["bs_quat"]["cycles"]["median"] <= 40000

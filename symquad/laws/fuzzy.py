@@ -86,3 +86,20 @@ def adapt(rate, decay, gain, S, rules=None, bound=None):
         rate.add(decay, gain, S[j], bound)
     if rules is not None:
         rules.adapt(S, decay, gain, bound)
+
+
+def clamp(x, lo, hi, ops=CASADI):
+    """x limited to [lo, hi] by min/max (generated as the firmware's NaN-propagating clamps)."""
+    return ops.fmin(ops.fmax(x, lo), hi)
+
+
+def project_estimates(state, groups, ops=CASADI):
+    """Parameter projection of an adaptive state after its update step: element i of
+    ``state`` limited to the box ``groups`` gives for it, a list of (offset, n, lo, hi)
+    (symquad's bounded adaptation; README "Bounded adaptation")."""
+    size = state.shape[0] if hasattr(state, "shape") else len(state)
+    out = [state[i] for i in range(size)]
+    for off, n, lo, hi in groups:
+        for i in range(off, off + n):
+            out[i] = clamp(state[i], lo, hi, ops)
+    return ops.vector(out)

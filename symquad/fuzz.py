@@ -1,0 +1,217 @@
+"""``symquad fuzz``: every law's generated step and the ESC, RC and thrust helpers under
+AddressSanitizer + UndefinedBehaviorSanitizer (host gcc), on seeded edge-class inputs.
+
+The C driver (``codegen/templates/host_fuzz.c.j2``) draws its own cases from a seed, so a
+million cases cost seconds; this module renders the firmware sources from the parameter
+and gains files (byte for byte ``firmware_out/`` for the defaults), builds the driver once per
+source hash, runs it per law and checks the adaptive states against the projection box of
+the gains file.  Every figure comes from the run."""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import laws as laws_mod
+from . import params as params_mod
+
+SAN_FLAGS = ["-fsanitize=address,undefined", "-fno-sanitize-recover=address",
+             "-fsanitize-recover=undefined", "-fno-omit-frame-pointer", "-g", "-O1"]
+CFLAGS = ["-std=c99", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-Werror",
+          "-Wdouble-promotion", "-Wno-double-promotion"]
+N_DEFAULT = 100_000
+N_MAX = 100_000_000
+SEED = 20261214
+KEYS = ("cases", "accepted", "rejected", "non_finite_outputs", "out_of_range_outputs",
+        "state_changed_on_reject", "sanitizer_errors", "max_abs_state")
+
+
+class FuzzError(RuntimeError):
+    pass
+
+
+def build(params_path=None, gains_path=None) -> Path:
+    """The sanitised fuzz driver of the firmware rendered from these files (cached)."""
+    from symquad.codegen import generate
+    import symquad
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        raise FuzzError("symquad fuzz needs gcc with ASan/UBSan (Debian: apt-get install gcc)")
+    P = params_mod.load(params_path)
+    G = laws_mod.load_gains(gains_path)
+    files = generate.render(P, G)
+    # the library sources (src/): main_avr.c and the sketch are the AVR examples
+    srcs = {Path(n).name: t for n, t in files.items()
+            if Path(n).parent.as_posix() == generate.SRC_DIR and n.endswith((".c", ".h"))}
+    metas = [generate.law_meta(law, P, G) for law in laws_mod.LAWS]
+    srcs["fuzz_main.c"] = generate.template_env().get_template("host_fuzz.c.j2").render(
+        version=symquad.__version__, laws=metas, pitch_max=generate.LIMITS["pitch_max"])
+    h = hashlib.sha256(" ".join(SAN_FLAGS + CFLAGS).encode())
+    for n in sorted(srcs):
+        h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")
+    from .compiled import _cache_dir
+    exe = _cache_dir() / f"fuzz-{h.hexdigest()[:16]}"
+    if exe.is_file():
+        return exe
+    with tempfile.TemporaryDirectory(prefix="symquad-fuzz-") as d:
+        for n, t in srcs.items():
+            (Path(d) / n).write_text(t)
+        cmd = [gcc, *CFLAGS, *SAN_FLAGS, f"-I{d}", "-o", str(exe) + ".tmp",
+               *[str(Path(d) / n) for n in sorted(srcs) if n.endswith(".c")], "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise FuzzError(f"fuzz build failed:\n{r.stderr}")
+        Path(str(exe) + ".tmp").replace(exe)
+    return exe
+
+
+def _sanitizer_errors(stderr: str) -> int:
+    return sum(1 for line in stderr.splitlines()
+               if "runtime error:" in line or "ERROR: AddressSanitizer" in line
+               or "ERROR: LeakSanitizer" in line)
+
+
+def _run(exe: Path, what: str, n: int, seed: int) -> tuple[dict, int, str]:
+    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=0"}
+    import os
+    r = subprocess.run([str(exe), what, str(n), str(seed)], capture_output=True, text=True,
+                       env={**os.environ, **env})
+    errors = _sanitizer_errors(r.stderr)
+    if r.returncode != 0 and errors == 0:
+        raise FuzzError(f"fuzz driver failed on {what} ({r.returncode}): {r.stderr.strip()[:500]}")
+    try:
+        out = json.loads(r.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        out = {}
+    return out, errors, r.stderr
+
+
+def run(n: int = N_DEFAULT, seed: int = SEED, params_path=None, gains_path=None,
+        laws=laws_mod.LAWS) -> dict:
+    """Per law the counts of the issue-10 acceptance (KEYS) plus state resets, the state's
+    range against the projection box, and the helpers' counts."""
+    if not 1 <= n <= N_MAX:
+        raise ValueError(f"fuzz: n = {n} is outside [1, {N_MAX}]")
+    exe = build(params_path, gains_path)
+    P = params_mod.load(params_path)
+    G = laws_mod.load_gains(gains_path)
+    result: dict = {"seed": seed, "n": n, "laws": {}}
+    for i, law in enumerate(laws):
+        out, errors, _ = _run(exe, law, n, seed + i)
+        entry = {k: out.get(k) for k in KEYS if k != "sanitizer_errors"}
+        entry["sanitizer_errors"] = errors
+        entry["state_resets"] = out.get("state_resets")
+        entry["non_finite_state"] = out.get("non_finite_state")
+        entry["accepted_non_finite_input"] = out.get("accepted_non_finite_input")
+        bounds = laws_mod.state_bounds(law, P, G)
+        if bounds and out:
+            # %.9g round-trips a float32: compare as float32, as the firmware does
+            lo = np.array(out["state_min"], float).astype(np.float32)
+            hi = np.array(out["state_max"], float).astype(np.float32)
+            ok = True
+            names = laws_mod.MODULES[law].STATE
+            for off, k, a, b in bounds:
+                a32, b32 = np.float32(a), np.float32(b)
+                ok &= bool(np.all(lo[off:off + k] >= a32) and np.all(hi[off:off + k] <= b32))
+            xi = [j for j, nm in enumerate(names) if nm.startswith("xi")]
+            entry["xi_range"] = [float(lo[xi].min()), float(hi[xi].max())]
+            entry["xi_bounds"] = [[float(np.float32(a)), float(np.float32(b))]
+                                  for off, k, a, b in bounds if off in xi]
+            entry["state_within_projection_bounds"] = ok
+        result["laws"][law] = {k: entry[k] for k in list(KEYS) + [k for k in entry if k not in KEYS]}
+    out, errors, _ = _run(exe, "helpers", n, seed + 99)
+    out.pop("law", None)
+    out["sanitizer_errors"] = errors
+    result["helpers"] = out
+    return result
+
+
+def passed(res: dict) -> bool:
+    """The acceptance of issue 10 on a fuzz result."""
+    for e in res["laws"].values():
+        if any(e[k] != 0 for k in ("non_finite_outputs", "out_of_range_outputs",
+                                   "state_changed_on_reject", "sanitizer_errors", "non_finite_state",
+                                   "accepted_non_finite_input")):
+            return False
+        if e.get("state_within_projection_bounds") is False:
+            return False
+    h = res["helpers"]
+    return (h["sanitizer_errors"] == 0 and h["esc"]["bad_pulses"] == 0 and h["esc"]["bad_masks"] == 0
+            and h["thrust"]["bad"] == 0 and h["rc"]["rejected_references"] == 0
+            and h["quat_norm"]["mismatches"] == 0)
+
+
+def avr_vs_host(law: str, n_vectors: int = 1000, seed: int = SEED, params_path=None,
+                gains_path=None) -> dict:
+    """The same edge-class cases through the ATmega2560 build (simavr) and the host build:
+    the AVR draws the cases with the fuzz generator and records inputs and outputs; the host
+    replays each recorded input (state included) bit for bit.  Returns the number of cases,
+    of status mismatches, of rotor commands more than 4 ulp apart, the largest ulp and
+    absolute (rad/s) distances, and the AVR's status histogram."""
+    import ctypes
+    import struct as st
+    import symquad
+    from symquad.codegen import avr, generate
+    from . import compiled
+    from .verify import ulp_distance
+    if not 1 <= n_vectors <= 65535:
+        raise ValueError(f"n_vectors = {n_vectors} is outside [1, 65535]")
+    P = params_mod.load(params_path)
+    G = laws_mod.load_gains(gains_path)
+    meta = generate.law_meta(law, P, G)
+    n = meta["n_state"]
+    host = compiled.load(law, params_path, gains_path)
+    with tempfile.TemporaryDirectory(prefix="symquad-edge-") as d:
+        work = Path(d)
+        fw = work / "fw"
+        generate.generate(fw, params_path, gains_path)
+        src = work / f"edge_{law}.c"
+        src.write_text(generate.template_env().get_template("bench_edge.c.j2").render(
+            version=symquad.__version__, law=meta, n_vectors=n_vectors, seed=seed,
+            pitch_max=generate.LIMITS["pitch_max"]))
+        elf = work / f"edge_{law}.elf"
+        lib_dir = generate.src(fw)
+        avr.compile_elf([src, lib_dir / "symquad_io.c", lib_dir / f"symquad_{law}.c"], elf,
+                        include=[lib_dir], werror=False)
+        steps, _ = avr.simulate(elf)
+    lib = host.lib
+    step = getattr(lib, f"symquad_{law}_step")
+    step.restype = ctypes.c_int
+    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_float, ctypes.c_void_p]
+    State = compiled.state_struct(law)
+    status_mismatch = command_mismatch = 0
+    worst = 0
+    worst_abs = 0.0
+    statuses: dict[int, int] = {}
+    for s in steps:
+        raw = s["out"]
+        f32 = st.unpack(f"<{len(raw) // 4}f", raw)
+        state = State()            # x[n] then omega_last[4]: the recorded bytes as they are
+        ctypes.memmove(ctypes.byref(state), raw[:4 * (n + 4)], 4 * (n + 4))
+        meas = compiled.Meas()
+        ctypes.memmove(ctypes.byref(meas), raw[4 * (n + 4):4 * (n + 11)], 28)
+        ref = compiled.Ref()
+        ctypes.memmove(ctypes.byref(ref), raw[4 * (n + 11):4 * (n + 28)], 68)   # abi.REF: 17 floats
+        dt = ctypes.c_float()
+        ctypes.memmove(ctypes.byref(dt), raw[4 * (n + 28):4 * (n + 29)], 4)
+        out = (ctypes.c_float * 4)()
+        hs = step(ctypes.byref(state), ctypes.byref(meas), ctypes.byref(ref), dt, out)
+        a_status = int(f32[n + 33])
+        statuses[a_status] = statuses.get(a_status, 0) + 1
+        if hs != a_status:
+            status_mismatch += 1
+        for i in range(4):
+            u = ulp_distance(np.float32(out[i]), np.float32(f32[n + 29 + i]))
+            worst = max(worst, int(u))
+            worst_abs = max(worst_abs, abs(float(out[i]) - f32[n + 29 + i]))
+            if u > 4:
+                command_mismatch += 1
+    return {"cases": len(steps), "status_mismatches": status_mismatch,
+            "command_mismatches_over_4_ulp": command_mismatch, "max_command_ulp": worst,
+            "max_command_abs_diff": worst_abs,
+            "statuses": dict(sorted(statuses.items()))}
