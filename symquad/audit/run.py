@@ -1,0 +1,386 @@
+"""Verdicts per equation: the transcription evaluated in symquad's and the thesis' environments."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import sympy as sp
+
+from . import checks as checks_mod
+from . import engine as E
+from .scopes import SCOPES
+
+_ENV_CACHE: dict = {}
+_TABLE_CACHE: dict = {}
+_CHECK_CACHE: dict = {}
+
+
+def clear_cache():
+    """Forget the cached symquad-side forms (after perturbing symquad, as the mutation tests do)."""
+    _ENV_CACHE.clear()
+    _TABLE_CACHE.clear()
+    _CHECK_CACHE.clear()
+
+
+def g3(x: float) -> str:
+    return f"{x:.3g}"
+
+
+@dataclasses.dataclass
+class Verdict:
+    id: str
+    status: str
+    printed: str | None
+    corrected: str | None
+    method: str
+    detail: str
+    used_in: list
+    checks: list
+    line: int
+    scope: str
+
+    def as_dict(self):
+        d = dataclasses.asdict(self)
+        d.pop("id")
+        return d
+
+
+class ScopeRun:
+    """One scope of one transcription: parse table, provided forms, environments."""
+
+    def __init__(self, scope: E.Scope, entries: list, all_runs: dict):
+        self.scope, self.entries = scope, entries
+        provided_names = [n for e in entries for n in e.provides]
+        dup = {n for n in provided_names if provided_names.count(n) > 1}
+        if dup:
+            owners = [e.id for e in entries if set(e.provides) & dup]
+            raise E.TranscriptionError(f"scope {scope.id}: {sorted(dup)[0]!r} is provided twice "
+                                       f"({', '.join(owners)})")
+        key = (scope.id, tuple(sorted((n, e.shapes[n]) for e in entries for n in e.provides)))
+        if key not in _TABLE_CACHE:
+            _TABLE_CACHE[key] = E.ScopeTable(scope, {n: e.shapes[n] for e in entries for n in e.provides})
+        self.table = _TABLE_CACHE[key]
+        self.parsed = {}
+        self.provided = {}           # element symbol name -> printed expression
+        self.provider = {}           # name -> entry id
+        for e in entries:
+            if e.printed is None:
+                continue
+            self.parsed[e.id] = self.parse(e.printed, e.id, "printed")
+            for n in e.provides:
+                self._take_provided(e, n)
+        self.all_runs = all_runs
+        self._envs = {}
+        self._deps = {}
+
+    def parse(self, text, eid, field):
+        try:
+            obj = self.table.parse(text)
+            rels = E.relations(obj)
+        except E.TranscriptionError as exc:
+            raise E.TranscriptionError(f"equations.{eid!r}.{field}: {exc}") from None
+        except (sp.SympifyError, SyntaxError, TypeError, AttributeError, KeyError, ValueError,
+                sp.matrices.common.ShapeError if hasattr(sp.matrices, "common") else ValueError) as exc:
+            raise E.TranscriptionError(f"equations.{eid!r}.{field}: cannot parse {text!r} ({exc})") from None
+        known = set(self.table.ns) | set(self.table.element_of)
+        for r in rels:
+            free = getattr(r, "free_symbols", set())
+            bad = sorted(s.name for s in free if s.name not in known and not s.name.startswith("D__"))
+            if bad:
+                raise E.TranscriptionError(f"equations.{eid!r}.{field}: unknown symbol {bad[0]!r} "
+                                           f"in scope {self.scope.id}")
+        return rels
+
+    def _take_provided(self, e, n):
+        sym = self.table.ns.get(n)
+        for r in self.parsed[e.id]:
+            if not isinstance(r, sp.Equality):
+                continue
+            lhs = r.lhs
+            if isinstance(lhs, sp.MatrixBase) and isinstance(r.rhs, sp.MatrixBase) and lhs.shape == r.rhs.shape:
+                pairs = list(zip(lhs, r.rhs))
+            else:
+                pairs = [(lhs, r.rhs)]
+            hit = False
+            for a, b in pairs:
+                if isinstance(a, sp.Symbol) and self.table.name_of(a.name) == n:
+                    self.provided[a.name] = b
+                    hit = True
+            if hit:
+                self.provider[n] = e.id
+                return
+            if isinstance(sym, sp.MatrixBase) and isinstance(lhs, sp.MatrixBase) and lhs == sym:
+                for a, b in zip(sym, r.rhs):
+                    self.provided[a.name] = b
+                self.provider[n] = e.id
+                return
+        raise E.TranscriptionError(f"equations.{e.id!r}.provides: no relation of the form Eq({n}, …)")
+
+    # environments ------------------------------------------------------------------------
+    def imported(self):
+        out = {}
+        for n, (sid, n2) in self.scope.imports.items():
+            other = self.all_runs.get(sid)
+            if other is None or n2 not in other.provider:
+                continue
+            expr = other.provided[n2] if n2 in other.provided else None
+            if expr is None:
+                continue
+            repl = {}
+            for s in expr.free_symbols:
+                if s.name in self.table.ns and isinstance(self.table.ns[s.name], sp.Symbol):
+                    repl[s] = self.table.ns[s.name]
+                elif s.name in self.table.element_of:
+                    repl[s] = sp.Symbol(s.name, real=True)
+                else:
+                    raise E.TranscriptionError(f"scope {self.scope.id}: imported {n2!r} of scope {sid} uses "
+                                               f"{s.name!r}, unknown here")
+            out[n] = expr.xreplace(repl)
+        return out
+
+    def env(self, kind, overrides=None, at=None):
+        ov_key = tuple(sorted((overrides or {}).items()))
+        at_key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in (at or {}).items()))
+        imp = self.imported() if kind == "thesis" else {}
+        prov_key = E.digest(sorted((k, sp.srepr(v)) for k, v in self.provided.items()),
+                            sorted((k, sp.srepr(v)) for k, v in imp.items()))
+        key = (self.scope.id, kind, ov_key, at_key, prov_key, id(self.table))
+        if key in _ENV_CACHE:
+            return _ENV_CACHE[key]
+        ovr = {}
+        for name, text in (overrides or {}).items():
+            val = self.table.parse(text)
+            sym = self.table.ns[name]
+            if isinstance(sym, sp.MatrixBase):
+                for a, b in zip(sym, sp.Matrix(val)):
+                    ovr[a.name] = b
+            else:
+                ovr[sym.name] = val
+        dyn = {b: self.table.parse(t) for b, t in self.scope.dynamics.items()}
+        env = E.Env(self.table, kind, self.provided, E.SEED + sum(map(ord, self.scope.id)),
+                    overrides=ovr, at=at, imported=imp, dynamics=dyn)
+        _ENV_CACHE[key] = env
+        return env
+
+    def deps(self, env, expr):
+        """Names (symquad's or provided) an expression reaches through the definitions."""
+        out = set()
+        stack = [s.name for s in E.expand_D(expr).free_symbols]
+        seen = set()
+        while stack:
+            s = stack.pop()
+            if s in seen or s in self.table.base:
+                continue
+            seen.add(s)
+            if s.startswith("D__") and s[3:] in self.table.base:
+                d = env.definition(s)
+            else:
+                try:
+                    d = env.definition(s)
+                except E.TranscriptionError:
+                    continue
+                out.add(self.table.name_of(s if not s.startswith("D__") else s[3:]))
+            stack += [x.name for x in E.expand_D(sp.sympify(d)).free_symbols]
+        return out
+
+
+def _rel_exprs(rel):
+    if isinstance(rel, sp.logic.boolalg.BooleanAtom):
+        return sp.Integer(0)
+    a, b = rel.lhs, rel.rhs
+    parts = []
+    for x in (a, b):
+        parts += list(x) if isinstance(x, sp.MatrixBase) else [x]
+    return sp.Add(*[sp.sympify(p) * 0 + p for p in parts]) if parts else sp.Integer(0)
+
+
+def _is_defining(rel, entry, sr: ScopeRun):
+    """A relation Eq(name, …) through which the entry provides a name symquad does not define."""
+    if not entry.provides or not isinstance(rel, sp.Equality):
+        return False
+    lhs = list(rel.lhs) if isinstance(rel.lhs, sp.MatrixBase) else [rel.lhs]
+    if not all(isinstance(a, sp.Symbol) and sr.table.name_of(a.name) in entry.provides for a in lhs):
+        return False
+    return not any(a.name in sr.table.symquad for a in lhs)
+
+
+def _providing(rel, entry, sr: ScopeRun):
+    if not entry.provides or not isinstance(rel, sp.Equality):
+        return False
+    lhs = list(rel.lhs) if isinstance(rel.lhs, sp.MatrixBase) else [rel.lhs]
+    return all(isinstance(a, sp.Symbol) and sr.table.name_of(a.name) in entry.provides for a in lhs)
+
+
+class Audit:
+    def __init__(self, path=None, transcription=None):
+        if transcription is None:
+            self.path, self.entries = E.load_transcription(path)
+        else:
+            self.path, self.entries = path, transcription
+        for e in self.entries.values():
+            if e.scope not in SCOPES:
+                raise E.TranscriptionError(f"{self.path}: equations.{e.id!r}.scope: unknown scope "
+                                           f"{e.scope!r} (expected one of {', '.join(SCOPES)})")
+        self.runs = {}
+        for sid, sc in SCOPES.items():
+            ents = [e for e in self.entries.values() if e.scope == sid]
+            self.runs[sid] = ScopeRun(sc, ents, self.runs)
+
+    def check_status(self, cid):
+        if cid not in _CHECK_CACHE:
+            fn = checks_mod.CHECKS[cid]
+            try:
+                ok, detail = fn()
+            except Exception as exc:   # a check that crashes is a failure of symquad
+                ok, detail = False, f"check raised {type(exc).__name__}: {exc}"
+            _CHECK_CACHE[cid] = ("holds" if ok else "fail", detail)
+        return _CHECK_CACHE[cid]
+
+    def checks(self, ids=None):
+        out = []
+        for cid in (ids if ids is not None else checks_mod.CHECKS):
+            st, det = self.check_status(cid)
+            out.append({"id": cid, "status": st, "claim": checks_mod.CLAIMS[cid], "detail": det})
+        return out
+
+    # ------------------------------------------------------------------------------------
+    def judge(self, eid) -> Verdict:
+        e = self.entries[eid]
+        sr = self.runs[e.scope]
+        rtol = e.rtol if e.rtol is not None else E.RTOL
+        S = sr.env("symquad")
+        T = sr.env("thesis")
+        method = (f"numeric: {E.N_POINTS} seeded random points of scope {e.scope} ({sr.scope.title}), "
+                  f"relative tolerance {rtol:g}")
+        if e.lost:
+            return self._lost(e, sr, S, method, rtol)
+        rels = sr.parsed[eid]
+        if any(r.atoms(E.DFunc) for r in rels if not isinstance(r, sp.logic.boolalg.BooleanAtom)):
+            method += "; D() by the chain rule along the closed loop (thesis: printed law and model; symquad: its own)"
+        names, provided_used = set(), set()
+        for r in rels:
+            x = _rel_exprs(r)
+            names |= sr.deps(S, x)
+            provided_used |= {n for n in sr.deps(T, x) if n in sr.provider or n in sr.scope.imports}
+        symquad_names = sorted(n for n in names if n in sr.scope.names)
+        check_ids = sorted({c for n in symquad_names for c in sr.scope.names[n].checks})
+        used_in = self._used_in(e, sr, symquad_names)
+        failed = [c for c in check_ids if self.check_status(c)[0] == "fail"]
+        if failed:
+            return Verdict(eid, "fail", e.printed, None, method,
+                           "symquad's own consistency check " + ", ".join(failed) + " fails: "
+                           + "; ".join(self.check_status(c)[1] for c in failed), used_in, check_ids, e.line, e.scope)
+        claims = [r for r in rels if not _is_defining(r, e, sr)]
+        if not claims:
+            users = [u for u in used_in if not u.startswith("symquad")]
+            return Verdict(eid, "definition", e.printed, None, "notation",
+                           f"introduces {', '.join(e.provides)}"
+                           + (f"; used with this definition in ({'), ('.join(users)})" if users else "; not used later")
+                           + (f". {e.note}" if e.note else ""), used_in, check_ids, e.line, e.scope)
+        sym_res = [E.residual(r, S, rtol) for r in claims]
+        thesis_res = [(True, 0.0, 0.0) if _providing(r, e, sr) else E.residual(r, T, rtol) for r in claims]
+        sym_ok = all(x[0] for x in sym_res)
+        th_ok = all(x[0] for x in thesis_res)
+        src = ", ".join(sorted({sr.scope.names[n].where for n in symquad_names})) or "first principles"
+        note = f" {e.note}" if e.note else ""
+        if sym_ok:
+            extra = "" if th_ok else (" (the thesis' own forms of " + ", ".join(sorted(provided_used))
+                                      + " do not give it: worst scaled residual " + g3(max(x[2] for x in thesis_res)) + ")")
+            defs = [r for r in rels if r not in claims]
+            return Verdict(eid, "holds", e.printed, None, method,
+                           f"holds against {src} (worst scaled residual {g3(max(x[2] for x in sym_res))})"
+                           + (f"; introduces {', '.join(e.provides)}" if defs else "") + extra + "." + note,
+                           used_in, check_ids, e.line, e.scope)
+        worst_abs = max(x[1] for x in sym_res)
+        worst_rel = max(x[2] for x in sym_res)
+        if e.assume:
+            A = sr.env("symquad", overrides=e.assume)
+            ares = [E.residual(r, A, rtol) for r in claims]
+            if all(x[0] for x in ares):
+                at = sr.env("symquad", at=e.at) if e.at else S
+                qres = [E.residual(r, at, rtol) for r in claims]
+                cond = ", ".join(f"{k} ∈ [{v[0]:g}, {v[1]:g}]" if isinstance(v, list) else f"{k} = {v:g}"
+                                 for k, v in e.at.items()) or "the scope's ranges"
+                return Verdict(eid, "approximation", e.printed, None, method + "; assumption substituted into symquad's names",
+                               f"holds only under {', '.join(f'{k} = {v}' for k, v in e.assume.items())}: without it "
+                               f"the two sides differ by up to {g3(max(x[1] for x in qres))} (scaled "
+                               f"{g3(max(x[2] for x in qres))}) at {cond}, against {src}.{note}",
+                               used_in, check_ids, e.line, e.scope)
+        corrected, cdetail = self._corrected(e, sr, S, rtol)
+        inherit = ("consistent with the thesis' own " + ", ".join(f"({sr.provider.get(n, sr.scope.imports.get(n, ('', n))[1])})"
+                                                                   if n in sr.provider else f"({n} as printed)"
+                                                                   for n in sorted(provided_used))
+                   + ": the error is carried from there") if th_ok and provided_used else \
+            ("not consistent with the thesis' own equations either" if provided_used else "")
+        detail = (f"differs from {src}: max |lhs − rhs| = {g3(worst_abs)} (scaled {g3(worst_rel)})"
+                  + (f"; {inherit}" if inherit else "") + f". {cdetail}{note}")
+        return Verdict(eid, "erratum", e.printed, corrected, method, detail, used_in, check_ids, e.line, e.scope)
+
+    def _corrected(self, e, sr, S, rtol):
+        if not e.corrected:
+            return None, "No corrected form in the transcription."
+        rels = sr.parse(e.corrected, e.id, "corrected")
+        res = [E.residual(r, S, rtol) for r in rels if not _is_defining(r, e, sr)]
+        if all(x[0] for x in res):
+            return e.corrected, "The corrected form holds (same points and tolerance)."
+        return None, (f"The transcription's corrected form does not hold either (scaled residual "
+                      f"{g3(max(x[2] for x in res))}).")
+
+    def _lost(self, e, sr, S, method, rtol):
+        if not e.rebuilt:
+            return Verdict(e.id, "lost", None, None, "none", "no printed form and no rebuilt form",
+                           [], [], e.line, e.scope)
+        rels = sr.parse(e.rebuilt, e.id, "rebuilt")
+        names = set()
+        for r in rels:
+            names |= sr.deps(S, _rel_exprs(r))
+        symquad_names = sorted(n for n in names if n in sr.scope.names)
+        check_ids = sorted({c for n in symquad_names for c in sr.scope.names[n].checks})
+        failed = [c for c in check_ids if self.check_status(c)[0] == "fail"]
+        res = [E.residual(r, S, rtol) for r in rels]
+        ok = all(x[0] for x in res) and not failed
+        src = ", ".join(sorted({sr.scope.names[n].where for n in symquad_names})) or "first principles"
+        detail = (f"the body of ({e.id}) is lost from the source text; rebuilt in {e.rebuilt_from}: "
+                  + ("the rebuilt form holds" if ok else "the rebuilt form does NOT hold")
+                  + f" against {src} (worst scaled residual {g3(max(x[2] for x in res))})"
+                  + (f"; failing checks: {', '.join(failed)}" if failed else "") + "."
+                  + (f" {e.note}" if e.note else ""))
+        return Verdict(e.id, "lost" if ok else "fail", None, e.rebuilt, method, detail,
+                       self._used_in(e, sr, symquad_names), check_ids, e.line, e.scope)
+
+    def _used_in(self, e, sr, symquad_names):
+        users = []
+        for other in sr.entries:
+            if other.id == e.id or other.printed is None:
+                continue
+            if e.provides and any(n in other.printed.replace("(", " ").replace(")", " ").replace("*", " ")
+                                  .replace(",", " ").replace("+", " ").replace("-", " ").split()
+                                  for n in e.provides):
+                users.append(other.id)
+        for sid, other in self.runs.items():
+            for n, (src_scope, n2) in other.scope.imports.items():
+                if src_scope == e.scope and n2 in e.provides:
+                    users += [x.id for x in other.entries if x.printed and n in x.printed]
+        return users + sorted({f"symquad: {sr.scope.names[n].where}" for n in symquad_names})
+
+    def run(self, only=None):
+        ids = list(self.entries)
+        if only:
+            unknown = [i for i in only if i not in self.entries]
+            if unknown:
+                raise E.TranscriptionError(f"--only: unknown equation {unknown[0]!r} (not in {self.path})")
+            ids = [i for i in ids if i in set(only)]
+        return [self.judge(i) for i in ids]
+
+
+def summary(verdicts) -> dict:
+    return {s: sum(v.status == s for v in verdicts) for s in E.STATUSES}
+
+
+def as_json(audit: Audit, verdicts) -> dict:
+    used = sorted({c for v in verdicts for c in v.checks})
+    return {"transcription": str(audit.path),
+            "equations": {v.id: v.as_dict() for v in verdicts},
+            "checks": audit.checks(used if len(verdicts) < len(audit.entries) else None),
+            "summary": summary(verdicts)}
