@@ -40,6 +40,8 @@ from ..ops import SYMPY
 
 N_POINTS = 48
 RTOL = 1e-9
+ATOL = 1e-12
+"""A relation holds where |lhs − rhs| ≤ RTOL (|lhs| + |rhs|) + ATOL at every point."""
 SEED = 12
 STATUSES = ("holds", "erratum", "approximation", "definition", "lost", "fail")
 DEFAULT_TRANSCRIPTION = Path(__file__).resolve().parent.parent / "data" / "thesis_equations.toml"
@@ -127,7 +129,8 @@ FUNCTIONS = {
     "sumsq": lambda v: sum(x**2 for x in sp.Matrix(v)),
     "quat": lambda s0, v: sp.Matrix([s0, *list(sp.Matrix(v))]),
     "stack": lambda *ms: sp.Matrix.vstack(*[sp.Matrix(m) if isinstance(m, sp.MatrixBase) else sp.Matrix([[m]]) for m in ms]),
-    "Pd": lambda f, x: (sp.Matrix(f).applyfunc(lambda e: PdFunc(e, x)) if isinstance(f, sp.MatrixBase)
+    "Pd": lambda f, x: (sp.Matrix([PdFunc(f, xi) for xi in x]) if isinstance(x, sp.MatrixBase)
+                        else sp.Matrix(f).applyfunc(lambda e: PdFunc(e, x)) if isinstance(f, sp.MatrixBase)
                         else PdFunc(f, x)),
 }
 """Functions of the transcription syntax besides the scope's symbols.  ``S``, ``qprod``,
@@ -367,7 +370,13 @@ class Env:
             pds = [p for p in expr.atoms(PdFunc) if not p.args[0].atoms(PdFunc)]
             if not pds:
                 return expr
-            expr = expr.xreplace({p: sp.diff(self.substitute(p.args[0]), p.args[1]) for p in pds})
+            rep = {}
+            for p in pds:
+                var = self.substitute(p.args[1])
+                if not var.is_Symbol:
+                    raise TranscriptionError(f"scope {self.t.scope.id}: Pd(…, {p.args[1]}): not a coordinate")
+                rep[p] = sp.diff(self.substitute(p.args[0]), var)
+            expr = expr.xreplace(rep)
 
     def evaluate(self, expr, stack=()):
         return self.evaluate_many([expr], stack)[0]
@@ -422,8 +431,9 @@ def residual(rel, env: Env, rtol: float):
     A, B = sides
     vals = env.evaluate_many(list(A) + list(B))
     worst_abs, worst = 0.0, 0.0
+    ok = True
     for va, vb in zip(vals[:len(A)], vals[len(A):]):
-        scale = 1.0 + np.abs(va) + np.abs(vb)
+        scale = np.abs(va) + np.abs(vb)
         if isinstance(rel, sp.Equality):
             d = np.abs(va - vb)
         elif isinstance(rel, (sp.LessThan, sp.StrictLessThan)):
@@ -433,8 +443,9 @@ def residual(rel, env: Env, rtol: float):
         if not np.all(np.isfinite(d)):
             return False, math.inf, math.inf
         worst_abs = max(worst_abs, float(np.max(d)))
-        worst = max(worst, float(np.max(d / scale)))
-    return worst <= rtol, worst_abs, worst
+        worst = max(worst, float(np.max(d / (scale + ATOL))))
+        ok = ok and bool(np.all(d <= rtol * scale + ATOL))
+    return ok, worst_abs, worst
 
 
 # ---------------------------------------------------------------------------------------

@@ -212,6 +212,16 @@ def _providing(rel, entry, sr: ScopeRun):
     return all(isinstance(a, sp.Symbol) and sr.table.name_of(a.name) in entry.provides for a in lhs)
 
 
+FUNCTION_SOURCES = {"S(": "attitude.skew", "qprod(": "attitude.quaternion_multiply",
+                    "qinv(": "attitude.quaternion_inverse", "Rq(": "attitude.quaternion_to_rotation"}
+
+
+def _sources(text, names, sr):
+    src = {sr.scope.names[n].where for n in names if not sr.scope.names[n].where.startswith("notation")}
+    src |= {w for f, w in FUNCTION_SOURCES.items() if text and f in text.replace(" ", "")}
+    return ", ".join(sorted(src)) or "the equations it is derived from"
+
+
 class Audit:
     def __init__(self, path=None, transcription=None):
         if transcription is None:
@@ -258,11 +268,13 @@ class Audit:
         rels = sr.parsed[eid]
         if any(r.atoms(E.DFunc) for r in rels if not isinstance(r, sp.logic.boolalg.BooleanAtom)):
             method += "; D() by the chain rule along the closed loop (thesis: printed law and model; symquad: its own)"
-        names, provided_used = set(), set()
+        names, provided_used, direct = set(), set(), set()
         for r in rels:
             x = _rel_exprs(r)
             names |= sr.deps(S, x)
-            provided_used |= {n for n in sr.deps(T, x) if n in sr.provider or n in sr.scope.imports}
+            direct |= {sr.table.name_of(v.name) for v in E.expand_D(x).free_symbols}
+            provided_used |= {n for n in sr.deps(T, x) if (n in sr.provider and sr.provider[n] != eid)
+                              or n in sr.scope.imports}
         symquad_names = sorted(n for n in names if n in sr.scope.names)
         check_ids = sorted({c for n in symquad_names for c in sr.scope.names[n].checks})
         used_in = self._used_in(e, sr, symquad_names)
@@ -282,7 +294,7 @@ class Audit:
         thesis_res = [(True, 0.0, 0.0) if _providing(r, e, sr) else E.residual(r, T, rtol) for r in claims]
         sym_ok = all(x[0] for x in sym_res)
         th_ok = all(x[0] for x in thesis_res)
-        src = ", ".join(sorted({sr.scope.names[n].where for n in symquad_names})) or "first principles"
+        src = _sources(e.printed, [n for n in symquad_names if n in direct], sr)
         note = f" {e.note}" if e.note else ""
         if sym_ok:
             extra = "" if th_ok else (" (the thesis' own forms of " + ", ".join(sorted(provided_used))
@@ -308,12 +320,19 @@ class Audit:
                                f"{g3(max(x[2] for x in qres))}) at {cond}, against {src}.{note}",
                                used_in, check_ids, e.line, e.scope)
         corrected, cdetail = self._corrected(e, sr, S, rtol)
+        if e.assume:
+            A = sr.env("symquad", overrides=e.assume)
+            ares = [E.residual(r, A, rtol) for r in claims]
+            cdetail += (f" Under its assumption {', '.join(f'{k} = {v}' for k, v in e.assume.items())} it still "
+                        f"differs by up to {g3(max(x[1] for x in ares))} (scaled {g3(max(x[2] for x in ares))}).")
         inherit = ("consistent with the thesis' own " + ", ".join(f"({sr.provider.get(n, sr.scope.imports.get(n, ('', n))[1])})"
                                                                    if n in sr.provider else f"({n} as printed)"
                                                                    for n in sorted(provided_used))
                    + ": the error is carried from there") if th_ok and provided_used else \
             ("not consistent with the thesis' own equations either" if provided_used else "")
-        detail = (f"differs from {src}: max |lhs − rhs| = {g3(worst_abs)} (scaled {g3(worst_rel)})"
+        size = ("a scalar is set equal to a vector, or a relation is false identically" if math.isinf(worst_abs)
+                else f"max |lhs − rhs| = {g3(worst_abs)} (scaled {g3(worst_rel)})")
+        detail = (f"differs from {src}: {size}"
                   + (f"; {inherit}" if inherit else "") + f". {cdetail}{note}")
         return Verdict(eid, "erratum", e.printed, corrected, method, detail, used_in, check_ids, e.line, e.scope)
 
@@ -340,7 +359,7 @@ class Audit:
         failed = [c for c in check_ids if self.check_status(c)[0] == "fail"]
         res = [E.residual(r, S, rtol) for r in rels]
         ok = all(x[0] for x in res) and not failed
-        src = ", ".join(sorted({sr.scope.names[n].where for n in symquad_names})) or "first principles"
+        src = _sources(e.rebuilt, symquad_names, sr)
         detail = (f"the body of ({e.id}) is lost from the source text; rebuilt in {e.rebuilt_from}: "
                   + ("the rebuilt form holds" if ok else "the rebuilt form does NOT hold")
                   + f" against {src} (worst scaled residual {g3(max(x[2] for x in res))})"
