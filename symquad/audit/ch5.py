@@ -1,1 +1,192 @@
-SCOPES = ()
+"""Chapter 5 (control laws): one scope per section, each with symquad's law as the reference.
+
+The motion is the law's design model with the true inertias of the parameter symbols
+(Euler sections: η̈ = drift(η̇) + I⁻¹τ, laws.common.drift; quaternion sections: (3.23)–(3.24)
+of models), the law's state evolves by the law's own ṡ, and the torques are the law's
+(``laws.<law>.control`` built with sympy).  In the thesis environment the model is the printed
+(3.12) (imported from scope 3.1) and the law and adaptation laws are the printed ones of the
+section (its ``provides``)."""
+from __future__ import annotations
+
+import sympy as sp
+
+from .. import attitude as att
+from .. import laws as laws_mod
+from .. import models
+from ..laws import afbs_quat, afibs_euler, bs_euler, bs_quat, common, fuzzy
+from .ch3 import PARAM_RANGES
+from .engine import AUDIT_SYMPY as SYMPY
+from .engine import Name, Scope, memo
+
+FUZZY = laws_mod.load_gains().fuzzy
+AX = ("phi", "theta", "psi")
+
+
+def P(s):
+    return {"Ixx": s.Ixx, "Iyy": s.Iyy, "Izz": s.Izz, "Jr": s.Jr, "l": s.l, "mass": 1.0, "g": 9.81,
+            "b": 1.0, "k": 1.0}
+
+
+def _euler_meas(s):
+    q = att.euler_to_quaternion(s.phi, s.theta, s.psi, SYMPY)
+    w = att.body_rate_matrix(s.phi, s.theta, SYMPY) * sp.Matrix([s.dphi, s.dtheta, s.dpsi])
+    return [q[0], q[1], q[2], q[3], w[0], w[1], w[2]]
+
+
+def _euler_ref(s):
+    return [s[f"{a}_d"] for a in AX] + [s[f"d{a}_d"] for a in AX] + [s[f"dd{a}_d"] for a in AX]
+
+
+def _deta(s):
+    return sp.Matrix([s.dphi, s.dtheta, s.dpsi])
+
+
+def _design_model(law):
+    def build(s):
+        tau = sp.Matrix([s.tau_phi, s.tau_theta, s.tau_psi])
+        return models.angular_accel(_deta(s), tau, s.Omega, P(s), SYMPY)
+    return build
+
+
+def _rows(builder, names, where, checks):
+    return {n: Name(lambda s, i=i: builder(s)[i], where, checks) for i, n in enumerate(names)}
+
+
+EULER_BASE = {
+    **{a: (-1.0, 1.0) for a in ("phi", "theta")}, "psi": (-3.0, 3.0),
+    **{f"d{a}": (-2.0, 2.0) for a in AX},
+    **{f"{a}_d": (-0.5, 0.5) for a in AX}, **{f"d{a}_d": (-1.0, 1.0) for a in AX},
+    **{f"dd{a}_d": (-1.0, 1.0) for a in AX}, **{f"ddd{a}_d": (-1.0, 1.0) for a in AX},
+    "Omega": (-300.0, 300.0), **{n: PARAM_RANGES[n] for n in ("Ixx", "Iyy", "Izz", "Jr", "l")},
+    **{f"k{i}": (0.5, 5.0) for i in range(1, 7)},
+}
+EULER_DYN = {**{a: f"d{a}" for a in AX}, **{f"d{a}": f"dd{a}" for a in AX},
+             **{f"{a}_d": f"d{a}_d" for a in AX}, **{f"d{a}_d": f"dd{a}_d" for a in AX},
+             **{f"dd{a}_d": f"ddd{a}_d" for a in AX}}
+IMPORT_MODEL = {f"dd{a}": ("3.1", f"dd{a}") for a in AX}
+
+# ---- 5.1 bs_euler ----------------------------------------------------------------------------
+
+
+@memo
+def _bs_euler_tau(s):
+    G = {"k": [s[f"k{i}"] for i in range(1, 7)]}
+    return bs_euler.control([], _euler_meas(s), _euler_ref(s), s.Omega, P(s), G, SYMPY)[0]
+
+
+BS_EULER = {
+    **_rows(_bs_euler_tau, ["tau_phi", "tau_theta", "tau_psi"], "laws.bs_euler.control", ("bs_euler-loop",)),
+    "tau": Name(lambda s: sp.Matrix([s.tau_phi, s.tau_theta, s.tau_psi]), "laws.bs_euler.control", ("bs_euler-loop",)),
+    **_rows(_design_model("bs_euler"), ["ddphi", "ddtheta", "ddpsi"],
+            "laws.common.drift + I⁻¹τ (the design model, (3.12) corrected)", ("bs_euler-loop", "el-exact-vs-ne")),
+}
+BS_EULER_BASE = dict(EULER_BASE, U1=(80.0, 120.0), b=PARAM_RANGES["b"], k=PARAM_RANGES["k"])
+
+
+@memo
+def _alloc(s):
+    from ..laws import allocation
+    sq = allocation.rotor_speeds_squared(s.U1, [s.tau_phi, s.tau_theta, s.tau_psi], {"b": s.b, "l": s.l, "k": s.k},
+                                         SYMPY)
+    return [sp.sqrt(x) for x in sq]
+
+
+ALLOC = _rows(_alloc, [f"Omega{i}" for i in range(1, 5)], "laws.allocation.rotor_speeds_squared", ("allocation",))
+
+SCOPE_51 = Scope(id="5.1", title="section 5.1, bs_euler", equations=(5, 1, 14), base=BS_EULER_BASE,
+                 dynamics=EULER_DYN, names={**BS_EULER, **ALLOC}, imports=IMPORT_MODEL)
+
+# ---- 5.2 afibs_euler -------------------------------------------------------------------------
+ETAH = [[f"etah{i}_{j}" for j in range(1, 10)] for i in range(1, 4)]
+ETAT = [[f"eta{i}_{j}" for j in range(1, 10)] for i in range(1, 4)]
+AFIBS_STATE = ["ea", "eb", "ec"] + ETAH[0] + ETAH[1] + ETAH[2] + ["xih1", "xih2", "xih3"]
+
+
+def _adaptive_gains(s):
+    return {"ka": [s.ka, s.kb, s.kc], "k": [s[f"k{i}"] for i in range(1, 7)],
+            "gamma": [s[f"Gamma{i}"] for i in range(1, 4)], "lambda": [s[f"lam{i}"] for i in range(1, 4)],
+            "sigma": [s[f"sig{i}"] for i in range(1, 4)], "rho": [s[f"rho{i}"] for i in range(1, 4)],
+            "fuzzy": FUZZY}
+
+
+@memo
+def _afibs(s):
+    tau, rate = afibs_euler.control([s[n] for n in AFIBS_STATE], _euler_meas(s), _euler_ref(s), s.Omega, P(s),
+                                    _adaptive_gains(s), SYMPY)
+    return tau, rate.rate([s[n] for n in AFIBS_STATE], SYMPY)
+
+
+def _basis(s, i, rates):
+    a, b = afibs_euler.PAIRS[i]
+    return fuzzy.basis(rates[a], rates[b], FUZZY, SYMPY)
+
+
+def _coupling(s, rates):
+    return common.drift(rates, 0, P(s), SYMPY)
+
+
+ADAPTIVE_PARAMS = {**{f"Gamma{i}": (0.5, 5.0) for i in range(1, 4)}, **{f"lam{i}": (0.5, 5.0) for i in range(1, 4)},
+                   **{f"sig{i}": (0.1, 2.0) for i in range(1, 4)}, **{f"rho{i}": (0.1, 2.0) for i in range(1, 4)},
+                   **{n: (-0.5, 0.5) for row in ETAT for n in row}, **{n: (-0.5, 0.5) for row in ETAH for n in row}}
+
+
+def _common_adaptive(rates_fn, law, tau_where, check):
+    names = {}
+    for i in range(3):
+        names[f"S{i + 1}"] = Name(lambda s, i=i: _basis(s, i, rates_fn(s)), "laws.fuzzy.basis", ("fuzzy-basis",))
+        names[f"eta{i + 1}"] = Name(lambda s, i=i: sp.Matrix([s[n] for n in ETAT[i]]),
+                                    "notation: the true rule centres η_i (9)")
+        names[f"etah{i + 1}"] = Name(lambda s, i=i: sp.Matrix([s[n] for n in ETAH[i]]),
+                                     f"laws.{law} state: the rule-centre estimates η̂_i")
+        names[f"delta{i + 1}"] = Name(
+            lambda s, i=i: _coupling(s, rates_fn(s))[i] - (sp.Matrix([s[n] for n in ETAT[i]]).T * s[f"S{i + 1}"])[0, 0],
+            "laws.common.drift − η_iᵀS_i (the fuzzy approximation error)", ("fuzzy-basis",))
+        names[f"xi{i + 1}"] = Name(lambda s, i=i: [s.Ixx, s.Iyy, s.Izz][i], "the plant's inertias (params)")
+    names["tau"] = Name(lambda s: sp.Matrix([s.tau_phi, s.tau_theta, s.tau_psi]), tau_where, (check,))
+    return names
+
+
+AFIBS = {
+    **_rows(lambda s: _afibs(s)[0], ["tau_phi", "tau_theta", "tau_psi"], "laws.afibs_euler.control",
+            ("afibs_euler-loop",)),
+    **_rows(lambda s: _afibs(s)[1], ["D_" + n for n in AFIBS_STATE], "laws.afibs_euler.control (ṡ)",
+            ("afibs_euler-loop",)),
+    **_rows(_design_model("afibs_euler"), ["ddphi", "ddtheta", "ddpsi"],
+            "laws.common.drift + I⁻¹τ (the design model, (3.12) corrected)", ("afibs_euler-loop", "el-exact-vs-ne")),
+    **_common_adaptive(_deta, "afibs_euler", "laws.afibs_euler.control", "afibs_euler-loop"),
+    **_rows(lambda s: sp.Matrix([s.tau_phi, s.tau_theta, s.tau_psi])
+            - models.gyroscopic_torque(_deta(s), s.Omega, P(s), SYMPY), ["u1", "u2", "u3"],
+            "laws.afibs_euler.control (u = τ − Ga)", ("afibs_euler-loop",)),
+    **_rows(lambda s: [s.u1 / s.xih1, s.u2 / s.xih2, s.u3 / s.xih3], ["ubar1", "ubar2", "ubar3"],
+            "laws.afibs_euler.control (ū = u/ξ̂)", ("afibs_euler-loop",)),
+}
+SCOPE_52 = Scope(
+    id="5.2", title="section 5.2, afibs_euler", equations=(5, 15, 83),
+    base={**EULER_BASE, "ka": (0.5, 5.0), "kb": (0.5, 5.0), "kc": (0.5, 5.0), "ea": (-0.2, 0.2), "eb": (-0.2, 0.2),
+          "ec": (-0.2, 0.2), "xih1": (0.01, 0.05), "xih2": (0.01, 0.05), "xih3": (0.02, 0.08), **ADAPTIVE_PARAMS,
+          "x1": (-3.0, 3.0), "x2": (-3.0, 3.0), **{f"ybar{k}": (-1.0, 1.0) for k in range(1, 10)},
+          "muA1": (0.0, 1.0), "muA2": (0.0, 1.0), "cB": (-1.0, 1.0)},
+    dynamics={**EULER_DYN, **{n: "D_" + n for n in AFIBS_STATE}},
+    names={**AFIBS,
+           **_rows(lambda s: fuzzy.memberships(s.x1, FUZZY, SYMPY, shortcut=False), ["muN_x1", "muZ_x1", "muP_x1"],
+                   "laws.fuzzy.trapezoid with the gains file's sets", ("fuzzy-basis",)),
+           **_rows(lambda s: fuzzy.memberships(s.x2, FUZZY, SYMPY, shortcut=False), ["muN_x2", "muZ_x2", "muP_x2"],
+                   "laws.fuzzy.trapezoid with the gains file's sets", ("fuzzy-basis",)),
+           "f_hat": Name(lambda s: fuzzy.estimate([s[f"ybar{k}"] for k in range(1, 10)],
+                                                   fuzzy.basis(s.x1, s.x2, FUZZY, SYMPY), SYMPY),
+                         "laws.fuzzy.estimate(η, laws.fuzzy.basis)", ("fuzzy-basis",)),
+           "Sx": Name(lambda s: fuzzy.basis(s.x1, s.x2, FUZZY, SYMPY), "laws.fuzzy.basis", ("fuzzy-basis",)),
+           "muB_peak": Name(lambda s: fuzzy.trapezoid(s.cB, (s.cB - 1, s.cB, s.cB, s.cB + 1), SYMPY),
+                            "laws.fuzzy.trapezoid: the peak value of an output set centred at cB"),
+           "yB_centre": Name(lambda s: s.cB, "laws.fuzzy.estimate: the weights are the output sets' centres"),
+           },
+    imports=IMPORT_MODEL,
+    lists={"ea_": "ea eb ec", "ka_": "ka kb kc", "e_odd": "e1 e3 e5", "e_even": "e2 e4 e6",
+           "eb_odd": "eb1 eb3 eb5", "eb_even": "eb2 eb4 eb6", "k_odd": "k1 k3 k5", "k_even": "k2 k4 k6",
+           "eta_": "eta1 eta2 eta3", "etah_": "etah1 etah2 etah3", "S_": "S1 S2 S3", "delta_": "delta1 delta2 delta3",
+           "xi_": "xi1 xi2 xi3", "xih_": "xih1 xih2 xih3", "beta_": "beta1 beta2 beta3", "lam_": "lam1 lam2 lam3",
+           "rho_": "rho1 rho2 rho3", "sig_": "sig1 sig2 sig3", "Gam_": "Gamma1 Gamma2 Gamma3",
+           "ubar_": "ubar1 ubar2 ubar3", "alpha_even": "alpha2 alpha4 alpha6", "dd_": "ddphi ddtheta ddpsi",
+           "ddd_": "ddphi_d ddtheta_d ddpsi_d"})
+
+SCOPES = (SCOPE_51, SCOPE_52)

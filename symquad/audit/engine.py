@@ -36,7 +36,31 @@ import numpy as np
 import sympy as sp
 
 from .. import attitude as att
-from ..ops import SYMPY
+from ..ops import SYMPY, SympyOps
+
+
+class _AuditSympy(SympyOps):
+    """sympy backend for the audit's builders: Min/Max left unevaluated (sympy's simplification
+    of them is slow on long arguments; the numeric comparison evaluates them)."""
+
+    fmin = staticmethod(lambda a, b: sp.Min(a, b, evaluate=False))
+    fmax = staticmethod(lambda a, b: sp.Max(a, b, evaluate=False))
+
+
+AUDIT_SYMPY = _AuditSympy()
+
+
+def memo(fn):
+    """Cache a builder helper per symbol table (several names share one law evaluation)."""
+    cache = {}
+
+    def wrapped(s):
+        key = id(s)
+        if key not in cache:
+            cache.clear()
+            cache[key] = fn(s)
+        return cache[key]
+    return wrapped
 
 N_POINTS = 48
 RTOL = 1e-9
@@ -71,6 +95,7 @@ class Scope:
     dynamics: dict = dataclasses.field(default_factory=dict)   # base name -> expression text
     names: dict = dataclasses.field(default_factory=dict)      # name -> Name
     imports: dict = dataclasses.field(default_factory=dict)    # name -> (scope id, name): thesis env
+    lists: dict = dataclasses.field(default_factory=dict)      # name -> "a b c": per-axis lists
 
 
 class Sym:
@@ -127,6 +152,7 @@ FUNCTIONS = {
     "qinv": lambda a: att.quaternion_inverse(sp.Matrix(a), SYMPY),
     "Rq": lambda a: att.quaternion_to_rotation(sp.Matrix(a), SYMPY),
     "sumsq": lambda v: sum(x**2 for x in sp.Matrix(v)),
+    "Chain": lambda *xs: [sp.Eq(a, b, evaluate=False) for a, b in zip(xs, xs[1:])],
     "quat": lambda s0, v: sp.Matrix([s0, *list(sp.Matrix(v))]),
     "stack": lambda *ms: sp.Matrix.vstack(*[sp.Matrix(m) if isinstance(m, sp.MatrixBase) else sp.Matrix([[m]]) for m in ms]),
     "Pd": lambda f, x: (sp.Matrix([PdFunc(f, xi) for xi in x]) if isinstance(x, sp.MatrixBase)
@@ -135,6 +161,11 @@ FUNCTIONS = {
 }
 """Functions of the transcription syntax besides the scope's symbols.  ``S``, ``qprod``,
 ``qinv`` and ``Rq`` are symquad's own skew matrix, quaternion product, inverse and R(Q)."""
+
+
+_SYMPY_NS: dict = {}
+exec("from sympy import *", _SYMPY_NS)
+_SYMPY_NS.pop("__builtins__", None)
 
 
 class ScopeTable:
@@ -161,6 +192,11 @@ class ScopeTable:
         for n in scope.imports:
             if n not in self.ns:
                 self._declare(n, (1, 1))
+        for n, members in scope.lists.items():
+            try:
+                self.ns[n] = [self._lookup(m) for m in members.split()]
+            except KeyError:
+                pass            # a member no entry provides: the list is unknown (an error if used)
 
     def _lookup(self, n):
         if n in self.ns and n not in FUNCTIONS:
@@ -200,7 +236,12 @@ class ScopeTable:
         return s
 
     def parse(self, text: str):
-        return sp.sympify(text, locals=self.ns)
+        from sympy.parsing.sympy_parser import parse_expr, standard_transformations
+        g = dict(_SYMPY_NS)
+        g["__builtins__"] = {"range": range, "sum": sum, "len": len}
+        g.update(self.ns)
+        return parse_expr(text, local_dict=dict(self.ns), global_dict=g, transformations=standard_transformations,
+                          evaluate=True)
 
     def name_of(self, element: str) -> str:
         return self.element_of.get(element, (element,))[0]
@@ -316,6 +357,9 @@ class Env:
         if s.startswith("D__"):
             inner = s[3:]
             if inner in self.t.base:
+                if self.kind == "thesis" and s in self.provided:
+                    self.used_provided.add(s)
+                    return self.provided[s]
                 if inner not in self.dynamics:
                     return sp.Integer(0)
                 return self.dynamics[inner]

@@ -59,7 +59,8 @@ class ScopeRun:
                                        f"({', '.join(owners)})")
         key = (scope.id, tuple(sorted((n, e.shapes[n]) for e in entries for n in e.provides)))
         if key not in _TABLE_CACHE:
-            _TABLE_CACHE[key] = E.ScopeTable(scope, {n: e.shapes[n] for e in entries for n in e.provides})
+            _TABLE_CACHE[key] = E.ScopeTable(scope, {n: e.shapes[n] for e in entries for n in e.provides
+                                                     if not n.startswith("D(")})
         self.table = _TABLE_CACHE[key]
         self.parsed = {}
         self.provided = {}           # element symbol name -> printed expression
@@ -106,6 +107,10 @@ class ScopeRun:
             for a, b in pairs:
                 if isinstance(a, sp.Symbol) and self.table.name_of(a.name) == n:
                     self.provided[a.name] = b
+                    hit = True
+                elif (n.startswith("D(") and isinstance(a, E.DFunc) and a.args[0].is_Symbol
+                      and self.table.name_of(a.args[0].name) == n[2:-1]):
+                    self.provided["D__" + a.args[0].name] = b
                     hit = True
             if hit:
                 self.provider[n] = e.id
@@ -209,7 +214,9 @@ def _providing(rel, entry, sr: ScopeRun):
     if not entry.provides or not isinstance(rel, sp.Equality):
         return False
     lhs = list(rel.lhs) if isinstance(rel.lhs, sp.MatrixBase) else [rel.lhs]
-    return all(isinstance(a, sp.Symbol) and sr.table.name_of(a.name) in entry.provides for a in lhs)
+    return all((isinstance(a, sp.Symbol) and sr.table.name_of(a.name) in entry.provides)
+               or (isinstance(a, E.DFunc) and a.args[0].is_Symbol
+                   and f"D({sr.table.name_of(a.args[0].name)})" in entry.provides) for a in lhs)
 
 
 FUNCTION_SOURCES = {"S(": "attitude.skew", "qprod(": "attitude.quaternion_multiply",
@@ -233,6 +240,7 @@ class Audit:
                 raise E.TranscriptionError(f"{self.path}: equations.{e.id!r}.scope: unknown scope "
                                            f"{e.scope!r} (expected one of {', '.join(SCOPES)})")
         self.runs = {}
+        self._status_memo = {}
         for sid, sc in SCOPES.items():
             ents = [e for e in self.entries.values() if e.scope == sid]
             self.runs[sid] = ScopeRun(sc, ents, self.runs)
@@ -296,12 +304,20 @@ class Audit:
         th_ok = all(x[0] for x in thesis_res)
         src = _sources(e.printed, [n for n in symquad_names if n in direct], sr)
         note = f" {e.note}" if e.note else ""
+        defs = [r for r in rels if r not in claims]
+        if sym_ok and defs:
+            users = [u for u in used_in if not u.startswith("symquad")]
+            return Verdict(eid, "definition", e.printed, None, method,
+                           f"introduces {', '.join(e.provides)}; the relations stated with it hold against {src} "
+                           f"(worst relative residual {g3(max(x[2] for x in sym_res))})"
+                           + (f"; used with this definition in ({'), ('.join(users)})" if users else "") + "." + note,
+                           used_in, check_ids, e.line, e.scope)
         if sym_ok:
             extra = "" if th_ok else (" (the thesis' own forms of " + ", ".join(sorted(provided_used))
                                       + " do not give it: worst scaled residual " + g3(max(x[2] for x in thesis_res)) + ")")
             defs = [r for r in rels if r not in claims]
             return Verdict(eid, "holds", e.printed, None, method,
-                           f"holds against {src} (worst scaled residual {g3(max(x[2] for x in sym_res))})"
+                           f"holds against {src} (worst relative residual {g3(max(x[2] for x in sym_res))})"
                            + (f"; introduces {', '.join(e.provides)}" if defs else "") + extra + "." + note,
                            used_in, check_ids, e.line, e.scope)
         worst_abs = max(x[1] for x in sym_res)
@@ -316,7 +332,7 @@ class Audit:
                                  for k, v in e.at.items()) or "the scope's ranges"
                 return Verdict(eid, "approximation", e.printed, None, method + "; assumption substituted into symquad's names",
                                f"holds only under {', '.join(f'{k} = {v}' for k, v in e.assume.items())}: without it "
-                               f"the two sides differ by up to {g3(max(x[1] for x in qres))} (scaled "
+                               f"the two sides differ by up to {g3(max(x[1] for x in qres))} (relative "
                                f"{g3(max(x[2] for x in qres))}) at {cond}, against {src}.{note}",
                                used_in, check_ids, e.line, e.scope)
         corrected, cdetail = self._corrected(e, sr, S, rtol)
@@ -324,17 +340,36 @@ class Audit:
             A = sr.env("symquad", overrides=e.assume)
             ares = [E.residual(r, A, rtol) for r in claims]
             cdetail += (f" Under its assumption {', '.join(f'{k} = {v}' for k, v in e.assume.items())} it still "
-                        f"differs by up to {g3(max(x[1] for x in ares))} (scaled {g3(max(x[2] for x in ares))}).")
-        inherit = ("consistent with the thesis' own " + ", ".join(f"({sr.provider.get(n, sr.scope.imports.get(n, ('', n))[1])})"
-                                                                   if n in sr.provider else f"({n} as printed)"
-                                                                   for n in sorted(provided_used))
-                   + ": the error is carried from there") if th_ok and provided_used else \
-            ("not consistent with the thesis' own equations either" if provided_used else "")
+                        f"differs by up to {g3(max(x[1] for x in ares))} (relative {g3(max(x[2] for x in ares))}).")
+        sources = sorted({self._origin(n, sr) for n in provided_used} - {None}, key=E.number_key)
+        if th_ok and sources:
+            inherit = ("consistent with the thesis' own (" + "), (".join(sources)
+                       + "), whose error it carries")
+        elif th_ok:
+            inherit = "consistent with the thesis' own forms"
+        else:
+            inherit = "not consistent with the thesis' own equations either: a slip of this equation"
         size = ("a scalar is set equal to a vector, or a relation is false identically" if math.isinf(worst_abs)
-                else f"max |lhs − rhs| = {g3(worst_abs)} (scaled {g3(worst_rel)})")
+                else f"max |lhs − rhs| = {g3(worst_abs)} (relative {g3(worst_rel)})")
         detail = (f"differs from {src}: {size}"
                   + (f"; {inherit}" if inherit else "") + f". {cdetail}{note}")
         return Verdict(eid, "erratum", e.printed, corrected, method, detail, used_in, check_ids, e.line, e.scope)
+
+    def _origin(self, n, sr):
+        """The erratum or approximation a provided name comes from (None for sound notation)."""
+        if n in sr.provider:
+            eid = sr.provider[n]
+        elif n in sr.scope.imports:
+            sid, n2 = sr.scope.imports[n]
+            eid = self.runs[sid].provider.get(n2)
+        else:
+            return None
+        if eid is None:
+            return None
+        if eid not in self._status_memo:
+            self._status_memo[eid] = "pending"
+            self._status_memo[eid] = self.judge(eid).status
+        return eid if self._status_memo[eid] in ("erratum", "approximation") else None
 
     def _corrected(self, e, sr, S, rtol):
         if not e.corrected:
@@ -343,7 +378,7 @@ class Audit:
         res = [E.residual(r, S, rtol) for r in rels if not _is_defining(r, e, sr)]
         if all(x[0] for x in res):
             return e.corrected, "The corrected form holds (same points and tolerance)."
-        return None, (f"The transcription's corrected form does not hold either (scaled residual "
+        return None, (f"The transcription's corrected form does not hold either (relative residual "
                       f"{g3(max(x[2] for x in res))}).")
 
     def _lost(self, e, sr, S, method, rtol):
@@ -362,7 +397,7 @@ class Audit:
         src = _sources(e.rebuilt, symquad_names, sr)
         detail = (f"the body of ({e.id}) is lost from the source text; rebuilt in {e.rebuilt_from}: "
                   + ("the rebuilt form holds" if ok else "the rebuilt form does NOT hold")
-                  + f" against {src} (worst scaled residual {g3(max(x[2] for x in res))})"
+                  + f" against {src} (worst relative residual {g3(max(x[2] for x in res))})"
                   + (f"; failing checks: {', '.join(failed)}" if failed else "") + "."
                   + (f" {e.note}" if e.note else ""))
         return Verdict(e.id, "lost" if ok else "fail", None, e.rebuilt, method, detail,
