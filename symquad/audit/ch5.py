@@ -80,7 +80,7 @@ BS_EULER = {
     **_rows(_design_model("bs_euler"), ["ddphi", "ddtheta", "ddpsi"],
             "laws.common.drift + I⁻¹τ (the design model, (3.12) corrected)", ("bs_euler-loop", "el-exact-vs-ne")),
 }
-BS_EULER_BASE = dict(EULER_BASE, U1=(80.0, 120.0), b=PARAM_RANGES["b"], k=PARAM_RANGES["k"])
+BS_EULER_BASE = dict(EULER_BASE, U1=(400.0, 500.0), b=PARAM_RANGES["b"], k=PARAM_RANGES["k"])
 
 
 @memo
@@ -134,8 +134,6 @@ def _common_adaptive(rates_fn, law, tau_where, check):
     names = {}
     for i in range(3):
         names[f"S{i + 1}"] = Name(lambda s, i=i: _basis(s, i, rates_fn(s)), "laws.fuzzy.basis", ("fuzzy-basis",))
-        names[f"eta{i + 1}"] = Name(lambda s, i=i: sp.Matrix([s[n] for n in ETAT[i]]),
-                                    "notation: the true rule centres η_i (9)")
         names[f"etah{i + 1}"] = Name(lambda s, i=i: sp.Matrix([s[n] for n in ETAH[i]]),
                                      f"laws.{law} state: the rule-centre estimates η̂_i")
         names[f"delta{i + 1}"] = Name(
@@ -165,9 +163,20 @@ SCOPE_52 = Scope(
     base={**EULER_BASE, "ka": (0.5, 5.0), "kb": (0.5, 5.0), "kc": (0.5, 5.0), "ea": (-0.2, 0.2), "eb": (-0.2, 0.2),
           "ec": (-0.2, 0.2), "xih1": (0.01, 0.05), "xih2": (0.01, 0.05), "xih3": (0.02, 0.08), **ADAPTIVE_PARAMS,
           "x1": (-3.0, 3.0), "x2": (-3.0, 3.0), **{f"ybar{k}": (-1.0, 1.0) for k in range(1, 10)},
-          "muA1": (0.0, 1.0), "muA2": (0.0, 1.0), "cB": (-1.0, 1.0)},
-    dynamics={**EULER_DYN, **{n: "D_" + n for n in AFIBS_STATE}},
-    names={**AFIBS,
+          "muA1": (0.0, 1.0), "muA2": (0.0, 1.0), "cB": (-1.0, 1.0),
+          "Za": FUZZY["Z"][0], "Zb": FUZZY["Z"][1], "Zc": FUZZY["Z"][2], "Zd": FUZZY["Z"][3],
+          "t": (0.0, 5.0), "V30": (0.0, 2.0), "cslack": (0.0, 1.0),
+          "U1": (5000.0, 6000.0), "b": PARAM_RANGES["b"], "k": PARAM_RANGES["k"]},
+    dynamics={**EULER_DYN, **{n: "D_" + n for n in AFIBS_STATE}, "t": "1"},
+    names={**AFIBS, **ALLOC,
+           **{f"mu{z}_{r}": Name(lambda s, z=z, r=r: fuzzy.memberships(s[r], FUZZY, SYMPY, shortcut=False)["NZP".index(z)],
+                                "laws.fuzzy.trapezoid with the gains file's sets", ("fuzzy-basis",))
+              for z in "NZP" for r in ("dphi", "dtheta", "dpsi")},
+           "mu_trap": Name(lambda s: fuzzy.trapezoid(s.x1, (s.Za, s.Zb, s.Zc, s.Zd), SYMPY), "laws.fuzzy.trapezoid",
+                           ("fuzzy-basis",)),
+           "Vt": Name(lambda s: (s.V30 - s.b3 / s.a3 - s.cslack) * sp.exp(-s.a3 * s.t) + s.b3 / s.a3
+                      + s.cslack * sp.exp(-2 * s.a3 * s.t),
+                      "a solution of V̇ ≤ −aV + b with V(0) = V30 (slack cslack ≥ 0): the comparison lemma"),
            **_rows(lambda s: fuzzy.memberships(s.x1, FUZZY, SYMPY, shortcut=False), ["muN_x1", "muZ_x1", "muP_x1"],
                    "laws.fuzzy.trapezoid with the gains file's sets", ("fuzzy-basis",)),
            **_rows(lambda s: fuzzy.memberships(s.x2, FUZZY, SYMPY, shortcut=False), ["muN_x2", "muZ_x2", "muP_x2"],
@@ -187,6 +196,9 @@ SCOPE_52 = Scope(
            "xi_": "xi1 xi2 xi3", "xih_": "xih1 xih2 xih3", "beta_": "beta1 beta2 beta3", "lam_": "lam1 lam2 lam3",
            "rho_": "rho1 rho2 rho3", "sig_": "sig1 sig2 sig3", "Gam_": "Gamma1 Gamma2 Gamma3",
            "ubar_": "ubar1 ubar2 ubar3", "alpha_even": "alpha2 alpha4 alpha6", "dd_": "ddphi ddtheta ddpsi",
-           "ddd_": "ddphi_d ddtheta_d ddpsi_d"})
+           "ddd_": "ddphi_d ddtheta_d ddpsi_d", "ybar_": " ".join(f"ybar{k}" for k in range(1, 10)),
+           "m1_": "muN_x1 muZ_x1 muP_x1", "m2_": "muN_x2 muZ_x2 muP_x2", "mu_f": "muN_dphi muZ_dphi muP_dphi",
+           "mu_t": "muN_dtheta muZ_dtheta muP_dtheta", "mu_p": "muN_dpsi muZ_dpsi muP_dpsi",
+           "u_": "u1 u2 u3", "tau_": "tau_phi tau_theta tau_psi"})
 
 SCOPES = (SCOPE_51, SCOPE_52)

@@ -236,12 +236,16 @@ class ScopeTable:
         return s
 
     def parse(self, text: str):
-        from sympy.parsing.sympy_parser import parse_expr, standard_transformations
+        from sympy.parsing.sympy_parser import parse_expr
         g = dict(_SYMPY_NS)
         g["__builtins__"] = {"range": range, "sum": sum, "len": len}
         g.update(self.ns)
-        return parse_expr(text, local_dict=dict(self.ns), global_dict=g, transformations=standard_transformations,
-                          evaluate=True)
+        try:
+            out = parse_expr(text, local_dict={}, global_dict=g, transformations=(), evaluate=True)
+        except NameError as exc:
+            raise TranscriptionError(f"unknown symbol {str(exc).split(chr(39))[1]!r} in scope "
+                                     f"{self.scope.id}") from None
+        return sp.sympify(out) if isinstance(out, (int, float)) else out
 
     def name_of(self, element: str) -> str:
         return self.element_of.get(element, (element,))[0]
@@ -250,12 +254,13 @@ class ScopeTable:
 # ---------------------------------------------------------------------------------------
 # numeric environments
 # ---------------------------------------------------------------------------------------
-def expand_D(expr):
-    """Replace D(f) by Σ ∂f/∂s · D__s (chain rule) for the symbols s of f."""
+def expand_D(expr, static=frozenset()):
+    """Replace D(f) by Σ ∂f/∂s · D__s (chain rule) for the symbols s of f (``static``: symbols
+    known to be constant)."""
     def rep(d):
         arg = d.args[0]
-        return sum((sp.diff(arg, s) * sp.Symbol(f"D__{s.name}", real=True) for s in arg.free_symbols),
-                   sp.Integer(0))
+        return sum((sp.diff(arg, s) * sp.Symbol(f"D__{s.name}", real=True) for s in arg.free_symbols
+                    if s.name not in static), sp.Integer(0))
     while True:
         ds = expr.atoms(DFunc)
         if not ds:
@@ -263,7 +268,7 @@ def expand_D(expr):
         expr = expr.xreplace({d: rep(d) for d in ds})
 
 
-_UNARY = {sp.sin: np.sin, sp.cos: np.cos, sp.tan: np.tan, sp.sec: lambda x: 1 / np.cos(x), sp.exp: np.exp,
+_UNARY = {sp.Heaviside: lambda x: np.heaviside(x, 0.5), sp.sin: np.sin, sp.cos: np.cos, sp.tan: np.tan, sp.sec: lambda x: 1 / np.cos(x), sp.exp: np.exp,
           sp.asin: np.arcsin, sp.Abs: np.abs, sp.log: np.log, sp.sign: np.sign}
 
 
@@ -310,13 +315,36 @@ def numeric(exprs, values: dict, n: int):
             for a in e.args[1:]:
                 r = np.minimum(r, ev(a))
         elif isinstance(e, sp.logic.boolalg.BooleanAtom):
-            r = 1.0 if e else 0.0
+            r = np.full(n, bool(e))
+        elif isinstance(e, sp.Piecewise):
+            r = np.full(n, np.nan)
+            done = np.zeros(n, dtype=bool)
+            for val, cond in e.args:
+                c = np.broadcast_to(np.asarray(ev(cond), dtype=bool), (n,)) & ~done
+                r = np.where(c, ev(val), r)
+                done = done | c
+        elif isinstance(e, (sp.StrictLessThan, sp.LessThan, sp.StrictGreaterThan, sp.GreaterThan)):
+            a, b = ev(e.lhs), ev(e.rhs)
+            r = {sp.StrictLessThan: np.less, sp.LessThan: np.less_equal, sp.StrictGreaterThan: np.greater,
+                 sp.GreaterThan: np.greater_equal}[type(e)](a, b)
+        elif isinstance(e, sp.Or):
+            r = np.zeros(n, dtype=bool)
+            for a in e.args:
+                r = r | ev(a)
+        elif isinstance(e, sp.And):
+            r = np.ones(n, dtype=bool)
+            for a in e.args:
+                r = r & ev(a)
         else:
             raise TranscriptionError(f"cannot evaluate {e.func.__name__} in {e}")
         memo[e] = r
         return r
     with np.errstate(all="ignore"):
         return [np.broadcast_to(np.asarray(ev(e), dtype=float), (n,)).copy() for e in exprs]
+
+
+def _free(e):
+    return e.free_symbols
 
 
 class Env:
@@ -331,6 +359,8 @@ class Env:
         self.overrides = overrides or {}
         self.dynamics = dynamics or {}
         self.values = {}
+        self.static = frozenset(n for n in table.base if n not in self.dynamics
+                                and not (kind == "thesis" and f"D__{n}" in provided))
         self.used = set()                # names resolved (for checks and provenance)
         self.used_provided = set()
         rng = np.random.default_rng(rng_seed)
@@ -363,7 +393,7 @@ class Env:
                 if inner not in self.dynamics:
                     return sp.Integer(0)
                 return self.dynamics[inner]
-            return expand_D(DFunc(self.expand_pd(sp.sympify(self.definition(inner)))))
+            return expand_D(DFunc(self.expand_pd(sp.sympify(self.definition(inner)))), self.static)
         if s in self.overrides:
             return self.overrides[s]
         if self.kind == "thesis" and s in self.provided:
@@ -401,7 +431,7 @@ class Env:
         """expr with every name replaced by its definition (down to base symbols)."""
         if depth > 60:
             raise TranscriptionError(f"scope {self.t.scope.id}: definitions nest too deeply")
-        expr = self.expand_pd(expand_D(sp.sympify(expr)))
+        expr = self.expand_pd(expand_D(sp.sympify(expr), self.static))
         rep = {}
         for x in expr.free_symbols:
             if x.name in self.t.base and x.name not in self.overrides:
@@ -426,7 +456,7 @@ class Env:
         return self.evaluate_many([expr], stack)[0]
 
     def evaluate_many(self, exprs, stack=()):
-        exprs = [expand_D(self.expand_pd(sp.sympify(e))) for e in exprs]
+        exprs = [expand_D(self.expand_pd(sp.sympify(e)), self.static) for e in exprs]
         syms = sorted(set().union(*[e.free_symbols for e in exprs]), key=lambda x: x.name)
         vals = {x.name: self.value(x.name, stack) for x in syms}
         return numeric(exprs, vals, self.n)

@@ -111,6 +111,9 @@ class ScopeRun:
                 elif (n.startswith("D(") and isinstance(a, E.DFunc) and a.args[0].is_Symbol
                       and self.table.name_of(a.args[0].name) == n[2:-1]):
                     self.provided["D__" + a.args[0].name] = b
+                    base = self.table.symquad.get(a.args[0].name)
+                    if isinstance(base, sp.Symbol) and base.name in self.table.base:
+                        self.provided["D__" + base.name] = b
                     hit = True
             if hit:
                 self.provider[n] = e.id
@@ -342,7 +345,9 @@ class Audit:
             cdetail += (f" Under its assumption {', '.join(f'{k} = {v}' for k, v in e.assume.items())} it still "
                         f"differs by up to {g3(max(x[1] for x in ares))} (relative {g3(max(x[2] for x in ares))}).")
         sources = sorted({self._origin(n, sr) for n in provided_used} - {None}, key=E.number_key)
-        if th_ok and sources:
+        if all(_providing(r, e, sr) for r in claims):
+            inherit = "it defines the printed form the later equations use"
+        elif th_ok and sources:
             inherit = ("consistent with the thesis' own (" + "), (".join(sources)
                        + "), whose error it carries")
         elif th_ok:
