@@ -201,4 +201,121 @@ SCOPE_52 = Scope(
            "mu_t": "muN_dtheta muZ_dtheta muP_dtheta", "mu_p": "muN_dpsi muZ_dpsi muP_dpsi",
            "u_": "u1 u2 u3", "tau_": "tau_phi tau_theta tau_psi"})
 
-SCOPES = (SCOPE_51, SCOPE_52)
+
+# ---- quaternion sections -------------------------------------------------------------------
+def _qvec(s, pre):
+    return sp.Matrix([s[f"{pre}{i}"] for i in range(4)])
+
+
+def _quat_ref(s):
+    return [s.qd0, s.qd1, s.qd2, s.qd3, s.wd1, s.wd2, s.wd3]
+
+
+def _quat_meas(s):
+    return [s.q0, s.q1, s.q2, s.q3, s.w1, s.w2, s.w3]
+
+
+QUAT_BASE = {**{f"q{i}": (0, 1) for i in range(4)}, **{f"qd{i}": (0, 1) for i in range(4)},
+             "w1": (-2.0, 2.0), "w2": (-2.0, 2.0), "w3": (-2.0, 2.0), "wd1": (-1.0, 1.0), "wd2": (-1.0, 1.0),
+             "wd3": (-1.0, 1.0), "Omega": (-300.0, 300.0),
+             **{n: PARAM_RANGES[n] for n in ("Ixx", "Iyy", "Izz", "Jr", "l", "b", "k")},
+             **{f"k{i}": (0.5, 5.0) for i in range(1, 7)}, "U1": (5000.0, 6000.0)}
+QUAT_GROUPS = (("q0", "q1", "q2", "q3"), ("qd0", "qd1", "qd2", "qd3"))
+
+
+def _quat_common(errors_fn, where, check):
+    return {
+        "Q": Name(lambda s: _qvec(s, "q"), "notation Q = [q0, q]"),
+        "q": Name(lambda s: sp.Matrix([s.q1, s.q2, s.q3]), "notation"),
+        "Qd": Name(lambda s: _qvec(s, "qd"), "notation Qd = [qd0, qd]"),
+        "qd": Name(lambda s: sp.Matrix([s.qd1, s.qd2, s.qd3]), "notation"),
+        "w": Name(lambda s: sp.Matrix([s.w1, s.w2, s.w3]), "notation ω"),
+        "wd": Name(lambda s: sp.Matrix([s.wd1, s.wd2, s.wd3]), "notation ωd"),
+        "Qe": Name(lambda s: att.quaternion_error(s.Qd, s.Q, SYMPY), "attitude.quaternion_error", ("rotations",)),
+        "qe0": Name(lambda s: s.Qe[0], "attitude.quaternion_error", ("rotations",)),
+        "qe": Name(lambda s: s.Qe[1:4, 0], "attitude.quaternion_error", ("rotations",)),
+        "wstar": Name(lambda s: sp.Matrix(errors_fn(s)[2]), f"{where} (ω* = −γ1 qe)", (check,)),
+        "dwstar": Name(lambda s: sp.Matrix(errors_fn(s)[3]), f"{where} (ω̇* from (5.90))", (check,)),
+        "gamma1": Name(lambda s: sp.diag(s.k1, s.k2, s.k3), "the gains file (γ1 = diag(k1, k2, k3))"),
+        "gamma2": Name(lambda s: sp.diag(s.k4, s.k5, s.k6), "the gains file (γ2 = diag(k4, k5, k6))"),
+        "tau": Name(lambda s: sp.Matrix([s.tau_phi, s.tau_theta, s.tau_psi]), where, (check,)),
+        **_rows(lambda s: att.quaternion_derivative(s.Q, s.w, SYMPY), [f"Dq{i}" for i in range(4)],
+                "attitude.quaternion_derivative (3.23)", ("kinematics",)),
+        **_rows(lambda s: att.quaternion_derivative(s.Qd, s.wd, SYMPY), [f"Dqd{i}" for i in range(4)],
+                "attitude.quaternion_derivative (3.23)", ("kinematics",)),
+        **_rows(lambda s: models.angular_accel(s.w, s.tau, s.Omega, P(s), SYMPY), ["dw1", "dw2", "dw3"],
+                "models.angular_accel (3.24)", ("gyroscopic-momentum", check)),
+        **ALLOC,
+    }
+
+
+QUAT_DYN = {**{f"q{i}": f"Dq{i}" for i in range(4)}, **{f"qd{i}": f"Dqd{i}" for i in range(4)},
+            "w1": "dw1", "w2": "dw2", "w3": "dw3"}
+
+
+@memo
+def _bs_quat(s):
+    G = {"k": [s[f"k{i}"] for i in range(1, 7)]}
+    tau, _ = bs_quat.control([], _quat_meas(s), _quat_ref(s), s.Omega, P(s), G, SYMPY)
+    return tau, bs_quat.errors(_quat_meas(s), _quat_ref(s), G["k"], SYMPY)
+
+
+SCOPE_53 = Scope(
+    id="5.3", title="section 5.3, bs_quat", equations=(5, 84, 105), base=dict(QUAT_BASE), groups=QUAT_GROUPS,
+    dynamics=dict(QUAT_DYN),
+    names={**_quat_common(lambda s: _bs_quat(s)[1], "laws.bs_quat.control", "bs_quat-loop"),
+           **_rows(lambda s: _bs_quat(s)[0], ["tau_phi", "tau_theta", "tau_psi"], "laws.bs_quat.control",
+                   ("bs_quat-loop",))})
+
+# ---- 5.4 afbs_quat -------------------------------------------------------------------------
+AFBS_STATE = ETAH[0] + ETAH[1] + ETAH[2] + ["xih1", "xih2", "xih3"]
+
+
+@memo
+def _afbs(s):
+    st = [s[n] for n in AFBS_STATE]
+    G = _adaptive_gains(s)
+    tau, rate = afbs_quat.control(st, _quat_meas(s), _quat_ref(s), s.Omega, P(s), G, SYMPY)
+    return tau, rate.rate(st, SYMPY), bs_quat.errors(_quat_meas(s), _quat_ref(s), G["k"], SYMPY)
+
+
+def _w(s):
+    return sp.Matrix([s.w1, s.w2, s.w3])
+
+
+AFBS = {
+    **_quat_common(lambda s: _afbs(s)[2], "laws.afbs_quat.control", "afbs_quat-loop"),
+    **_rows(lambda s: _afbs(s)[0], ["tau_phi", "tau_theta", "tau_psi"], "laws.afbs_quat.control", ("afbs_quat-loop",)),
+    **_rows(lambda s: _afbs(s)[1], ["D_" + n for n in AFBS_STATE], "laws.afbs_quat.control (ṡ)", ("afbs_quat-loop",)),
+    **_common_adaptive(_w, "afbs_quat", "laws.afbs_quat.control", "afbs_quat-loop"),
+    **_rows(lambda s: sp.Matrix([s.tau_phi, s.tau_theta, s.tau_psi]) - models.gyroscopic_torque(_w(s), s.Omega, P(s), SYMPY),
+            ["u1", "u2", "u3"], "laws.afbs_quat.control (u = τ − Ga)", ("afbs_quat-loop",)),
+    **_rows(lambda s: [s.u1 / s.xih1, s.u2 / s.xih2, s.u3 / s.xih3], ["ubar1", "ubar2", "ubar3"],
+            "laws.afbs_quat.control (ū = u/ξ̂)", ("afbs_quat-loop",)),
+    **{f"mu{z}_{r}": Name(lambda s, z=z, r=r: fuzzy.memberships(s[r], FUZZY, SYMPY, shortcut=False)["NZP".index(z)],
+                          "laws.fuzzy.trapezoid with the gains file's sets", ("fuzzy-basis",))
+       for z in "NZP" for r in ("w1", "w2", "w3")},
+    "V1": Name(lambda s: (s.qe.T * s.qe)[0, 0] + (s.qe0 - 1) ** 2, "V1 of (5.91), section 5.3's notation"),
+    "a4": Name(lambda s: sp.Min(s.k1, s.k2, s.k3, 2 * s.k4, 2 * s.k5, 2 * s.k6, s.sig1, s.sig2, s.sig3, s.rho1, s.rho2,
+                                s.rho3), "a of the rebuilt (5.144), docs/afbs_quat_derivation.md"),
+    "b4": Name(lambda s: sum(s[f"sig{i}"] * s[f"Gamma{i}"] * (s[f"eta{i}"].T * s[f"eta{i}"])[0, 0] / 2
+                             + s[f"delta{i}"] ** 2 / 2 + s[f"lam{i}"] * s[f"rho{i}"] * s[f"xi{i}"] / 2 for i in (1, 2, 3)),
+               "b of the rebuilt (5.144), docs/afbs_quat_derivation.md"),
+    "Vt": Name(lambda s: (s.V20 - s.b4 / s.a4 - s.cslack) * sp.exp(-s.a4 * s.t) + s.b4 / s.a4
+               + s.cslack * sp.exp(-2 * s.a4 * s.t),
+               "a solution of V̇ ≤ −aV + b with V(0) = V20 (slack cslack ≥ 0): the comparison lemma"),
+}
+SCOPE_54 = Scope(
+    id="5.4", title="section 5.4, afbs_quat (ωd = 0, as section 5.3 assumes)", equations=(5, 106, 147),
+    base={**QUAT_BASE, "wd1": 0.0, "wd2": 0.0, "wd3": 0.0, **ADAPTIVE_PARAMS, "ka": 1.0, "kb": 1.0, "kc": 1.0,
+          "xih1": (0.01, 0.05), "xih2": (0.01, 0.05), "xih3": (0.02, 0.08),
+          "t": (0.0, 5.0), "V20": (0.0, 2.0), "cslack": (0.0, 1.0)},
+    groups=QUAT_GROUPS, dynamics={**QUAT_DYN, **{n: "D_" + n for n in AFBS_STATE}, "t": "1"},
+    names=AFBS,
+    lists={"eta_": "eta1 eta2 eta3", "etah_": "etah1 etah2 etah3", "S_": "S1 S2 S3", "delta_": "delta1 delta2 delta3",
+           "xi_": "xi1 xi2 xi3", "xih_": "xih1 xih2 xih3", "beta_": "beta1 beta2 beta3", "lam_": "lam1 lam2 lam3",
+           "rho_": "rho1 rho2 rho3", "sig_": "sig1 sig2 sig3", "Gam_": "Gamma1 Gamma2 Gamma3",
+           "ubar_": "ubar1 ubar2 ubar3", "u_": "u1 u2 u3", "kq": "k1 k2 k3", "kw": "k4 k5 k6",
+           "mu_1": "muN_w1 muZ_w1 muP_w1", "mu_2": "muN_w2 muZ_w2 muP_w2", "mu_3": "muN_w3 muZ_w3 muP_w3"})
+
+SCOPES = (SCOPE_51, SCOPE_52, SCOPE_53, SCOPE_54)

@@ -380,6 +380,8 @@ class Audit:
         if not e.corrected:
             return None, "No corrected form in the transcription."
         rels = sr.parse(e.corrected, e.id, "corrected")
+        if e.assume:     # a correction of the slip, under the assumption the equation is meant with
+            S = sr.env("symquad", overrides=e.assume)
         res = [E.residual(r, S, rtol) for r in rels if not _is_defining(r, e, sr)]
         if all(x[0] for x in res):
             return e.corrected, "The corrected form holds (same points and tolerance)."
