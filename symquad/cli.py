@@ -168,22 +168,26 @@ def _cmd_verify(args) -> int:
 
 def _cmd_check(args) -> int:
     from . import audit
-    results = audit.run(only=set(args.only) if args.only else None)
+    a = audit.Audit(args.printed)
+    verdicts = a.run(only=args.only)
+    out = audit.as_json(a, verdicts)
     if args.report:
         from pathlib import Path
-        Path(args.report).write_text(audit.report_markdown(results) + "\n", encoding="utf-8")
+        from .audit import report
+        Path(args.report).write_text(report.render(a, verdicts, out["checks"]), encoding="utf-8")
     if args.json:
-        print(json.dumps(audit.as_json(results), indent=2, ensure_ascii=False))
+        print(json.dumps(out, indent=2, ensure_ascii=False))
     else:
-        print(f"{'check':<38} {'equations':<22} {'status':<14} detail")
-        for r in results:
-            eqs = ", ".join(r.equations)
-            eqs = eqs if len(eqs) <= 22 else eqs[:19] + "..."
-            print(f"{r.id:<38} {eqs:<22} {r.status:<14} {r.detail}")
-        s = audit.summary(results)
-        print(f"\n{s['holds']} hold, {s['erratum']} errata, {s['approximation']} approximations, "
-              f"{s['fail']} failures")
-    return 1 if any(r.status == "fail" for r in results) else 0
+        print(f"transcription: {out['transcription']}")
+        print(f"{'eq.':<12} {'status':<14} detail")
+        for v in verdicts:
+            print(f"{v.id:<12} {v.status:<14} {v.detail}")
+        for c in out["checks"]:
+            if c["status"] == "fail":
+                print(f"check {c['id']}: fail: {c['detail']}")
+        s = out["summary"]
+        print("\n" + ", ".join(f"{s[k]} {k}" for k in audit.STATUSES))
+    return 1 if any(v.status == "fail" for v in verdicts) else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -248,8 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sc = sub.add_parser("check", help="verify the thesis equation by equation")
     sc.add_argument("--json", action="store_true")
+    sc.add_argument("--printed", metavar="FILE", help="transcription to audit (default: the thesis', "
+                    "symquad/data/thesis_equations.toml)")
     sc.add_argument("--report", metavar="FILE.md", help="also write the Markdown report")
-    sc.add_argument("--only", action="append", metavar="ID", help="run only this check (repeatable)")
+    sc.add_argument("--only", action="append", metavar="ID", help="audit only this equation, e.g. 3.14 "
+                    "(repeatable)")
     sc.set_defaults(func=_cmd_check)
     return ap
 

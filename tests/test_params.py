@@ -29,9 +29,7 @@ def test_printed_numbers_are_kept_beside_the_derived_ones(P):
     assert tp["k"].value == 2.1783e-7
     assert tp["omega_max"].value == 1065.6
     assert tp["thrust_total"].value == 49.96
-    # (4.3) as printed (pi^4) gives neither the printed number nor the correct one
-    from symquad.printed import eq_4_3_pi4
-    assert eq_4_3_pi4(0.1225, 1.225, 0.124) == pytest.approx(1.45687e-6, rel=1e-5)
+    # (4.3) as printed (π⁴) is checked by the audit from the transcription (tests/test_audit.py)
 
 
 def test_chapter_4_quantities(P):

@@ -359,6 +359,8 @@ class Env:
         self.overrides = overrides or {}
         self.dynamics = dynamics or {}
         self.values = {}
+        self._defs = {}
+        self.deps_cache = {}
         self.static = frozenset(n for n in table.base if n not in self.dynamics
                                 and not (kind == "thesis" and f"D__{n}" in provided))
         self.used = set()                # names resolved (for checks and provenance)
@@ -384,6 +386,13 @@ class Env:
                 self.values[name] = self.evaluate(self.overrides[name])
 
     def definition(self, s: str):
+        if s in self._defs:
+            return self._defs[s]
+        d = self._definition(s)
+        self._defs[s] = d
+        return d
+
+    def _definition(self, s: str):
         if s.startswith("D__"):
             inner = s[3:]
             if inner in self.t.base:

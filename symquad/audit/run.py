@@ -14,6 +14,7 @@ from .scopes import SCOPES
 _ENV_CACHE: dict = {}
 _TABLE_CACHE: dict = {}
 _CHECK_CACHE: dict = {}
+_PARSE_CACHE: dict = {}
 
 
 def clear_cache():
@@ -21,6 +22,7 @@ def clear_cache():
     _ENV_CACHE.clear()
     _TABLE_CACHE.clear()
     _CHECK_CACHE.clear()
+    _PARSE_CACHE.clear()
 
 
 def g3(x: float) -> str:
@@ -72,10 +74,20 @@ class ScopeRun:
             for n in e.provides:
                 self._take_provided(e, n)
         self.all_runs = all_runs
+        self._prov_key = None
+        self._imp = None
         self._envs = {}
         self._deps = {}
 
     def parse(self, text, eid, field):
+        key = (id(self.table), text)
+        if key in _PARSE_CACHE:
+            return _PARSE_CACHE[key]
+        rels = self._parse(text, eid, field)
+        _PARSE_CACHE[key] = rels
+        return rels
+
+    def _parse(self, text, eid, field):
         try:
             obj = self.table.parse(text)
             rels = E.relations(obj)
@@ -147,12 +159,18 @@ class ScopeRun:
             out[n] = expr.xreplace(repl)
         return out
 
+    def _imported_cache(self):
+        if self._imp is None:
+            self._imp = self.imported()
+        return self._imp
+
     def env(self, kind, overrides=None, at=None):
         ov_key = tuple(sorted((overrides or {}).items()))
         at_key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in (at or {}).items()))
-        imp = self.imported() if kind == "thesis" else {}
-        prov_key = E.digest(sorted((k, sp.srepr(v)) for k, v in self.provided.items()),
-                            sorted((k, sp.srepr(v)) for k, v in imp.items()))
+        imp = self._imported_cache() if kind == "thesis" else {}
+        if self._prov_key is None:
+            self._prov_key = E.digest(sorted((k, sp.srepr(v)) for k, v in self.provided.items()))
+        prov_key = self._prov_key + (E.digest(sorted((k, sp.srepr(v)) for k, v in imp.items())) if imp else "")
         key = (self.scope.id, kind, ov_key, at_key, prov_key, id(self.table))
         if key in _ENV_CACHE:
             return _ENV_CACHE[key]
@@ -174,22 +192,27 @@ class ScopeRun:
     def deps(self, env, expr):
         """Names (symquad's or provided) an expression reaches through the definitions."""
         out = set()
-        stack = [s.name for s in E.expand_D(expr).free_symbols]
-        seen = set()
-        while stack:
-            s = stack.pop()
-            if s in seen or s in self.table.base:
-                continue
-            seen.add(s)
-            if s.startswith("D__") and s[3:] in self.table.base:
+        for v in E.expand_D(expr).free_symbols:
+            out |= self._closure(env, v.name)
+        return out
+
+    def _closure(self, env, s):
+        cache = env.deps_cache
+        if s in cache:
+            return cache[s]
+        cache[s] = set()          # guards cycles
+        out = set()
+        if s not in self.table.base:
+            try:
                 d = env.definition(s)
-            else:
-                try:
-                    d = env.definition(s)
-                except E.TranscriptionError:
-                    continue
-                out.add(self.table.name_of(s if not s.startswith("D__") else s[3:]))
-            stack += [x.name for x in E.expand_D(sp.sympify(d)).free_symbols]
+            except E.TranscriptionError:
+                d = None
+            if not (s.startswith("D__") and s[3:] in self.table.base):
+                out.add(self.table.name_of(s[3:] if s.startswith("D__") else s))
+            if d is not None:
+                for v in E.expand_D(sp.sympify(d)).free_symbols:
+                    out |= self._closure(env, v.name)
+        cache[s] = out
         return out
 
 
@@ -222,6 +245,32 @@ def _providing(rel, entry, sr: ScopeRun):
                    and f"D({sr.table.name_of(a.args[0].name)})" in entry.provides) for a in lhs)
 
 
+class _LazyRuns(dict):
+    """Scope runs built on first use (a scope's symbol table costs seconds for the adaptive laws)."""
+
+    def __init__(self, audit):
+        super().__init__()
+        self.audit = audit
+
+    def __missing__(self, sid):
+        if sid not in SCOPES:
+            raise KeyError(sid)
+        ents = [e for e in self.audit.entries.values() if e.scope == sid]
+        run = ScopeRun(SCOPES[sid], ents, self)
+        self[sid] = run
+        return run
+
+    def get(self, sid, default=None):
+        try:
+            return self[sid]
+        except KeyError:
+            return default
+
+    def items(self):
+        return [(sid, self[sid]) for sid in SCOPES]
+
+
+FUNCTION_CHECKS = {"qprod(": ("rotations",), "Rq(": ("rotations",), "qinv(": ("rotations",)}
 FUNCTION_SOURCES = {"S(": "attitude.skew", "qprod(": "attitude.quaternion_multiply",
                     "qinv(": "attitude.quaternion_inverse", "Rq(": "attitude.quaternion_to_rotation"}
 
@@ -242,11 +291,8 @@ class Audit:
             if e.scope not in SCOPES:
                 raise E.TranscriptionError(f"{self.path}: equations.{e.id!r}.scope: unknown scope "
                                            f"{e.scope!r} (expected one of {', '.join(SCOPES)})")
-        self.runs = {}
         self._status_memo = {}
-        for sid, sc in SCOPES.items():
-            ents = [e for e in self.entries.values() if e.scope == sid]
-            self.runs[sid] = ScopeRun(sc, ents, self.runs)
+        self.runs = _LazyRuns(self)
 
     def check_status(self, cid):
         if cid not in _CHECK_CACHE:
@@ -287,7 +333,8 @@ class Audit:
             provided_used |= {n for n in sr.deps(T, x) if (n in sr.provider and sr.provider[n] != eid)
                               or n in sr.scope.imports}
         symquad_names = sorted(n for n in names if n in sr.scope.names)
-        check_ids = sorted({c for n in symquad_names for c in sr.scope.names[n].checks})
+        check_ids = sorted({c for n in symquad_names for c in sr.scope.names[n].checks}
+                           | {c for f, cs in FUNCTION_CHECKS.items() if f in e.printed.replace(" ", "") for c in cs})
         used_in = self._used_in(e, sr, symquad_names)
         failed = [c for c in check_ids if self.check_status(c)[0] == "fail"]
         if failed:
@@ -419,10 +466,11 @@ class Audit:
                                   .replace(",", " ").replace("+", " ").replace("-", " ").split()
                                   for n in e.provides):
                 users.append(other.id)
-        for sid, other in self.runs.items():
-            for n, (src_scope, n2) in other.scope.imports.items():
+        for sid, sc in SCOPES.items():
+            for n, (src_scope, n2) in sc.imports.items():
                 if src_scope == e.scope and n2 in e.provides:
-                    users += [x.id for x in other.entries if x.printed and n in x.printed]
+                    users += [x.id for x in self.entries.values()
+                              if x.scope == sid and x.printed and n in x.printed.replace("(", " ").split()]
         return users + sorted({f"symquad: {sr.scope.names[n].where}" for n in symquad_names})
 
     def run(self, only=None):
