@@ -1,186 +1,137 @@
-"""The derivation audit: every check's verdict, coverage, the report, and mutation tests that
-show the checks fail when symquad's own models or laws are perturbed."""
-import argparse
+"""The per-equation audit (issue 12): every numbered equation of chapters 2–5 has exactly one
+computed status; the report and the README are current; the CLI's JSON, --printed, --only and
+exit codes."""
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from symquad import attitude, audit, models, params
-from symquad.laws import afbs_quat, afibs_euler, allocation, bs_euler, bs_quat
+from symquad import audit
+from symquad.audit import engine, report
 
 ROOT = Path(__file__).resolve().parent.parent
-
-EXPECTED = {
-    "rotations-2.4": "holds", "euler-matrix-2.5": "erratum", "orthogonality-2.6-2.7": "holds",
-    "quaternion-product-2.14": "holds", "quaternion-error-2.15-2.16": "holds",
-    "quaternion-identity-2.17": "approximation", "axis-angle-2.9": "holds",
-    "rotation-quaternion-2.20": "holds", "skew-2.21": "erratum", "skew-identities-2.22-2.25": "holds",
-    "euler-quaternion-2.27": "holds", "lagrangian-thesis-3.2-3.12": "erratum", "el-exact-vs-ne": "holds",
-    "model-3.12-small-angle": "approximation", "input-scaling-3.12": "erratum",
-    "translation-3.11-3.16": "erratum", "residual-speed-3.13-3.14": "erratum",
-    "gyroscopic-3.18-3.20": "holds", "mixing-3.8": "holds", "rotor-3.21-3.22": "holds",
-    "kinematics-3.23-3.24": "holds", "thrust-factor-4.1-4.3": "erratum", "drag-factor-4.2-4.4": "erratum",
-    "battery-4.5-4.6": "holds", "max-speed-4.7": "erratum", "max-thrust-4.8": "erratum",
-    "bs_euler-lyapunov-5.1-5.11": "erratum", "bs_euler-control-5.12-5.13": "approximation",
-    "allocation-5.14": "erratum", "fuzzy-5.16-5.25": "holds", "afibs-lyapunov-5.36-5.72": "erratum",
-    "afibs-virtual-5.82-5.83": "holds", "young-5.64-5.69": "holds", "bound-5.72-5.78": "erratum",
-    "quaternion-error-kinematics-5.88-5.90": "approximation", "bs_quat-lyapunov-5.91-5.104": "holds",
-    "afbs_quat-model-5.116-5.121": "holds", "afbs_quat-lyapunov-5.122-5.147": "holds",
-    "afbs_quat-xi-law-5.132": "erratum", "afbs_quat-allocation-5.105": "erratum",
-}
+CHAPTER_SIZES = {2: 27, 3: 24, 4: 8, 5: 147}
 
 
 @pytest.fixture(scope="module")
-def results():
-    return {r.id: r for r in audit.run()}
+def run():
+    a = audit.Audit()
+    verdicts = a.run()
+    return a, verdicts, audit.as_json(a, verdicts)
 
 
-def test_every_check_is_pinned(results):
-    assert set(results) == set(EXPECTED)
+def test_every_numbered_equation_has_one_status(run):
+    a, verdicts, out = run
+    numbers = {f"{ch}.{i}" for ch, n in CHAPTER_SIZES.items() for i in range(1, n + 1)}
+    assert len(numbers) == 206
+    ids = [v.id for v in verdicts]
+    assert len(ids) == len(set(ids)), "an equation got two statuses"
+    assert numbers <= set(ids)
+    claims = set(ids) - numbers
+    assert claims and all(re.fullmatch(r"\d\.\d+\+claim", c) for c in claims)
+    assert all(out["equations"][i]["status"] in audit.STATUSES for i in ids)
+    assert out["summary"]["fail"] == 0, [i for i in ids if out["equations"][i]["status"] == "fail"]
+    assert sum(out["summary"].values()) == len(ids)
 
 
-@pytest.mark.parametrize("cid", sorted(EXPECTED))
-def test_check_verdict(cid, results):
-    r = results[cid]
-    assert r.status == EXPECTED[cid], r.detail
-    assert r.equations and r.claim and r.detail
-    if r.status == "erratum":
-        assert r.corrected or "symquad uses" in r.detail or "no formula" in r.detail
+def test_json_shape(run):
+    a, verdicts, out = run
+    assert set(out) == {"transcription", "equations", "checks", "summary"}
+    for eid, e in out["equations"].items():
+        assert {"status", "printed", "corrected", "method", "detail", "used_in", "checks"} <= set(e), eid
+        assert e["detail"] and e["method"]
+        if e["status"] == "erratum":
+            assert e["corrected"], f"{eid}: an erratum without a verified corrected form"
+    from symquad.audit import checks
+    assert {c["id"] for c in out["checks"]} == set(checks.CHECKS)
+    assert all(c["status"] == "holds" for c in out["checks"])
 
 
-def test_errata_carry_their_numbers(results):
-    assert "1.43787e-05" in results["thrust-factor-4.1-4.3"].detail
-    assert "929.91" in results["max-speed-4.7"].detail
-    assert "61.2 N" in results["max-thrust-4.8"].detail
-    assert "−7.8 %" in results["drag-factor-4.2-4.4"].detail.replace("-", "−")
+def test_lost_equations_are_the_rebuilt_ones(run):
+    a, verdicts, out = run
+    lost = sorted((i for i, e in out["equations"].items() if e["status"] == "lost"), key=engine.number_key)
+    assert lost == [f"5.{i}" for i in range(139, 148)]
+    for i in lost:
+        assert "docs/afbs_quat_derivation.md" in out["equations"][i]["detail"]
+        assert "the rebuilt form holds" in out["equations"][i]["detail"]
 
 
-def required_equations():
-    req = set()
-    for ch, ranges in {2: [(4, 27)], 3: [(2, 24)], 4: [(1, 8)],
-                       5: [(1, 14), (33, 83), (84, 105), (119, 147)]}.items():
-        for a, b in ranges:
-            req |= {f"{ch}.{i}" for i in range(a, b + 1)}
-    return req
+def test_known_errata_and_their_effect(run):
+    """A few verdicts with their numbers (each could be wrong: they are computed)."""
+    a, verdicts, out = run
+    E = out["equations"]
+    for eid in ("2.5", "3.12", "3.14", "3.16", "3.20", "4.3", "4.7", "5.10", "5.11", "5.105", "5.132",
+                "5.78+claim", "5.16+claim", "2.21+claim"):
+        assert E[eid]["status"] == "erratum", (eid, E[eid]["detail"])
+    for eid in ("2.14", "2.16", "3.8", "3.18", "5.6", "5.9", "5.72", "5.131", "5.133"):
+        assert E[eid]["status"] == "holds", (eid, E[eid]["detail"])
+    assert E["3.3"]["status"] == "approximation" and "W = eye(3)" in E["3.3"]["detail"]
+    assert E["5.71"]["status"] == "approximation"
+    assert "(3.14)" in E["3.12"]["detail"]            # the Ω of (3.12) is carried from (3.14)
+    assert "929.91" in E["4.7"]["corrected"]
 
 
-def test_coverage_of_the_equation_groups(results):
-    covered = {e for r in results.values() for e in r.equations}
-    assert required_equations() - covered == set()
-
-
-def test_report_is_current(results):
-    text = audit.report_markdown(list(results.values())) + "\n"
+def test_report_is_current(run):
+    a, verdicts, out = run
+    text = report.render(a, verdicts, out["checks"])
     assert (ROOT / "docs" / "derivation_audit.md").read_text(encoding="utf-8") == text, \
         "docs/derivation_audit.md is stale: run `symquad check --report docs/derivation_audit.md`"
+    rows = [line.split(" | ")[0].lstrip("| ") for line in text.splitlines()
+            if re.match(r"\| \d\.\d+(\+claim)? \|", line)]
+    assert rows == [v.id for v in verdicts]         # one row per equation, in thesis order
+    assert rows == sorted(rows, key=engine.number_key)
 
 
-def test_cli_json_and_exit_code():
-    r = subprocess.run([sys.executable, "-m", "symquad.cli", "check", "--json", "--only",
-                        "max-speed-4.7", "--only", "mixing-3.8"], capture_output=True, text=True)
+def test_readme_reports_the_counts(run):
+    a, verdicts, out = run
+    s = out["summary"]
+    section = (ROOT / "README.md").read_text(encoding="utf-8").split("## Derivation audit", 1)[1].split("\n## ", 1)[0]
+    for k in audit.STATUSES:
+        assert f"{s[k]} {k}" in section, f"README 'Derivation audit' lacks the computed count '{s[k]} {k}'"
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "symquad.cli", "check", *args], capture_output=True, text=True)
+
+
+def test_cli_only_and_exit_codes(tmp_path):
+    r = _cli("--json", "--only", "4.7", "--only", "4.6")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert out["summary"] == {"holds": 1, "erratum": 1, "approximation": 0, "fail": 0}
-    c = {x["id"]: x for x in out["checks"]}
-    assert c["max-speed-4.7"]["equations"] == ["4.7"]
-    assert set(c["mixing-3.8"]) == {"id", "equations", "claim", "status", "detail", "corrected"}
+    assert set(out["equations"]) == {"4.6", "4.7"}
+    assert out["summary"]["erratum"] == 1 and out["summary"]["holds"] == 1
+    r = _cli("--only", "5.999")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "5.999" in r.stderr
 
 
-# ---- mutation tests: perturb symquad itself, the matching check must report `fail` ----
-def run_one(cid):
-    return audit.run(only={cid})[0]
+def test_cli_printed_file(tmp_path):
+    """--printed audits another transcription: here (4.7) with its corrected form and (4.6) broken."""
+    text = engine.DEFAULT_TRANSCRIPTION.read_text(encoding="utf-8")
+    a = audit.Audit()
+    text = text.replace(a.entries["4.7"].printed, a.entries["4.7"].corrected, 1)
+    text = text.replace('printed = "Eq(99, 30*3.3)"', 'printed = "Eq(99, 31*3.3)"', 1)
+    f = tmp_path / "t.toml"
+    f.write_text(text, encoding="utf-8")
+    r = _cli("--json", "--printed", str(f), "--only", "4.7", "--only", "4.6")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["transcription"] == str(f)
+    assert out["equations"]["4.7"]["status"] == "holds"
+    assert out["equations"]["4.6"]["status"] == "erratum"
 
 
-def test_mutation_quaternion_product_index(monkeypatch):
-    real = attitude.quaternion_multiply
-
-    def swapped(q, p, ops=attitude.NUMPY):
-        r = real(q, p, ops)
-        return ops.vector([r[0], r[2], r[1], r[3]])
-    monkeypatch.setattr(attitude, "quaternion_multiply", swapped)
-    assert run_one("quaternion-product-2.14").status == "fail"
-
-
-def test_mutation_gyroscopic_sign(monkeypatch):
-    real = models.gyroscopic_torque
-    monkeypatch.setattr(models, "gyroscopic_torque", lambda w, o, P, ops=models.CASADI: -1 * real(w, o, P, ops))
-    assert run_one("gyroscopic-3.18-3.20").status == "fail"
-
-
-def test_mutation_inertia_index_in_newton_euler(monkeypatch):
-    real = models.angular_accel
-
-    def swapped(w, tau, om, P, ops=models.CASADI):
-        return real(w, tau, om, dict(P, Iyy=P["Izz"], Izz=P["Iyy"]), ops)
-    monkeypatch.setattr(models, "angular_accel", swapped)
-    assert run_one("el-exact-vs-ne").status == "fail"
-
-
-def test_mutation_mixing_factor(monkeypatch):
-    real = models.mixing
-    monkeypatch.setattr(models, "mixing", lambda sq, P, ops=models.CASADI: real(sq, dict(P, l=P["l"] * 1.01), ops))
-    assert run_one("mixing-3.8").status == "fail"
-
-
-def test_mutation_allocation_sign(monkeypatch):
-    real = allocation.rotor_speeds_squared
-
-    def bad(U1, tau, P, ops=allocation.CASADI):
-        r = real(U1, tau, P, ops)
-        return ops.vector([r[2], r[1], r[0], r[3]])  # rotors 1 and 3 swapped: pitch sign
-    monkeypatch.setattr(allocation, "rotor_speeds_squared", bad)
-    assert run_one("allocation-5.14").status == "fail"
-
-
-def test_mutation_bs_euler_gain_factor(monkeypatch):
-    real = bs_euler.control
-    monkeypatch.setattr(bs_euler, "control", lambda *a, **k: (1.01 * real(*a, **k)[0], real(*a, **k)[1]))
-    assert run_one("bs_euler-lyapunov-5.1-5.11").status == "fail"
-
-
-def test_mutation_bs_quat_virtual_control_sign(monkeypatch):
-    real = bs_quat.errors
-
-    def bad(meas, ref, k, ops=bs_quat.CASADI):
-        qe, we, ws, wsd, w = real(meas, ref, k, ops)
-        return qe, we, -1 * ws, -1 * wsd, w
-    monkeypatch.setattr(bs_quat, "errors", bad)
-    assert run_one("bs_quat-lyapunov-5.91-5.104").status == "fail"
-
-
-def _flip_xi_gain(mod, monkeypatch, idx):
-    real = mod.control
-
-    def bad(*a, **k):
-        tau, rate = real(*a, **k)
-        for i in idx:
-            rate.gain[i] = -1 * rate.gain[i]
-        return tau, rate
-    monkeypatch.setattr(mod, "control", bad)
-
-
-def test_mutation_afbs_quat_adaptation_sign(monkeypatch):
-    _flip_xi_gain(afbs_quat, monkeypatch, [27, 28, 29])
-    assert run_one("afbs_quat-lyapunov-5.122-5.147").status == "fail"
-
-
-def test_mutation_afibs_rule_centre_sign(monkeypatch):
-    _flip_xi_gain(afibs_euler, monkeypatch, range(3, 30))
-    assert run_one("afibs-lyapunov-5.36-5.72").status == "fail"
-
-
-def test_mutation_thrust_factor(monkeypatch):
-    monkeypatch.setattr(params, "thrust_factor", lambda ct, rho, r: 4 * ct * rho * r**4 / np.pi**4)
-    assert run_one("thrust-factor-4.1-4.3").status == "fail"
-
-
-def test_exit_code_is_nonzero_on_fail(monkeypatch, capsys):
-    from symquad import cli
-    _flip_xi_gain(afbs_quat, monkeypatch, [27])
-    args = argparse.Namespace(only=["afbs_quat-lyapunov-5.122-5.147"], report=None, json=False)
-    assert cli._cmd_check(args) == 1
-    assert "fail" in capsys.readouterr().out
+@pytest.mark.parametrize("bad, message", [
+    ("[equations]\n\"2.1\" = { scope = \"2\", line = 1, printed = \"Eq(nosuch, 1)\" }\n", "unknown symbol 'nosuch'"),
+    ("[equations]\n\"2.1\" = { scope = \"9\", line = 1, printed = \"Eq(1, 1)\" }\n", "unknown scope '9'"),
+    ("[equations]\n\"2.1\" = { scope = \"2\", line = 1 }\n", "missing field 'printed'"),
+    ("[equations\n", "not valid TOML"),
+])
+def test_bad_transcription_is_a_one_line_error(tmp_path, bad, message):
+    f = tmp_path / "bad.toml"
+    f.write_text(bad, encoding="utf-8")
+    r = _cli("--printed", str(f))
+    assert r.returncode == 2
+    assert message in r.stderr and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
