@@ -70,7 +70,8 @@ def test_known_errata_and_their_effect(run):
         assert E[eid]["status"] == "holds", (eid, E[eid]["detail"])
     assert E["3.3"]["status"] == "approximation" and "W = eye(3)" in E["3.3"]["detail"]
     assert E["5.71"]["status"] == "approximation"
-    assert "(3.14)" in E["3.12"]["detail"]            # the Ω of (3.12) is carried from (3.14)
+    assert "Under its assumption W = eye(3)" in E["3.12"]["detail"]   # the l remains with ω ≈ η̇
+    assert "(5.80)" in E["5.81"]["detail"]            # the l of (5.81) is carried from the printed law
     assert "929.91" in E["4.7"]["corrected"]
 
 

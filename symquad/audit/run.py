@@ -353,6 +353,8 @@ class Audit:
         sym_ok = all(x[0] for x in sym_res)
         th_ok = all(x[0] for x in thesis_res)
         src = _sources(e.printed, [n for n in symquad_names if n in direct], sr)
+        if src == _sources(None, [], sr):      # only notation used directly: name what it rests on
+            src = _sources(e.printed, symquad_names, sr)
         note = f" {e.note}" if e.note else ""
         defs = [r for r in rels if r not in claims]
         if sym_ok and defs:
