@@ -2,7 +2,6 @@
 at the values of the thesis' tables (symquad/data/default_params.toml)."""
 from __future__ import annotations
 
-import sympy as sp
 
 from .. import params as params_mod
 from .engine import Name, Scope

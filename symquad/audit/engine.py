@@ -343,9 +343,6 @@ def numeric(exprs, values: dict, n: int):
         return [np.broadcast_to(np.asarray(ev(e), dtype=float), (n,)).copy() for e in exprs]
 
 
-def _free(e):
-    return e.free_symbols
-
 
 class Env:
     """Numeric values of every symbol of a scope at the sample points of one environment."""

@@ -4,7 +4,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
 import sympy as sp
 
 from . import checks as checks_mod
@@ -76,8 +75,6 @@ class ScopeRun:
         self.all_runs = all_runs
         self._prov_key = None
         self._imp = None
-        self._envs = {}
-        self._deps = {}
 
     def parse(self, text, eid, field):
         key = (id(self.table), text)
