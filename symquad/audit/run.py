@@ -451,6 +451,7 @@ class Audit:
         detail = (f"the body of ({e.id}) is lost from the source text; rebuilt in {e.rebuilt_from}: "
                   + ("the rebuilt form holds" if ok else "the rebuilt form does NOT hold")
                   + f" against {src} (worst relative residual {g3(max(x[2] for x in res))})"
+                  + (f"; symquad's own check: {', '.join(check_ids)}" if check_ids else "")
                   + (f"; failing checks: {', '.join(failed)}" if failed else "") + "."
                   + (f" {e.note}" if e.note else ""))
         return Verdict(e.id, "lost" if ok else "fail", None, e.rebuilt, method, detail,
