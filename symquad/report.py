@@ -194,11 +194,12 @@ def verify() -> str:
 
 def audit() -> str:
     from . import audit as audit_mod
-    results = audit_mod.run()
-    s = audit_mod.summary(results)
-    return (f"{len(results)} checks: {s['holds']} hold, {s['erratum']} errata, "
-            f"{s['approximation']} approximations, {s['fail']} failures "
-            "(`symquad check`).")
+    a = audit_mod.Audit()
+    out = audit_mod.as_json(a, a.run())
+    s, ids = out["summary"], list(out["equations"])
+    claims = sum("+" in i for i in ids)
+    return (f"{len(ids)} entries ({len(ids) - claims} numbered equations, {claims} prose claims): "
+            + ", ".join(f"{s[k]} {k}" for k in audit_mod.STATUSES) + ".")
 
 
 def machine() -> str:
