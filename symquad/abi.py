@@ -91,7 +91,10 @@ STATUS: tuple[tuple[str, int, str], ...] = (
     ("ERR_REF", 8, "a NaN/infinite or out-of-range reference"),
     ("ERR_THRUST", 16, "thrust NaN, negative or above the rotors' maximum"),
     ("ERR_DT", 32, "dt <= 0, NaN or above SYMQUAD_LIMIT_DT_MAX"),
-    ("ERR_NUMERIC", 64, "the law produced a non-finite value: result discarded"),
+    ("ERR_NUMERIC", 64, "the law produced a non-finite value: result discarded (state reset)"),
+    ("ERR_PITCH", 128, "Euler laws: measured |pitch| beyond SYMQUAD_LIMIT_PITCH_MAX (gimbal lock at 90 deg)"),
+    ("ERR_STATE", 256, "the state was corrupt (non-finite, outside its projection box, or omega_last "
+     "outside [0, SYMQUAD_OMEGA_MAX]): reset by init()"),
 )
 STATUS_VALUE = {name: value for name, value, _ in STATUS}
 VALID_MAX = "SATURATED"   # a status up to this one carries a valid command; above it, an error

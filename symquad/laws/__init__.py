@@ -96,11 +96,20 @@ def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, ome
     omega_cmd, n_sat = allocation.allocate(U1, tau, P, ops)
     if not mod.N_STATE:
         state_next = state
-    elif options.get("naive"):
-        state_next = state + dt * rate.rate(state, ops)
     else:
-        state_next = rate.euler_step(state, dt, ops)
+        h = update_step(law, G, dt, n_sat, ops)
+        state_next = state + h * rate.rate(state, ops) if options.get("naive") else rate.euler_step(state, h, ops)
+        project = getattr(mod, "project", None)         # bounded adaptation (README)
+        if project is not None:
+            state_next = project(state_next, P, G, ops)
     return omega_cmd, state_next, tau, n_sat
+
+
+def update_step(law: str, G: Mapping, dt, n_sat, ops=CASADI):
+    """The step the law's state advances by: dt, or with the bounded form's
+    ``freeze_on_saturation`` 0 while a rotor clips (no integration or adaptation; README)."""
+    freezes = getattr(registry.get(law), "freezes", None)
+    return dt * (1 - ops.fmin(n_sat, 1)) if freezes is not None and freezes(G) else dt
 
 
 def _pdict(params) -> dict:
@@ -138,6 +147,16 @@ def build_control(law: str, params, gains: Gains | Mapping | None = None, **opti
                        ["state", "meas", "ref", "omega_r"], ["tau", "state_dot"])
 
 
+def state_bounds(law: str, params, gains: Gains | Mapping | None = None) -> list:
+    """The projection box of the law's state, (offset, n, lo, hi) per group ([]: none)."""
+    mod = MODULES[law]
+    if not mod.N_STATE:
+        return []
+    gains = gains if gains is not None else load_gains()
+    bounds = getattr(mod, "state_bounds", None)      # a law module's own box, if it has one
+    return bounds(_pdict(params), law_gains(law, gains)) if bounds is not None else []
+
+
 def initial_state(law: str, params, gains: Gains | Mapping | None = None) -> list[float]:
     gains = gains if gains is not None else load_gains()
     return list(registry.get(law).initial_state(_pdict(params), law_gains(law, gains)))
@@ -154,4 +173,5 @@ def reference(law: str, eta_d, eta_d_dot=(0.0, 0.0, 0.0), eta_d_ddot=(0.0, 0.0, 
 
 
 __all__ = ["LAWS", "MODULES", "build_step", "build_control", "initial_state", "reference", "law_gains",
-           "step_expressions", "load_gains", "Gains", "Gain", "Law", "register", "unregister"]
+           "step_expressions", "load_gains", "Gains", "Gain", "Law", "register", "unregister",
+           "state_bounds"]

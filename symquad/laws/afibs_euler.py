@@ -54,9 +54,45 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         tau.append(xi_hat * u_bar + ga[i])           # (5.79)–(5.80): u = ξ̂ ū, τ = u + Ga
         integrals.add(0, e1)                                       # ėa = e1 (5.36)
         g = (1.0 / G["gamma"][i]) * eb2
-        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules)          # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
+        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules, centre_bound(G, i))          # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * eb2)  # ξ̂̇ (5.61)
     return ops.vector(tau), common.StateRate.concat(integrals, centres, inertias)
+
+def state_bounds(P: Mapping, G: Mapping) -> list[tuple[int, int, float, float]]:
+    """The projection box of the state, (offset, n, lo, hi) per group, or [] for the
+    thesis-exact law (``projection = false``)."""
+    if not G.get("projection", False):
+        return []
+    groups = []
+    for i in range(3):
+        groups.append((i, 1, -G["integral_max"][i], G["integral_max"][i]))
+    for i in range(3):
+        groups.append((3 + 9 * i, 9, -G["eta_max"][i], G["eta_max"][i]))
+    lo, hi = G["xi_bounds"]
+    for i, inertia in enumerate((P["Ixx"], P["Iyy"], P["Izz"])):
+        groups.append((30 + i, 1, lo * inertia, hi * inertia))
+    return groups
+
+
+def centre_bound(G: Mapping, i: int):
+    """|η̂ᵢₖ| <= eta_max[i] of the bounded form, applied by the rule base's own update
+    (``fuzzy.adapt(bound=...)``, which the generator's sparse update applies too); None for
+    the thesis-exact law."""
+    return G["eta_max"][i] if G.get("projection", False) else None
+
+
+def project(state_next, P: Mapping, G: Mapping, ops=CASADI):
+    """The state after the update step, projected onto :func:`state_bounds` (the rule
+    centres are clamped by their update already: :func:`centre_bound`)."""
+    centres = range(3, 3 + 27)
+    groups = [g for g in state_bounds(P, G) if g[0] not in centres]
+    return fuzzy.project_estimates(state_next, groups, ops) if groups else state_next
+
+
+def freezes(G: Mapping) -> bool:
+    """Adaptation (and integration) paused while a rotor clips: part of the bounded form."""
+    return bool(G.get("projection", False) and G.get("freeze_on_saturation", False))
+
 
 LAW = registry.Law(
     name="afibs_euler", title="fuzzy adaptive integral backstepping with Euler angles",
@@ -68,4 +104,5 @@ LAW = registry.Law(
            registry.positive("gamma", 3, (50.0, 50.0, 50.0), "Gamma_i = gamma_i I9 (thesis 5.2.2)"),
            registry.nonnegative("sigma", 3, (0.01, 0.01, 0.01), "sigma-modification of the rule centres"),
            registry.positive("lambda", 3, (10.0, 10.0, 10.0), "adaptation gain 1/lambda of xi (thesis 5.2.2)"),
-           registry.nonnegative("rho", 3, (0.01, 0.01, 0.01), "leakage of xi (the thesis' varrho)")))
+           registry.nonnegative("rho", 3, (0.01, 0.01, 0.01), "leakage of xi (the thesis' varrho)"),
+           *registry.bounded_adaptation(integrals=True)))

@@ -21,6 +21,7 @@ COMMON: dict[str, dict[str, int]] = {
     "control": {"rate_hz": 0},
     "fuzzy": {"N": 4, "Z": 4, "P": 4},
 }
+BOOL_WORDS = {"on": True, "off": False, "true": True, "false": False, "1": True, "0": False}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,7 +50,11 @@ class Gains:
         for key, val in values.items():
             if law not in data or key not in data[law]:
                 raise KeyError(f"{law}.{key}")
-            data[law][key] = check_entry(law, key, val, f"{self.path}: {law}.{key}")
+            if hasattr(val, "tolist"):
+                val = val.tolist()
+            data[law][key] = check_entry(f"{self.path}: {law}.{key}", law, key, val)
+        if law == "fuzzy":
+            check_fuzzy("fuzzy", data["fuzzy"])
         return Gains(self.path, data)
 
     def as_json(self) -> dict[str, Any]:
@@ -63,17 +68,27 @@ def _num(where: str, x: Any) -> float:
     return float(x)
 
 
-def schema() -> dict[str, dict[str, int]]:
-    """Every section and key a gains file may have, with its length (0 = scalar)."""
+def schema() -> dict[str, dict[str, int | str]]:
+    """Every section and key a gains file may have: its length (0 = scalar), or "bool"."""
     out = dict(COMMON)
     for law in registry.REGISTRY.values():
-        out[law.name] = {g.name: g.length for g in law.gains}
+        out[law.name] = {g.name: ("bool" if g.kind == "bool" else g.length) for g in law.gains}
     return out
 
 
-def check_entry(section: str, key: str, val: Any, where: str):
-    """One validated entry (a float or a tuple of floats), or ParamError naming ``where``."""
+def check_entry(where: str, section: str, key: str, val: Any):
+    """One validated entry of the gains file (``where`` names file and key in errors): the
+    value as stored (float, bool or tuple of floats).  Used by :func:`load`,
+    :meth:`Gains.replace` and the command line's ``--gain``; the ranges are the law registry's."""
     n = schema()[section][key]
+    if n == "bool":
+        if isinstance(val, (list, tuple)) and len(val) == 1:
+            val = val[0]
+        if isinstance(val, str) and val.lower() in BOOL_WORDS:
+            return BOOL_WORDS[val.lower()]
+        if not isinstance(val, bool):
+            raise ParamError(f"{where}: expected true or false (on/off), got {val!r}")
+        return val
     if n == 0:
         if isinstance(val, (list, tuple)) and len(val) == 1:
             val = val[0]
@@ -99,7 +114,19 @@ def check_entry(section: str, key: str, val: Any, where: str):
         bad = gain.check(x)
         if bad:
             raise ParamError(f"{where}: {bad}, got {list(vals)}")
+    if gain.check_all is not None:
+        bad = gain.check_all(vals)
+        if bad:
+            raise ParamError(f"{where}: {bad}, got {list(vals)}")
     return vals
+
+
+def check_fuzzy(where: str, fuzzy: dict) -> None:
+    """The three sets together: N, Z, P must appear in this order (their cores)."""
+    n, z, p = fuzzy["N"], fuzzy["Z"], fuzzy["P"]
+    if not (n[1] <= z[1] and z[2] <= p[2]):
+        raise ParamError(f"{where}: fuzzy sets out of order (need N.b <= Z.b and Z.c <= P.c), "
+                         f"got N={list(n)}, Z={list(z)}, P={list(p)}")
 
 
 def load(path: str | Path | None = None) -> Gains:
@@ -128,5 +155,6 @@ def load(path: str | Path | None = None) -> Gains:
                     raise ParamError(f"{path}: missing key {section}.{key}")
                 data[section][key] = defaults[key]
                 continue
-            data[section][key] = check_entry(section, key, table[key], f"{path}: {section}.{key}")
+            data[section][key] = check_entry(f"{path}: {section}.{key}", section, key, table[key])
+    check_fuzzy(f"{path}: fuzzy", data["fuzzy"])
     return Gains(str(path), data)

@@ -32,6 +32,8 @@ class Gain:
     lo: float = 0.0
     lo_open: bool = True
     hi: float = math.inf
+    kind: str = "number"                                   # "number" or "bool" (a switch)
+    check_all: Callable[[tuple], str | None] | None = None  # a check of the whole entry
 
     def check(self, x: float) -> str | None:
         """None when ``x`` is valid, else what is wrong (for the error message)."""
@@ -99,8 +101,11 @@ class Law:
         raise KeyError(f"{self.name}.{name}")
 
     def defaults(self) -> dict[str, Any]:
-        return {g.name: (tuple(float(x) for x in g.default) if g.length else float(g.default))
-                for g in self.gains}
+        def one(g):
+            if g.kind == "bool":
+                return bool(g.default)
+            return tuple(float(x) for x in g.default) if g.length else float(g.default)
+        return {g.name: one(g) for g in self.gains}
 
 
 REGISTRY: dict[str, Law] = {}
@@ -148,6 +153,35 @@ def positive(name: str, length: int, default, doc: str = "") -> Gain:
 
 def nonnegative(name: str, length: int, default, doc: str = "") -> Gain:
     return Gain(name, length, default, doc, lo=0.0, lo_open=False)
+
+
+def switch(name: str, default: bool, doc: str = "") -> Gain:
+    return Gain(name, 0, default, doc, kind="bool")
+
+
+def _xi_bounds(vals) -> str | None:
+    lo, hi = vals
+    if not (0 < lo <= 1.0 <= hi):
+        return ("needs 0 < lo <= 1 <= hi (factors of the nominal inertia, which is the initial "
+                "estimate)")
+    return None
+
+
+def bounded_adaptation(integrals: bool) -> tuple[Gain, ...]:
+    """The gains of symquad's bounded adaptation (README "Bounded adaptation"): after each
+    explicit Euler step the estimates are projected onto a box — ξ̂ᵢ into xi_bounds × the nominal
+    inertia, every rule centre |η̂ᵢₖ| <= eta_max[i] (rad/s²: |f̂| <= eta_max since the basis sums
+    to 1), and (``integrals``) |ea|, |eb|, |ec| <= integral_max (rad s, anti-windup) — and,
+    with ``freeze_on_saturation``, nothing adapts or integrates while a rotor clips.
+    ``projection = false`` gives the thesis-exact law."""
+    out = (switch("projection", True, "box projection of the adaptive states (false: thesis-exact)"),
+           switch("freeze_on_saturation", True, "with projection: no adaptation while a rotor clips"),
+           Gain("xi_bounds", 2, (0.5, 5.0), "xi_i within [lo, hi] x the nominal inertia",
+                check_all=_xi_bounds),
+           positive("eta_max", 3, (50.0, 50.0, 50.0), "|rule centre| bound (rad/s^2)"))
+    if integrals:
+        out += (positive("integral_max", 3, (1.0, 1.0, 1.0), "|integral error| bound (rad s)"),)
+    return out
 
 
 def markdown_table() -> str:
