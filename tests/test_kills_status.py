@@ -60,8 +60,9 @@ def ref(**fields):
 
 def test_status_values_are_distinct_bits():
     vals = [v for _, v, _ in abi.STATUS]
-    assert vals == [0, 1, 2, 4, 8, 16, 32, 64]
-    assert abi.ERROR_MASK == 126 and abi.VALID_MAX == "SATURATED"
+    assert vals == [0] + [1 << i for i in range(len(vals) - 1)]      # OK, then one bit each
+    assert abi.ERROR_MASK == sum(vals[2:]) and abi.VALID_MAX == "SATURATED"
+    assert [n for n, _, _ in abi.STATUS][:2] == ["OK", "SATURATED"]
     h = generate.render(params.load(), __import__("symquad.laws.gains", fromlist=["load"]).load())
     header = h[f"{generate.SRC_DIR}/symquad.h"]
     for name, v, _ in abi.STATUS:
@@ -161,8 +162,13 @@ def test_thrust_and_dt_bits_are_separate(lib):
     assert ck(math.inf, math.nan) == S["ERR_THRUST"] | S["ERR_DT"]
 
 
+def safe(P, U1):
+    """The safe command of a rejected step with a valid thrust: every rotor at sqrt(U1 / 4b)."""
+    return math.sqrt(min(max(U1, 0.0) / (4 * P.b), P.omega_max ** 2))
+
+
 @pytest.mark.parametrize("law", LAWS)
-def test_step_combines_the_bits_and_keeps_the_last_command(law):
+def test_step_combines_the_bits_and_gives_the_safe_command(law):
     c = compiled.load(law)
     from symquad import laws
     r = laws.reference(law, [0.1, -0.05, 0.2])
@@ -171,12 +177,17 @@ def test_step_combines_the_bits_and_keeps_the_last_command(law):
     cmd, st = c.step(good, r, P.mass * P.g, 0.0025)
     assert st in (S["OK"], S["SATURATED"]) and np.any(cmd != 0)
     steps = c._s.steps
-    bad = [1.0, 0, 0, 0, math.nan, 0, 0]
-    out, st = c.step(bad, r, -5.0, 0.0)
+    # measurement, thrust and dt all bad: their three bits; the thrust is unusable, so every
+    # rotor gets the root mean square of the last valid command
+    out, st = c.step([1.0, 0, 0, 0, math.nan, 0, 0], r, -5.0, 0.0)
     assert st == S["ERR_MEAS"] | S["ERR_THRUST"] | S["ERR_DT"]
-    assert np.array_equal(out, cmd) and c._s.steps == steps        # last valid command, no step
-    out, st = c.step([2.0, 0, 0, 0, 0, 0, 0], r, 1.0, 0.0025)
-    assert st == S["ERR_QUAT"] and np.array_equal(out, cmd)
+    assert np.allclose(out, math.sqrt(np.mean(cmd ** 2)), rtol=1e-5) and c._s.steps == steps
+    assert np.array_equal(c.omega_last, np.float32(cmd))          # the last valid command is kept
+    # a quaternion error with a valid thrust: every rotor at sqrt(U1 / 4b)
+    out, st = c.step([2.0, 0, 0, 0, 0, 0, 0], r, 7.0, 0.0025)
+    assert st == S["ERR_QUAT"] and np.allclose(out, safe(P, 7.0), rtol=1e-5)
+    out, st = c.step(good, r, 7.0, 0.5)
+    assert st == S["ERR_DT"] and np.allclose(out, safe(P, 7.0), rtol=1e-5)
     # the step counter saturates instead of wrapping
     c._s.steps = 0xFFFF
     _, st = c.step(good, r, P.mass * P.g, 0.0025)
@@ -187,27 +198,25 @@ ADAPTIVE = [n for n in LAWS if compiled.load(n).n_state]
 
 
 @pytest.mark.parametrize("law", ADAPTIVE)
-def test_non_finite_adaptive_state_is_refused(law):
-    """A NaN adaptive state: ERR_NUMERIC, state and last command unchanged.  For afibs_euler
-    also a state driven to overflow, where the command stays finite (the rotors clip) but the
-    next state does not: only the check of x_next catches it."""
+def test_corrupt_adaptive_state_is_reset(law):
+    """A NaN or a huge adaptive state: ERR_STATE, the state back to its initial estimates,
+    the safe command; the next step with good inputs is valid again."""
     from symquad import laws
     c = compiled.load(law)
     P = params.load()
+    G = laws.load_gains()
+    s0 = np.array(laws.initial_state(law, P, G), np.float32)
     r = laws.reference(law, [0.3, -0.3, 0.3])
-    w = [1.0, 0, 0, 0, 5.0, -5.0, 5.0]
-    cmd, st = c.step(w, r, P.mass * P.g, 0.0025)
-    assert st in (S["OK"], S["SATURATED"])
-    c.state = np.full(c.n_state, np.nan, np.float32)
-    out, st = c.step(w, r, P.mass * P.g, 0.0025)
-    assert st == S["ERR_NUMERIC"] and np.all(np.isnan(c.state)) and np.array_equal(out, cmd)
-    if law == "afibs_euler":
-        for sign in (1.0, -1.0):
-            c.state = np.full(c.n_state, sign * 3.0e38, np.float32)
-            before = c.state.copy()
-            out, st = c.step(w, r, P.mass * P.g, 0.1)
-            assert st == S["ERR_NUMERIC"], sign
-            assert np.array_equal(c.state, before) and np.array_equal(out, cmd)
+    w = [1.0, 0, 0, 0, 0.5, -0.5, 0.5]
+    for bad in (np.nan, 3.0e38, -3.0e38):
+        c.reset()
+        c.step(w, r, P.mass * P.g, 0.0025)
+        c.state = np.full(c.n_state, bad, np.float32)
+        out, st = c.step(w, r, P.mass * P.g, 0.0025)
+        assert st == S["ERR_STATE"], (bad, st)
+        assert np.array_equal(c.state, s0) and np.allclose(out, safe(P, P.mass * P.g), rtol=1e-5)
+        _, st = c.step(w, r, P.mass * P.g, 0.0025)
+        assert st in (S["OK"], S["SATURATED"])
 
 
 def test_esc_pulses_per_rotor_round_to_nearest(lib):
