@@ -83,3 +83,14 @@ def test_batch_counts_error_steps_apart_from_saturated_ones():
     bad[6] = 1e3                                                    # reference acceleration out of range
     res = c.batch(np.array([x0]), bad, 12)
     assert res["err_steps"].tolist() == [12] and res["sat_steps"].tolist() == [0]
+
+
+def test_ir_squares_but_keeps_other_powers():
+    """Stage 2 prints x^2 as one multiplication and keeps a non-integer power a power."""
+    import casadi as ca
+    from symquad.codegen import graph
+    x = ca.SX.sym("x")
+    for p, want in ((2, "sq"), (2.5, "constpow")):
+        k = graph.to_ir(ca.Function("f", [x], [ca.constpow(x, p)]))
+        ops = [i.op for i in k.body if i.op not in ("input", "output")]
+        assert ops == [want], (p, ops)
