@@ -506,13 +506,14 @@ def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float) -> dict:
         if rc in (1, 2, 3):
             lines = [ln for ln in out.splitlines() if ln.startswith(("FAILED", "ERROR"))]
             return {"status": "killed", "seconds": round(dt, 1), "detail": (lines or [out.strip()[-200:]])[0]}
+        # pytest -x: the first FAILED/ERROR line names the killing test
         return {"status": "error", "detail": f"pytest exit {rc}: {out.strip()[-300:]}"}
     finally:
         sc.restore(m.file, regen)
 
 
 def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, out_dir: Path | None = None,
-        progress=None, keep: bool = False) -> dict:
+        progress=None, keep: bool = False, baseline_runs: bool = True) -> dict:
     muts, errors = all_mutants(root, cfg)
     if errors:
         raise MutationError("; ".join(errors))
@@ -571,12 +572,15 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
             return m, r
 
         with concurrent.futures.ThreadPoolExecutor(jobs) as ex:
-            if quick and not cfg["quick"].get("baseline", True):
-                timeouts = {s: float(rcfg.get("min_timeout", 60)) for s in sets}
+            skipped = not baseline_runs or (quick and not cfg["quick"].get("baseline", True))
+            if skipped:
+                timeouts = {s: float(rcfg.get("no_baseline_timeout", 300)) for s in sets}
             else:
                 timeouts = dict(ex.map(baseline, sets))
             for m, r in ex.map(work, todo):
                 results[m.id] = r
+        if skipped:
+            _check_killers(cfg, scratches[0], todo, results, progress)
     finally:
         if not keep:
             shutil.rmtree(base, ignore_errors=True)
@@ -595,6 +599,28 @@ def _count(muts) -> dict:
     for m in muts:
         c[m.package] = c.get(m.package, 0) + 1
     return c
+
+
+def _check_killers(cfg: dict, sc: Scratch, todo, results: dict, progress=None):
+    """Without baselines: the tests that killed mutants are run once unmutated; a mutant whose
+    killing test also fails without it is an error (a false kill), not a kill."""
+    killer = {}
+    for m in todo:
+        d = results[m.id].get("detail", "")
+        if results[m.id]["status"] == "killed" and d.startswith(("FAILED ", "ERROR ")):
+            killer[m.id] = d.split()[1]
+    ids = sorted(set(killer.values()))
+    if not ids:
+        return
+    st, rc, out, dt = _run([c for c in pytest_cmd(cfg, ids) if c != "-x"], sc.dir, sc.env,
+                           float(cfg["run"].get("baseline_timeout", 900)))
+    cmd_ok = st == "done"
+    bad = {ln.split()[1] for ln in out.splitlines() if ln.startswith(("FAILED ", "ERROR "))}
+    if progress:
+        progress(f"killing tests run unmutated: {len(ids)} in {dt:.1f} s, failing: {sorted(bad) or 'none'}")
+    for mid, t in killer.items():
+        if not cmd_ok or t in bad:
+            results[mid] = {"status": "error", "detail": f"killed by {t}, which fails unmutated too"}
 
 
 def summarise(muts: list[Mutant], results: dict) -> dict:
@@ -640,6 +666,9 @@ def add_arguments(p: argparse.ArgumentParser):
                    help="folder for results.json and survivors/*.diff")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="mutants run at once (scratch copies)")
     p.add_argument("--keep", action="store_true", help="keep the scratch copies (their path is printed)")
+    p.add_argument("--no-baseline", action="store_true",
+                   help="skip the unmutated run of each test set (when the suite has just passed); "
+                        "every mutant then gets [run] no_baseline_timeout seconds")
 
 
 def command(args) -> int:
@@ -661,7 +690,8 @@ def command(args) -> int:
         log = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
         out = Path(args.out)
         summary = run(root, cfg, quick=args.quick, only=args.only, jobs=args.jobs,
-                      out_dir=out if out.is_absolute() else Path.cwd() / out, progress=log, keep=args.keep)
+                      out_dir=out if out.is_absolute() else Path.cwd() / out, progress=log, keep=args.keep,
+                      baseline_runs=not args.no_baseline)
     except MutationError as exc:
         print(f"symquad mutate: error: {exc}", file=sys.stderr)
         return 2
