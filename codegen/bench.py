@@ -69,6 +69,16 @@ def build_baseline_bench(law: str, P, G, work: Path, vectors, target=None) -> tu
     return elf, obj
 
 
+PROGMEM_MAX = 30000      # bytes: a PROGMEM array stays below 32 KB (16-bit size_t on the AVR)
+
+
+def vectors_per_elf(law: str, tgt) -> int:
+    """How many harness vectors one bench ELF holds: its PROGMEM table within 30 KB and within
+    half of the target's flash (the law, the C library and the harness need the rest)."""
+    size = 4 * harness.layout(law).n_in
+    return max(1, min(PROGMEM_MAX, tgt.flash_bytes // 2) // size)
+
+
 def _cycles(values) -> dict:
     c = list(values)
     return {"min": min(c), "median": int(statistics.median(c)), "max": max(c)}
@@ -107,8 +117,13 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
         for law in laws:
             vectors, classes = harness.bench_vectors(law, P, G, n_vectors, n_hover)
             result["vectors"] = len(vectors)
-            elf = build_law_bench(law, fw, work, vectors, G, target=tgt)
-            steps, _ = avr.simulate(elf, target=tgt)
+            per_elf = vectors_per_elf(law, tgt)
+            steps = []
+            for c in range(0, len(vectors), per_elf):      # as many ELFs as the flash needs
+                sub = work / f"{law}-{c}"
+                sub.mkdir()
+                elf = build_law_bench(law, fw, sub, vectors[c:c + per_elf], G, target=tgt)
+                steps += avr.simulate(elf, target=tgt)[0]
             obj = work / f"{law}.o"
             avr.compile_object(generate.src(fw) / f"symquad_{law}.c", obj, include=[generate.src(fw)],
                                target=tgt)
@@ -128,8 +143,11 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
                      "ops": kernel.op_counts(), "estimated_cycles": kernel.estimated_cycles(tgt.costs),
                      "statuses": sorted({int(harness.decode(s["out"], 0)["status"]) for s in steps})}
             if baseline:
-                belf, bobj = build_baseline_bench(law, P, G, work, vectors, target=tgt)
-                bsteps, _ = avr.simulate(belf, target=tgt)
+                bsteps = []
+                for c in range(0, len(vectors), per_elf):
+                    sub = work / f"{law}-{c}"
+                    belf, bobj = build_baseline_bench(law, P, G, sub, vectors[c:c + per_elf], target=tgt)
+                    bsteps += avr.simulate(belf, target=tgt)[0]
                 bsz = avr.section_sizes(bobj)
                 bc = _cycles(s["cycles"] for s in bsteps)
                 entry["baseline"] = {"cycles": bc, "classes": _by_class(bsteps, classes),

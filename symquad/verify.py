@@ -8,7 +8,6 @@ from . import laws as laws_mod
 from . import params as params_mod
 
 N_DEFAULT = 1000
-AVR_ARRAY_BYTES = 30000  # a PROGMEM array must stay below 32 KB (16-bit size_t on the AVR)
 
 
 def vectors(law: str, P, G, n: int = N_DEFAULT, seed: int = 7) -> list[list[float]]:
@@ -55,7 +54,7 @@ def verify_law(law: str, P, G, n: int = N_DEFAULT, avr: bool = True) -> dict:
     from pathlib import Path
 
     from .codegen import avr as avr_mod
-    from .codegen import bench, generate, harness
+    from .codegen import bench, generate, harness, targets
     from . import compiled
     vecs = vectors(law, P, G, n)
     lay = harness.layout(law)
@@ -85,7 +84,7 @@ def verify_law(law: str, P, G, n: int = N_DEFAULT, avr: bool = True) -> dict:
             fw = work / "fw"
             generate.generate(fw, P.path, gains=G)
             outs = []
-            per_elf = max(1, AVR_ARRAY_BYTES // (4 * lay.n_in))
+            per_elf = bench.vectors_per_elf(law, targets.get(targets.DEFAULT))
             for c in range(0, n, per_elf):
                 chunk = vecs[c:c + per_elf]
                 sub = work / f"c{c}"

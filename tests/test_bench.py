@@ -10,8 +10,7 @@ from symquad import laws
 from symquad.codegen import bench, harness
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (25774, 0.643), "afibs_euler": (52341, 0.567),
-            "bs_quat": (19277, 0.800), "afbs_quat": (40240, 0.544)}
+MEASURED = {"bs_euler": (26939, 0.649), "afibs_euler": (58714, 0.612), "bs_quat": (18471, 0.802), "afbs_quat": (44393, 0.601)}
 
 
 @pytest.fixture(scope="module")
