@@ -140,6 +140,40 @@ def bench_avr() -> str:
     return "\n".join(lines)
 
 
+SWEEP_N = 10_000
+
+
+def sweeps() -> str:
+    """10,000 runs per law of ``symquad sweep`` with the default uncertainties (seeded:
+    deterministic), in this process."""
+    import tempfile
+    import numpy as np
+    from . import sweep
+    from .laws import gains as gains_mod
+    lines = ["| law | gains | success | diverged | settle p50 (s) | final error p95 / max, not "
+             "diverged (rad) | runs not settled in 3 s, roll / pitch / yaw |",
+             "|---|---|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory(prefix="symquad-report-") as d:
+        lam = Path(d) / "lambda1e4.toml"
+        lam.write_text(gains_mod.DEFAULT_PATH.read_text(encoding="utf-8")
+                       + "\n[afibs_euler]\nlambda = [1e4, 1e4, 1e4]\n", encoding="utf-8")
+        for law, label, gp in (("bs_euler", "thesis", None), ("bs_quat", "symquad", None),
+                               ("afbs_quat", "symquad", None),
+                               ("afibs_euler", "thesis (λ = 10), bounded adaptation", None),
+                               ("afibs_euler", "λ = 1e4, bounded adaptation", str(lam))):
+            t, s = sweep.run(law, SWEEP_N, workers=0, gains_path=gp)
+            ok = ~np.asarray(t["diverged"], bool)
+            fe = np.asarray(t["final_error_rad"] if "final_error_rad" in t else
+                            np.max([t[f"final_error_rad_{a}"] for a in ("roll", "pitch", "yaw")], axis=0))[ok]
+            late = [int(np.sum(~(np.asarray(t[f"settle_s_{a}"], float) <= 3.0))) for a in ("roll", "pitch", "yaw")]
+            fe_txt = f"{np.percentile(fe, 95):.4f} / {fe.max():.4f}" if fe.size else "—"
+            lines.append(f"| {law} | {label} | {100 * s['success_rate']:.2f} % | {_int(s['diverged'])} | "
+                         f"{_fmt_s(s['settle_s']['p50'])} | {fe_txt} | {' / '.join(_int(x) for x in late)} |")
+    lines += ["", f"(`symquad sweep --controller LAW --n {SWEEP_N:,} --json`, default uncertainties, "
+              "`regulate`, 5 s, seed 0.)"]
+    return "\n".join(lines)
+
+
 def law_table() -> str:
     """The law table, from the law registry."""
     from .laws import registry
@@ -232,6 +266,7 @@ SECTIONS = {s.name: s for s in (
     Section("sine", "sine tracking, afibs_euler with the thesis gains", sine),
     Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False),
     Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr),
+    Section("sweeps", "Monte Carlo sweeps, 10,000 runs per law", sweeps, cheap=False),
     Section("bench_328p", "ATmega328P step cycles, flash, state and stack (simavr)", bench_328p,
             cheap=False),
     Section("arduino", "the Arduino example's flash and SRAM (Arduino core build)", arduino),
