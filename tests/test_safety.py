@@ -171,15 +171,15 @@ def test_rejected_thrust_keeps_the_collective_of_the_last_command(ctl, P):
 
 def test_host_and_avr_agree_on_edge_cases():
     """Was: host and ATmega2560 gave different commands for the same NaN input.  Now: the
-    same status on every fuzz edge-class case, commands within float32 rounding of the two
-    libm's (far below the ESC's 1 µs ≈ 0.93 rad/s)."""
+    same status and the same command bits on every fuzz edge-class case (the generated steps
+    use only IEEE-exact operations and the generator's own atan2, codegen/mathlib.py)."""
     total = 0
     for law in laws.LAWS:
         r = fuzz.avr_vs_host(law, 600, seed=7)
         total += r["cases"]
         assert r["cases"] == 600
         assert r["status_mismatches"] == 0, (law, r)
-        assert r["max_command_abs_diff"] < 0.01, (law, r)
+        assert r["max_command_ulp"] == 0 and r["max_command_abs_diff"] == 0.0, (law, r)
         # the cases reach every class: valid, saturated, each rejection, state resets
         bits = 0
         for s in r["statuses"]:
