@@ -91,6 +91,14 @@ def decode(out: bytes, n_state: int) -> dict:
     return {"omega": list(vals[:4]), "status": vals[4], "state": list(vals[5:5 + n_state])}
 
 
+def ref_struct(eta_d, eta_d_dot) -> dict:
+    """Every field of symquad_ref for Euler references ηd, η̇d (η̈d = 0): the Euler fields and,
+    by (2.27) and W(ηd) η̇d, the quaternion ones (thrust is set by the caller)."""
+    qref = laws_mod.reference("bs_quat", eta_d, eta_d_dot)
+    return {"euler": list(eta_d), "euler_rate": list(eta_d_dot), "euler_acc": [0.0] * 3,
+            "q": qref[:4], "omega": qref[4:]}
+
+
 def vectors(law: str, P, G, n: int, seed: int = SEED_VERIFY, with_classes: bool = False):
     """Seeded inputs: random within the flight envelope, plus edge cases (zero rates at the
     reference, rotor saturation, for the Euler laws attitudes near ±90° pitch, small errors),
@@ -123,11 +131,7 @@ def vectors(law: str, P, G, n: int, seed: int = SEED_VERIFY, with_classes: bool 
         if kind == "near_singular" and not euler_law:
             kind = "envelope_low_tilt"
         q = att.euler_to_quaternion(*eta)
-        qref = laws_mod.reference("bs_quat", eta_d, eta_dd * 0.5)
-        ref = {"euler": list(eta_d), "euler_rate": list(eta_dd * 0.5), "euler_acc": [0.0] * 3,
-               "q": qref[:4], "omega": qref[4:]}
-        if euler_law:
-            ref["euler_acc"] = list(laws_mod.reference(law, eta_d, eta_dd * 0.5))[6:9]
+        ref = ref_struct(eta_d, eta_dd * 0.5)
         state = x0.copy()
         if state.size:
             state[:-3] = rng.uniform(-0.2, 0.2, state.size - 3)
@@ -172,7 +176,6 @@ def hover_vectors(law: str, P, G, n: int, seed: int = SEED_BENCH + 1) -> list[li
     lay = layout(law)
     step = laws_mod.build_step(law, P, G)
     x0 = np.array(laws_mod.initial_state(law, P, G), float)
-    euler_law = registry.get(law).ref_kind == "euler"
     out = []
     while len(out) < n:
         eta = np.r_[rng.uniform(-0.1, 0.1, 2), rng.uniform(-np.pi, np.pi)]
@@ -180,11 +183,7 @@ def hover_vectors(law: str, P, G, n: int, seed: int = SEED_BENCH + 1) -> list[li
         eta_d = eta + rng.uniform(-0.05, 0.05, 3)
         eta_dd = rng.uniform(-0.5, 0.5, 3)
         q = att.euler_to_quaternion(*eta)
-        qref = laws_mod.reference("bs_quat", eta_d, eta_dd * 0.5)
-        ref = {"euler": list(eta_d), "euler_rate": list(eta_dd * 0.5), "euler_acc": [0.0] * 3,
-               "q": qref[:4], "omega": qref[4:]}
-        if euler_law:
-            ref["euler_acc"] = list(laws_mod.reference(law, eta_d, eta_dd * 0.5))[6:9]
+        ref = ref_struct(eta_d, eta_dd * 0.5)
         state = x0.copy()
         if state.size:
             state[:-3] = rng.uniform(-0.05, 0.05, state.size - 3)

@@ -17,7 +17,7 @@ from typing import Mapping
 
 from .. import models
 from ..ops import CASADI
-from . import bs_quat, common, fuzzy, registry
+from . import bounded, bs_quat, common, fuzzy, registry
 
 N_STATE = 30
 STATE = tuple(f"eta{i}{j}" for i in (1, 2, 3) for j in range(1, 10)) + ("xi1", "xi2", "xi3")
@@ -54,38 +54,21 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * s)  # (5.132) corrected
     return ops.vector(tau), common.StateRate.concat(centres, inertias)
 
+# the state's layout for the bounded form (symquad/laws/bounded.py)
+LAYOUT = dict(integrals_at=None, centres_at=0, xi_at=27)
+
+
 def state_bounds(P: Mapping, G: Mapping) -> list[tuple[int, int, float, float]]:
-    """The projection box of the state, (offset, n, lo, hi) per group, or [] for the
-    thesis-exact law (``projection = false``)."""
-    if not G.get("projection", False):
-        return []
-    groups = []
-    for i in range(3):
-        groups.append((0 + 9 * i, 9, -G["eta_max"][i], G["eta_max"][i]))
-    lo, hi = G["xi_bounds"]
-    for i, inertia in enumerate((P["Ixx"], P["Iyy"], P["Izz"])):
-        groups.append((27 + i, 1, lo * inertia, hi * inertia))
-    return groups
-
-
-def centre_bound(G: Mapping, i: int):
-    """|η̂ᵢₖ| <= eta_max[i] of the bounded form, applied by the rule base's own update
-    (``fuzzy.adapt(bound=...)``, which the generator's sparse update applies too); None for
-    the thesis-exact law."""
-    return G["eta_max"][i] if G.get("projection", False) else None
+    """The projection box of the state (bounded.state_bounds); [] for the thesis-exact law."""
+    return bounded.state_bounds(P, G, **LAYOUT)
 
 
 def project(state_next, P: Mapping, G: Mapping, ops=CASADI):
-    """The state after the update step, projected onto :func:`state_bounds` (the rule
-    centres are clamped by their update already: :func:`centre_bound`)."""
-    centres = range(0, 0 + 27)
-    groups = [g for g in state_bounds(P, G) if g[0] not in centres]
-    return fuzzy.project_estimates(state_next, groups, ops) if groups else state_next
+    return bounded.project(state_next, state_bounds(P, G), LAYOUT["centres_at"], ops)
 
 
-def freezes(G: Mapping) -> bool:
-    """Adaptation (and integration) paused while a rotor clips: part of the bounded form."""
-    return bool(G.get("projection", False) and G.get("freeze_on_saturation", False))
+centre_bound = bounded.centre_bound
+freezes = bounded.freezes
 
 
 LAW = registry.Law(
