@@ -3,6 +3,8 @@ simavr, against a naive CasADi-codegen baseline of the same step, for any target
 family (``codegen/targets/<name>/``)."""
 from __future__ import annotations
 
+import copy
+import hashlib
 import json
 import statistics
 import tempfile
@@ -104,12 +106,35 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
     P = params_mod.load(params_path)
     G = gains_mod.load(gains_path)
     laws = tuple(laws) if laws is not None else tuple(laws_mod.LAWS)
+    example = generate.EXAMPLE_LAW if generate.EXAMPLE_LAW in laws else laws[0]
+    # simavr is cycle-exact: the same rendered tree and vectors give the same figures, so one
+    # process (the test suite, `symquad report`) runs each bench once
+    key = _key(generate.render(P, G, laws, example, tgt.name), laws, n_vectors, baseline, n_hover,
+               tgt.name)
+    if work_dir is None and key in _RESULTS:
+        return copy.deepcopy(_RESULTS[key])
+    result = _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, baseline,
+                  n_hover, tgt)
+    if work_dir is None:
+        _RESULTS[key] = copy.deepcopy(result)
+    return result
+
+
+_RESULTS: dict[str, dict] = {}
+
+
+def _key(files: dict[str, str], *args) -> str:
+    h = hashlib.sha256(json.dumps([sorted(files.items()), args]).encode())
+    return h.hexdigest()
+
+
+def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, baseline, n_hover,
+         tgt) -> dict:
     with tempfile.TemporaryDirectory(prefix="symquad-bench-") as tmp:
         work = Path(work_dir or tmp)
         fw = work / "fw"
-        files = generate.generate(fw, params_path, gains_path, laws=laws,
-                                  example_law=generate.EXAMPLE_LAW if generate.EXAMPLE_LAW in laws
-                                  else laws[0], target=tgt.name)
+        files = generate.generate(fw, params_path, gains=G, laws=laws, example_law=example,
+                                  target=tgt.name)
         result = {"mcu": tgt.mcu, "target": tgt.name, "f_cpu": tgt.f_cpu, "rate_hz": G.rate_hz,
                   "budget_cycles": int(tgt.f_cpu / G.rate_hz),
                   "sram_bytes_total": tgt.sram_bytes, "flash_bytes_total": tgt.flash_bytes,

@@ -76,6 +76,13 @@ def esc_outputs(tgt) -> tuple[tuple, ...]:
     return tuple(tuple(row) for row in tgt.firmware.get("esc", ()))
 
 
+def library_sources(files: dict[str, str]) -> dict[str, str]:
+    """The library's C sources and headers (src/) of a rendered tree, by file name: what a host
+    build compiles (main_avr.c and the sketch are the AVR examples)."""
+    return {Path(n).name: t for n, t in files.items()
+            if Path(n).parent.as_posix() == SRC_DIR and n.endswith((".c", ".h"))}
+
+
 def src(fw: str | Path) -> Path:
     """The folder of a tree's library sources (the C API and the laws)."""
     return Path(fw) / SRC_DIR

@@ -91,6 +91,16 @@ def decode(out: bytes, n_state: int) -> dict:
     return {"omega": list(vals[:4]), "status": vals[4], "state": list(vals[5:5 + n_state])}
 
 
+def _state(x0, rng, spread: float, scale: tuple[float, float]):
+    """A controller state near the initial one: the leading entries (integrals, rule centres)
+    uniform in ±spread, the last three (the inertia estimates) scaled within ``scale``."""
+    state = x0.copy()
+    if state.size:
+        state[:-3] = rng.uniform(-spread, spread, state.size - 3)
+        state[-3:] *= rng.uniform(*scale, 3)
+    return state
+
+
 def ref_struct(eta_d, eta_d_dot) -> dict:
     """Every field of symquad_ref for Euler references ηd, η̇d (η̈d = 0): the Euler fields and,
     by (2.27) and W(ηd) η̇d, the quaternion ones (thrust is set by the caller)."""
@@ -132,10 +142,7 @@ def vectors(law: str, P, G, n: int, seed: int = SEED_VERIFY, with_classes: bool 
             kind = "envelope_low_tilt"
         q = att.euler_to_quaternion(*eta)
         ref = ref_struct(eta_d, eta_dd * 0.5)
-        state = x0.copy()
-        if state.size:
-            state[:-3] = rng.uniform(-0.2, 0.2, state.size - 3)
-            state[-3:] *= rng.uniform(0.5, 2.0, 3)
+        state = _state(x0, rng, 0.2, (0.5, 2.0))
         ref["thrust"] = P.mass * P.g * rng.uniform(0.5, 1.5)
         wl = rng.uniform(0, P.omega_max, 4)
         out.append(encode(law, state, [*q, *w], ref, wl, 1.0 / G.rate_hz))
@@ -184,10 +191,7 @@ def hover_vectors(law: str, P, G, n: int, seed: int = SEED_BENCH + 1) -> list[li
         eta_dd = rng.uniform(-0.5, 0.5, 3)
         q = att.euler_to_quaternion(*eta)
         ref = ref_struct(eta_d, eta_dd * 0.5)
-        state = x0.copy()
-        if state.size:
-            state[:-3] = rng.uniform(-0.05, 0.05, state.size - 3)
-            state[-3:] *= rng.uniform(0.8, 1.25, 3)
+        state = _state(x0, rng, 0.05, (0.8, 1.25))
         ref["thrust"] = P.mass * P.g * rng.uniform(0.9, 1.1)
         wl = P.omega_hover * rng.uniform(0.9, 1.1, 4)
         v = np.array(encode(law, state, [*q, *w], ref, wl, 1.0 / G.rate_hz), np.float32)

@@ -157,12 +157,9 @@ def atan2_host(lib, y: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def ulp(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """float32 ulp distance on the ordered bit patterns (−0 = +0)."""
-    ia = np.asarray(a, np.float32).view(np.int32).astype(np.int64)
-    ib = np.asarray(b, np.float32).view(np.int32).astype(np.int64)
-    ia = np.where(ia < 0, -(ia & 0x7FFFFFFF), ia)
-    ib = np.where(ib < 0, -(ib & 0x7FFFFFFF), ib)
-    return np.abs(ia - ib)
+    """float32 ulp distance on the ordered bit patterns (−0 = +0): verify's measure."""
+    from symquad.verify import ulp_distance
+    return ulp_distance(a, b)
 
 
 def atan2_inputs(n: int = 1 << 20, seed: int = 11) -> tuple[np.ndarray, np.ndarray]:

@@ -52,6 +52,14 @@ class CompileError(RuntimeError):
     pass
 
 
+def source_key(flags: list[str], srcs: dict[str, str]) -> str:
+    """The cache key of a host build: its flags and every source's name and text."""
+    h = hashlib.sha256(" ".join(flags).encode())
+    for n in sorted(srcs):
+        h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")
+    return h.hexdigest()[:16]
+
+
 def _cache_dir() -> Path:
     d = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "symquad"
     d.mkdir(parents=True, exist_ok=True)
@@ -141,9 +149,7 @@ def build_library(params_path=None, gains_path=None) -> Path:
     P = _params_of(params_path)
     G = _gains_of(gains_path)
     files = generate.render(P, G)
-    # the library sources (src/): main_avr.c and the sketch are the AVR examples
-    srcs = {Path(n).name: t for n, t in files.items()
-            if Path(n).parent.as_posix() == generate.SRC_DIR and n.endswith((".c", ".h"))}
+    srcs = generate.library_sources(files)
     srcs["plant.c"], sz_w, sz_iw = plant_source()
     srcs["sweep_aux.c"], aux_w, aux_iw = sweep_aux_source()
     env = generate.template_env()
@@ -157,10 +163,7 @@ def build_library(params_path=None, gains_path=None) -> Path:
     srcs["sweep.c"] = env.get_template("host_sweep.c.j2").render(
         version=symquad.__version__, laws=metas, scenarios=SCENARIOS, n_plant=len(PLANT_PARAMS),
         config=SWEEP_CONFIG, sz_w=max(sz_w, aux_w), sz_iw=max(sz_iw, aux_iw))
-    h = hashlib.sha256(" ".join(cflags).encode())
-    for n in sorted(srcs):
-        h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")
-    lib = _cache_dir() / f"host-{h.hexdigest()[:16]}.so"
+    lib = _cache_dir() / f"host-{source_key(cflags, srcs)}.so"
     if lib.is_file():
         return lib
     with tempfile.TemporaryDirectory(prefix="symquad-host-") as d:

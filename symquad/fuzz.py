@@ -8,7 +8,6 @@ source hash, runs it per law and checks the adaptive states against the projecti
 the gains file.  Every figure comes from the run."""
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 import subprocess
@@ -45,17 +44,12 @@ def build(params_path=None, gains_path=None) -> Path:
     P = params_mod.load(params_path)
     G = laws_mod.load_gains(gains_path)
     files = generate.render(P, G)
-    # the library sources (src/): main_avr.c and the sketch are the AVR examples
-    srcs = {Path(n).name: t for n, t in files.items()
-            if Path(n).parent.as_posix() == generate.SRC_DIR and n.endswith((".c", ".h"))}
+    srcs = generate.library_sources(files)
     metas = [generate.law_meta(law, P, G) for law in laws_mod.LAWS]
     srcs["fuzz_main.c"] = generate.template_env().get_template("host_fuzz.c.j2").render(
         version=symquad.__version__, laws=metas, pitch_max=generate.LIMITS["pitch_max"])
-    h = hashlib.sha256(" ".join(SAN_FLAGS + CFLAGS).encode())
-    for n in sorted(srcs):
-        h.update(n.encode() + b"\0" + srcs[n].encode() + b"\0")
-    from .compiled import _cache_dir
-    exe = _cache_dir() / f"fuzz-{h.hexdigest()[:16]}"
+    from .compiled import _cache_dir, source_key
+    exe = _cache_dir() / f"fuzz-{source_key(SAN_FLAGS + CFLAGS, srcs)}"
     if exe.is_file():
         return exe
     with tempfile.TemporaryDirectory(prefix="symquad-fuzz-") as d:

@@ -28,7 +28,7 @@ import casadi as ca
 
 from .. import models
 from ..ops import CASADI
-from . import allocation, common, registry
+from . import allocation, bounded, common, registry
 from .gains import Gains
 from .gains import load as load_gains
 from .registry import Gain, Law, register, unregister
@@ -99,17 +99,16 @@ def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, ome
     else:
         h = update_step(law, G, dt, n_sat, ops)
         state_next = state + h * rate.rate(state, ops) if options.get("naive") else rate.euler_step(state, h, ops)
-        project = getattr(mod, "project", None)         # bounded adaptation (README)
-        if project is not None:
-            state_next = project(state_next, P, G, ops)
+        if mod.bounded is not None:                     # bounded adaptation (README)
+            state_next = mod.bounded.project(state_next, P, G, ops)
     return omega_cmd, state_next, tau, n_sat
 
 
 def update_step(law: str, G: Mapping, dt, n_sat, ops=CASADI):
     """The step the law's state advances by: dt, or with the bounded form's
     ``freeze_on_saturation`` 0 while a rotor clips (no integration or adaptation; README)."""
-    freezes = getattr(registry.get(law), "freezes", None)
-    return dt * (1 - ops.fmin(n_sat, 1)) if freezes is not None and freezes(G) else dt
+    frozen = registry.get(law).bounded is not None and bounded.freezes(G)
+    return dt * (1 - ops.fmin(n_sat, 1)) if frozen else dt
 
 
 def _pdict(params) -> dict:
@@ -153,8 +152,9 @@ def state_bounds(law: str, params, gains: Gains | Mapping | None = None) -> list
     if not mod.N_STATE:
         return []
     gains = gains if gains is not None else load_gains()
-    bounds = getattr(mod, "state_bounds", None)      # a law module's own box, if it has one
-    return bounds(_pdict(params), law_gains(law, gains)) if bounds is not None else []
+    if mod.bounded is None:
+        return []
+    return mod.bounded.state_bounds(_pdict(params), law_gains(law, gains))
 
 
 def initial_state(law: str, params, gains: Gains | Mapping | None = None) -> list[float]:

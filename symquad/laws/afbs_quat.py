@@ -50,31 +50,15 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         u_bar = w_star_dot[i] - qe[i] - f_hat - (0.5 + k[3 + i]) * s   # rebuilt (5.143)
         tau.append(xi_hat * u_bar + ga[i])                         # rebuilt (5.145)–(5.146)
         g = (1.0 / G["gamma"][i]) * s
-        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules, centre_bound(G, i))            # (5.131)
+        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules, bounded.centre_bound(G, i))            # (5.131)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * s)  # (5.132) corrected
     return ops.vector(tau), common.StateRate.concat(centres, inertias)
-
-# the state's layout for the bounded form (symquad/laws/bounded.py)
-LAYOUT = dict(integrals_at=None, centres_at=0, xi_at=27)
-
-
-def state_bounds(P: Mapping, G: Mapping) -> list[tuple[int, int, float, float]]:
-    """The projection box of the state (bounded.state_bounds); [] for the thesis-exact law."""
-    return bounded.state_bounds(P, G, **LAYOUT)
-
-
-def project(state_next, P: Mapping, G: Mapping, ops=CASADI):
-    return bounded.project(state_next, state_bounds(P, G), LAYOUT["centres_at"], ops)
-
-
-centre_bound = bounded.centre_bound
-freezes = bounded.freezes
-
 
 LAW = registry.Law(
     name="afbs_quat", title="adaptive fuzzy backstepping with the unit quaternion",
     equations="(5.106)-(5.147)", state=STATE, ref_kind="quat", control=registry.late(__name__, "control"),
     initial_state=registry.late(__name__, "initial_state"), uses_fuzzy=True,
+    bounded=bounded.Layout(integrals_at=None, centres_at=0, xi_at=27),
     notes="(5.139)–(5.147) rebuilt in `docs/afbs_quat_derivation.md`; sign of (5.132) corrected",
     gains=(registry.positive("k", 6, (4.0, 4.0, 4.0, 100.0, 100.0, 100.0),
                              "as bs_quat (the thesis' 5.4.2 gains are in its firmware units)"),

@@ -54,31 +54,15 @@ def control(state, meas, ref, omega_r, P: Mapping, G: Mapping, ops=CASADI, exact
         tau.append(xi_hat * u_bar + ga[i])           # (5.79)–(5.80): u = ξ̂ ū, τ = u + Ga
         integrals.add(0, e1)                                       # ėa = e1 (5.36)
         g = (1.0 / G["gamma"][i]) * eb2
-        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules, centre_bound(G, i))          # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
+        fuzzy.adapt(centres, -G["sigma"][i], g, S, rules, bounded.centre_bound(G, i))          # η̂̇ = Γ⁻¹ ē2 S − σ η̂ (5.60)
         inertias.add(-G["rho"][i], -(1.0 / G["lambda"][i]) * u_bar * eb2)  # ξ̂̇ (5.61)
     return ops.vector(tau), common.StateRate.concat(integrals, centres, inertias)
-
-# the state's layout for the bounded form (symquad/laws/bounded.py)
-LAYOUT = dict(integrals_at=0, centres_at=3, xi_at=30)
-
-
-def state_bounds(P: Mapping, G: Mapping) -> list[tuple[int, int, float, float]]:
-    """The projection box of the state (bounded.state_bounds); [] for the thesis-exact law."""
-    return bounded.state_bounds(P, G, **LAYOUT)
-
-
-def project(state_next, P: Mapping, G: Mapping, ops=CASADI):
-    return bounded.project(state_next, state_bounds(P, G), LAYOUT["centres_at"], ops)
-
-
-centre_bound = bounded.centre_bound
-freezes = bounded.freezes
-
 
 LAW = registry.Law(
     name="afibs_euler", title="fuzzy adaptive integral backstepping with Euler angles",
     equations="(5.15)-(5.83)", state=STATE, ref_kind="euler", control=registry.late(__name__, "control"),
     initial_state=registry.late(__name__, "initial_state"), uses_fuzzy=True,
+    bounded=bounded.Layout(integrals_at=0, centres_at=3, xi_at=30),
     notes="same `l` correction in (5.30)–(5.31), (5.80)",
     gains=(registry.positive("ka", 3, (10.0, 10.0, 10.0), "ka, kb, kc of the integral errors (thesis 5.2.2)"),
            registry.positive("k", 6, (2.0, 100.0, 2.0, 100.0, 2.0, 100.0), "k1..k6 (thesis 5.2.2)"),

@@ -6,6 +6,7 @@ The gains are the registry's ``registry.bounded_adaptation``; ``projection = fal
 thesis-exact law."""
 from __future__ import annotations
 
+import dataclasses
 from typing import Mapping
 
 from ..ops import CASADI
@@ -50,3 +51,18 @@ def project(state_next, groups, centres_at: int, ops=CASADI):
 def freezes(G: Mapping) -> bool:
     """Adaptation (and integration) paused while a rotor clips: part of the bounded form."""
     return on(G) and bool(G.get("freeze_on_saturation", False))
+
+
+@dataclasses.dataclass(frozen=True)
+class Layout:
+    """Where a law's state keeps what the bounded form bounds (declared with the law in the
+    registry: ``Law(bounded=Layout(...))``)."""
+    integrals_at: int | None
+    centres_at: int
+    xi_at: int
+
+    def state_bounds(self, P: Mapping, G: Mapping) -> list[tuple[int, int, float, float]]:
+        return state_bounds(P, G, self.integrals_at, self.centres_at, self.xi_at)
+
+    def project(self, state_next, P: Mapping, G: Mapping, ops=CASADI):
+        return project(state_next, self.state_bounds(P, G), self.centres_at, ops)

@@ -62,6 +62,7 @@ class Law:
     initial_state: Callable
     uses_fuzzy: bool = False
     notes: str = ""
+    bounded: Any = None          # a bounded.Layout: the law has symquad's bounded adaptation
 
     def __post_init__(self):
         abi.ref_elements(self.ref_kind)   # a known reference kind
