@@ -7,9 +7,11 @@ suffix; ``f``-functions are used (``sqrtf``, ``sinf`` …) so a host build compu
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .graph import Instr, Kernel, Operand
+from .graph import Instr, Kernel, Operand, pow2_exponent
 from .graph import int_slots as graph_int_slots
 
 INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
@@ -64,6 +66,27 @@ static inline float symquad_max_c(float x, float c)
 {
   int32_t b = symquad_bits(x);
   return (b > symquad_bits(c) || symquad_isnan_bits(b)) ? x : c;
+}
+/* x * c for c = +-2^k (k = -8..8, k != 0), the same value as the float multiply: where x and the
+ * result are normal numbers, k added to the exponent field (integer ops), else the multiply */
+static inline float symquad_mul_2k(float x, float c, int8_t k)
+{
+  union { float f; uint32_t u; } b;
+  uint8_t e;
+  b.f = x;
+  e = (uint8_t)((uint8_t)((uint8_t)(b.u >> 24) << 1) | (uint8_t)((uint8_t)(b.u >> 16) >> 7));
+  if (e == 0 || e == 255 || (k > 0 ? e > (uint8_t)(254 - k) : e <= (uint8_t)(-k))) return x * c;
+  b.u += (uint32_t)(int32_t)k << 23;
+  if (symquad_bits(c) < 0) b.u ^= 0x80000000UL;
+  return b.f;
+}
+/* x clamped to [-b, b] for b >= 0 given with its bit pattern bb, on the bit patterns: the same
+ * value as `x < -b ? -b : (x > b ? b : x)` (an infinity clamps, a NaN is kept) */
+static inline float symquad_clamp_abs(float x, int32_t bb, float b)
+{
+  int32_t u = symquad_bits(x), a = u & 0x7FFFFFFFL;
+  if (a > bb && a <= 0x7F800000L) return u < 0 ? -b : b;
+  return x;
 }
 static inline float symquad_fmin(float x, float y)
 {
@@ -138,7 +161,9 @@ def statement(ins: Instr, kernel: Kernel, ints: frozenset = frozenset(), out_map
         if op == "add":
             return f"{lhs} = {operand_int(a[0])} + {operand_int(a[1])};"
         raise NotImplementedError(op)  # pragma: no cover - graph.int_slots admits no other op
-    if op in INFIX:
+    if op == "mulpow2":
+        rhs = f"symquad_mul_2k({operand(a[0])}, {operand(a[1])}, {pow2_exponent(a[1])})"
+    elif op in INFIX:
         rhs = f"{operand(a[0])} {INFIX[op]} {operand(a[1])}"
     elif op == "neg":
         rhs = f"-{operand(a[0])}"
@@ -195,6 +220,14 @@ the rest of the firmware keep the Makefile's -Os): measured in simavr, -O2 saves
 cycles per step on the laws for a few hundred bytes of flash (README "Benchmark")."""
 
 
+def opt_head() -> list[str]:
+    """The lines before a kernel function that compile it with KERNEL_OPT (GCC)."""
+    if not KERNEL_OPT:
+        return []
+    return ["#if defined(__GNUC__) && !defined(__clang__)",
+            f'__attribute__((optimize("{KERNEL_OPT}")))', "#endif"]
+
+
 def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
                     local_arrays: dict | None = None, out_map: dict | None = None,
                     out_types: dict | None = None, declare: list[str] = ()) -> str:
@@ -215,11 +248,7 @@ def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
               + [f"{out_types.get(n, 'float')} *{n}" for n, _ in kernel.outputs if n not in local_arrays])
     used = {kernel.inputs[ins.args[0]][0] for ins in body if ins.op == "input"}
     written = {kernel.outputs[ins.out[0]][0] for ins in body if ins.op == "output"}
-    head = []
-    if KERNEL_OPT:
-        head = ["#if defined(__GNUC__) && !defined(__clang__)",
-                f'__attribute__((optimize("{KERNEL_OPT}")))', "#endif"]
-    lines = head + [f"{storage} void {kernel.name}({', '.join(params)})", "{"]
+    lines = opt_head() + [f"{storage} void {kernel.name}({', '.join(params)})", "{"]
     for n, size in local_arrays.items():
         lines.append(f"  float {n}[{size}];")
     lines += [f"  {d}" for d in declare]

@@ -28,6 +28,8 @@ not declared through ``fuzzy.adapt``) fails generation instead of being silently
 from __future__ import annotations
 
 import dataclasses
+import struct
+
 import casadi as ca
 
 from symquad import laws as laws_mod
@@ -207,17 +209,16 @@ def _lit(x: float) -> str:
     return c_printer.operand(graph.Operand("c", x))
 
 
-def _membership_c(b: int, j: int, fz: dict) -> list[str]:
-    """Active pair and memberships of input j of rule base b (fuzzy.memberships' formulas
-    and operation order: µN = clamp((Zb − x)/(Zb − Za)), µP = clamp((x − Zc)/(Zd − Zc)),
-    µZ = 1 − µN − µP with the other one 0)."""
+def _membership_c(x: str, j: int, fz: dict) -> list[str]:
+    """Active pair and memberships of input ``x`` (fuzzy.memberships' formulas and operation
+    order: µN = clamp((Zb − x)/(Zb − Za)), µP = clamp((x − Zc)/(Zd − Zc)), µZ = 1 − µN − µP
+    with the other one 0) into i{j}, lo{j}, hi{j}."""
     za, zb, zc, zd = fz["Z"]
-    x = f"fz_x[{2 * b + j}]"
     kn = 1.0 / (zb - za)
     kp = 1.0 / (zd - zc)
     rn = f"-{x}" if zb == 0.0 else f"{_lit(zb)} - {x}"
     rp = x if zc == 0.0 else f"{x} - {_lit(zc)}"
-    lo, hi, i = f"fz_lo{j}", f"fz_hi{j}", f"fz_i{j}"
+    lo, hi, i = f"lo{j}", f"hi{j}", f"i{j}"
     return [f"if ({c_printer._cmp_const(x, '>', zb)}) {{   /* (Z, P) */",
             f"  {i} = 1;",
             f"  {hi} = {rp};",
@@ -231,25 +232,59 @@ def _membership_c(b: int, j: int, fz: dict) -> list[str]:
             "}"]
 
 
+def _sets_key(fz: dict) -> tuple:
+    return tuple(sorted((k, tuple(v)) for k, v in fz.items()))
+
+
+def _rule_functions(lk: LawKernel) -> dict[tuple, str]:
+    """One C function per distinct set of fuzzy sets among the law's rule bases, by key."""
+    names: dict[tuple, str] = {}
+    for rb in lk.bases:
+        names.setdefault(_sets_key(rb.fuzzy), f"{lk.name}_rules{len(names)}")
+    return names
+
+
+def rules_functions_c(lk: LawKernel) -> str:
+    """The rule-base evaluation shared by the law's bases: from the nine centres c[0..8] and
+    the two inputs, the offset of the first active rule, the four active rules' weights and
+    the estimate f̂ (the four active centres summed in the dense order)."""
+    out = []
+    for key, name in _rule_functions(lk).items():
+        fz = {k: list(v) for k, v in key}
+        out += [f"/* one rule base: inputs x0, x1 over N, Z, P (a partition of unity), centres c[0..8]; "
+                "*a = the first active rule, w = the 4 active rules' weights; returns the estimate */",
+                *c_printer.opt_head(),
+                f"static float {name}(const float *c, float x0, float x1, float w[4], uint8_t *a)",
+                "{",
+                "  float lo0, hi0, lo1, hi1, f;",
+                "  uint8_t i0, i1;"]
+        out += ["  " + ln for ln in _membership_c("x0", 0, fz) + _membership_c("x1", 1, fz)]
+        out += ["  *a = (uint8_t)(3 * i0 + i1);",
+                "  w[0] = lo0 * lo1;",
+                "  w[1] = lo0 * hi1;",
+                "  w[2] = hi0 * lo1;",
+                "  w[3] = hi0 * hi1;",
+                "  c += *a;",
+                "  f = c[0] * w[0];",
+                "  f = f + c[1] * w[1];",
+                "  f = f + c[3] * w[2];",
+                "  f = f + c[4] * w[3];",
+                "  return f;",
+                "}", ""]
+    return "\n".join(out)
+
+
 def estimate_block(lk: LawKernel) -> str:
     """C computing fz_fhat[b] and the active rules (fz_a[b], fz_w[b][0..3]) of every base."""
+    names = _rule_functions(lk)
     out = []
     for b, rb in enumerate(lk.bases):
         off = rb.offset
-        out.append(f"/* rule base {b + 1}: centres state[{off}..{off + 8}], inputs fz_x[{2 * b}], "
-                   f"fz_x[{2 * b + 1}]; at most 4 of 9 rules fire */")
-        out += _membership_c(b, 0, rb.fuzzy)
-        out += _membership_c(b, 1, rb.fuzzy)
-        out += [f"fz_a[{b}] = (uint8_t)({off} + 3 * fz_i0 + fz_i1);",
-                f"fz_w[{b}][0] = fz_lo0 * fz_lo1;",
-                f"fz_w[{b}][1] = fz_lo0 * fz_hi1;",
-                f"fz_w[{b}][2] = fz_hi0 * fz_lo1;",
-                f"fz_w[{b}][3] = fz_hi0 * fz_hi1;",
-                f"fz_f = state[fz_a[{b}]] * fz_w[{b}][0];",
-                f"fz_f = fz_f + state[fz_a[{b}] + 1] * fz_w[{b}][1];",
-                f"fz_f = fz_f + state[fz_a[{b}] + 3] * fz_w[{b}][2];",
-                f"fz_f = fz_f + state[fz_a[{b}] + 4] * fz_w[{b}][3];",
-                f"fz_fhat[{b}] = fz_f;"]
+        out += [f"/* rule base {b + 1}: centres state[{off}..{off + 8}], inputs fz_x[{2 * b}], "
+                f"fz_x[{2 * b + 1}]; at most 4 of 9 rules fire */",
+                f"fz_fhat[{b}] = {names[_sets_key(rb.fuzzy)]}(state + {off}, fz_x[{2 * b}], "
+                f"fz_x[{2 * b + 1}], fz_w[{b}], &fz_a[{b}]);",
+                f"fz_a[{b}] = (uint8_t)(fz_a[{b}] + {off});"]
     return "\n".join(out) + "\n"
 
 
@@ -272,10 +307,9 @@ def update_block(lk: LawKernel) -> str:
             out.append(f"x_next[{idx}] = x_next[{idx}] + fz_push[{b}] * fz_w[{b}][{r}];")
         if rb.bound is not None:   # projection: clamp, NaN kept (the finite checks see it)
             b = c_printer.float_literal(rb.bound)
-            out += [f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) {{",
-                    f"  if (x_next[fz_k] < -{b}) x_next[fz_k] = -{b};",
-                    f"  else if (x_next[fz_k] > {b}) x_next[fz_k] = {b};",
-                    "}"]
+            bb = struct.unpack("<i", struct.pack("<f", rb.bound))[0]
+            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) "
+                       f"x_next[fz_k] = symquad_clamp_abs(x_next[fz_k], {bb}L, {b});")
     return "\n".join(out) + "\n"
 
 
@@ -290,8 +324,8 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
                                                sections=[lk.early])
     nb = len(lk.bases)
     local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
-    declare = [f"float fz_w[{nb}][4], fz_lo0, fz_hi0, fz_lo1, fz_hi1, fz_f;",
-               f"uint8_t fz_a[{nb}], fz_i0, fz_i1, fz_k;"]
-    return lib + c_printer.kernel_function(
+    declare = [f"float fz_w[{nb}][4];",
+               f"uint8_t fz_a[{nb}], fz_k;"]
+    return lib + rules_functions_c(lk) + c_printer.kernel_function(
         k, sections=[lk.early, estimate_block(lk), lk.late, update_block(lk)],
         local_arrays=local, out_map=out_map, out_types={"n_sat": "uint8_t"}, declare=declare)

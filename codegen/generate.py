@@ -190,9 +190,9 @@ def state_in_place(kernel: graph.Kernel) -> bool:
     """True when the kernel reads every element of its state input (input 0) before it
     writes any of its next state (output 1): the step can then let it write the state in
     place (no copy; on a non-finite result the step resets the state anyway).  A kernel with
-    sparse rule bases updates its centres in its own C, outside the IR: it keeps the copy."""
-    if getattr(kernel, "bases", None):
-        return False
+    sparse rule bases updates its centres in its own C, outside the IR, each centre read in the
+    statement that writes it, after the estimates read them, and the IR writes no centre: the
+    condition is the IR's."""
     reads = [i for i, ins in enumerate(kernel.body) if ins.op == "input" and ins.args[0] == 0]
     writes = [i for i, ins in enumerate(kernel.body) if ins.op == "output" and ins.out[0] == 1]
     return bool(writes) and (not reads or max(reads) < min(writes))
@@ -296,7 +296,21 @@ def law_meta(law: str, P, G) -> dict:
             "ref_fields": [(f, abi.REF.field(f).length) for f in abi.REF_KINDS[spec.ref_kind]],
             "struct": abi.state_struct(law, n, ", ".join(spec.state[:3]) + (" ..." if n > 3 else "")),
             "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0],
-            "state_groups": groups, "state_rule": rule}
+            "state_groups": groups, "state_rule": rule, "ref_offset": ref_offset(spec.ref_kind)}
+
+
+def ref_offset(kind: str) -> int | None:
+    """Where the fields of a reference kind start in symquad_ref, in floats, when they lie
+    there contiguously in the kind's order (the step then passes the struct itself to the
+    kernel instead of a copy); else None."""
+    offs, fields = abi.REF.offsets(), abi.REF_KINDS[kind]
+    start = offs[fields[0]]
+    o = start
+    for f in fields:
+        if offs[f] != o:
+            return None
+        o += abi.REF.field(f).length
+    return start
 
 
 def abi_context() -> dict:

@@ -158,6 +158,11 @@ def to_ir(fn: ca.Function, name: str | None = None, share_reciprocals: bool = Tr
             op, args = "assign", (Operand("w", recip[key]),)
         if op == "constpow" and args[1].is_const() and args[1].value == 2.0:
             op, args = "sq", (args[0],)
+        if op == "mul" and (pow2_exponent(args[0]) or pow2_exponent(args[1])):
+            # x * (+-2^k): exact on the exponent field (c_printer: symquad_mul_pow2), the value
+            # of the multiply bit for bit
+            x, c = (args[1], args[0]) if pow2_exponent(args[0]) else args
+            op, args = "mulpow2", (x, c)
         if all(a.is_const() for a in args):
             raise NotImplementedError(f"{fn.name()}: unfolded constant expression {op}{args}")
         const_of.pop(outs[0], None)
@@ -169,6 +174,15 @@ def to_ir(fn: ca.Function, name: str | None = None, share_reciprocals: bool = Tr
         if written != set(range(n)):
             raise ValueError(f"{fn.name()}: output {oname} is not fully written")
     return Kernel(name or fn.name(), inputs, outputs, n_work, body)
+
+
+def pow2_exponent(a) -> int:
+    """k when the operand is the constant +-2^k with k in -8..8, k != 0 (else 0)."""
+    if not isinstance(a, Operand) or not a.is_const() or a.value == 0.0 \
+            or not math.isfinite(a.value):
+        return 0
+    m, e = math.frexp(abs(a.value))
+    return e - 1 if m == 0.5 and e - 1 != 0 and -8 <= e - 1 <= 8 else 0
 
 
 def optimise(fn: ca.Function, name: str | None = None, cse: bool = True,

@@ -10,7 +10,7 @@ from symquad import laws
 from symquad.codegen import bench, harness
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (26939, 0.649), "afibs_euler": (58714, 0.612), "bs_quat": (18471, 0.802), "afbs_quat": (44393, 0.601)}
+MEASURED = {"bs_euler": (26134, 0.649), "afibs_euler": (54575, 0.588), "bs_quat": (17408, 0.784), "afbs_quat": (39700, 0.558)}
 
 
 @pytest.fixture(scope="module")
