@@ -91,6 +91,7 @@ class LawKernel:
     kept: list[int]               # state indices written by the IR (the others: rule bases)
     n_state: int
     has_keep: list[bool]
+    n_guard: int = 0              # the first n_guard instructions of ``early`` compute the guard
 
     @property
     def name(self) -> str:
@@ -119,15 +120,29 @@ class LawKernel:
 
 STEP_INPUTS = laws_mod.STEP_INPUTS
 KERNEL_OUTPUTS = ("omega", "x_next", "n_sat")
+GUARD = "pitch"
+
+
+def pitch_guard(meas, cos2_min: float):
+    """1 where the measured attitude is within the Euler laws' singular band: cos²θ =
+    R32² + R33² (2.20) below ``cos2_min``, with R32, R33 formed as the laws form them
+    (``common.euler_and_rates_from_quaternion``), so that the kernel's CSE shares them."""
+    q0, q1, q2, q3 = meas[0], meas[1], meas[2], meas[3]
+    r32 = 2 * (q0 * q1 + q2 * q3)
+    r33 = 1 - 2 * (q1 * q1 + q2 * q2)
+    return r32 * r32 + r33 * r33 < cos2_min
 
 
 def law_kernel(law: str, P, G, sparse: bool | None = None,
-               share_reciprocals: bool = True) -> LawKernel:
+               share_reciprocals: bool = True, pitch_cos2_min: float | None = None) -> LawKernel:
     """The kernel of ``law``'s step: outputs Ω, the next state and the number of clipped
     rotors (an integer); the torque τ of the step, read by nobody in the firmware, is not
     computed.  Rule bases are evaluated sparsely when the law declares them and the sets
     are a partition of unity (``sparse=None``: whenever possible); ``share_reciprocals``
-    as graph.to_ir (False: the reference the tests compare with)."""
+    as graph.to_ir (False: the reference the tests compare with).  ``pitch_cos2_min``: the
+    kernel also outputs GUARD = :func:`pitch_guard`, computed first, and returns before it
+    writes any output when it is 1 (the step then rejects the input and the state is
+    untouched)."""
     Pd, Gd, state, meas, ref = laws_mod._symbols(law, P, G)
     U1, omega_last, dt = ca.SX.sym("U1"), ca.SX.sym("omega_last", 4), ca.SX.sym("dt")
     n = laws_mod.MODULES[law].N_STATE
@@ -161,6 +176,9 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
             fp.append(push)
         outs += [ca.vertcat(*fx), ca.vertcat(*fk), ca.vertcat(*fp)]
         names_out += ["fz_x", "fz_keep", "fz_push"]
+    if pitch_cos2_min is not None:
+        outs.append(pitch_guard(meas, pitch_cos2_min))
+        names_out.append(GUARD)
     if bases:
         _check_update_form(law, bases, state, h, state_next, ins[:6])
     fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
@@ -173,7 +191,16 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
                 raise ValueError(f"{law}: a rule base input depends on a rule estimate")
     else:
         early, late = k.body, []
-    return LawKernel(k, early, late, bases, kept, n, has_keep)
+    n_guard = 0
+    if pitch_cos2_min is not None:
+        gi = names_out.index(GUARD)
+        closure = graph.closure(early, lambda i: i.op == "output" and i.out[0] == gi)
+        if not any(i.op == "output" and i.out[0] == gi for i in closure):
+            raise ValueError(f"{law}: the pitch guard depends on a rule estimate")
+        ids = {id(i) for i in closure}
+        early = closure + [i for i in early if id(i) not in ids]
+        n_guard = len(closure)
+    return LawKernel(k, early, late, bases, kept, n, has_keep, n_guard)
 
 
 def _check_update_form(law, bases, state, dt, state_next, step_ins, n_points: int = 5):
@@ -319,13 +346,20 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
     used = {ins.op for ins in lk.early + lk.late}
     lib = mathlib.source_for(used) if with_library else ""
     out_map = {"x_next": lk.kept}
+    out_types = {"n_sat": "uint8_t"}
+    head = []
+    if lk.n_guard:
+        out_types[GUARD] = "uint8_t"
+        head = [lk.early[:lk.n_guard],
+                f"if ({GUARD}[0] != 0) return;   /* rejected: nothing written */\n"]
+    early = lk.early[lk.n_guard:]
     if not lk.bases:
-        return lib + c_printer.kernel_function(k, out_map=out_map, out_types={"n_sat": "uint8_t"},
-                                               sections=[lk.early])
+        return lib + c_printer.kernel_function(k, out_map=out_map, out_types=out_types,
+                                               sections=head + [early])
     nb = len(lk.bases)
     local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
     declare = [f"float fz_w[{nb}][4];",
                f"uint8_t fz_a[{nb}], fz_k;"]
     return lib + rules_functions_c(lk) + c_printer.kernel_function(
-        k, sections=[lk.early, estimate_block(lk), lk.late, update_block(lk)],
-        local_arrays=local, out_map=out_map, out_types={"n_sat": "uint8_t"}, declare=declare)
+        k, sections=head + [early, estimate_block(lk), lk.late, update_block(lk)],
+        local_arrays=local, out_map=out_map, out_types=out_types, declare=declare)

@@ -165,17 +165,32 @@ def ops_lines(kernel: graph.Kernel, tgt: targets_mod.Target) -> list[str]:
 def wrapper_ops_line(meta: dict) -> str:
     """Operation counts of the templated step around the kernel (symquad_io.c's checks)."""
     norms = 2 if meta["ref_kind"] == "quat" else 1
-    pitch = "; the pitch test: 6 mul, 4 add" if meta["ref_kind"] == "euler" else ""
+    pitch = ("; the pitch test in the kernel (one compare on its cos^2 theta, before it writes "
+             "anything; 6 mul, 4 add in symquad_check_pitch when another check failed)"
+             if meta["ref_kind"] == "euler" else "")
     return (f"symquad_{meta['name']}_step: the kernel plus input checks: {norms} quaternion "
             f"norm{'s' if norms > 1 else ''} on integers (4 mul, 3 add each only within "
             f"2^-{NORM_MARGIN_LOG2} of a limit){pitch}; every other check is an integer test on "
             f"the float bit patterns; symquad_{meta['name']}_init: no float operation")
 
 
+def kernel_guard(law: str) -> str | None:
+    """The name of the kernel's guard output (the Euler laws' pitch test), or None."""
+    return fuzzy_rules.GUARD if registry.get(law).ref_kind == "euler" else None
+
+
+def pitch_cos2_min() -> float:
+    """cos²(SYMQUAD_LIMIT_PITCH_MAX) as the float32 the kernels' pitch guard compares with:
+    4 × the pattern symquad_check_pitch compares its quarters with, so both reject the same
+    attitudes (R32/2, R33/2 and their squares scale by exact powers of two)."""
+    return float(np.float32(math.cos(LIMITS["pitch_max"]) ** 2 / 4)) * 4
+
+
 def law_kernel(law: str, P, G) -> fuzzy_rules.LawKernel:
     """The law's step kernel (codegen/fuzzy_rules.py: rule bases evaluated sparsely); every
     constant must be a float32 the firmware can hold."""
-    k = fuzzy_rules.law_kernel(law, P, G)
+    k = fuzzy_rules.law_kernel(law, P, G,
+                               pitch_cos2_min=pitch_cos2_min() if kernel_guard(law) else None)
     for ins in k.body:
         for a in ins.args:
             if isinstance(a, graph.Operand) and a.is_const():
@@ -203,11 +218,12 @@ NORM_MARGIN_LOG2 = 10     # the quaternion norm's integer fast path decides 2^-1
 
 def norm_fast_bounds() -> tuple[int, int, int, int]:
     """(accept from, accept to, reject below, reject above) of the fast path of quat_norm_ok
-    in units of 2^-28 of |Q|^2: the limits moved inward (accept) and outward (reject) by
-    2^-NORM_MARGIN_LOG2, far more than the three float32 roundings of the computed norm."""
+    in units of 2^-14 of |Q|^2 (the squares of 7-bit fractions): the limits moved inward
+    (accept) and outward (reject) by 2^-NORM_MARGIN_LOG2, far more than the three float32
+    roundings of the computed norm."""
     lo, hi = LIMITS["quat_norm2_min"], LIMITS["quat_norm2_max"]
     d = 2.0 ** -NORM_MARGIN_LOG2
-    s = 2.0 ** 28
+    s = 2.0 ** 14
     return (math.ceil((lo + d) * s), math.floor((hi - d) * s), math.floor((lo - d) * s),
             math.ceil((hi + d) * s))
 
@@ -366,7 +382,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         k = law_kernel(meta["name"], P, G)
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k),
-            state_in_place=state_in_place(k),
+            state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
             + ops_lines(k, tgt) + [wrapper_ops_line(meta)])
     centre_ppm = int(round(0.5 * (ppm_lo + ppm_hi)))

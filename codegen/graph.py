@@ -247,6 +247,27 @@ def schedule(kernel: Kernel, late_inputs: set[int]) -> tuple[list[Instr], list[I
     return early_body, late_body
 
 
+def closure(body: list[Instr], root) -> list[Instr]:
+    """The instructions of an SSA body that the instructions selected by ``root`` depend on
+    (with them), in body order."""
+    by_slot = {ins.out: ins for ins in body if ins.op != "output"}
+    keep: set[int] = set()
+    stack = [i for i, ins in enumerate(body) if root(ins)]
+    index = {id(ins): i for i, ins in enumerate(body)}
+    while stack:
+        i = stack.pop()
+        if i in keep:
+            continue
+        keep.add(i)
+        ins = body[i]
+        if ins.op == "input":
+            continue
+        for a in ins.args:
+            if isinstance(a, Operand) and a.kind == "w" and a.value in by_slot:
+                stack.append(index[id(by_slot[a.value])])
+    return [body[i] for i in sorted(keep)]
+
+
 def int_slots(body: list[Instr]) -> set[int]:
     """Work slots whose value is an integer 0/1 flag or a sum of such flags."""
     ints: set[int] = set()

@@ -10,7 +10,7 @@ from symquad import laws
 from symquad.codegen import bench, harness
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (26134, 0.649), "afibs_euler": (54575, 0.588), "bs_quat": (17408, 0.784), "afbs_quat": (39700, 0.558)}
+MEASURED = {"bs_euler": (24571, 0.649), "afibs_euler": (53213, 0.592), "bs_quat": (17171, 0.784), "afbs_quat": (39524, 0.558)}
 
 
 @pytest.fixture(scope="module")

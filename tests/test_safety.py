@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from symquad import attitude as att
 from symquad import closedloop as cl
 from symquad import compiled, fuzz, laws, params
 from symquad.codegen import generate
@@ -101,6 +102,39 @@ def test_pitch_limit_is_the_documented_angle(ctl, P):
         q = [math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0]
         _, st = c.step(np.r_[q, 0, 0, 0], ref, P.mass * P.g, 0.0025)
         assert bool(st & ERR_PITCH) == rejected, theta
+
+
+@pytest.mark.parametrize("law", ["bs_euler", "afibs_euler"])
+def test_kernel_pitch_guard_is_the_pitch_check(ctl, P, law):
+    """The Euler kernels test the pitch first (cos²θ = R32² + R33² against
+    cos²(SYMQUAD_LIMIT_PITCH_MAX), shared with the Euler rates' cθ) and return before writing
+    anything: the same verdict as symquad_check_pitch's float32 quarters, emulated here in
+    numpy float32, on attitudes at the limit's float neighbours, and the state unchanged by a
+    rejected step."""
+    c = ctl[law]
+    f = np.float32
+    lim = generate.LIMITS["pitch_max"]
+    t4 = f(math.cos(lim) ** 2 / 4)
+    rng = np.random.default_rng(5)
+    ref = laws.reference(law, (0.0, 0.0, 0.0))
+    n_rej = 0
+    for k in range(400):
+        theta = (lim if k % 2 else -lim) + rng.uniform(-2e-6, 2e-6)
+        phi, psi = rng.uniform(-0.3, 0.3), rng.uniform(-3, 3)
+        q = np.array(att.euler_to_quaternion(phi, theta, psi), f)
+        a = q[0] * q[1] + q[2] * q[3]
+        cc = f(0.5) - (q[1] * q[1] + q[2] * q[2])
+        want = bool(a * a + cc * cc < t4)
+        c.reset()
+        c.step(LEVEL, ref, P.mass * P.g, 0.0025)          # a valid step first: a non-initial state
+        before = (np.array(c.state, copy=True), np.array(c.omega_last, copy=True))
+        _, st = c.step(np.r_[q, 0.1, -0.2, 0.3], ref, P.mass * P.g, 0.0025)
+        assert bool(st & ERR_PITCH) == want, (theta, st)
+        if want:
+            n_rej += 1
+            assert st == ERR_PITCH
+            assert np.array_equal(c.state, before[0]) and np.array_equal(c.omega_last, before[1])
+    assert 50 < n_rej < 350          # both verdicts met, at the limit
 
 
 @pytest.mark.parametrize("law", laws.LAWS)
