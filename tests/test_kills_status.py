@@ -194,6 +194,25 @@ def test_step_combines_the_bits_and_gives_the_safe_command(law):
     assert st in (S["OK"], S["SATURATED"]) and c._s.steps == 0xFFFF
 
 
+@pytest.mark.parametrize("law", ["bs_euler", "afibs_euler"])
+def test_pitch_bit_joins_the_other_bits(law):
+    """The Euler laws test the pitch in the kernel, which runs only when every other check
+    passed; when another one failed the step still reports the pitch bit with it."""
+    c = compiled.load(law)
+    from symquad import laws
+    r = laws.reference(law, [0.0, 0.0, 0.0])
+    P = params.load()
+    beyond = [math.cos(0.76), 0.0, math.sin(0.76), 0.0, 0.0, 0.0, 0.0]      # pitch 1.52 rad
+    _, st = c.step(beyond, r, P.mass * P.g, 0.0025)
+    assert st == S["ERR_PITCH"]
+    _, st = c.step(beyond, r, P.mass * P.g, 0.0)
+    assert st == S["ERR_PITCH"] | S["ERR_DT"]
+    _, st = c.step(beyond, r, -1.0, 0.0025)
+    assert st == S["ERR_PITCH"] | S["ERR_THRUST"]
+    _, st = c.step([2.0, 0, 0, 0, 0, 0, 0], r, P.mass * P.g, 0.0)      # no pitch test on a bad q
+    assert st == S["ERR_QUAT"] | S["ERR_DT"]
+
+
 ADAPTIVE = [n for n in LAWS if compiled.load(n).n_state]
 
 
