@@ -96,8 +96,8 @@ def test_clamp_abs_is_the_float_clamp(lib, b):
 
 def test_pow2_exponent():
     c = lambda v: Operand("c", v)   # noqa: E731
-    assert [graph.pow2_exponent(c(v)) for v in (2.0, -4.0, 0.5, -0.125, 256.0, 2.0 ** -8)] == \
-        [1, 2, -1, -3, 8, -8]
+    assert [graph.pow2_exponent(c(v)) for v in (2.0, -4.0, 0.5, -0.25, -0.125, 256.0, 2.0 ** -8)] == \
+        [1, 2, -1, -2, -3, 8, -8]
     # not ±2^k with 0 < |k| <= 8: an ordinary multiply
     assert [graph.pow2_exponent(c(v)) for v in (1.0, -1.0, 0.0, 3.0, 512.0, 2.0 ** -9, 0.3,
                                                 float("inf"))] == [0] * 8

@@ -94,3 +94,17 @@ def test_ir_squares_but_keeps_other_powers():
         k = graph.to_ir(ca.Function("f", [x], [ca.constpow(x, p)]))
         ops = [i.op for i in k.body if i.op not in ("input", "output")]
         assert ops == [want], (p, ops)
+
+
+def test_ref_offset_only_for_contiguous_fields(monkeypatch):
+    """The step passes symquad_ref to the kernel as it lies only when the kind's fields follow
+    each other in the struct in the kind's order (offsets from symquad/abi.py)."""
+    from symquad import abi
+    assert generate.ref_offset("euler") == 0 and generate.ref_offset("quat") == 9
+    kinds = dict(abi.REF_KINDS, rates=("euler_rate", "euler_acc"), gap=("euler", "q"),
+                 swapped=("omega", "q"), tail=("omega", "thrust"))
+    monkeypatch.setattr(abi, "REF_KINDS", kinds)
+    assert generate.ref_offset("rates") == 3
+    assert generate.ref_offset("tail") == 13
+    assert generate.ref_offset("gap") is None
+    assert generate.ref_offset("swapped") is None

@@ -105,6 +105,29 @@ def test_quaternion_norm_both_bounds_and_every_component(lib):
     assert lib.symquad_check_meas(ctypes.byref(meas(q=[2, 0, 0, 0], w=[99, 0, 0]))) == S["ERR_MEAS"]
 
 
+def test_quaternion_norm_fast_path_is_the_float_check(lib):
+    """The integer fast path of the norm check decides only where it must agree with the float
+    computation (|Q|^2 summed in float32, compared with the float32 limits): quaternions of
+    every shape with |Q|^2 within a few 2^-10 of each limit, checked against a numpy float32
+    emulation of that computation."""
+    rng = np.random.default_rng(21)
+    lo2, hi2 = F32(L["quat_norm2_min"]), F32(L["quat_norm2_max"])
+    n_ok = n_bad = 0
+    for target in (float(lo2), float(hi2)):
+        for _ in range(3000):
+            d = rng.normal(size=4) * rng.choice([1.0, 0.05], 4)
+            n2 = target + rng.uniform(-4, 4) * 2.0 ** -10
+            q = (d / np.linalg.norm(d) * math.sqrt(n2)).astype(F32)
+            s2 = q[0] * q[0] + q[1] * q[1]
+            s2 = s2 + q[2] * q[2]
+            s2 = s2 + q[3] * q[3]
+            want = "OK" if lo2 <= s2 <= hi2 else "ERR_QUAT"
+            n_ok += want == "OK"
+            n_bad += want != "OK"
+            assert lib.symquad_check_meas(ctypes.byref(meas(q=q))) == S[want], (q, s2)
+    assert n_ok > 2000 and n_bad > 2000
+
+
 def test_euler_reference_bounds_per_axis(lib):
     ck = lambda **f: lib.symquad_check_ref_euler(ctypes.byref(ref(**f)))
     assert ck() == S["OK"]
