@@ -115,3 +115,6 @@ def test_report_symbol_tables_are_separated_paragraphs():
     for i, s in enumerate(lines):
         if s.startswith("*"):
             assert lines[i - 1] == "" and lines[i + 1] == "", s
+    # a unit vector is shown as one (its components lie in [-1, 1], in no box of their own)
+    assert "(q0, q1, q2, q3) a unit vector" in text and "(kx, ky, kz) a unit vector" in text
+    assert "q0 ∈" not in text and "kx ∈" not in text

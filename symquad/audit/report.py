@@ -54,12 +54,15 @@ def render(audit, verdicts, checks) -> str:
         lines.append(f"| {c['id']} | {_md(c['claim'])} | {c['status']} | {_md(c['detail'])} |")
     lines += ["", "## Symbol tables", "",
               "Each scope's base symbols are sampled uniformly in the ranges shown (fixed where one value is "
-              "given; unit quaternions sampled on the sphere); every other name is symquad's (its source is "
+              "given; a unit vector uniformly on its sphere); every other name is symquad's (its source is "
               "listed) or is introduced by the transcription (`provides`).", ""]
     for sc in SCOPES.values():
         lines += [f"### scope {sc.id}: {sc.title}", ""]
-        base = ", ".join(f"{n} ∈ [{r[0]:g}, {r[1]:g}]" if isinstance(r, tuple) else f"{n} = {r:g}"
-                         for n, r in sc.base.items())
+        grouped = {n for g in sc.groups for n in g}      # sampled as unit vectors, not in a box
+        items = [f"{n} ∈ [{r[0]:g}, {r[1]:g}]" if isinstance(r, tuple) else f"{n} = {r:g}"
+                 for n, r in sc.base.items() if n not in grouped]
+        items.extend(f"({', '.join(g)}) a unit vector" for g in sc.groups)
+        base = ", ".join(items)
         lines += [f"*Base symbols:* {base}.", ""]
         if sc.dynamics:
             lines += ["*Dynamics (D):* " + ", ".join(f"D({k}) = {v}" for k, v in sc.dynamics.items()) + ".", ""]
