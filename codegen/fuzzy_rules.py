@@ -180,6 +180,15 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         outs.append(pitch_guard(meas, pitch_cos2_min))
         names_out.append(GUARD)
     if bases:
+        if h is not dt:
+            # the step the centres advance by is 0 while a rotor clips (freeze_on_saturation),
+            # which most random points do: check the same law with the step dt instead, or a
+            # wrong update would pass where push = 0
+            Gc = dict(Gd, freeze_on_saturation=False)
+            rc = Recorder()
+            _, sn, _, _ = laws_mod.step_expressions(law, Pd, Gc, state, meas, ref, U1, omega_last, dt,
+                                                    rules=rc)
+            _check_update_form(law, rc.bases, state, dt, sn, ins[:6])
         _check_update_form(law, bases, state, h, state_next, ins[:6])
     fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
     k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel", share_reciprocals=share_reciprocals))

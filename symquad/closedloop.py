@@ -124,13 +124,14 @@ def settle_time(t, e, band) -> float:
 def axes_metrics(t, e, scenario, iae: bool = True) -> dict:
     """Settle time, overshoot, IAE, final and largest error of each row of ``e`` (..., T),
     the error of one axis sampled at ``t`` (T,).  ``regulate``: settled within 2 % of the
-    initial error; ``sine``: within SINE_SETTLE_BAND; overshoot: the largest excursion past
-    zero against the initial error's sign."""
+    initial error (an axis that starts at zero error: within SINE_SETTLE_BAND, a relative band
+    of 0 cannot be met); ``sine``: within SINE_SETTLE_BAND; overshoot: the largest excursion
+    past zero against the initial error's sign."""
     e = np.asarray(e, float)
     ae = np.abs(e)
     e0 = e[..., 0]
-    band = (REGULATE_SETTLE_FRACTION * ae[..., 0] if scenario == "regulate"
-            else np.full(e0.shape, SINE_SETTLE_BAND))
+    band = (np.where(e0 != 0, REGULATE_SETTLE_FRACTION * ae[..., 0], SINE_SETTLE_BAND)
+            if scenario == "regulate" else np.full(e0.shape, SINE_SETTLE_BAND))
     sign = np.where(e0 != 0, np.sign(e0), 1.0)
     out = {"settle_s": settle_times(t, e, band, abs_e=ae),
            "overshoot_rad": np.maximum(0.0, np.max(-sign[..., None] * e, axis=-1))}

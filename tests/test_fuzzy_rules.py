@@ -171,6 +171,26 @@ def test_an_undeclared_change_of_the_centres_update_fails_generation(monkeypatch
         fuzzy_rules.law_kernel("afbs_quat", P, G)
 
 
+@pytest.mark.parametrize("law", ["afbs_quat", "afibs_euler"])
+def test_a_wrong_sign_centres_update_fails_generation_with_the_default_gains(monkeypatch, law):
+    """With freeze_on_saturation (default) the centres' step is 0 at most random points (a
+    rotor clips), so the update-form check also runs on the same law with the step dt: the
+    dense update with −gain while the recorder is told +gain must fail generation."""
+    from symquad.laws import fuzzy
+    G = gains_mod.load()
+    assert G[law]["freeze_on_saturation"]
+
+    def adapt(rate, decay, gain, S, rules=None, bound=None):
+        for j in range(9):
+            rate.add(decay, -gain, S[j], bound)
+        if rules is not None:
+            rules.adapt(S, decay, gain, bound)
+
+    monkeypatch.setattr(fuzzy, "adapt", adapt)
+    with pytest.raises(ValueError, match="not keep"):
+        fuzzy_rules.law_kernel(law, params.load(), G)
+
+
 def test_kernels_have_no_tau_and_count_clipped_rotors_as_an_integer():
     P, G = params.load(), gains_mod.load()
     for law in laws.LAWS:

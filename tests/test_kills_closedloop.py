@@ -4,7 +4,10 @@ import math
 
 import pytest
 
+import numpy as np
+
 from symquad import closedloop
+from symquad import closedloop as cl
 
 
 class _Run:
@@ -42,3 +45,15 @@ def test_find_min_rate_bisects_to_the_threshold(monkeypatch):
     assert closedloop.find_min_rate("bs_euler", lo=10.0, hi=100.0) == math.inf      # hi does not
     r = closedloop.find_min_rate("bs_euler", lo=10.0, hi=1000.0, tol=0.01)
     assert 123.4 <= r <= 123.41
+
+
+def test_regulate_axis_starting_at_zero_error_settles():
+    """A regulate axis whose initial error is 0 has no relative band (2 % of 0): it is judged
+    against the absolute SINE_SETTLE_BAND, so a quiet axis settles at 0 s and one that is
+    pushed out of that band settles after it returns, instead of never (inf)."""
+    t = np.arange(0.0, 1.0, 0.25)
+    e = np.array([[0.0, 0.0, 0.0, 0.0],           # quiet
+                  [0.0, 0.05, 0.01, 0.0],         # pushed out, back within 0.02 at t = 0.5
+                  [0.2, 0.1, 0.003, 0.001]])      # the relative band: 2 % of 0.2 = 0.004
+    m = cl.axes_metrics(t, e, "regulate", iae=False)
+    assert m["settle_s"].tolist() == [0.0, 0.5, 0.5]

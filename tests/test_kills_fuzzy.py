@@ -41,6 +41,7 @@ def _worst_case_ops(c_text):
         reps = 1
         if s.startswith("for (fz_k"):
             reps, s = 9, s.split(")", 1)[1]
+        s = re.sub(r"state \+ \d+", "@", s)        # the centres' pointer passed to the rule function
         while "[" in s:                            # index expressions, innermost first
             s = re.sub(r"\[[^\[\]]*\]", "@", s)
         add += reps * len(re.findall(r" [+-] ", s))
@@ -55,7 +56,10 @@ def test_op_counts_are_the_emitted_rule_base_operations(keep):
     assert (k.op_counts()["add"], k.op_counts()["mul"]) == (1, 1)
     bases = [_base(0, bound=50.0), _base(9)]
     lk = fuzzy_rules.LawKernel(k, k.body, [], bases, [], 18, [keep, keep])
-    c = fuzzy_rules.estimate_block(lk) + fuzzy_rules.update_block(lk)
+    # the rule-base function (one per set of fuzzy sets, here one) runs once per base
+    c = (fuzzy_rules.rules_functions_c(lk) * len(bases) + fuzzy_rules.estimate_block(lk)
+         + fuzzy_rules.update_block(lk))
+    assert fuzzy_rules.rules_functions_c(lk).count("static float ") == 1
     add, mul = _worst_case_ops(c)
     assert (add, mul) == ((2 * 2 + 3 + 4) * 2, (2 + 4 + 4 + (9 if keep else 0) + 4) * 2)   # as printed
     got = lk.op_counts()
