@@ -192,6 +192,7 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         _check_update_form(law, bases, state, h, state_next, ins[:6])
     fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
     k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel", share_reciprocals=share_reciprocals))
+    graph.sink_constants(k)
     graph.finite_constants(k)
     if bases:
         early, late = graph.schedule(k, {len(STEP_INPUTS)})

@@ -247,6 +247,164 @@ def schedule(kernel: Kernel, late_inputs: set[int]) -> tuple[list[Instr], list[I
     return early_body, late_body
 
 
+LINEAR = {"add", "sub", "neg", "twice"}
+
+
+def _f32_ok(v: float) -> bool:
+    """v is a finite, normal float32 constant (a folded product may not under- or overflow)."""
+    if not math.isfinite(v) or not 2.0 ** -126 <= abs(v) <= 3.4028234663852886e38:
+        return False
+    import numpy as np
+    f = float(np.float32(v))
+    return math.isfinite(f) and abs(f) >= 2.0 ** -126
+
+
+def sink_constants(kernel: Kernel) -> int:
+    """Stage 2 rewrite: a multiplication by a constant K of a sum used only there is moved into
+    the sum's terms when every term takes it without a new multiplication: K·(c·x ± y) =
+    (K c)·x ± K·y, recursively through sums, negations and products (into one factor), a
+    constant factor absorbing K (K c folded at generation time).  A term used elsewhere too
+    needs its own K·term; that is allowed when at least two sinks of the same K share it (the
+    allocation's K·Jr·Ωr of the roll and pitch axes), and the original is dropped when nothing
+    reads it any more.  Each applied sink removes one multiplication.  Not bit-identical (K c
+    rounds once at generation), within a few ulp (tests/test_fuzzy_rules.py).  In place on an
+    SSA kernel (:func:`ssa`); returns the number of multiplications removed."""
+    removed = 0
+    while True:
+        n = _sink_pass(kernel)
+        if not n:
+            return removed
+        removed += n
+
+
+def _const_mul(ins: Instr):
+    """(c, x) of a multiplication of a value by a constant, else None."""
+    if ins.op != "mul":
+        return None
+    a, b = ins.args
+    if a.is_const() and not b.is_const():
+        return a.value, b
+    if b.is_const() and not a.is_const():
+        return b.value, a
+    return None
+
+
+def _sink_pass(kernel: Kernel) -> int:
+    body = kernel.body
+    memo = kernel.__dict__.setdefault("_sink_memo", {})
+    defs = {ins.out: ins for ins in body if ins.op != "output"}
+    uses: dict[int, int] = {}
+    for ins in body:
+        if ins.op == "input":
+            continue
+        for a in ins.args:
+            if isinstance(a, Operand) and a.kind == "w":
+                uses[a.value] = uses.get(a.value, 0) + 1
+
+    def plan(slot: int, K: float, acts: list) -> bool:
+        """Rewrites that put the factor K into the value of ``slot`` (read once): acts gets
+        ("scale", slot) for a constant factor, ("linear", slot) for a sum whose constants
+        scale, ("share", slot, arg index, term slot) for a term read elsewhere too."""
+        ins = defs.get(slot)
+        if ins is None or ins.op == "input" or uses.get(slot, 0) != 1:
+            return False
+        cm = _const_mul(ins)
+        if cm is not None:
+            if not _f32_ok(K * cm[0]):
+                return False
+            acts.append(("scale", slot))
+            return True
+        if ins.op in LINEAR:
+            sub: list = []
+            for i, a in enumerate(ins.args):
+                if a.is_const():
+                    if a.value != 0.0 and not _f32_ok(K * a.value):
+                        return False
+                elif (a.value, K) in memo:        # K·term made by an earlier sink: read it
+                    sub.append(("share", slot, i, a.value))
+                elif not plan(a.value, K, sub):
+                    d = defs.get(a.value)
+                    cm2 = _const_mul(d) if d is not None else None
+                    if uses.get(a.value, 0) < 2 or (cm2 is not None and not _f32_ok(K * cm2[0])):
+                        return False
+                    sub.append(("share", slot, i, a.value))
+            acts += [("linear", slot)] + sub
+            return True
+        if ins.op == "mul":          # x·y: K into one factor
+            for a in reversed(ins.args):
+                sub = []
+                if a.kind == "w" and plan(a.value, K, sub):
+                    acts += sub
+                    return True
+        return False
+
+    candidates = []
+    for ins in body:
+        cm = _const_mul(ins)
+        if cm is None or cm[1].kind != "w":
+            continue
+        acts: list = []
+        if plan(cm[1].value, cm[0], acts):
+            keys = {(act[3], cm[0]) for act in acts if act[0] == "share"}
+            candidates.append((ins, cm, acts, keys))
+    count: dict = {}
+    for *_, keys in candidates:
+        for k in keys:
+            count[k] = count.get(k, 0) + 1
+    chosen = [c for c in candidates if all(count[k] >= 2 or k in memo for k in c[3])]
+    if not chosen:
+        return 0
+    ins, (K, a), acts, _ = chosen[0]           # one at a time: the uses change
+    new: dict[int, Instr] = {}                 # slot -> its replacement
+    for act in acts:
+        if act[0] == "scale":
+            c, x = _const_mul(defs[act[1]])
+            new[act[1]] = Instr("mul", act[1], (Operand("c", K * c), x))
+        elif act[0] == "linear":
+            d = defs[act[1]]
+            new[act[1]] = Instr(d.op, act[1], tuple(Operand("c", K * v.value) if v.is_const() else v
+                                                    for v in d.args))
+    for act in acts:
+        if act[0] == "share":
+            slot, i, term = act[1], act[2], act[3]
+            t = _share(kernel, term, K, memo)
+            d = new[slot]
+            new[slot] = Instr(d.op, slot, tuple(Operand("w", t) if j == i else v
+                                                for j, v in enumerate(d.args)))
+    kernel.body[:] = [new.get(x.out, x) if x.op != "output" else x for x in kernel.body]
+    k = kernel.body.index(ins)
+    kernel.body[k] = Instr("assign", ins.out, (a,))
+    _drop_dead(kernel)
+    return 1
+
+
+def _share(kernel: Kernel, slot: int, K: float, memo: dict) -> int:
+    """The slot of K·(value of slot), defined right after it (one per (slot, K)): a constant
+    multiple c·x becomes (K c)·x."""
+    if (slot, K) in memo:
+        return memo[(slot, K)]
+    body = kernel.body
+    i = next(j for j, x in enumerate(body) if x.op != "output" and x.out == slot)
+    n = kernel.n_work
+    kernel.n_work += 1
+    cm = _const_mul(body[i])
+    args = (Operand("c", K * cm[0]), cm[1]) if cm is not None else (Operand("c", K), Operand("w", slot))
+    body.insert(i + 1, Instr("mul", n, args))
+    memo[(slot, K)] = n
+    return n
+
+
+def _drop_dead(kernel: Kernel) -> None:
+    """Remove the definitions nothing reads (outputs stay)."""
+    while True:
+        used = {a.value for ins in kernel.body if ins.op != "input"
+                for a in ins.args if isinstance(a, Operand) and a.kind == "w"}
+        keep = [ins for ins in kernel.body if ins.op == "output" or ins.out in used]
+        if len(keep) == len(kernel.body):
+            return
+        kernel.body[:] = keep
+
+
 def closure(body: list[Instr], root) -> list[Instr]:
     """The instructions of an SSA body that the instructions selected by ``root`` depend on
     (with them), in body order."""

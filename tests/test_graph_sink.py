@@ -1,0 +1,98 @@
+"""Stage 2's constant sinking (codegen/graph.py sink_constants): a multiplication by a constant
+of a sum used only there moves into the sum's terms when they take it without a new
+multiplication.  Counted on small kernels, and the values of the rewritten IR (run by a float32
+interpreter of the IR) against CasADi in double."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symquad.codegen import graph
+
+
+def _kernel(outs, *syms):
+    fn = ca.Function("k", [ca.vertcat(*syms)], [ca.vertcat(*outs)])
+    return graph.ssa(graph.optimise(fn, "k"))
+
+
+def _run(k: graph.Kernel, x: np.ndarray) -> np.ndarray:
+    """The IR evaluated in float32, one operation at a time (as the printed C does)."""
+    f = np.float32
+    w: dict[int, np.float32] = {}
+    out = np.zeros(k.outputs[0][1], np.float32)
+    val = lambda a: f(a.value) if a.is_const() else w[a.value]   # noqa: E731
+    for ins in k.body:
+        if ins.op == "input":
+            w[ins.out] = f(x[ins.args[1]])
+        elif ins.op == "output":
+            out[ins.out[1]] = val(ins.args[0])
+        elif ins.op == "assign":
+            w[ins.out] = val(ins.args[0])
+        elif ins.op in ("mul", "mulpow2"):
+            w[ins.out] = f(val(ins.args[0]) * val(ins.args[1]))
+        elif ins.op == "add":
+            w[ins.out] = f(val(ins.args[0]) + val(ins.args[1]))
+        elif ins.op == "sub":
+            w[ins.out] = f(val(ins.args[0]) - val(ins.args[1]))
+        elif ins.op == "neg":
+            w[ins.out] = f(-val(ins.args[0]))
+        elif ins.op == "twice":
+            w[ins.out] = f(val(ins.args[0]) + val(ins.args[0]))
+        else:
+            raise NotImplementedError(ins.op)
+    return out
+
+
+def _muls(k):
+    return k.op_counts()["mul"]
+
+
+def test_a_constant_moves_into_constant_terms():
+    x = ca.SX.sym("x", 3)
+    e = 115912.32 * (0.0195 * x[0] - 401.0 * x[1] + 3.0)
+    k = _kernel([e], x)
+    assert _muls(k) == 3
+    assert graph.sink_constants(k) == 1
+    assert _muls(k) == 2
+    v = np.array([0.3, -0.02, 0.0])
+    got = _run(k, v)[0]
+    want = 115912.32 * (0.0195 * v[0] - 401.0 * v[1] + 3.0)
+    assert abs(got - want) <= 4 * np.spacing(np.float32(abs(want)))
+
+
+def test_a_shared_term_is_scaled_once_for_both_sinks():
+    """K (a x + S) and K (b y − S) with S = c z read by both: (K c) z once, the old S dropped:
+    5 multiplications become 3."""
+    x = ca.SX.sym("x", 3)
+    S = 6.64e-5 * x[2]
+    outs = [115912.32 * (0.0192 * x[0] + S), 115912.32 * (0.0188 * x[1] - S)]
+    k = _kernel(outs, x)
+    assert _muls(k) == 5
+    assert graph.sink_constants(k) == 2
+    assert _muls(k) == 3
+    rng = np.random.default_rng(3)
+    for v in rng.uniform(-10, 10, (200, 3)):
+        want = np.array([115912.32 * (0.0192 * v[0] + 6.64e-5 * v[2]),
+                         115912.32 * (0.0188 * v[1] - 6.64e-5 * v[2])])
+        got = _run(k, np.float32(v).astype(float))
+        assert np.all(np.abs(got - want) <= 1e-5 * np.abs(want).max() + 1e-6), (v, got, want)
+
+
+def test_into_one_factor_of_a_product():
+    x = ca.SX.sym("x", 3)
+    k = _kernel([1000.0 * (x[0] * (0.3 * x[1] + 0.7 * x[2]))], x)
+    n = _muls(k)
+    assert graph.sink_constants(k) == 1 and _muls(k) == n - 1
+
+
+def test_nothing_to_gain_is_left_alone():
+    """A sum of plain inputs, a term read elsewhere by one sink only, or a folded constant
+    that would leave float32: no rewrite."""
+    x = ca.SX.sym("x", 3)
+    k = _kernel([7.0 * (x[0] + x[1])], x)
+    assert graph.sink_constants(k) == 0
+    S = 3.0 * x[2]
+    k = _kernel([7.0 * (0.5 * x[0] + S), S], x)
+    assert graph.sink_constants(k) == 0
+    k = _kernel([1e30 * (1e20 * x[0] + 2.0 * x[1])], x)
+    assert graph.sink_constants(k) == 0
