@@ -218,12 +218,12 @@ NORM_MARGIN_LOG2 = 10     # the quaternion norm's integer fast path decides 2^-1
 
 def norm_fast_bounds() -> tuple[int, int, int, int]:
     """(accept from, accept to, reject below, reject above) of the fast path of quat_norm_ok
-    in units of 2^-14 of |Q|^2 (the squares of 7-bit fractions): the limits moved inward
+    in units of 2^-10 of |Q|^2 (the squares of 5-bit fractions): the limits moved inward
     (accept) and outward (reject) by 2^-NORM_MARGIN_LOG2, far more than the three float32
     roundings of the computed norm."""
     lo, hi = LIMITS["quat_norm2_min"], LIMITS["quat_norm2_max"]
     d = 2.0 ** -NORM_MARGIN_LOG2
-    s = 2.0 ** 14
+    s = 2.0 ** 10
     return (math.ceil((lo + d) * s), math.floor((hi - d) * s), math.floor((lo - d) * s),
             math.ceil((hi + d) * s))
 

@@ -126,6 +126,20 @@ def test_quaternion_norm_fast_path_is_the_float_check(lib):
             n_bad += want != "OK"
             assert lib.symquad_check_meas(ctypes.byref(meas(q=q))) == S[want], (q, s2)
     assert n_ok > 2000 and n_bad > 2000
+    # quaternions on the fast path's own grid (components k/32: its lower bound is exact there)
+    # with |Q|^2 within 8/1024 of a limit: where a shifted bound would decide wrongly
+    grid = [(a, b, c, d) for a in range(36) for b in range(a + 1) for c in range(b + 1)
+            for d in range(c + 1)
+            if any(abs(a * a + b * b + c * c + d * d - 1024 * x) <= 8 for x in (lo2, hi2))]
+    assert len(grid) > 100
+    for k, t in enumerate(grid):
+        q = np.array(t, F32)[np.random.default_rng(k).permutation(4)] / F32(32) * \
+            np.where(np.arange(4) == k % 4, F32(-1), F32(1))
+        s2 = q[0] * q[0] + q[1] * q[1]
+        s2 = s2 + q[2] * q[2]
+        s2 = s2 + q[3] * q[3]
+        want = "OK" if lo2 <= s2 <= hi2 else "ERR_QUAT"
+        assert lib.symquad_check_meas(ctypes.byref(meas(q=q))) == S[want], (t, s2)
 
 
 def test_euler_reference_bounds_per_axis(lib):

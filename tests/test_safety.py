@@ -585,9 +585,11 @@ def test_fuzz_finds_the_laundering_clamps_of_issue_10(monkeypatch):
 
 def test_fuzz_checks_the_integer_norm_fast_path(monkeypatch):
     """The quaternion norm's integer fast path must give the float computation's answer; a
-    fast path that accepts 2^-10 too early is caught."""
+    fast path that accepts 2^-5 of |Q|^2 too early is caught (its lower bound L trails |Q|^2
+    by about 2 x 32 x sum |qi| x (a fraction) units of 2^-10, so a shift of a few units is only
+    seen on quaternions of the 1/32 grid, which test_kills_status checks directly)."""
     real = generate.norm_fast_bounds()
-    monkeypatch.setattr(generate, "norm_fast_bounds", lambda: (real[2], real[1], real[2], real[3]))
+    monkeypatch.setattr(generate, "norm_fast_bounds", lambda: (real[2] - 32, real[1], real[2] - 32, real[3]))
     res = fuzz.run(20_000, laws=["bs_quat"])
     assert res["helpers"]["quat_norm"]["mismatches"] > 0 and not fuzz.passed(res)
 
