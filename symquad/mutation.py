@@ -513,7 +513,9 @@ def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float) -> dict:
 
 
 def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, out_dir: Path | None = None,
-        progress=None, keep: bool = False, baseline_runs: bool = True) -> dict:
+        progress=None, keep: bool = False, baseline_runs: bool = True, record: str | None = None) -> dict:
+    """Every mutant of the set (full, ``quick`` or ``only``) in ``jobs`` scratch copies; the
+    summary.  A full run writes it to ``record`` (relative to ``root``) as well."""
     muts, errors = all_mutants(root, cfg)
     if errors:
         raise MutationError("; ".join(errors))
@@ -589,9 +591,27 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
         summary["enumerated"] = enumerated
     summary["seconds"] = round(time.monotonic() - t_start, 1)
     summary["set"] = "only" if only else "quick" if quick else "full"
+    summary["jobs"] = jobs
+    summary["baseline"] = baseline_runs
     if out_dir is not None:
         write_report(root, out_dir, muts, results, summary)
+    if summary["set"] == "full" and record is not None:
+        write_record(root / record, summary, cfg)
     return summary
+
+
+RECORD_KEYS = ("mutants", "killed", "survived", "equivalent", "timeout", "errors", "score",
+               "packages", "survivors", "seconds", "jobs", "baseline")
+
+
+def write_record(path: Path, summary: dict, cfg: dict) -> None:
+    """The full run's summary as the repository records it (``[score] record``): the README's
+    mutation section is rendered from it (``symquad report --only mutation``) and the tests
+    check that ``[score] full`` does not exceed its score."""
+    rec = {k: summary[k] for k in RECORD_KEYS if k in summary}
+    rec["sample_every"] = cfg.get("python", {}).get("sample_every")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(rec, indent=1, sort_keys=True) + "\n", encoding="utf-8")
 
 
 def _count(muts) -> dict:
@@ -691,7 +711,7 @@ def command(args) -> int:
         out = Path(args.out)
         summary = run(root, cfg, quick=args.quick, only=args.only, jobs=args.jobs,
                       out_dir=out if out.is_absolute() else Path.cwd() / out, progress=log, keep=args.keep,
-                      baseline_runs=not args.no_baseline)
+                      baseline_runs=not args.no_baseline, record=cfg.get("score", {}).get("record"))
     except MutationError as exc:
         print(f"symquad mutate: error: {exc}", file=sys.stderr)
         return 2

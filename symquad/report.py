@@ -21,6 +21,7 @@ import dataclasses
 import math
 import platform
 import re
+import json
 from pathlib import Path
 from typing import Callable
 
@@ -236,6 +237,26 @@ def audit() -> str:
             + ", ".join(f"{s[k]} {k}" for k in audit_mod.STATUSES) + ".")
 
 
+def mutation() -> str:
+    """The recorded full mutation run (``symquad mutate`` writes ``[score] record``)."""
+    from . import mutation as mut
+    root = Path(__file__).resolve().parent.parent
+    cfg = mut.load_config(root)
+    rec = json.loads((root / cfg["score"]["record"]).read_text(encoding="utf-8"))
+    lines = ["| package | mutants | killed | timeout | survived | equivalent | score |",
+             "|---|---|---|---|---|---|---|"]
+    for name, c in list(rec["packages"].items()) + [("all", rec)]:
+        lines.append(f"| {name} | {c['mutants']} | {c['killed']} | {c['timeout']} | {c['survived']} | "
+                     f"{c['equivalent']} | {100 * c['score']:.1f} % |")
+    surv = ", ".join(f"`{s}`" for s in rec["survivors"]) or "none"
+    return ("\n".join(lines) + "\n\n"
+            f"Full run (Python mutants 1 in {rec['sample_every']}, every template operator): "
+            f"{_int(round(rec['seconds']))} s with `--jobs {rec['jobs']}`"
+            f"{'' if rec['baseline'] else ' --no-baseline'}; {rec['errors']} errors; survivors: {surv}.  "
+            f"Threshold `[score] full` = {cfg['score']['full']}, quick set `[quick] score` = "
+            f"{cfg['quick']['score']} ({len(cfg['quick']['ids'])} mutants).")
+
+
 def machine() -> str:
     model = platform.processor() or platform.machine()
     try:
@@ -272,6 +293,7 @@ SECTIONS = {s.name: s for s in (
     Section("arduino", "the Arduino example's flash and SRAM (Arduino core build)", arduino),
     Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
     Section("audit", "derivation audit counts", audit),
+    Section("mutation", "the recorded full mutation run (symquad mutate)", mutation),
     Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False),
 )}
 

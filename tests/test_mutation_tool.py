@@ -184,3 +184,22 @@ def test_end_to_end_on_a_tiny_repository(tmp_path, monkeypatch, capsys):
     assert mu.main(["--quick", "--out", str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "flip: snippet not found in codegen/t.c.j2" in err
+
+
+def test_a_full_run_records_its_summary(tmp_path):
+    """A full run writes its summary to `[score] record` (an `only` run does not); the README's
+    mutation section is rendered from the repository's record, whose score the threshold
+    `[score] full` must not exceed."""
+    root = _tiny_repo(tmp_path)
+    cfg = mu.load_config(root)
+    mu.run(root, cfg, jobs=1, only=["symquad/clamp.py::clamp::*"], record="rec/m.json")
+    assert not (root / "rec" / "m.json").exists()
+    s = mu.run(root, cfg, jobs=2, baseline_runs=False, record="rec/m.json")
+    rec = json.loads((root / "rec" / "m.json").read_text())
+    assert rec["score"] == s["score"] == 1.0 and rec["mutants"] == 5 and rec["equivalent"] == 1
+    assert rec["packages"]["templates"]["killed"] == 1 and rec["survivors"] == []
+    assert rec["jobs"] == 2 and rec["baseline"] is False
+    real = mu.load_config(ROOT)
+    recorded = json.loads((ROOT / real["score"]["record"]).read_text())
+    assert float(real["score"]["full"]) <= recorded["score"]
+    assert recorded["errors"] == 0 and recorded["mutants"] > 100
