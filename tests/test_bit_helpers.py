@@ -11,6 +11,8 @@ import subprocess
 import numpy as np
 import pytest
 
+import casadi as ca
+
 from symquad.codegen import c_printer, graph
 from symquad.codegen.graph import Operand
 
@@ -102,3 +104,13 @@ def test_pow2_exponent():
     assert [graph.pow2_exponent(c(v)) for v in (1.0, -1.0, 0.0, 3.0, 512.0, 2.0 ** -9, 0.3,
                                                 float("inf"))] == [0] * 8
     assert graph.pow2_exponent(Operand("w", 2)) == 0
+
+
+def test_multiplications_by_powers_of_two_become_mulpow2():
+    """Stage 2 turns x·(±2^k) into the exponent-field operation whichever side the constant is
+    on; other constants stay multiplications."""
+    x = ca.SX.sym("x", 2)
+    k = graph.optimise(ca.Function("f", [x], [ca.vertcat(-2.0 * x[0], x[1] * 4.0, 0.25 * x[0] * x[1],
+                                                        3.0 * x[1])]))
+    ops = [i.op for i in k.body if i.op not in ("input", "output")]
+    assert ops.count("mulpow2") == 3 and ops.count("mul") == 2, ops

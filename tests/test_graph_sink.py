@@ -96,3 +96,7 @@ def test_nothing_to_gain_is_left_alone():
     assert graph.sink_constants(k) == 0
     k = _kernel([1e30 * (1e20 * x[0] + 2.0 * x[1])], x)
     assert graph.sink_constants(k) == 0
+    k = _kernel([1e30 * (3.0 * x[0] + 1e20)], x)          # the sum's constant would overflow
+    assert graph.sink_constants(k) == 0
+    k = _kernel([1e-30 * (3.0 * x[0] + 1e-20)], x)        # ... or underflow
+    assert graph.sink_constants(k) == 0
