@@ -251,8 +251,8 @@ def mutation() -> str:
     surv = ", ".join(f"`{s}`" for s in rec["survivors"]) or "none"
     return ("\n".join(lines) + "\n\n"
             f"Full run (Python mutants 1 in {rec['sample_every']}, every template operator): "
-            f"{_int(round(rec['seconds']))} s with `--jobs {rec['jobs']}`"
-            f"{'' if rec['baseline'] else ' --no-baseline'}; {rec['errors']} errors; survivors: {surv}.  "
+            f"{_int(round(rec['seconds']))} s with `--jobs {rec['jobs']}"
+            f"{'' if rec['baseline'] else ' --no-baseline'}`; {rec['errors']} errors; survivors: {surv}.  "
             f"Threshold `[score] full` = {cfg['score']['full']}, quick set `[quick] score` = "
             f"{cfg['quick']['score']} ({len(cfg['quick']['ids'])} mutants).")
 
