@@ -241,6 +241,9 @@ def mutation() -> str:
     """The recorded full mutation run (``symquad mutate`` writes ``[score] record``)."""
     from . import mutation as mut
     root = Path(__file__).resolve().parent.parent
+    if not (root / mut.CONFIG_NAME).is_file():
+        raise ReportError(f"mutation: no {mut.CONFIG_NAME} beside the package (an installed "
+                          "symquad: run `symquad report` in the repository)")
     cfg = mut.load_config(root)
     rec = json.loads((root / cfg["score"]["record"]).read_text(encoding="utf-8"))
     lines = ["| package | mutants | killed | timeout | survived | equivalent | score |",
