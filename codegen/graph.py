@@ -289,6 +289,17 @@ def _const_mul(ins: Instr):
     return None
 
 
+def _pow2_mul(ins: Instr):
+    """(c, x) of a multiplication by ±2^k (op mulpow2), else None."""
+    return (ins.args[1].value, ins.args[0]) if ins.op == "mulpow2" else None
+
+
+def pow2_ok(K: float) -> bool:
+    """A multiplication by ±2^k takes K (becoming an ordinary one) only when K is not ±2^j
+    itself: then the sink still removes one ordinary multiplication."""
+    return not pow2_exponent(Operand("c", K))
+
+
 def _sink_pass(kernel: Kernel) -> int:
     body = kernel.body
     memo = kernel.__dict__.setdefault("_sink_memo", {})
@@ -308,7 +319,7 @@ def _sink_pass(kernel: Kernel) -> int:
         ins = defs.get(slot)
         if ins is None or ins.op == "input" or uses.get(slot, 0) != 1:
             return False
-        cm = _const_mul(ins)
+        cm = _const_mul(ins) or (_pow2_mul(ins) if pow2_ok(K) else None)
         if cm is not None:
             if not _f32_ok(K * cm[0]):
                 return False
@@ -330,6 +341,8 @@ def _sink_pass(kernel: Kernel) -> int:
                     sub.append(("share", slot, i, a.value))
             acts += [("linear", slot)] + sub
             return True
+        if ins.op == "assign" and ins.args[0].kind == "w":      # an earlier sink's leftover
+            return plan(ins.args[0].value, K, acts)
         if ins.op == "mul":          # x·y: K into one factor
             for a in reversed(ins.args):
                 sub = []
@@ -354,11 +367,13 @@ def _sink_pass(kernel: Kernel) -> int:
     chosen = [c for c in candidates if all(count[k] >= 2 or k in memo for k in c[3])]
     if not chosen:
         return 0
-    ins, (K, a), acts, _ = chosen[0]           # one at a time: the uses change
+    # one at a time (the uses change), the last multiplication first: an outer constant (the
+    # allocation's) is sunk before the inner ones it would otherwise find already taken
+    ins, (K, a), acts, _ = chosen[-1]
     new: dict[int, Instr] = {}                 # slot -> its replacement
     for act in acts:
         if act[0] == "scale":
-            c, x = _const_mul(defs[act[1]])
+            c, x = _const_mul(defs[act[1]]) or _pow2_mul(defs[act[1]])
             new[act[1]] = Instr("mul", act[1], (Operand("c", K * c), x))
         elif act[0] == "linear":
             d = defs[act[1]]
