@@ -266,8 +266,12 @@ def sink_constants(kernel: Kernel) -> int:
     constant factor absorbing K (K c folded at generation time).  A term used elsewhere too
     needs its own K·term; that is allowed when at least two sinks of the same K share it (the
     allocation's K·Jr·Ωr of the roll and pitch axes), and the original is dropped when nothing
-    reads it any more.  Each applied sink removes one multiplication.  Not bit-identical (K c
-    rounds once at generation), within a few ulp (tests/test_fuzzy_rules.py).  In place on an
+    reads it any more.  Each applied sink removes one multiplication; the last multiplication
+    is sunk first (an outer constant before the inner ones it would find taken).  A
+    multiplication by ±2^k (``mulpow2``) does not take K: it is exact, and making it an ordinary
+    one doubled bs_quat's largest deviation from CasADi (verify-firmware, 0.006 → 0.012 rad/s)
+    for 40 cycles.  Not bit-identical (K c rounds once at generation), within a few ulp
+    (tests/test_graph_sink.py).  In place on an
     SSA kernel (:func:`ssa`); returns the number of multiplications removed."""
     removed = 0
     while True:
@@ -289,17 +293,6 @@ def _const_mul(ins: Instr):
     return None
 
 
-def _pow2_mul(ins: Instr):
-    """(c, x) of a multiplication by ±2^k (op mulpow2), else None."""
-    return (ins.args[1].value, ins.args[0]) if ins.op == "mulpow2" else None
-
-
-def pow2_ok(K: float) -> bool:
-    """A multiplication by ±2^k takes K (becoming an ordinary one) only when K is not ±2^j
-    itself: then the sink still removes one ordinary multiplication."""
-    return not pow2_exponent(Operand("c", K))
-
-
 def _sink_pass(kernel: Kernel) -> int:
     body = kernel.body
     memo = kernel.__dict__.setdefault("_sink_memo", {})
@@ -319,7 +312,7 @@ def _sink_pass(kernel: Kernel) -> int:
         ins = defs.get(slot)
         if ins is None or ins.op == "input" or uses.get(slot, 0) != 1:
             return False
-        cm = _const_mul(ins) or (_pow2_mul(ins) if pow2_ok(K) else None)
+        cm = _const_mul(ins)
         if cm is not None:
             if not _f32_ok(K * cm[0]):
                 return False
@@ -373,7 +366,7 @@ def _sink_pass(kernel: Kernel) -> int:
     new: dict[int, Instr] = {}                 # slot -> its replacement
     for act in acts:
         if act[0] == "scale":
-            c, x = _const_mul(defs[act[1]]) or _pow2_mul(defs[act[1]])
+            c, x = _const_mul(defs[act[1]])
             new[act[1]] = Instr("mul", act[1], (Operand("c", K * c), x))
         elif act[0] == "linear":
             d = defs[act[1]]

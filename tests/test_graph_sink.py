@@ -102,21 +102,20 @@ def test_nothing_to_gain_is_left_alone():
     assert graph.sink_constants(k) == 0
 
 
-def test_the_outer_constant_first_through_a_power_of_two():
+def test_the_outer_constant_first_and_powers_of_two_kept():
     """K (I (−2 a − 100 b) − g) with I, K ordinary constants: the outer K is sunk first (the
-    last multiplication), through I·(...), and a multiplication by −2 takes a non-power-of-two
-    factor as an ordinary multiplication: 4 multiplications (one by −2) become 3."""
+    last multiplication) into I·(...) and g's constant; the exact multiplication by −2 does not
+    take a constant, so I K stays on the sum: 4 multiplications (one by −2) become 3 (and −2)."""
     x = ca.SX.sym("x", 3)
     e = 115912.32 * (0.0195 * (-2.0 * x[0] - 100.0 * x[1]) - 0.0192 * x[2])
     k = _kernel([e], x)
     ops = [i.op for i in k.body if i.op not in ("input", "output")]
     assert ops.count("mulpow2") == 1 and ops.count("mul") == 4
-    assert graph.sink_constants(k) == 2
+    assert graph.sink_constants(k) == 1
     ops = [i.op for i in k.body if i.op not in ("input", "output", "assign")]
-    assert ops.count("mulpow2") == 0 and ops.count("mul") == 3, ops
+    assert ops.count("mulpow2") == 1 and ops.count("mul") == 3, ops
+    consts = sorted(round(a.value, 3) for i in k.body if i.op == "mul" for a in i.args if a.is_const())
+    assert consts == [100.0, 2225.517, 2260.29], consts           # 100, K·0.0192, K·0.0195
     v = np.array([0.3, -0.02, 0.7])
     want = 115912.32 * (0.0195 * (-2.0 * v[0] - 100.0 * v[1]) - 0.0192 * v[2])
     assert abs(_run(k, v)[0] - want) <= 8 * np.spacing(np.float32(abs(want)))
-    # a power of two never takes another power of two (it stays the cheaper operation)
-    k = _kernel([4.0 * (-2.0 * x[0] + 3.0 * x[1])], x)
-    assert graph.sink_constants(k) == 0
