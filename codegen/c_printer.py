@@ -7,7 +7,7 @@ suffix; ``f``-functions are used (``sqrtf``, ``sinf`` …) so a host build compu
 """
 from __future__ import annotations
 
-import math
+import struct
 
 import numpy as np
 
@@ -25,6 +25,11 @@ MATH2 = {"atan2": "symquad_atan2f"}
 float32 bits on the host and the AVR."""
 FUNC2 = {"atan2": "atan2f", "fmin": "symquad_fmin", "fmax": "symquad_fmax", "pow": "powf",
          "constpow": "powf", "copysign": "copysignf", "fmod": "fmodf"}
+
+
+def f32_bits(x: float) -> int:
+    """The IEEE-754 single bit pattern of x as a signed 32-bit integer (the C int32 view)."""
+    return struct.unpack("<i", struct.pack("<f", x))[0]
 
 
 def float_literal(x: float) -> str:

@@ -28,7 +28,6 @@ not declared through ``fuzzy.adapt``) fails generation instead of being silently
 from __future__ import annotations
 
 import dataclasses
-import struct
 
 import casadi as ca
 
@@ -124,13 +123,10 @@ GUARD = "pitch"
 
 
 def pitch_guard(meas, cos2_min: float):
-    """1 where the measured attitude is within the Euler laws' singular band: cos²θ =
-    R32² + R33² (2.20) below ``cos2_min``, with R32, R33 formed as the laws form them
-    (``common.euler_and_rates_from_quaternion``), so that the kernel's CSE shares them."""
-    q0, q1, q2, q3 = meas[0], meas[1], meas[2], meas[3]
-    r32 = 2 * (q0 * q1 + q2 * q3)
-    r33 = 1 - 2 * (q1 * q1 + q2 * q2)
-    return r32 * r32 + r33 * r33 < cos2_min
+    """1 where the measured attitude is within the Euler laws' singular band: cos²θ below
+    ``cos2_min`` (``common.cos2_pitch``, the expression the laws' Euler rates use, so the
+    kernel's CSE shares it)."""
+    return laws_mod.common.cos2_pitch(meas) < cos2_min
 
 
 def law_kernel(law: str, P, G, sparse: bool | None = None,
@@ -288,7 +284,7 @@ def rules_functions_c(lk: LawKernel) -> str:
     out = []
     for key, name in _rule_functions(lk).items():
         fz = {k: list(v) for k, v in key}
-        out += [f"/* one rule base: inputs x0, x1 over N, Z, P (a partition of unity), centres c[0..8]; "
+        out += ["/* one rule base: inputs x0, x1 over N, Z, P (a partition of unity), centres c[0..8]; "
                 "*a = the first active rule, w = the 4 active rules' weights; returns the estimate */",
                 *c_printer.opt_head(),
                 f"static float {name}(const float *c, float x0, float x1, float w[4], uint8_t *a)",
@@ -344,7 +340,7 @@ def update_block(lk: LawKernel) -> str:
             out.append(f"x_next[{idx}] = x_next[{idx}] + fz_push[{b}] * fz_w[{b}][{r}];")
         if rb.bound is not None:   # projection: clamp, NaN kept (the finite checks see it)
             b = c_printer.float_literal(rb.bound)
-            bb = struct.unpack("<i", struct.pack("<f", rb.bound))[0]
+            bb = c_printer.f32_bits(rb.bound)
             out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) "
                        f"x_next[fz_k] = symquad_clamp_abs(x_next[fz_k], {bb}L, {b});")
     return "\n".join(out) + "\n"

@@ -17,7 +17,6 @@ import json
 import math
 import os
 import shutil
-import struct
 from pathlib import Path
 
 import casadi as ca
@@ -28,7 +27,7 @@ import symquad
 from symquad import laws as laws_mod
 from symquad import params as params_mod
 from symquad import attitude as att
-from symquad.laws import allocation, common
+from symquad.laws import allocation
 from symquad.laws import gains as gains_mod
 from symquad.ops import CASADI
 
@@ -67,7 +66,6 @@ FILES = ("build.json", "library.properties", f"{SRC_DIR}/symquad_config.h", f"{S
          f"{SRC_DIR}/symquad_internal.h", f"{SRC_DIR}/symquad_io.c", SKETCH, "main_avr.c", "Makefile")
 """The ATmega2560 tree's files besides the per-law ``src/symquad_<law>.c``, as paths relative to
 its root (a target without a ``sketch.ino.j2`` has no example sketch)."""
-
 
 
 def esc_outputs(tgt) -> tuple[tuple, ...]:
@@ -180,10 +178,17 @@ def kernel_guard(law: str) -> str | None:
 
 
 def pitch_cos2_min() -> float:
-    """cos²(SYMQUAD_LIMIT_PITCH_MAX) as the float32 the kernels' pitch guard compares with:
-    4 × the pattern symquad_check_pitch compares its quarters with, so both reject the same
-    attitudes (R32/2, R33/2 and their squares scale by exact powers of two)."""
-    return float(np.float32(math.cos(LIMITS["pitch_max"]) ** 2 / 4)) * 4
+    """cos²(SYMQUAD_LIMIT_PITCH_MAX), the bound of the pitch test (the Euler kernels' guard and
+    symquad_check_pitch, both :func:`fuzzy_rules.pitch_guard`)."""
+    return math.cos(LIMITS["pitch_max"]) ** 2
+
+
+def pitch_kernel() -> graph.Kernel:
+    """q → 1 when |pitch| is beyond SYMQUAD_LIMIT_PITCH_MAX: symquad_check_pitch, the
+    Euler steps' test when another check failed (their kernels test it themselves)."""
+    q = ca.SX.sym("q", 4)
+    bad = fuzzy_rules.pitch_guard(q, pitch_cos2_min())
+    return graph.ssa(graph.optimise(ca.Function("symquad_pitch_kernel", [q], [bad], ["q"], ["bad"])))
 
 
 def law_kernel(law: str, P, G) -> fuzzy_rules.LawKernel:
@@ -194,7 +199,7 @@ def law_kernel(law: str, P, G) -> fuzzy_rules.LawKernel:
     for ins in k.body:
         for a in ins.args:
             if isinstance(a, graph.Operand) and a.is_const():
-                why = _f32_problem(a.value)
+                why = graph.f32_problem(a.value)
                 if why:
                     raise GenerateError(f"{P.path}, {G.path}: a constant of the {law} step, "
                                         f"{a.value!r}, {why} (a parameter or gain out of scale?)")
@@ -255,11 +260,6 @@ def rc_kernel(P) -> graph.Kernel:
     return graph.optimise(ca.Function("symquad_rc_kernel", [ppm], [out], ["ppm"], ["ref"]))
 
 
-def f32_bits(x: float) -> int:
-    """The IEEE-754 single bit pattern of x as a signed 32-bit integer (the C int32 view)."""
-    return struct.unpack("<i", struct.pack("<f", x))[0]
-
-
 FLT_MAX_BITS = 0x7F7FFFFF
 
 
@@ -283,13 +283,13 @@ def state_groups(law: str, P, G) -> list[dict]:
     for off, n, lo, hi in merged:
         lo32, hi32 = float(np.float32(lo)), float(np.float32(hi))
         if lo32 == -hi32:
-            out.append({"off": off, "n": n, "symmetric": True, "hi_bits": f32_bits(hi32),
+            out.append({"off": off, "n": n, "symmetric": True, "hi_bits": c_printer.f32_bits(hi32),
                         "hi_doc": c_printer.float_literal(hi32)})
         else:
             if lo32 <= 0:
                 raise GenerateError(f"{law}: a state box [{lo}, {hi}] must be symmetric or positive")
-            out.append({"off": off, "n": n, "symmetric": False, "lo_bits": f32_bits(lo32),
-                        "hi_bits": f32_bits(hi32), "lo_doc": c_printer.float_literal(lo32),
+            out.append({"off": off, "n": n, "symmetric": False, "lo_bits": c_printer.f32_bits(lo32),
+                        "hi_bits": c_printer.f32_bits(hi32), "lo_doc": c_printer.float_literal(lo32),
                         "hi_doc": c_printer.float_literal(hi32)})
     return out
 
@@ -356,8 +356,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
     common_ctx = dict(prelude=c_printer.PRELUDE, desc_hash=dh, version=version, laws=metas, rate_hz=int(G.rate_hz)
                       if float(G.rate_hz).is_integer() else G.rate_hz, example_law=example_law,
                       target=tgt, **abi_context(),
-                      omega_last_bits=f32_bits(float(np.float32(P.omega_max)) * (1 + 1e-6)))
-    cos2q = math.cos(LIMITS["pitch_max"]) ** 2 / 4
+                      omega_last_bits=c_printer.f32_bits(float(np.float32(P.omega_max)) * (1 + 1e-6)))
     files: dict[str, str] = {}
     files["build.json"] = json.dumps(dict(desc, description_hash=dh), indent=2, sort_keys=True) + "\n"
     files[f"{SRC_DIR}/symquad_config.h"] = env.get_template("symquad_config.h.j2").render(
@@ -371,9 +370,8 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
                                  "(symquad/laws/allocation.py, (2.27))."]
         + ops_lines(ek, tgt) + ops_lines(rk, tgt) + ops_lines(tk, tgt),
-        cos2_quarter_bits=f32_bits(cos2q), norm_fast=norm_fast_bounds(),
-        norm_margin_doc=f"2^-{NORM_MARGIN_LOG2} in |Q|^2",
-        cos2_quarter_doc=f"cos^2({LIMITS['pitch_max']} rad) / 4 = {c_printer.float_literal(cos2q)}",
+        norm_fast=norm_fast_bounds(), norm_margin_doc=f"2^-{NORM_MARGIN_LOG2} in |Q|^2",
+        pitch_code=c_printer.kernel_function(pitch_kernel(), out_types={"bad": "uint8_t"}),
         safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
         thrust_code=c_printer.kernel_function(tk))
@@ -419,24 +417,6 @@ def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:
 
 RATE_TOLERANCE = 1e-3       # the tick's period within 0.1 % of the dt the step is given
 ESC_PERIOD_US = 2500        # main_avr.c.j2: ESC frame (pulse_max must fit in it)
-FLT_MAX = float(np.finfo(np.float32).max)
-FLT_MIN_NORMAL = float(np.finfo(np.float32).tiny)
-
-
-def _f32_problem(v) -> str | None:
-    """Why v cannot be a float32 constant of the firmware (None: it can)."""
-    if isinstance(v, bool):
-        return None
-    v = float(v)
-    if not math.isfinite(v):
-        return "is not finite"
-    if abs(v) > FLT_MAX:
-        return f"overflows float32 (|x| > {FLT_MAX:.6g})"
-    if v != 0.0 and abs(v) < FLT_MIN_NORMAL:
-        return f"is non-zero but below the float32 normal range ({FLT_MIN_NORMAL:.6g}): it would round to 0 or lose its precision"
-    return None
-
-
 def validate(P: params_mod.Params, G: gains_mod.Gains, laws=None,
              example_law: str = EXAMPLE_LAW, target: str = targets_mod.DEFAULT) -> None:
     """Every check of a build before anything is rendered or written; the first failure
@@ -451,17 +431,17 @@ def validate(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         raise GenerateError(f"example law {example_law!r} is not among the generated laws")
     for section, entries in P.raw.items():
         for key, q in entries.items():
-            why = _f32_problem(q.value)
+            why = graph.f32_problem(q.value)
             if why:
                 raise GenerateError(f"{pf}: {section}.{key} = {q.value!r} {why}")
     for name, q in P.derived.items():
-        why = _f32_problem(q.value)
+        why = graph.f32_problem(q.value)
         if why:
             raise GenerateError(f"{pf}: derived {name} = {q.value!r} {why} (from the parameter file)")
     for section, entries in G.data.items():
         for key, val in entries.items():
             for v in (val if isinstance(val, tuple) else (val,)):
-                why = _f32_problem(v)
+                why = graph.f32_problem(v)
                 if why:
                     raise GenerateError(f"{gf}: {section}.{key} = {v!r} {why}")
     hover = P.mass * P.g

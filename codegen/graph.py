@@ -250,13 +250,23 @@ def schedule(kernel: Kernel, late_inputs: set[int]) -> tuple[list[Instr], list[I
 LINEAR = {"add", "sub", "neg", "twice"}
 
 
-def _f32_ok(v: float) -> bool:
-    """v is a finite, normal float32 constant (a folded product may not under- or overflow)."""
-    if not math.isfinite(v) or not 2.0 ** -126 <= abs(v) <= 3.4028234663852886e38:
-        return False
-    import numpy as np
-    f = float(np.float32(v))
-    return math.isfinite(f) and abs(f) >= 2.0 ** -126
+FLT_MAX = 3.4028234663852886e38           # the largest float32
+FLT_MIN_NORMAL = 2.0 ** -126               # the smallest normal float32
+
+
+def f32_problem(v) -> str | None:
+    """Why v cannot be a float32 constant of the firmware (None: it can): the generator's
+    check of every constant, and the limit of the constants stage 2 folds."""
+    if isinstance(v, bool):
+        return None
+    v = float(v)
+    if not math.isfinite(v):
+        return "is not finite"
+    if abs(v) > FLT_MAX:
+        return f"overflows float32 (|x| > {FLT_MAX:.6g})"
+    if v != 0.0 and abs(v) < FLT_MIN_NORMAL:
+        return f"is non-zero but below the float32 normal range ({FLT_MIN_NORMAL:.6g}): it would round to 0 or lose its precision"
+    return None
 
 
 def sink_constants(kernel: Kernel) -> int:
@@ -274,8 +284,9 @@ def sink_constants(kernel: Kernel) -> int:
     (tests/test_graph_sink.py).  In place on an
     SSA kernel (:func:`ssa`); returns the number of multiplications removed."""
     removed = 0
+    memo: dict = {}                 # (slot, K) -> the slot of K·(that value), made once
     while True:
-        n = _sink_pass(kernel)
+        n = _sink_pass(kernel, memo)
         if not n:
             return removed
         removed += n
@@ -293,9 +304,8 @@ def _const_mul(ins: Instr):
     return None
 
 
-def _sink_pass(kernel: Kernel) -> int:
+def _sink_pass(kernel: Kernel, memo: dict) -> int:
     body = kernel.body
-    memo = kernel.__dict__.setdefault("_sink_memo", {})
     defs = {ins.out: ins for ins in body if ins.op != "output"}
     uses: dict[int, int] = {}
     for ins in body:
@@ -314,7 +324,7 @@ def _sink_pass(kernel: Kernel) -> int:
             return False
         cm = _const_mul(ins)
         if cm is not None:
-            if not _f32_ok(K * cm[0]):
+            if f32_problem(K * cm[0]) is not None:
                 return False
             acts.append(("scale", slot))
             return True
@@ -322,14 +332,14 @@ def _sink_pass(kernel: Kernel) -> int:
             sub: list = []
             for i, a in enumerate(ins.args):
                 if a.is_const():
-                    if a.value != 0.0 and not _f32_ok(K * a.value):
+                    if a.value != 0.0 and f32_problem(K * a.value):
                         return False
                 elif (a.value, K) in memo:        # K·term made by an earlier sink: read it
                     sub.append(("share", slot, i, a.value))
                 elif not plan(a.value, K, sub):
                     d = defs.get(a.value)
                     cm2 = _const_mul(d) if d is not None else None
-                    if uses.get(a.value, 0) < 2 or (cm2 is not None and not _f32_ok(K * cm2[0])):
+                    if uses.get(a.value, 0) < 2 or (cm2 is not None and f32_problem(K * cm2[0])):
                         return False
                     sub.append(("share", slot, i, a.value))
             acts += [("linear", slot)] + sub

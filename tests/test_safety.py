@@ -108,8 +108,8 @@ def test_pitch_limit_is_the_documented_angle(ctl, P):
 def test_kernel_pitch_guard_is_the_pitch_check(ctl, P, law):
     """The Euler kernels test the pitch first (cos²θ = R32² + R33² against
     cos²(SYMQUAD_LIMIT_PITCH_MAX), shared with the Euler rates' cθ) and return before writing
-    anything: the same verdict as symquad_check_pitch's float32 quarters, emulated here in
-    numpy float32, on attitudes at the limit's float neighbours, and the state unchanged by a
+    anything: the same verdict as the test computed in float32 quarters (a, c = R32/2, R33/2),
+    emulated here in numpy, on attitudes at the limit's float neighbours, and the state unchanged by a
     rejected step."""
     c = ctl[law]
     f = np.float32

@@ -89,6 +89,19 @@ def euler_from_meas(meas, ops=CASADI, naive=False):
     return euler_and_rates_from_quaternion(q, w, ops)
 
 
+def tilt_entries(q):
+    """R32, R33 of R(Q) (2.20), the last row's entries that give φ and cos θ."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    return 2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2)
+
+
+def cos2_pitch(q):
+    """cos²θ = R32² + R33² (2.20): what the Euler rates (3.24) divide by (its root), and the
+    generated steps' pitch test (``symquad_check_pitch`` and the Euler kernels' guard)."""
+    r32, r33 = tilt_entries(q)
+    return r32 * r32 + r33 * r33
+
+
 def euler_and_rates_from_quaternion(q, w, ops=CASADI):
     """(η, η̇) with the entries of R(Q) (2.20) and one square root shared: cθ = √(R32² + R33²),
     φ = atan2(R32, R33), θ = atan2(−R31, cθ) (= asin(−R31) of the inverse of (2.27) for a unit
@@ -97,11 +110,10 @@ def euler_and_rates_from_quaternion(q, w, ops=CASADI):
     ``attitude.euler_rates_from_quaternion``, with 1/cθ from the same root)."""
     q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
     r31 = 2 * (q1 * q3 - q0 * q2)
-    r32 = 2 * (q0 * q1 + q2 * q3)
-    r33 = 1 - 2 * (q1 * q1 + q2 * q2)
+    r32, r33 = tilt_entries(q)
     r21 = 2 * (q1 * q2 + q0 * q3)
     r11 = 1 - 2 * (q2 * q2 + q3 * q3)
-    ct = ops.sqrt(r32 * r32 + r33 * r33)          # cos θ
+    ct = ops.sqrt(cos2_pitch(q))                  # cos θ
     st = -r31
     eta = ops.vector([ops.atan2(r32, r33), ops.atan2(st, ct), ops.atan2(r21, r11)])
     ic = 1.0 / ct
