@@ -119,3 +119,13 @@ def test_the_outer_constant_first_and_powers_of_two_kept():
     v = np.array([0.3, -0.02, 0.7])
     want = 115912.32 * (0.0195 * (-2.0 * v[0] - 100.0 * v[1]) - 0.0192 * v[2])
     assert abs(_run(k, v)[0] - want) <= 8 * np.spacing(np.float32(abs(want)))
+
+
+def test_float32_constant_limits():
+    """One check of every constant (the generator's, and the limit of the constants stage 2
+    folds): finite, at most FLT_MAX, and 0 or at least the smallest normal float32."""
+    assert graph.f32_problem(0.0) is None and graph.f32_problem(2.0 ** -126) is None
+    assert graph.f32_problem(-3.4028234663852886e38) is None
+    assert "normal range" in graph.f32_problem(1.5 * 2.0 ** -127)
+    assert "overflows" in graph.f32_problem(3.5e38)
+    assert graph.f32_problem(float("nan")) == "is not finite"
