@@ -166,7 +166,9 @@ def statement(ins: Instr, kernel: Kernel, ints: frozenset = frozenset(), out_map
         if op == "add":
             return f"{lhs} = {operand_int(a[0])} + {operand_int(a[1])};"
         raise NotImplementedError(op)  # pragma: no cover - graph.int_slots admits no other op
-    if op == "mulpow2":
+    if op == "zero_unless":
+        rhs = f"({operand_int(a[1])} == 0) ? {operand(a[0])} : {operand(a[0])} * 0.0f"
+    elif op == "mulpow2":
         rhs = f"symquad_mul_2k({operand(a[0])}, {operand(a[1])}, {pow2_exponent(a[1])})"
     elif op in INFIX:
         rhs = f"{operand(a[0])} {INFIX[op]} {operand(a[1])}"

@@ -91,6 +91,9 @@ class LawKernel:
     n_state: int
     has_keep: list[bool]
     n_guard: int = 0              # the first n_guard instructions of ``early`` compute the guard
+    contracting: list[bool] = dataclasses.field(default_factory=list)
+    """per base: its decay keeps every centre inside the projection box (:func:`contracts`),
+    so only the four updated centres are clamped"""
 
     @property
     def name(self) -> str:
@@ -122,6 +125,19 @@ KERNEL_OUTPUTS = ("omega", "x_next", "n_sat")
 GUARD = "pitch"
 
 
+def contracts(rb: RuleBase, dt_max: float | None) -> bool:
+    """True when the centres' decay cannot take a centre out of its projection box: the
+    decay is a constant d <= 0 with 1 + dt_max·d >= 0, so for every step h in [0, dt_max]
+    (update_step: dt or 0, and the step rejects dt > dt_max before the kernel runs) keep =
+    fl(1 + fl(h·d)) lies in [0, 1] and |fl(η·keep)| <= |η| (rounding is monotone): a centre of a
+    valid state (state_ok: |η| <= bound) that no rule of the step pushes stays within the box,
+    and only the four active ones need the clamp, bit for bit the dense form's value."""
+    d = rb.decay
+    if dt_max is None or rb.bound is None or isinstance(d, bool) or not isinstance(d, (int, float)):
+        return False
+    return d <= 0.0 and 1.0 + dt_max * d >= 0.0
+
+
 def pitch_guard(meas, cos2_min: float):
     """1 where the measured attitude is within the Euler laws' singular band: cos²θ below
     ``cos2_min`` (``common.cos2_pitch``, the expression the laws' Euler rates use, so the
@@ -130,7 +146,8 @@ def pitch_guard(meas, cos2_min: float):
 
 
 def law_kernel(law: str, P, G, sparse: bool | None = None,
-               share_reciprocals: bool = True, pitch_cos2_min: float | None = None) -> LawKernel:
+               share_reciprocals: bool = True, pitch_cos2_min: float | None = None,
+               dt_max: float | None = None) -> LawKernel:
     """The kernel of ``law``'s step: outputs Ω, the next state and the number of clipped
     rotors (an integer); the torque τ of the step, read by nobody in the firmware, is not
     computed.  Rule bases are evaluated sparsely when the law declares them and the sets
@@ -138,7 +155,8 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
     as graph.to_ir (False: the reference the tests compare with).  ``pitch_cos2_min``: the
     kernel also outputs GUARD = :func:`pitch_guard`, computed first, and returns before it
     writes any output when it is 1 (the step then rejects the input and the state is
-    untouched)."""
+    untouched).  ``dt_max``: the largest dt the step accepts; with it, a rule base whose decay
+    :func:`contracts` clamps only its four updated centres."""
     Pd, Gd, state, meas, ref = laws_mod._symbols(law, P, G)
     U1, omega_last, dt = ca.SX.sym("U1"), ca.SX.sym("omega_last", 4), ca.SX.sym("dt")
     n = laws_mod.MODULES[law].N_STATE
@@ -188,7 +206,10 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         _check_update_form(law, bases, state, h, state_next, ins[:6])
     fn = ca.Function(f"symquad_{law}_kernel", ins, outs, names_in, names_out)
     k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel", share_reciprocals=share_reciprocals))
+    graph.select_flags(k)
     graph.sink_constants(k)
+    graph.share_negated(k)
+    graph.hoist_flags(k)
     graph.finite_constants(k)
     if bases:
         early, late = graph.schedule(k, {len(STEP_INPUTS)})
@@ -206,7 +227,8 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         ids = {id(i) for i in closure}
         early = closure + [i for i in early if id(i) not in ids]
         n_guard = len(closure)
-    return LawKernel(k, early, late, bases, kept, n, has_keep, n_guard)
+    return LawKernel(k, early, late, bases, kept, n, has_keep, n_guard,
+                     [contracts(rb, dt_max) for rb in bases])
 
 
 def _check_update_form(law, bases, state, dt, state_next, step_ins, n_points: int = 5):
@@ -316,33 +338,38 @@ def estimate_block(lk: LawKernel) -> str:
         out += [f"/* rule base {b + 1}: centres state[{off}..{off + 8}], inputs fz_x[{2 * b}], "
                 f"fz_x[{2 * b + 1}]; at most 4 of 9 rules fire */",
                 f"fz_fhat[{b}] = {names[_sets_key(rb.fuzzy)]}(state + {off}, fz_x[{2 * b}], "
-                f"fz_x[{2 * b + 1}], fz_w[{b}], &fz_a[{b}]);",
-                f"fz_a[{b}] = (uint8_t)(fz_a[{b}] + {off});"]
+                f"fz_x[{2 * b + 1}], fz_w[{b}], &fz_a[{b}]);"]
     return "\n".join(out) + "\n"
 
 
 RULE_OFFSETS = (0, 1, 3, 4)
+"""The active rules' offsets from the first one (3·i0 + i1): r + (r >> 1) for r = 0..3."""
+assert all(r + (r >> 1) == d for r, d in enumerate(RULE_OFFSETS))
 
 
 def update_block(lk: LawKernel) -> str:
-    """C of the centres' explicit Euler step: η̂ keep for all nine, + push·w for the
-    active four (then the projection hook, if any)."""
+    """C of the centres' explicit Euler step (common.StateRate.euler_step) of every base: the
+    nine centres times keep (if the law decays them), + push·w for the four active rules, then
+    the projection hook |η̂| <= bound if any (NaN kept: the finite checks see it); a contracting
+    decay (:func:`contracts`) leaves the five centres no rule pushes inside the box, so only the
+    four are clamped."""
     out = []
     for b, rb in enumerate(lk.bases):
         off = rb.offset
+        four = rb.bound is not None and bool(lk.contracting) and lk.contracting[b]
         out.append(f"/* rule base {b + 1}: centres' update (common.StateRate.euler_step) */")
-        if lk.has_keep[b]:
-            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) x_next[fz_k] = state[fz_k] * fz_keep[{b}];")
-        else:
-            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) x_next[fz_k] = state[fz_k];")
-        for r, d in enumerate(RULE_OFFSETS):
-            idx = f"fz_a[{b}] + {d}" if d else f"fz_a[{b}]"
-            out.append(f"x_next[{idx}] = x_next[{idx}] + fz_push[{b}] * fz_w[{b}][{r}];")
-        if rb.bound is not None:   # projection: clamp, NaN kept (the finite checks see it)
-            b = c_printer.float_literal(rb.bound)
-            bb = c_printer.f32_bits(rb.bound)
-            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) "
-                       f"x_next[fz_k] = symquad_clamp_abs(x_next[fz_k], {bb}L, {b});")
+        keep = f" * fz_keep[{b}]" if lk.has_keep[b] else ""
+        out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) x_next[fz_k] = state[fz_k]{keep};")
+        upd = f"x_next[fz_k] + fz_push[{b}] * fz_w[{b}][fz_r]"
+        if rb.bound is not None:
+            clamp = (f"symquad_clamp_abs(%s, {c_printer.f32_bits(rb.bound)}L, "
+                     f"{c_printer.float_literal(rb.bound)})")
+        out += [f"for (fz_r = 0; fz_r < 4; ++fz_r) {{   /* the active rules a, a + 1, a + 3, a + 4 */",
+                f"  fz_k = (uint8_t)({off} + fz_a[{b}] + fz_r + (fz_r >> 1));",
+                f"  x_next[fz_k] = {clamp % upd if four else upd};",
+                "}"]
+        if rb.bound is not None and not four:
+            out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) x_next[fz_k] = {clamp % 'x_next[fz_k]'};")
     return "\n".join(out) + "\n"
 
 
@@ -365,7 +392,7 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
     nb = len(lk.bases)
     local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
     declare = [f"float fz_w[{nb}][4];",
-               f"uint8_t fz_a[{nb}], fz_k;"]
+               f"uint8_t fz_a[{nb}], fz_k, fz_r;"]
     return lib + rules_functions_c(lk) + c_printer.kernel_function(
         k, sections=head + [early, estimate_block(lk), lk.late, update_block(lk)],
         local_arrays=local, out_map=out_map, out_types=out_types, declare=declare)

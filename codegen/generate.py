@@ -195,7 +195,8 @@ def law_kernel(law: str, P, G) -> fuzzy_rules.LawKernel:
     """The law's step kernel (codegen/fuzzy_rules.py: rule bases evaluated sparsely); every
     constant must be a float32 the firmware can hold."""
     k = fuzzy_rules.law_kernel(law, P, G,
-                               pitch_cos2_min=pitch_cos2_min() if kernel_guard(law) else None)
+                               pitch_cos2_min=pitch_cos2_min() if kernel_guard(law) else None,
+                               dt_max=LIMITS["dt_max"])
     for ins in k.body:
         for a in ins.args:
             if isinstance(a, graph.Operand) and a.is_const():

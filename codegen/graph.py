@@ -158,6 +158,9 @@ def to_ir(fn: ca.Function, name: str | None = None, share_reciprocals: bool = Tr
             op, args = "assign", (Operand("w", recip[key]),)
         if op == "constpow" and args[1].is_const() and args[1].value == 2.0:
             op, args = "sq", (args[0],)
+        if op == "twice" or (op == "add" and args[0] == args[1] and not args[0].is_const()):
+            # x + x = 2x exactly (an overflow to inf and a NaN alike): on the exponent field
+            op, args = "mul", (args[0], Operand("c", 2.0))
         if op == "mul" and (pow2_exponent(args[0]) or pow2_exponent(args[1])):
             # x * (+-2^k): exact on the exponent field (c_printer: symquad_mul_pow2), the value
             # of the multiply bit for bit
@@ -442,6 +445,82 @@ def closure(body: list[Instr], root) -> list[Instr]:
             if isinstance(a, Operand) and a.kind == "w" and a.value in by_slot:
                 stack.append(index[id(by_slot[a.value])])
     return [body[i] for i in sorted(keep)]
+
+
+def select_flags(kernel: Kernel) -> int:
+    """x·(1 − min(n, 1)) with n a count of 0/1 flags (:func:`int_slots`) becomes ``zero_unless``:
+    x where n = 0, else x·0 (the same value: x·1 = x and x·(+0) = x·0 bit for bit, ±0 or NaN),
+    so the common case costs an integer test instead of a conversion, a subtraction and a
+    multiplication (the bounded laws' step h = dt·(1 − min(n_sat, 1)), update_step).  Returns the
+    number of rewrites; the unused min and 1 − min are dropped.  On an SSA body."""
+    ints = int_slots(kernel.body)
+    defs = {ins.out: ins for ins in kernel.body if ins.op != "output"}
+
+    def flag_count(a):          # n of 1 − min(n, 1), else None
+        if not isinstance(a, Operand) or a.kind != "w" or a.value not in defs:
+            return None
+        d = defs[a.value]
+        if d.op != "sub" or not (d.args[0].is_const() and d.args[0].value == 1.0) \
+                or d.args[1].kind != "w" or d.args[1].value not in defs:
+            return None
+        m = defs[d.args[1].value]
+        if m.op != "fmin":
+            return None
+        n, c = m.args if m.args[1].is_const() else (m.args[1], m.args[0])
+        ok = c.is_const() and c.value == 1.0 and n.kind == "w" and n.value in ints
+        return n if ok else None
+
+    count = 0
+    for i, ins in enumerate(kernel.body):
+        if ins.op != "mul":
+            continue
+        for j in (0, 1):
+            n = flag_count(ins.args[j])
+            if n is not None:
+                kernel.body[i] = Instr("zero_unless", ins.out, (ins.args[1 - j], n))
+                count += 1
+                break
+    if count:
+        _drop_dead(kernel)
+    return count
+
+
+def share_negated(kernel: Kernel) -> int:
+    """A product (−c)·x after c·x becomes the negation of the first (fl(−c x) = −fl(c x): round to
+    nearest is symmetric, so bit for bit; a sign flip instead of a multiplication).  Returns the
+    number of rewrites.  On an SSA body."""
+    first: dict[tuple, tuple[int, float]] = {}
+    count = 0
+    for i, ins in enumerate(kernel.body):
+        if ins.op != "mul" or ins.args[0].is_const() == ins.args[1].is_const():
+            continue
+        c, x = ins.args if ins.args[0].is_const() else ins.args[::-1]
+        key = (x.value, abs(c.value))
+        if key not in first:
+            first[key] = (ins.out, c.value)
+        elif first[key][1] == -c.value and c.value != 0.0:
+            kernel.body[i] = Instr("neg", ins.out, (Operand("w", first[key][0]),))
+            count += 1
+    return count
+
+
+def hoist_flags(kernel: Kernel) -> int:
+    """Each integer flag and flag sum (:func:`int_slots`) moved to just after the last
+    definition it reads: the compared value is tested while it is still in registers and the
+    count (one byte) lives across the later calls instead of the four-byte values (the clipped-
+    rotor count after the square roots of the allocation).  A reordering of an SSA body, the
+    values are the same.  Returns the number of instructions moved."""
+    ints = int_slots(kernel.body)
+    body = kernel.body
+    moved = 0
+    for ins in [i for i in body if i.op != "output" and i.out in ints]:
+        body.remove(ins)
+        deps = {a.value for a in ins.args if isinstance(a, Operand) and a.kind == "w"}
+        at = max((j for j, x in enumerate(body) if x.op != "output" and x.out in deps), default=-1)
+        at = max(at, next((j for j, x in enumerate(body) if x.op != "input"), len(body)) - 1)
+        body.insert(at + 1, ins)
+        moved += 1
+    return moved
 
 
 def int_slots(body: list[Instr]) -> set[int]:

@@ -86,10 +86,17 @@ def test_noise_and_motor_lag(P, G):
 
 
 def test_lower_rate_changes_the_response(P, G):
-    slow = cl.run("bs_euler", "regulate", 5.0, params=P, gains=G, rate_hz=40).metrics()
-    # k2 = 100 at 40 Hz: k2·T = 2.5 > 2, the sampled inner loop is unstable
-    assert slow["axes"]["roll"]["settle_s"] == math.inf
-    assert slow["axes"]["pitch"]["settle_s"] == math.inf
+    run = cl.run("bs_euler", "regulate", 5.0, params=P, gains=G, rate_hz=40)
+    slow = run.metrics()
+    # k2 = 100 at 40 Hz: k2·T = 2.5 > 2, the sampled inner loop is unstable; with the rotors'
+    # limits it oscillates instead of settling: in the last second the roll and pitch errors
+    # still swing past twice the 2 % settle band (a last sample inside the band, which the
+    # rounding of the run decides, is not settling)
+    e, t = run.errors(), run.t
+    for i, axis in enumerate(("roll", "pitch")):
+        band = cl.REGULATE_SETTLE_FRACTION * abs(e[0, i])
+        assert np.abs(e[t >= 4.0, i]).max() > 2 * band
+        assert slow["axes"][axis]["settle_s"] > 4.5
 
 
 def test_settle_time_definition():

@@ -16,16 +16,20 @@ import pytest
 
 from symquad import attitude as att
 from symquad import laws, params
-from symquad.codegen import c_printer, fuzzy_rules, mathlib
+from symquad.codegen import c_printer, fuzzy_rules, generate, mathlib
 from symquad.laws import gains as gains_mod
 
 N_VEC = 120_000
+F32 = np.float32
 
 
 def _build(law, P, G, tmp_path, pair=None):
     """Host library running kernel 1 (sparse) or 0 (dense), or the ``pair`` given."""
     if pair is None:
-        sparse = fuzzy_rules.law_kernel(law, P, G)
+        # the generator's form: the step's dt limit known, so a contracting decay clamps only
+        # the four pushed centres (fuzzy_rules.contracts)
+        sparse = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"])
+        assert all(sparse.contracting)
         dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
         assert sparse.bases and not dense.bases
     else:
@@ -61,7 +65,7 @@ void run(int which, const float *v, float *out, long m)
     return ctypes.CDLL(str(so)), w, 4 + n + 1
 
 
-def _vectors(law, P, G, rng, m):
+def _vectors(law, P, G, rng, m, valid=True):
     mod = laws.MODULES[law]
     n = mod.N_STATE
     x0 = np.array(laws.initial_state(law, P, G))
@@ -81,6 +85,19 @@ def _vectors(law, P, G, rng, m):
     ref = np.array([laws.reference(law, rng.uniform(-0.5, 0.5, 3), rng.uniform(-1, 1, 3))
                     for _ in range(2000)])[rng.integers(0, 2000, m)]
     state = x0 + rng.normal(scale=0.3, size=(m, n))
+    # centres within their projection box (state_ok rejects any other state), a share of them on
+    # the bound and one float inside it, where the decay alone must not leave the box
+    for rb in fuzzy_rules.law_kernel(law, P, G).bases:
+        b = F32(rb.bound)
+        rim = np.array([b, -b, np.nextafter(b, F32(0)), -np.nextafter(b, F32(0))])
+        cols = slice(rb.offset, rb.offset + 9)
+        if valid:
+            state[:, cols] = np.clip(state[:, cols], -b, b)     # a state the step accepts
+        pick = rng.random((m, 9)) < 0.15
+        pick[: m // 2] = False
+        sub = state[:, cols]
+        sub[pick] = rng.choice(rim, pick.sum())
+        state[:, cols] = sub
     u1 = P.mass * P.g * rng.uniform(0.5, 1.5, (m, 1))
     wl = rng.uniform(0, P.omega_max, (m, 4))
     dt = np.full((m, 1), 1.0 / G.rate_hz)
@@ -152,12 +169,25 @@ def test_projection_of_the_centres(tmp_path, rng, monkeypatch):
     monkeypatch.setattr(fuzzy, "adapt", lambda rate, d, g, S, rules=None, bound=None:
                         orig(rate, d, g, S, rules, 0.15))
     P, G = params.load(), gains_mod.load()
+    b = np.float32(0.15)
+    # the generator's form (only the pushed centres clamped) on the states the step accepts;
+    # adaptation not frozen by the (mostly saturating) random vectors, so the rules push
+    G = G.replace("afbs_quat", freeze_on_saturation=False)
     lib, w, nout = _build("afbs_quat", P, G, tmp_path)
     v = _vectors("afbs_quat", P, G, rng, 20_000)
     d, s = _run_both(lib, v, nout)
     assert mathlib.ulp(d, s).max() == 0
-    centres = s[:, 4:4 + 27]
-    assert np.abs(centres).max() == np.float32(0.15)
+    centres, before = s[:, 4:4 + 27], np.abs(v[:, :27])
+    assert np.abs(centres).max() == b and before.max() == b
+    assert ((np.abs(centres) == b) & (before < b)).sum() > 100    # pushed past the bound: clamped
+    # without the step's dt limit every centre is clamped: also a state outside the box
+    loose = (fuzzy_rules.law_kernel("afbs_quat", P, G), fuzzy_rules.law_kernel("afbs_quat", P, G, sparse=False))
+    assert not any(loose[0].contracting)
+    lib, w, nout = _build("afbs_quat", P, G, tmp_path, pair=loose)
+    v = _vectors("afbs_quat", P, G, rng, 20_000, valid=False)
+    d, s = _run_both(lib, v, nout)
+    assert mathlib.ulp(d, s).max() == 0
+    assert np.abs(s[:, 4:4 + 27]).max() == b
     assert (np.abs(v[:, :27]) > 0.2).any()       # states outside the bound were clamped
 
 

@@ -25,20 +25,24 @@ def _base(offset, bound=None, decay=-0.5):
 
 def _worst_case_ops(c_text):
     """(add, mul) of the rule-base C executed with 4 active rules: the first branch of each
-    membership `if`, `for (fz_k ...)` bodies nine times, integer index arithmetic excluded."""
+    membership `if`, `for (fz_k ...)` bodies nine times, the `for (fz_r ...)` block four times,
+    integer index arithmetic excluded."""
     add = mul = 0
-    skip = False
+    skip = active = False
     for line in c_text.splitlines():
         s = line.strip()
         if s.startswith("} else {"):
             skip = True            # the (N, Z) branch: the same operations as (Z, P)
             continue
         if s == "}":
-            skip = False
+            skip = active = False
+            continue
+        if s.startswith("for (fz_r"):
+            active = True          # the loop over the four active rules
             continue
         if skip or s.startswith("/*") or "(uint8_t)" in s:
             continue
-        reps = 1
+        reps = 4 if active else 1
         if s.startswith("for (fz_k"):
             reps, s = 9, s.split(")", 1)[1]
         s = re.sub(r"state \+ \d+", "@", s)        # the centres' pointer passed to the rule function

@@ -93,7 +93,7 @@ def step_expressions(law: str, P: Mapping, G: Mapping, state, meas, ref, U1, ome
     mod = registry.get(law)
     omega_r = models.residual_rotor_speed(omega_last, ops)
     tau, rate = mod.control(state, meas, ref, omega_r, P, G, ops, **options)
-    omega_cmd, n_sat = allocation.allocate(U1, tau, P, ops)
+    omega_cmd, n_sat = allocation.allocate(U1, tau, P, ops, bool(options.get("naive")))
     if not mod.N_STATE:
         state_next = state
     else:

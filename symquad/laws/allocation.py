@@ -7,20 +7,25 @@ from typing import Mapping
 from ..ops import CASADI
 
 
-def rotor_speeds_squared(U1, tau, P: Mapping, ops=CASADI):
+def rotor_speeds_squared(U1, tau, P: Mapping, ops=CASADI, naive=False):
     """Ωᵢ² from (U1, τφ, τθ, τψ), the inverse of the mixing (3.8):
-    Ω1,3² = U1/4b ± τθ/2bl + τψ/4k,  Ω2,4² = U1/4b ± τφ/2bl − τψ/4k."""
+    Ω1,3² = U1/4b ± τθ/2bl + τψ/4k,  Ω2,4² = U1/4b ± τφ/2bl − τψ/4k, summed as
+    (U1/4b + τψ/4k) ± τθ/2bl and (U1/4b − τψ/4k) ± τφ/2bl (6 additions instead of 8);
+    ``naive`` sums left to right as printed."""
     b, l, k = P["b"], P["l"], P["k"]
     t = U1 * (0.25 / b)
     r = tau[0] * (0.5 / (b * l))
     p = tau[1] * (0.5 / (b * l))
     y = tau[2] * (0.25 / k)
-    return ops.vector([t + p + y, t + r - y, t - p + y, t - r - y])
+    if naive:
+        return ops.vector([t + p + y, t + r - y, t - p + y, t - r - y])
+    ty, tny = t + y, t - y
+    return ops.vector([ty + p, tny + r, ty - p, tny - r])
 
 
-def allocate(U1, tau, P: Mapping, ops=CASADI):
+def allocate(U1, tau, P: Mapping, ops=CASADI, naive=False):
     """(Ω_cmd[4], number of saturated rotors): Ωᵢ² clipped to [0, Ω_max²], Ωᵢ = √Ωᵢ²."""
-    sq = rotor_speeds_squared(U1, tau, P, ops)
+    sq = rotor_speeds_squared(U1, tau, P, ops, naive)
     wmax2 = P["omega_max"] ** 2
     out, nsat = [], 0
     for i in range(4):

@@ -1,0 +1,220 @@
+"""Stage 2's bit-exact rewrites of issue 11 (codegen/graph.py), on small kernels built through
+the same stages as the laws' (optimise → ssa → the pass → c_printer), the printed C compiled
+for the host and run against numpy's float32 operations on special values (±0, subnormals,
+the largest floats, infinities, NaN) and random ones:
+
+* x + x becomes ×2 on the exponent field (mulpow2);
+* x·(1 − min(n, 1)) with n a count of flags becomes ``zero_unless`` (x where n = 0, else x·0);
+* (−c)·x after c·x becomes a negation;
+* the flags move next to the values they test (hoist_flags) without changing a value;
+* the rotor allocation (3.8) sums (U1/4b ± τψ/4k) first: 6 additions instead of 8, the same
+  expression as printed (sympy), and the rule bases' contracting decay (fuzzy_rules.contracts)."""
+from __future__ import annotations
+
+import ctypes
+import subprocess
+
+import casadi as ca
+import numpy as np
+import pytest
+import sympy as sp
+
+from symquad.codegen import c_printer, fuzzy_rules, generate, graph
+from symquad.laws import allocation
+from symquad.laws import gains as gains_mod
+from symquad.ops import CASADI, SYMPY
+
+F32 = np.float32
+SPECIAL = np.array([0.0, -0.0, 1.0, -1.0, 0.3, -2.5e-3, np.finfo(F32).max, -np.finfo(F32).max,
+                    np.finfo(F32).tiny, -np.finfo(F32).tiny, np.finfo(F32).smallest_subnormal,
+                    1.0e-40, 2.0 ** 127, 3.0e38, np.inf, -np.inf, np.nan], F32)
+
+
+def _kernel(outs, x, name="k"):
+    return graph.ssa(graph.optimise(ca.Function(name, [x], [ca.vertcat(*outs)], ["x"], ["y"]), name))
+
+
+def _ops(k):
+    return [i.op for i in k.body if i.op not in ("input", "output")]
+
+
+def _host(kernels, tmp_path):
+    """The kernels printed as the firmware prints them, compiled for the host (float32, no
+    contraction): returns name -> f(x rows) -> y rows."""
+    src = ["#include <math.h>", "#include <stdint.h>", c_printer.PRELUDE]
+    for k in kernels:
+        src.append(c_printer.kernel_function(k))
+        n, m = k.inputs[0][1], k.outputs[0][1]
+        src.append(f"void run_{k.name}(const float *x, float *y, long rows)\n{{\n  long i;\n"
+                   f"  for (i = 0; i < rows; ++i) {k.name}(x + {n} * i, y + {m} * i);\n}}\n")
+    c = tmp_path / "passes.c"
+    c.write_text("\n".join(src))
+    so = tmp_path / "passes.so"
+    r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
+                        "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
+                        "-Wno-unused-function", "-o", str(so), str(c)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lib = ctypes.CDLL(str(so))
+    fp = ctypes.POINTER(ctypes.c_float)
+
+    def runner(k):
+        def f(x):
+            x = np.ascontiguousarray(x, F32)
+            y = np.empty((len(x), k.outputs[0][1]), F32)
+            getattr(lib, f"run_{k.name}")(x.ctypes.data_as(fp), y.ctypes.data_as(fp), ctypes.c_long(len(x)))
+            return y
+        return f
+    return {k.name: runner(k) for k in kernels}
+
+
+def _same_bits(a, b):
+    a, b = np.asarray(a, F32), np.asarray(b, F32)
+    nan = np.isnan(a) & np.isnan(b)
+    return bool(np.all(nan | (a.view(np.uint32) == b.view(np.uint32))))
+
+
+def _grid(rng, cols):
+    vals = np.r_[SPECIAL, rng.uniform(-1e3, 1e3, 200).astype(F32),
+                 rng.integers(0, 2 ** 32, 300, dtype=np.uint64).astype(np.uint32).view(F32)]
+    return rng.choice(vals, (4000, cols)).astype(F32)
+
+
+def test_a_doubling_becomes_the_exponent_operation_with_the_same_bits(tmp_path, rng):
+    x = ca.SX.sym("x", 2)
+    k = _kernel([x[0] + x[0], x[0] + x[1], 2 * x[1]], x, "dbl")
+    ops = _ops(k)
+    assert ops.count("mulpow2") == 2 and ops.count("add") == 1, ops
+    assert all(graph.pow2_exponent(i.args[1]) == 1 for i in k.body if i.op == "mulpow2")
+    v = _grid(rng, 2)
+    y = _host([k], tmp_path)["dbl"](v)
+    with np.errstate(over="ignore", invalid="ignore"):
+        assert _same_bits(y[:, 0], v[:, 0] + v[:, 0])
+        assert _same_bits(y[:, 1], v[:, 0] + v[:, 1])
+        assert _same_bits(y[:, 2], v[:, 1] + v[:, 1])
+
+
+def _step_h(x):
+    """h = dt·(1 − min(n, 1)) with n the number of limits passed (update_step's form)."""
+    n = (x[1] < 0) + (x[1] > 1) + (x[2] < 0)
+    return x[0] * (1 - ca.fmin(n, 1)), n
+
+
+def test_the_frozen_step_becomes_a_select_with_the_same_bits(tmp_path, rng):
+    x = ca.SX.sym("x", 3)
+    h, n = _step_h(x)
+    k = _kernel([h, n], x, "frz")
+    ref = _kernel([h, n], x, "frz_ref")
+    assert graph.select_flags(k) == 1
+    ops = _ops(k)
+    assert "zero_unless" in ops and "fmin" not in ops and "sub" not in ops, ops
+    assert "zero_unless" not in _ops(ref)
+    v = _grid(rng, 3)
+    v[::3, 1:] = F32(0.5)                      # n = 0 on a third of the rows
+    run = _host([k, ref], tmp_path)
+    got, want = run["frz"](v), run["frz_ref"](v)
+    assert _same_bits(got, want)
+    # the printed comparisons with non-negative constants are on the int32 bit patterns
+    # (c_printer.condition: −0 and a NaN with the sign bit below 0, a NaN above every bound)
+    b1, b2 = v[:, 1].view(np.int32), v[:, 2].view(np.int32)
+    n = (b1 < 0).astype(F32) + (b1 > F32(1).view(np.int32)) + (b2 < 0)
+    assert np.array_equal(got[:, 1], n)
+    free = n == 0
+    assert free.sum() > 1000 and (~free).sum() > 1000
+    fin = np.isfinite(v[:, 0])
+    assert _same_bits(got[free, 0], v[free, 0])                   # n = 0: dt itself
+    with np.errstate(invalid="ignore"):
+        assert _same_bits(got[~free, 0], v[~free, 0] * F32(0))    # clipped: dt·0 (±0, NaN)
+    assert np.isnan(got[~free & ~fin, 0]).all()
+
+
+def test_only_the_flag_form_is_a_select():
+    x = ca.SX.sym("x", 3)
+    n = (x[1] < 0) + (x[2] < 0)
+    for e in (x[0] * (1 - ca.fmin(n, 2)),          # min with 2: not a 0/1 test
+              x[0] * (1 - ca.fmin(x[1], 1)),        # x[1] is not a flag count
+              x[0] * (2 - ca.fmin(n, 1))):          # 2 − min
+        k = _kernel([e], x)
+        assert graph.select_flags(k) == 0 and "zero_unless" not in _ops(k)
+
+
+def test_a_negated_constant_product_is_a_negation_with_the_same_bits(tmp_path, rng):
+    x = ca.SX.sym("x", 2)
+    c = 6.6404e-05
+    k = _kernel([(-c) * x[0] * x[1], c * x[0], 3.0 * c * x[0], c * x[1]], x, "ngt")
+    ref = _kernel([(-c) * x[0] * x[1], c * x[0], 3.0 * c * x[0], c * x[1]], x, "ngt_ref")
+    muls = _ops(k).count("mul")
+    assert graph.share_negated(k) == 1
+    assert _ops(k).count("mul") == muls - 1 and _ops(k).count("neg") == 1
+    assert graph.share_negated(k) == 0
+    v = _grid(rng, 2)
+    run = _host([k, ref], tmp_path)
+    assert _same_bits(run["ngt"](v), run["ngt_ref"](v))
+    z = _kernel([0.0 * x[0] + x[1], -0.0 * x[0] + x[1]], x)
+    assert graph.share_negated(z) == 0
+
+
+def test_flags_move_next_to_their_values_and_keep_them(tmp_path, rng):
+    x = ca.SX.sym("x", 4)
+    a, b = x[0] * x[1] + x[2], x[2] * x[3] - x[0]
+    outs = [ca.sqrt(ca.fmax(a, 0)), ca.sqrt(ca.fmax(b, 0)), (a < 0) + (b < 0) + (b > 7)]
+    k, ref = _kernel(outs, x, "hst"), _kernel(outs, x, "hst_ref")
+    ints = graph.int_slots(k.body)
+    assert graph.hoist_flags(k) == len([i for i in k.body if i.op != "output" and i.out in ints])
+    pos = {i.out: j for j, i in enumerate(k.body) if i.op != "output"}
+    for j, ins in enumerate(k.body):
+        if ins.op != "output" and ins.out in ints:
+            deps = [pos[a.value] for a in ins.args if a.kind == "w"]
+            assert j == max(deps) + 1 or k.body[j - 1].out in ints, (j, ins)
+    # the test of a comes before the square root of a, not after both
+    first_sqrt = next(j for j, i in enumerate(k.body) if i.op == "sqrt")
+    assert min(j for j, i in enumerate(k.body) if i.op != "output" and i.out in ints) < first_sqrt
+    v = _grid(rng, 4)
+    run = _host([k, ref], tmp_path)
+    assert _same_bits(run["hst"](v), run["hst_ref"](v))
+
+
+def test_the_allocation_shares_two_sums_and_is_the_printed_mixing():
+    P = {"b": 2.9e-5, "l": 0.23, "k": 1.1e-6}
+    U1, t0, t1, t2 = sp.symbols("U1 t0 t1 t2")
+    fast = allocation.rotor_speeds_squared(U1, [t0, t1, t2], P, SYMPY)
+    naive = allocation.rotor_speeds_squared(U1, [t0, t1, t2], P, SYMPY, naive=True)
+    assert all(sp.simplify(a - b) == 0 for a, b in zip(fast, naive))
+    u = ca.SX.sym("u", 4)
+
+    def adds(naive_form):
+        e = allocation.rotor_speeds_squared(u[0], [u[1], u[2], u[3]], P, CASADI, naive=naive_form)
+        return sum(1 for i in _ops(_kernel([e], u)) if i in ("add", "sub"))
+    assert (adds(False), adds(True)) == (6, 8)
+
+
+def _rule_base(bound=50.0, decay=-0.01):
+    return fuzzy_rules.RuleBase(0, ca.SX.sym("a"), ca.SX.sym("b"), {}, ca.SX.sym("f"),
+                                [ca.SX.sym(f"S{k}") for k in range(9)], decay=decay, gain=1.0,
+                                bound=bound)
+
+
+def test_a_decay_contracts_only_within_the_steps_limit():
+    dt_max = generate.LIMITS["dt_max"]
+    assert fuzzy_rules.contracts(_rule_base(), dt_max)
+    assert fuzzy_rules.contracts(_rule_base(decay=0.0), dt_max)
+    assert fuzzy_rules.contracts(_rule_base(decay=-1.0 / dt_max), dt_max)          # keep = 0
+    assert not fuzzy_rules.contracts(_rule_base(decay=-1.0 / dt_max * 1.001), dt_max)
+    assert not fuzzy_rules.contracts(_rule_base(decay=1e-3), dt_max)              # growth
+    assert not fuzzy_rules.contracts(_rule_base(bound=None), dt_max)
+    assert not fuzzy_rules.contracts(_rule_base(), None)
+    assert not fuzzy_rules.contracts(_rule_base(decay=ca.SX.sym("d")), dt_max)
+
+
+@pytest.mark.parametrize("law", ["afbs_quat", "afibs_euler"])
+def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
+    G = gains_mod.load()
+    lk = generate.law_kernel(law, P, G)
+    assert lk.contracting == [True, True, True]
+    c = fuzzy_rules.update_block(lk)
+    assert c.count("symquad_clamp_abs(x_next[fz_k] + fz_push[") == 3
+    assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c
+    loose = fuzzy_rules.law_kernel(law, P, G)      # no dt limit known: every centre clamped
+    assert loose.contracting == [False, False, False]
+    assert fuzzy_rules.update_block(loose).count("x_next[fz_k] = symquad_clamp_abs(x_next[fz_k],") == 3
+    # the step h = dt·(1 − min(n_sat, 1)) of the frozen adaptation is a select
+    assert sum(i.op == "zero_unless" for i in lk.body) == 1
