@@ -33,7 +33,7 @@ def _render_harness(law: str, vectors, **extra) -> str:
     lay = harness.layout(law)
     return generate.template_env().get_template("bench_main.c.j2").render(
         version=symquad.__version__, law=law, vectors=vectors, n_vectors=len(vectors),
-        n_state=lay.n_state, o_meas=lay.o_meas, o_ref=lay.o_ref, o_thrust=lay.o_thrust,
+        n_state=lay.n_state, x_len=laws_mod.registry.get(law).x_len, o_meas=lay.o_meas, o_ref=lay.o_ref, o_thrust=lay.o_thrust,
         o_wl=lay.o_wl, o_dt=lay.o_dt, n_in=lay.n_in, n_out=lay.n_out, ref_fields=lay.ref_fields,
         n_ref=sum(n for _, _, n in lay.ref_fields), guard=generate.kernel_guard(law), **extra)
 

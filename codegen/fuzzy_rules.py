@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 
 import casadi as ca
+import numpy as np
 
 from symquad import laws as laws_mod
 from symquad.laws import fuzzy as fuzzy_mod
@@ -75,8 +76,7 @@ class Recorder:
 
 
 def declares_rule_bases(law: str) -> bool:
-    import inspect
-    return "rules" in inspect.signature(laws_mod.MODULES[law].control).parameters
+    return laws_mod.registry.get(law).scaled
 
 
 @dataclasses.dataclass
@@ -94,6 +94,12 @@ class LawKernel:
     contracting: list[bool] = dataclasses.field(default_factory=list)
     """per base: its decay keeps every centre inside the projection box (:func:`contracts`),
     so only the four updated centres are clamped"""
+    scale: int | None = None      # state index of the centres' common scale (registry Law.scaled)
+    lazy: bool = False            # the centres decay through the scale (:func:`decays_lazily`)
+
+    @property
+    def centres(self) -> list[int]:
+        return [rb.offset + k for rb in self.bases for k in range(9)]
 
     @property
     def name(self) -> str:
@@ -138,6 +144,39 @@ def contracts(rb: RuleBase, dt_max: float | None) -> bool:
     return d <= 0.0 and 1.0 + dt_max * d >= 0.0
 
 
+LAZY_KEEP_MIN = 0.5
+"""The smallest keep of one step the lazy decay admits: the scale then stays >= 1/4 before it is
+renormalised by one doubling (back into [1/2, 1])."""
+
+
+def decays_lazily(bases: list[RuleBase], scale: int | None, dt_max: float | None) -> bool:
+    """True when the rule bases' centres can decay through one common scale s (η̂ = s·x in the
+    state, x the stored centres): every base decays with the same constant d <= 0, has the same
+    bound, and keep = 1 + h·d >= LAZY_KEEP_MIN for every step h in [0, dt_max].  The step then
+    multiplies s by keep once instead of all 27 centres, and adds push·w/s' to the four active
+    ones (clamped to the bound over s'); s is doubled back, with every centre halved
+    exactly, when it falls below 1/2 (never below 1/4 first)."""
+    if scale is None or dt_max is None or not bases:
+        return False
+    d, b = bases[0].decay, bases[0].bound
+    if isinstance(d, bool) or not isinstance(d, (int, float)):
+        return False
+    if any(rb.decay != d or rb.bound != b or isinstance(rb.decay, bool)
+           or not isinstance(rb.decay, (int, float)) for rb in bases):
+        return False
+    return d < 0.0 and 1.0 + dt_max * d >= LAZY_KEEP_MIN
+
+
+def bound_prime(bound: float) -> float:
+    """The clamp bound of the stored centres times their scale: three float32 steps below the
+    bound, so fl(s · fl(B'·fl(1/s))) <= bound for every s (two roundings of at most 2^-24 each
+    cannot climb the three steps): a stored centre within B'/s decodes within the bound."""
+    b = np.float32(bound)
+    for _ in range(3):
+        b = np.nextafter(b, np.float32(0))
+    return float(b)
+
+
 def pitch_guard(meas, cos2_min: float):
     """1 where the measured attitude is within the Euler laws' singular band: cos²θ below
     ``cos2_min`` (``common.cos2_pitch``, the expression the laws' Euler rates use, so the
@@ -147,7 +186,7 @@ def pitch_guard(meas, cos2_min: float):
 
 def law_kernel(law: str, P, G, sparse: bool | None = None,
                share_reciprocals: bool = True, pitch_cos2_min: float | None = None,
-               dt_max: float | None = None) -> LawKernel:
+               dt_max: float | None = None, lazy: bool | None = None) -> LawKernel:
     """The kernel of ``law``'s step: outputs Ω, the next state and the number of clipped
     rotors (an integer); the torque τ of the step, read by nobody in the firmware, is not
     computed.  Rule bases are evaluated sparsely when the law declares them and the sets
@@ -156,7 +195,9 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
     kernel also outputs GUARD = :func:`pitch_guard`, computed first, and returns before it
     writes any output when it is 1 (the step then rejects the input and the state is
     untouched).  ``dt_max``: the largest dt the step accepts; with it, a rule base whose decay
-    :func:`contracts` clamps only its four updated centres."""
+    :func:`contracts` clamps only its four updated centres, and the centres decay lazily
+    through the state's scale (:func:`decays_lazily`; ``lazy=False``: every centre decays each
+    step, the form bit for bit equal to the dense one; None: lazily whenever possible)."""
     Pd, Gd, state, meas, ref = laws_mod._symbols(law, P, G)
     U1, omega_last, dt = ca.SX.sym("U1"), ca.SX.sym("omega_last", 4), ca.SX.sym("dt")
     n = laws_mod.MODULES[law].N_STATE
@@ -227,8 +268,13 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         ids = {id(i) for i in closure}
         early = closure + [i for i in early if id(i) not in ids]
         n_guard = len(closure)
+    spec = laws_mod.registry.get(law)
+    scale = n if spec.scaled and bases else None
+    can = decays_lazily(bases, scale, dt_max)
+    if lazy and not can:
+        raise ValueError(f"{law}: the rule centres cannot decay lazily (decays_lazily)")
     return LawKernel(k, early, late, bases, kept, n, has_keep, n_guard,
-                     [contracts(rb, dt_max) for rb in bases])
+                     [contracts(rb, dt_max) for rb in bases], scale, can if lazy is None else lazy)
 
 
 def _check_update_form(law, bases, state, dt, state_next, step_ins, n_points: int = 5):
@@ -333,11 +379,13 @@ def estimate_block(lk: LawKernel) -> str:
     """C computing fz_fhat[b] and the active rules (fz_a[b], fz_w[b][0..3]) of every base."""
     names = _rule_functions(lk)
     out = []
+    # lazy decay: the stored centres times their scale (η̂ = s·x)
+    scale = f"state[{lk.scale}] * " if lk.lazy else ""
     for b, rb in enumerate(lk.bases):
         off = rb.offset
         out += [f"/* rule base {b + 1}: centres state[{off}..{off + 8}], inputs fz_x[{2 * b}], "
                 f"fz_x[{2 * b + 1}]; at most 4 of 9 rules fire */",
-                f"fz_fhat[{b}] = {names[_sets_key(rb.fuzzy)]}(state + {off}, fz_x[{2 * b}], "
+                f"fz_fhat[{b}] = {scale}{names[_sets_key(rb.fuzzy)]}(state + {off}, fz_x[{2 * b}], "
                 f"fz_x[{2 * b + 1}], fz_w[{b}], &fz_a[{b}]);"]
     return "\n".join(out) + "\n"
 
@@ -353,6 +401,8 @@ def update_block(lk: LawKernel) -> str:
     the projection hook |η̂| <= bound if any (NaN kept: the finite checks see it); a contracting
     decay (:func:`contracts`) leaves the five centres no rule pushes inside the box, so only the
     four are clamped."""
+    if lk.lazy:
+        return _lazy_update_block(lk)
     out = []
     for b, rb in enumerate(lk.bases):
         off = rb.offset
@@ -370,6 +420,54 @@ def update_block(lk: LawKernel) -> str:
                 "}"]
         if rb.bound is not None and not four:
             out.append(f"for (fz_k = {off}; fz_k < {off + 9}; ++fz_k) x_next[fz_k] = {clamp % 'x_next[fz_k]'};")
+    return "\n".join(out) + "\n"
+
+
+def _ranges(idx: list[int]) -> list[tuple[int, int]]:
+    out: list[list[int]] = []
+    for i in sorted(idx):
+        if out and out[-1][1] == i:
+            out[-1][1] += 1
+        else:
+            out.append([i, i + 1])
+    return [(a, b) for a, b in out]
+
+
+def _lazy_update_block(lk: LawKernel) -> str:
+    """The centres' update with the decay carried by the scale s (η̂ = s·x): s' = s·keep (one
+    multiplication for all 27), renormalised by an exact doubling (every stored centre halved)
+    when below 1/2; the four active centres of each base x += (push/s')·w, clamped to B'/s'
+    (:func:`bound_prime`), so s'·x' = keep·η̂ + push·w (common.StateRate.euler_step) up to
+    rounding and |s'·x'| <= bound."""
+    S = lk.scale
+    rb0 = lk.bases[0]
+    ranges = _ranges(lk.centres)
+    out = ["/* the centres decay lazily: eta = scale * x, the scale carries keep (one multiplication) */",
+           f"fz_s = state[{S}] * fz_keep[0];",
+           "if (symquad_bits(fz_s) < symquad_bits(0.5f)) {   /* renormalise: scale times 2, centres halved (exact) */",
+           "  fz_s = symquad_mul_2k(fz_s, 2.0f, 1);"]
+    out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = symquad_mul_2k(state[fz_k], 0.5f, -1);"
+            for a, b in ranges]
+    out += ["} else if (x_next != state) {"]
+    out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = state[fz_k];" for a, b in ranges]
+    out += ["}",
+            "fz_rs = 1.0f / fz_s;",
+            f"x_next[{S}] = fz_s;"]
+    if rb0.bound is not None:
+        out += [f"fz_m = {c_printer.float_literal(bound_prime(rb0.bound))} * fz_rs;   "
+                f"/* |scale * x| <= {c_printer.float_literal(rb0.bound)} for |x| <= fz_m */",
+                "fz_mb = symquad_bits(fz_m);"]
+    for b, rb in enumerate(lk.bases):
+        off = rb.offset
+        upd = f"x_next[fz_k] + fz_p * fz_w[{b}][fz_r]"
+        if rb.bound is not None:
+            upd = f"symquad_clamp_abs({upd}, fz_mb, fz_m)"
+        out += [f"/* rule base {b + 1}: the four active centres (common.StateRate.euler_step) */",
+                f"fz_p = fz_push[{b}] * fz_rs;",
+                "for (fz_r = 0; fz_r < 4; ++fz_r) {   /* the active rules a, a + 1, a + 3, a + 4 */",
+                f"  fz_k = (uint8_t)({off} + fz_a[{b}] + fz_r + (fz_r >> 1));",
+                f"  x_next[fz_k] = {upd};",
+                "}"]
     return "\n".join(out) + "\n"
 
 
@@ -393,6 +491,10 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
     local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
     declare = [f"float fz_w[{nb}][4];",
                f"uint8_t fz_a[{nb}], fz_k, fz_r;"]
+    if lk.lazy:
+        declare += ["float fz_s, fz_rs, fz_p" + (", fz_m;" if lk.bases[0].bound is not None else ";")]
+        if lk.bases[0].bound is not None:
+            declare.append("int32_t fz_mb;")
     return lib + rules_functions_c(lk) + c_printer.kernel_function(
         k, sections=head + [early, estimate_block(lk), lk.late, update_block(lk)],
         local_arrays=local, out_map=out_map, out_types=out_types, declare=declare)

@@ -196,7 +196,7 @@ def law_kernel(law: str, P, G) -> fuzzy_rules.LawKernel:
     constant must be a float32 the firmware can hold."""
     k = fuzzy_rules.law_kernel(law, P, G,
                                pitch_cos2_min=pitch_cos2_min() if kernel_guard(law) else None,
-                               dt_max=LIMITS["dt_max"])
+                               dt_max=LIMITS["dt_max"])   # lazy decay whenever possible
     for ins in k.body:
         for a in ins.args:
             if isinstance(a, graph.Operand) and a.is_const():
@@ -273,7 +273,7 @@ def state_groups(law: str, P, G) -> list[dict]:
     groups = laws_mod.state_bounds(law, P, G)
     if not groups:
         return [{"off": 0, "n": mod.N_STATE, "symmetric": True, "hi_bits": FLT_MAX_BITS,
-                 "hi_doc": "FLT_MAX"}]
+                 "hi_doc": "FLT_MAX", "scaled": False}]
     merged: list[list] = []
     for off, n, lo, hi in groups:          # neighbours with equal bounds: one loop
         if merged and merged[-1][0] + merged[-1][1] == off and merged[-1][2:] == [lo, hi]:
@@ -285,20 +285,20 @@ def state_groups(law: str, P, G) -> list[dict]:
         lo32, hi32 = float(np.float32(lo)), float(np.float32(hi))
         if lo32 == -hi32:
             out.append({"off": off, "n": n, "symmetric": True, "hi_bits": c_printer.f32_bits(hi32),
-                        "hi_doc": c_printer.float_literal(hi32)})
+                        "hi_doc": c_printer.float_literal(hi32), "scaled": False})
         else:
             if lo32 <= 0:
                 raise GenerateError(f"{law}: a state box [{lo}, {hi}] must be symmetric or positive")
             out.append({"off": off, "n": n, "symmetric": False, "lo_bits": c_printer.f32_bits(lo32),
                         "hi_bits": c_printer.f32_bits(hi32), "lo_doc": c_printer.float_literal(lo32),
-                        "hi_doc": c_printer.float_literal(hi32)})
+                        "hi_doc": c_printer.float_literal(hi32), "scaled": False})
     return out
 
 
 def law_meta(law: str, P, G) -> dict:
     """What the templates need of one law, from the registry and the ABI description."""
     spec = registry.get(law)
-    x0 = laws_mod.initial_state(law, P, G)
+    x0 = list(laws_mod.initial_state(law, P, G)) + ([1.0] if spec.scaled else [])
     n = spec.n_state
     groups = state_groups(law, P, G)
     if not n:
@@ -307,13 +307,49 @@ def law_meta(law: str, P, G) -> dict:
         rule = "every element finite (thesis-exact law, projection = false)"
     else:
         rule = "every element within its projection box (gains file, README \"Bounded adaptation\")"
-    return {"name": law, "title": spec.title, "equations": spec.equations, "n_state": n,
-            "state_doc": ", ".join(spec.state[:3]) + (" ..." if n > 3 else ""),
+    doc = ", ".join(spec.state[:3]) + (" ..." if n > 3 else "")
+    if spec.scaled:
+        doc += f"; x[{n}]: the rule centres' common scale (centre = scale * x, _get_state)"
+    return {"name": law, "title": spec.title, "equations": spec.equations, "n_state": spec.x_len,
+            "n_law": n, "state_doc": doc,
             "n_ref": len(spec.REF), "ref_kind": spec.ref_kind,
             "ref_fields": [(f, abi.REF.field(f).length) for f in abi.REF_KINDS[spec.ref_kind]],
-            "struct": abi.state_struct(law, n, ", ".join(spec.state[:3]) + (" ..." if n > 3 else "")),
+            "struct": abi.state_struct(law, spec.x_len, doc),
             "initial_nonzero": [(i, v) for i, v in enumerate(x0) if v != 0.0],
             "state_groups": groups, "state_rule": rule, "ref_offset": ref_offset(spec.ref_kind)}
+
+
+def scale_meta(k: fuzzy_rules.LawKernel, meta: dict) -> dict:
+    """The state check and accessors of a law whose rule centres are stored scaled (registry
+    Law.scaled): the scale's index and range ([1/2, 1] with the lazy decay, exactly 1 without),
+    the centres' index ranges, and the state groups of the centres checked against the scaled
+    bound B'/scale (fuzzy_rules.bound_prime: the kernel's clamp bound, the same expression)."""
+    if k.scale is None:
+        return {"scale": None}
+    ranges = fuzzy_rules._ranges(k.centres)
+    bound = k.bases[0].bound
+    lo = 0.5 if k.lazy else 1.0
+    scaled_bound = k.lazy and bound is not None
+    centres = set(k.centres)
+    groups = []
+    for g in meta["state_groups"]:          # split where the centres begin and end
+        i, end = g["off"], g["off"] + g["n"]
+        while i < end:
+            c = i in centres
+            j = i
+            while j < end and (j in centres) == c:
+                j += 1
+            if c and scaled_bound and not g["symmetric"]:
+                raise GenerateError(f"{meta['name']}: the rule centres' box must be symmetric")
+            groups.append(dict(g, off=i, n=j - i, scaled=bool(c and scaled_bound)))
+            i = j
+    return {"scale": {"index": k.scale, "lazy": k.lazy, "lo_bits": c_printer.f32_bits(lo),
+                      "hi_bits": c_printer.f32_bits(1.0), "lo_doc": c_printer.float_literal(lo),
+                      "ranges": ranges,
+                      "bound_prime": fuzzy_rules.bound_prime(bound) if scaled_bound else None,
+                      "bound_doc": c_printer.float_literal(bound) if bound is not None else None,
+                      "bound_bits": c_printer.f32_bits(float(np.float32(bound))) if bound is not None else None},
+            "state_groups": groups}
 
 
 def ref_offset(kind: str) -> int | None:
@@ -379,6 +415,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
     law_t = env.get_template("law.c.j2")
     for meta in metas:
         k = law_kernel(meta["name"], P, G)
+        meta = dict(meta, **scale_meta(k, meta))
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k),
             state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),

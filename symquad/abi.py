@@ -122,13 +122,13 @@ def state_struct(law: str, n_state: int, state_doc: str = "") -> Struct:
 
 def describe(laws) -> dict:
     """The ABI as data (``build.json``): structs, reference kinds, status bits.
-    ``laws``: registry entries (name, n_state)."""
+    ``laws``: registry entries (name, x_len)."""
     def js(s: Struct):
         return {"name": s.name, "fields": [{"name": f.name, "ctype": f.ctype, "length": f.length,
                                             "scalar": f.scalar} for f in s.fields]}
     return {"meas": js(MEAS), "ref": js(REF), "ref_kinds": {k: list(v) for k, v in REF_KINDS.items()},
             "status": {n: v for n, v, _ in STATUS},
-            "states": {law.name: js(state_struct(law.name, law.n_state)) for law in laws}}
+            "states": {law.name: js(state_struct(law.name, law.x_len)) for law in laws}}
 
 
 _CTYPES = {"float": ctypes.c_float, "uint16_t": ctypes.c_uint16}

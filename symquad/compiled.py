@@ -196,7 +196,7 @@ Ref = abi.ctypes_struct(abi.REF)
 
 def state_struct(law: str):
     spec = registry.get(law)
-    return abi.ctypes_struct(abi.state_struct(law, spec.n_state))
+    return abi.ctypes_struct(abi.state_struct(law, spec.x_len))
 
 
 _LIBS: dict[tuple, ctypes.CDLL] = {}
@@ -244,12 +244,22 @@ class CompiledController:
 
     @property
     def state(self) -> np.ndarray:
-        return np.array(self._s.x[:], dtype=np.float32) if self.n_state else np.zeros(0, np.float32)
+        """The law's state (``LAWS[law].STATE`` order, rule centres unscaled: the library's
+        symquad_<law>_get_state)."""
+        if not self.n_state:
+            return np.zeros(0, np.float32)
+        out = (ctypes.c_float * self.n_state)()
+        getattr(self.lib, f"symquad_{self.law}_get_state")(ctypes.byref(self._s), out)
+        return np.array(out[:], dtype=np.float32)
 
     @state.setter
     def state(self, values):
-        for i, v in enumerate(values):
-            self._s.x[i] = float(v)
+        values = [float(v) for v in values]
+        if len(values) != self.n_state:
+            raise ValueError(f"{self.law}: a state of {self.n_state} values expected, got {len(values)}")
+        if self.n_state:
+            getattr(self.lib, f"symquad_{self.law}_set_state")(ctypes.byref(self._s),
+                                                               (ctypes.c_float * self.n_state)(*values))
 
     @property
     def omega_last(self) -> np.ndarray:

@@ -28,8 +28,8 @@ def _build(law, P, G, tmp_path, pair=None):
     if pair is None:
         # the generator's form: the step's dt limit known, so a contracting decay clamps only
         # the four pushed centres (fuzzy_rules.contracts)
-        sparse = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"])
-        assert all(sparse.contracting)
+        sparse = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"], lazy=False)
+        assert all(sparse.contracting) and not sparse.lazy
         dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
         assert sparse.bases and not dense.bases
     else:
@@ -248,3 +248,99 @@ def test_shared_atan2_error_in_ulp(tmp_path):
     assert np.array_equal(np.signbit(got[:4]), [False, True, False, True])
     assert got[2] == np.float32(np.pi) and got[3] == -np.float32(np.pi)
     assert got[4] == np.float32(np.pi / 2) and got[5] == -np.float32(np.pi / 2)
+
+
+
+LAZY_STATE_MAX_ULP = 4
+"""Stated bound of the lazily decayed centres (η̂' = s'·x', codegen/fuzzy_rules.py
+_lazy_update_block) against the dense update keep·η̂ + push·w: ulp of the largest of |η̂|, |η̂'|
+and 2^-20 (the operands' roundings; a centre near 0 is absolutely as close)."""
+
+
+LAZY_OTHER_MAX_ULP = 64
+"""Stated bound of the other state entries (the ξ̂ updates read the estimates f̂)."""
+
+
+def _lazy_lib(law, P, G, tmp_path):
+    """Host library: per row the dense kernel on η̂ = s·x and the lazy kernel on (x, s) in place."""
+    lazy = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"])
+    dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
+    n = laws.MODULES[law].N_STATE
+    assert lazy.lazy and lazy.scale == n
+    lazy.kernel.name, dense.kernel.name = "k_lazy", "k_dense"
+    nr = len(laws.MODULES[law].REF)
+    w, nout = n + 1 + 7 + nr + 1 + 4 + 1, 2 * n + 11
+    decode = "".join(f"    for (k = {a}; k < {b}; ++k) eta[k] = x[{n}] * x[k];\n"
+                     for a, b in fuzzy_rules._ranges(lazy.centres))
+    src = ["#include <math.h>", "#include <stdint.h>", "#include <string.h>", c_printer.PRELUDE,
+           mathlib.source_for({"atan2"}), fuzzy_rules.kernel_c(lazy, with_library=False),
+           fuzzy_rules.kernel_c(dense, with_library=False), f"""
+void run(const float *v, float *out, long m)
+{{
+  long i;
+  for (i = 0; i < m; ++i) {{
+    const float *x = v + i * {w}, *u = x + {n + 1};
+    float eta[{n}], *o = out + i * {nout}, *ol = o + {n + 5}, *xl = ol + 4;
+    uint8_t ns;
+    int k;
+    for (k = 0; k < {n}; ++k) eta[k] = x[k];
+{decode}    k_dense(eta, u, u + 7, u + 7 + {nr}, u + 8 + {nr}, u + 12 + {nr}, o, o + 4, &ns);
+    o[{n + 4}] = (float)ns;
+    memcpy(xl, x, sizeof(float) * {n + 1});     /* the state written in place, as the step runs it */
+    k_lazy(xl, u, u + 7, u + 7 + {nr}, u + 8 + {nr}, u + 12 + {nr}, ol, xl, &ns);
+    xl[{n + 1}] = (float)ns;
+  }}
+}}
+"""]
+    c = tmp_path / f"lazy_{law}.c"
+    c.write_text("\n".join(src))
+    so = tmp_path / f"lazy_{law}.so"
+    r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
+                        "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
+                        "-Wno-unused-function", "-o", str(so), str(c)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return ctypes.CDLL(str(so)), lazy, n, nout
+
+
+@pytest.mark.parametrize("law", ["afbs_quat", "afibs_euler"])
+def test_lazily_decayed_centres_equal_the_dense_update_within_the_stated_bound(law, tmp_path, rng):
+    """100k vectors, scales s of 1, of [1/2, 1] and just above 1/2 (the step renormalises):
+    Ω within 0.01 rad/s of the dense form (a rounding of Ω² near 0 through the square root) and the same clipped-rotor count, every decoded centre
+    within LAZY_STATE_MAX_ULP and within its bound, the other state entries within
+    LAZY_OTHER_MAX_ULP, and the next scale in [1/2, 1]."""
+    P, G = params.load(), gains_mod.load()
+    G = G.replace(law, freeze_on_saturation=False)     # the centres move on every row
+    lib, lazy, n, nout = _lazy_lib(law, P, G, tmp_path)
+    v = _vectors(law, P, G, rng, 100_000)
+    m = len(v)
+    s = np.ones(m, F32)
+    s[m // 3:2 * m // 3] = rng.uniform(0.5, 1.0, m // 3 + m % 3 * 0)[:2 * m // 3 - m // 3]
+    s[2 * m // 3:] = np.nextafter(F32(0.5), F32(1))
+    c = lazy.centres
+    x = v[:, :n].copy()
+    x[:, c] = (x[:, c] / s[:, None]).astype(F32)
+    bound = F32(lazy.bases[0].bound)
+    mb = (F32(fuzzy_rules.bound_prime(bound)) * (F32(1) / s)).astype(F32)
+    x[:, c] = np.clip(x[:, c], -mb[:, None], mb[:, None])        # a state state_ok accepts
+    rows = np.ascontiguousarray(np.c_[x, s, v[:, n:]], F32)
+    out = np.empty((m, nout), F32)
+    fp = ctypes.POINTER(ctypes.c_float)
+    lib.run(rows.ctypes.data_as(fp), out.ctypes.data_as(fp), ctypes.c_long(m))
+    d_om, d_st, d_ns = out[:, :4], out[:, 4:4 + n], out[:, n + 4]
+    l_om, l_x, l_s, l_ns = out[:, n + 5:n + 9], out[:, n + 9:2 * n + 9], out[:, 2 * n + 9], out[:, 2 * n + 10]
+    fin = np.isfinite(out).all(axis=1)
+    assert fin.mean() > 0.99
+    assert np.abs(d_om[fin] - l_om[fin]).max() <= 0.01    # the issue-11 criterion (sqrt near 0)
+    assert (d_ns[fin] == l_ns[fin]).mean() > 0.999
+    eta = (l_x[:, c] * l_s[:, None]).astype(F32)
+    eta_in = (x[:, c] * s[:, None]).astype(F32)
+    scale = np.maximum(np.maximum(np.abs(d_st[:, c]), np.abs(eta_in)), F32(2.0 ** -20))
+    err = np.abs(eta[fin] - d_st[fin][:, c]) / np.spacing(scale[fin])
+    assert err.max() <= LAZY_STATE_MAX_ULP, err.max()
+    assert np.abs(eta[fin]).max() <= bound
+    other = [i for i in range(n) if i not in set(c)]
+    # the rest reads the estimates f̂ = s·Σ x w (rounded apart from Σ (s x) w): within a bound
+    assert mathlib.ulp(l_x[fin][:, other], d_st[fin][:, other]).max() <= LAZY_OTHER_MAX_ULP
+    assert ((l_s[fin] >= 0.5) & (l_s[fin] <= 1)).all()
+    renorm = fin & (s == np.nextafter(F32(0.5), F32(1)))
+    assert (l_s[renorm] > 0.99).mean() > 0.9          # doubled back from just below 1/2

@@ -209,8 +209,12 @@ def test_a_decay_contracts_only_within_the_steps_limit():
 def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     G = gains_mod.load()
     lk = generate.law_kernel(law, P, G)
-    assert lk.contracting == [True, True, True]
-    c = fuzzy_rules.update_block(lk)
+    assert lk.contracting == [True, True, True] and lk.lazy
+    c = fuzzy_rules.update_block(lk)          # lazy: the four pushed, against the scaled bound
+    assert c.count("symquad_clamp_abs(x_next[fz_k] + fz_p * fz_w[") == 3 and "fz_mb, fz_m)" in c
+    assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c and " * fz_keep[0];" in c
+    eager = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"], lazy=False)
+    c = fuzzy_rules.update_block(eager)
     assert c.count("symquad_clamp_abs(x_next[fz_k] + fz_push[") == 3
     assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c
     loose = fuzzy_rules.law_kernel(law, P, G)      # no dt limit known: every centre clamped

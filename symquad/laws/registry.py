@@ -88,6 +88,18 @@ class Law:
         return len(self.state)
 
     @property
+    def scaled(self) -> bool:
+        """The law declares rule bases (its control takes ``rules=``): the generated step keeps
+        their centres scaled by one common factor, stored after the state (x[n_state]), so that
+        they decay by one multiplication (codegen/fuzzy_rules.py decays_lazily)."""
+        return "rules" in inspect.signature(self.control).parameters
+
+    @property
+    def x_len(self) -> int:
+        """Length of the generated state's x: the law's state, plus the centres' scale."""
+        return self.n_state + (1 if self.scaled else 0)
+
+    @property
     def STATE(self) -> tuple[str, ...]:
         return self.state
 
