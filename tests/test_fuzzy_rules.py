@@ -5,7 +5,8 @@ basis minus the zero terms, so the kernels must agree bit for bit (±0 equal) on
 output; 120k vectors per adaptive law, a third of them on the sets' breakpoints (rates of
 exactly ±1.5, 0, ±0.0 and their float neighbours, at level attitude where the Euler laws'
 fuzzy inputs η̇ equal the body rates exactly).  Plus the shared atan2 against the
-correctly rounded one (codegen/mathlib.py)."""
+correctly rounded one (codegen/mathlib.py): its fit, interval boundaries, non-finite inputs
+and the AVR build's bits."""
 from __future__ import annotations
 
 import ctypes
@@ -218,3 +219,60 @@ def test_shared_atan2_error_in_ulp(tmp_path):
     assert np.array_equal(np.signbit(got[:4]), [False, True, False, True])
     assert got[2] == np.float32(np.pi) and got[3] == -np.float32(np.pi)
     assert got[4] == np.float32(np.pi / 2) and got[5] == -np.float32(np.pi / 2)
+
+
+def test_atan_polynomial_is_the_documented_fit():
+    """ATAN_P is fit_atan_p(3, 1/4) (Lawson's reweighted least squares), of relative error
+    1.4e-8 on |t| <= 1/4, also with the coefficients rounded to float32; the same fit of
+    degree 2 is 90 times worse (the three coefficients are needed)."""
+    c = mathlib.fit_atan_p(3, mathlib.ATAN_BOUND)
+    assert np.allclose(c, mathlib.ATAN_P, rtol=1e-7, atol=0)
+    e = mathlib.atan_p_rel_error(mathlib.ATAN_P, mathlib.ATAN_BOUND)
+    assert 1.3e-8 < e < 1.45e-8
+    e32 = mathlib.atan_p_rel_error([float(np.float32(x)) for x in mathlib.ATAN_P], mathlib.ATAN_BOUND)
+    assert e32 < 1.6e-8
+    assert mathlib.atan_p_rel_error(mathlib.fit_atan_p(2, mathlib.ATAN_BOUND), mathlib.ATAN_BOUND) > 1e-6
+    # beyond the domain the error grows: the reduction must keep |t_r| <= 1/4
+    assert mathlib.atan_p_rel_error(mathlib.ATAN_P, 1 / 3) > 1e-7
+
+
+def test_atan2_at_the_interval_boundaries(tmp_path):
+    """≤ ATAN2_MAX_ULP within 5 float steps of t = 1/4, 1/2, 3/4, 1 at radii 2^-140…2^127.9
+    (subnormal to the exponent-field scaling) in all octants, and on every float y of
+    t ∈ (1/4, 0.2565] at x = 1, 1.5 (the middle interval's largest error: its result falls
+    below 0.25)."""
+    r = mathlib.measure_atan2_ulp(tmp_path, inputs=mathlib.boundary_inputs(4096, ulps=5))
+    assert r["n"] > 1_400_000 and r["max_ulp"] <= mathlib.ATAN2_MAX_ULP and r["exact_fraction"] > 0.9
+    for xv in (1.0, 1.5):
+        a, b = (np.float32(v * xv).view(np.uint32) for v in (0.25, 0.2565))
+        y = np.arange(a, b + 1, dtype=np.uint32).view(np.float32)
+        x = np.full_like(y, xv)
+        r = mathlib.measure_atan2_ulp(tmp_path, inputs=(y, x))
+        assert r["max_ulp"] == mathlib.ATAN2_MAX_ULP       # the bound is reached here, not exceeded
+
+
+def test_atan2_non_finite_inputs_give_nan_or_the_limit(tmp_path):
+    lib = mathlib.host_library(tmp_path)
+    inf, big = np.float32(np.inf), np.float32(3e38)
+    y = np.array([1, big, -big, 0, inf, -inf, inf, big, inf, np.nan, 1, inf], np.float32)
+    x = np.array([inf, inf, -inf, -inf, 1, big, -big, np.nan, inf, 1, np.nan, np.nan], np.float32)
+    got = mathlib.atan2_host(lib, y, x)
+    pi, h = np.float32(np.pi), np.float32(np.pi / 2)
+    assert got[:7].tolist() == [0.0, 0.0, -pi, pi, h, -h, h]
+    assert np.isnan(got[7:]).all()
+
+
+def test_atan2_avr_bits_equal_host_bits_in_every_interval(tmp_path):
+    """The AVR build (simavr) of ATAN2 computes the host's bits on t near 0, 1/4, 0.3, 1/2,
+    3/4, 0.8, 1 in all eight octants, subnormal and ≥ 2^126 radii included."""
+    t = np.array([1e-5, 0.2, 0.25, 0.2500001, 0.3, 0.5, 0.75, 0.7500001, 0.8, 1.0], np.float64)
+    rad = np.array([1.0, 3.7e-41, 1.5e38])
+    d = np.repeat(rad, t.size)
+    n = (np.tile(t, rad.size) * d).astype(np.float32)
+    d = d.astype(np.float32)
+    y = np.concatenate([n, d, -n, -d, n, d, -n, -d])
+    x = np.concatenate([d, n, d, n, -d, -n, -d, -n])
+    cycles, out = mathlib.avr_atan2_cycles(tmp_path, y, x)
+    host = mathlib.atan2_host(mathlib.host_library(tmp_path), y, x)
+    assert len(cycles) == y.size and min(cycles) > 0
+    assert np.array_equal(out.view(np.uint32), host.view(np.uint32))
