@@ -29,7 +29,9 @@ the former two intervals (t <= 1/2 and (n − d)/(n + d), |t| <= 1/2, P of degre
 :func:`avr_atan2_cycles` measures the calls in simavr.  |x|, |y| >= 2^126 in the two reduced
 intervals are scaled by 1/4 on the exponent field (exact: both are normal there) so that
 2d + n cannot overflow.  Non-finite inputs give NaN or the limit (the step's finite checks
-reject them before and after)."""
+reject them before and after).  The largest errors (2 ulp) are at t just above 1/4: there
+t_r ≈ −2/9 is nearly as large as the result atan t ≈ 0.245 (the top of its binade), so the
+roundings of 2d + n and of the division count almost in full."""
 from __future__ import annotations
 
 import math
@@ -290,7 +292,10 @@ def avr_atan2_cycles(work_dir, y, x, source: str | None = None, target=None) -> 
     d = Path(work_dir)
     y = np.asarray(y, np.float32).ravel()
     x = np.asarray(x, np.float32).ravel()
-    arr = lambda v: ", ".join(float_literal(float(a)) for a in v)   # noqa: E731
+
+    def arr(v) -> str:
+        return ", ".join(float_literal(float(a)) for a in v)
+
     src = d / "atan2_cycles.c"
     src.write_text(f"""\
 #include <avr/interrupt.h>
