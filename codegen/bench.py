@@ -182,9 +182,15 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                 entry["kernel_vs_baseline"] = {"max": round(kc["max"] / bc["max"], 3),
                                                "median": round(kc["median"] / bc["median"], 3)}
             result["laws"][law] = entry
+        # what the law objects share: symquad_io.c (input checks, safe command, ESC/RC
+        # mappings, the math library of the Euler laws)
+        lib = generate.src(fw)
+        io_obj = work / "symquad_io.o"
+        avr.compile_object(lib / "symquad_io.c", io_obj, include=[lib], target=tgt)
+        isz = avr.section_sizes(io_obj)
+        result["shared_flash_bytes"] = isz["text"] + isz["data"]
         # the example firmware, built with its own Makefile's sources and the target's flags
         fw_elf = work / "firmware.elf"
-        lib = generate.src(fw)
         srcs = [fw / tgt.firmware["main"], lib / "symquad_io.c"] + [lib / f"symquad_{l}.c" for l in laws]
         avr.compile_elf(srcs, fw_elf, include=[lib], target=tgt)
         sz = avr.section_sizes(fw_elf)

@@ -115,10 +115,14 @@ class LawKernel:
         c = dict(self.kernel.op_counts())
         for i, rb in enumerate(self.bases):
             # per input: 1 add 1 mul (membership) + 1 add (1 − µ); 4 weight products;
-            # estimate 4 mul 3 add; update 9 decay mul (if any) + 4 mul 4 add
+            # estimate 4 mul 3 add; update 9 decay mul (if any) + 4 mul 4 add; lazily: no
+            # decay mul, the estimate times the scale and push over the scale instead
             c["add"] += 2 * 2 + 3 + 4
-            c["mul"] += 2 + 4 + 4 + (9 if self.has_keep[i] else 0) + 4
+            c["mul"] += 2 + 4 + 4 + (2 if self.lazy else 9 if self.has_keep[i] else 0) + 4
             c["other"] += 2 * 2 + 2   # clamps, interval compares
+        if self.lazy:   # the scale times keep, its reciprocal, the bound over it
+            c["mul"] += 1 + (1 if self.bases[0].bound is not None else 0)
+            c["div"] += 1
         return c
 
     def estimated_cycles(self, costs: dict[str, int]) -> int:
@@ -455,7 +459,7 @@ def _lazy_update_block(lk: LawKernel) -> str:
             f"x_next[{S}] = fz_s;"]
     if rb0.bound is not None:
         out += [f"fz_m = {c_printer.float_literal(bound_prime(rb0.bound))} * fz_rs;   "
-                f"/* |scale * x| <= {c_printer.float_literal(rb0.bound)} for |x| <= fz_m */",
+                f"/* |x| <= fz_m keeps |scale x| <= {c_printer.float_literal(rb0.bound)} */",
                 "fz_mb = symquad_bits(fz_m);"]
     for b, rb in enumerate(lk.bases):
         off = rb.offset

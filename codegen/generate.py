@@ -34,7 +34,7 @@ from symquad.ops import CASADI
 from symquad import abi
 from symquad.laws import registry
 
-from . import c_printer, fuzzy_rules, graph
+from . import c_printer, fuzzy_rules, graph, mathlib
 from . import targets as targets_mod
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -166,10 +166,13 @@ def wrapper_ops_line(meta: dict) -> str:
     pitch = ("; the pitch test in the kernel (one compare on its cos^2 theta, before it writes "
              "anything; 6 mul, 4 add in symquad_check_pitch when another check failed)"
              if meta["ref_kind"] == "euler" else "")
+    sc = meta.get("scale")
+    scaled = ("; the state check's box of the scaled rule centres: 1 div, 1 mul (none at scale 1)"
+              if sc and sc.get("bound_prime") is not None else "")
     return (f"symquad_{meta['name']}_step: the kernel plus input checks: {norms} quaternion "
             f"norm{'s' if norms > 1 else ''} on integers (4 mul, 3 add each only within "
-            f"2^-{NORM_MARGIN_LOG2} of a limit){pitch}; every other check is an integer test on "
-            f"the float bit patterns; symquad_{meta['name']}_init: no float operation")
+            f"2^-{NORM_MARGIN_LOG2} of a limit){pitch}{scaled}; every other check is an integer "
+            f"test on the float bit patterns; symquad_{meta['name']}_init: no float operation")
 
 
 def kernel_guard(law: str) -> str | None:
@@ -401,7 +404,11 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         constants=consts, limits=list(LIMITS.items()), gains=gains_rows,
         esc_pulse=(P.get("esc", "pulse_min"), P.get("esc", "pulse_max")), ppm=(ppm_lo, ppm_hi))
     files[f"{SRC_DIR}/symquad.h"] = env.get_template("symquad.h.j2").render(**common_ctx)
-    files[f"{SRC_DIR}/symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(**common_ctx)
+    kernels = {meta["name"]: law_kernel(meta["name"], P, G) for meta in metas}
+    # the math library (codegen/mathlib.py) once, in symquad_io.c, for every law that calls it
+    math_ops = {ins.op for k in kernels.values() for ins in k.body}
+    files[f"{SRC_DIR}/symquad_internal.h"] = env.get_template("symquad_internal.h.j2").render(
+        **common_ctx, math_decls=mathlib.declarations(math_ops))
     ek, rk, tk = esc_kernel(P), rc_kernel(P), thrust_kernel(P)
     files[f"{SRC_DIR}/symquad_io.c"] = env.get_template("symquad_io.c.j2").render(
         **common_ctx, io_header=["Input checks, ESC and RC mappings, collective thrust "
@@ -411,13 +418,13 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         pitch_code=c_printer.kernel_function(pitch_kernel(), out_types={"bad": "uint8_t"}),
         safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
-        thrust_code=c_printer.kernel_function(tk))
+        thrust_code=c_printer.kernel_function(tk), math_code=mathlib.source_for(math_ops, shared=True))
     law_t = env.get_template("law.c.j2")
     for meta in metas:
-        k = law_kernel(meta["name"], P, G)
+        k = kernels[meta["name"]]
         meta = dict(meta, **scale_meta(k, meta))
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
-            **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k),
+            **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k, with_library=False),
             state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
             + ops_lines(k, tgt) + [wrapper_ops_line(meta)])

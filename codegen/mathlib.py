@@ -185,9 +185,17 @@ FUNCTIONS = {"atan2": ("symquad_atan2f", ATAN2)}
 """IR op -> (C name, C definition) of the library."""
 
 
-def source_for(ops: set[str]) -> str:
-    """The library functions a kernel using ``ops`` needs (empty if none)."""
-    return "".join(FUNCTIONS[o][1] + "\n" for o in sorted(ops) if o in FUNCTIONS)
+def source_for(ops: set[str], shared: bool = False) -> str:
+    """The library functions a kernel using ``ops`` needs (empty if none): static, or with
+    ``shared`` external, one copy for every law of the firmware (symquad_io.c; declared by
+    :func:`declarations` in symquad_internal.h)."""
+    src = "".join(FUNCTIONS[o][1] + "\n" for o in sorted(ops) if o in FUNCTIONS)
+    return src.replace("\nstatic float symquad_", "\nfloat symquad_") if shared else src
+
+
+def declarations(ops: set[str]) -> str:
+    """Prototypes of the shared library functions (:func:`source_for` with ``shared``)."""
+    return "".join(f"float {FUNCTIONS[o][0]}(float y, float x);\n" for o in sorted(ops) if o in FUNCTIONS)
 
 
 # --- measurement (host build of the same C) -------------------------------------------

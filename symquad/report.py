@@ -134,7 +134,9 @@ def bench_avr() -> str:
               f"Budget ({res['rate_hz']:g} Hz = {_int(res['budget_cycles'])} cycles per step, at the "
               f"slowest vector): within it {', '.join(within) or 'none'}; above it "
               f"{', '.join(l for l in res['laws'] if l not in within) or 'none'}.  The four law "
-              f"objects take {_int(sum(e['flash_bytes'] for e in res['laws'].values()))} B of flash together.",
+              f"objects take {_int(sum(e['flash_bytes'] for e in res['laws'].values()))} B of flash together, "
+              f"plus {_int(res['shared_flash_bytes'])} B they share (`symquad_io.c`: input checks, "
+              "safe command, ESC/RC mappings, the Euler laws' atan2).",
               "", f"Example firmware ({fw['example_law']}, all four laws compiled, unused code "
               f"garbage-collected): {_int(fw['flash_bytes'])} B flash, {fw['sram_bytes']} B static SRAM "
               "(the controller state lives in `main`'s frame)."]

@@ -10,7 +10,7 @@ from symquad import laws
 from symquad.codegen import bench, harness
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (22593, 0.6), "afibs_euler": (51419, 0.573), "bs_quat": (16394, 0.762), "afbs_quat": (39102, 0.558)}
+MEASURED = {"bs_euler": (21967, 0.582), "afibs_euler": (46795, 0.524), "bs_quat": (16016, 0.745), "afbs_quat": (35210, 0.505)}
 
 
 @pytest.fixture(scope="module")

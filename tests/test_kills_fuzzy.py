@@ -90,3 +90,20 @@ def test_update_form_check_accepts_exactly_the_euler_step(bound, decay):
     _update_check(bound, decay, +1)                        # keep·η̂ + push·S: accepted
     with pytest.raises(ValueError, match=r"t: the rule centres' update is not keep·η \+ push·S"):
         _update_check(bound, decay, -1)                    # − push·S: refused
+
+
+def test_op_counts_are_the_emitted_lazy_update():
+    """With the lazy decay (one scale for all centres, the law's state index 18 here): per base
+    the estimate times the scale and push over the scale, no decay; once, the scale times
+    keep, its reciprocal (the division) and the bound over it."""
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    k = graph.to_ir(ca.Function("k", [x, y], [x * y + x]))
+    bases = [_base(0, bound=50.0), _base(9, bound=50.0)]
+    lk = fuzzy_rules.LawKernel(k, k.body, [], bases, [], 18, [True, True], 0, [True, True], 18, True)
+    c = (fuzzy_rules.rules_functions_c(lk) * len(bases) + fuzzy_rules.estimate_block(lk)
+         + fuzzy_rules.update_block(lk))
+    add, mul = _worst_case_ops(c)
+    assert (add, mul) == ((2 * 2 + 3 + 4) * 2, (2 + 4 + 4 + 2 + 4) * 2 + 2)   # as printed
+    assert c.count(" / ") == 1
+    got = lk.op_counts()
+    assert (got["add"] - 1, got["mul"] - 1, got["div"]) == (add, mul, 1)

@@ -159,6 +159,13 @@ int main(void)
   STATE_TEST(afibs_euler, 0, 1e30f);         /* integral e_a */
   STATE_TEST(afbs_quat, 29, -NAN);
   STATE_TEST(afbs_quat, 0, 1e30f);
+  /* the rule centres' common scale (x[n_state]) outside [1/2, 1], and a centre beyond the
+   * projection bound at scale 1 */
+  STATE_TEST(afbs_quat, 30, 0.49f);
+  STATE_TEST(afbs_quat, 30, 1.0001f);
+  STATE_TEST(afbs_quat, 30, NAN);
+  STATE_TEST(afibs_euler, 33, -0.75f);
+  STATE_TEST(afbs_quat, 5, 50.001f);
   /* before any valid step, with a bad thrust, the safe command is all rotors stopped */
   symquad_bs_quat_init(&fresh);
   good_inputs(&m, &r);
