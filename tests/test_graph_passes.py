@@ -213,6 +213,7 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     c = fuzzy_rules.update_block(lk)          # lazy: the four pushed, against the scaled bound
     assert c.count("symquad_clamp_abs(x_next[fz_k] + fz_p * fz_w[") == 3 and "fz_mb, fz_m)" in c
     assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c and " * fz_keep[0];" in c
+    assert [f"/* rule base {b}: the four active centres" in c for b in (1, 2, 3, 4)] == [True] * 3 + [False]
     eager = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"], lazy=False)
     c = fuzzy_rules.update_block(eager)
     assert c.count("symquad_clamp_abs(x_next[fz_k] + fz_push[") == 3
