@@ -1,8 +1,9 @@
 """Stage 2 rewrites against the dense form, on the host build of the generated C.
 
-The sparse rule bases (codegen/fuzzy_rules.py) compute the same operations as the dense
-basis minus the zero terms, so the kernels must agree bit for bit (±0 equal) on every
-output; 120k vectors per adaptive law, a third of them on the sets' breakpoints (rates of
+The sparse rule bases (codegen/fuzzy_rules.py) with every centre decayed each step
+(``lazy=False``) compute the same operations as the dense basis minus the zero terms, so the
+kernels must agree bit for bit (±0 equal) on every output (the firmware's lazy decay: within
+the bounds stated below); 120k vectors per adaptive law, a third of them on the sets' breakpoints (rates of
 exactly ±1.5, 0, ±0.0 and their float neighbours, at level attitude where the Euler laws'
 fuzzy inputs η̇ equal the body rates exactly).  Plus the shared atan2 against the
 correctly rounded one (codegen/mathlib.py): its fit, interval boundaries, non-finite inputs
