@@ -155,7 +155,7 @@ renormalised by one doubling (back into [1/2, 1])."""
 
 def decays_lazily(bases: list[RuleBase], scale: int | None, dt_max: float | None) -> bool:
     """True when the rule bases' centres can decay through one common scale s (η̂ = s·x in the
-    state, x the stored centres): every base decays with the same constant d <= 0, has the same
+    state, x the stored centres): every base decays with the same constant d < 0, has the same
     bound, and keep = 1 + h·d >= LAZY_KEEP_MIN for every step h in [0, dt_max].  The step then
     multiplies s by keep once instead of all 27 centres, and adds push·w/s' to the four active
     ones (clamped to the bound over s'); s is doubled back, with every centre halved

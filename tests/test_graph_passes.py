@@ -223,3 +223,32 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     assert fuzzy_rules.update_block(loose).count("x_next[fz_k] = symquad_clamp_abs(x_next[fz_k],") == 3
     # the step h = dt·(1 − min(n_sat, 1)) of the frozen adaptation is a select
     assert sum(i.op == "zero_unless" for i in lk.body) == 1
+
+
+def test_centres_decay_lazily_only_with_one_constant_decay_and_bound():
+    dt_max = generate.LIMITS["dt_max"]
+    three = [_rule_base(), _rule_base(), _rule_base()]
+    assert fuzzy_rules.decays_lazily(three, 30, dt_max)
+    assert not fuzzy_rules.decays_lazily(three, None, dt_max)          # no scale in the state
+    assert not fuzzy_rules.decays_lazily(three, 30, None)
+    assert not fuzzy_rules.decays_lazily([], 30, dt_max)
+    assert not fuzzy_rules.decays_lazily([_rule_base(), _rule_base(decay=-0.02)], 30, dt_max)
+    assert not fuzzy_rules.decays_lazily([_rule_base(), _rule_base(bound=40.0)], 30, dt_max)
+    assert fuzzy_rules.decays_lazily([_rule_base(bound=None)] * 2, 30, dt_max)   # thesis-exact
+    assert not fuzzy_rules.decays_lazily([_rule_base(decay=0.0)], 30, dt_max)     # no decay
+    assert not fuzzy_rules.decays_lazily([_rule_base(decay=ca.SX.sym("d"))], 30, dt_max)
+    edge = -(1.0 - fuzzy_rules.LAZY_KEEP_MIN) / dt_max            # keep = 1/2 at dt_max
+    assert fuzzy_rules.decays_lazily([_rule_base(decay=edge)], 30, dt_max)
+    assert not fuzzy_rules.decays_lazily([_rule_base(decay=edge * 1.001)], 30, dt_max)
+
+
+def test_the_scaled_bound_decodes_within_the_bound():
+    """bound_prime: fl(s·fl(B'·fl(1/s))) <= B for scales across [1/2, 1], three float steps below B."""
+    rng = np.random.default_rng(5)
+    for b in (50.0, 0.15, 1.0, 3.0e30):
+        bp = F32(fuzzy_rules.bound_prime(b))
+        assert bp < F32(b) and np.nextafter(np.nextafter(np.nextafter(bp, F32(np.inf)), F32(np.inf)),
+                                            F32(np.inf)) == F32(b)
+        s = np.r_[rng.uniform(0.5, 1.0, 200_000), 0.5, 1.0, np.nextafter(0.5, 1.0)].astype(F32)
+        m = (bp * (F32(1) / s)).astype(F32)
+        assert ((s * m).astype(F32) <= F32(b)).all()
