@@ -407,7 +407,8 @@ def update_block(lk: LawKernel) -> str:
     four are clamped."""
     if lk.lazy:
         return _lazy_update_block(lk)
-    out = []
+    # the centres' scale (registry Law.scaled) stays 1: carried over when x_next is not the state
+    out = [f"x_next[{lk.scale}] = state[{lk.scale}];"] if lk.scale is not None else []
     for b, rb in enumerate(lk.bases):
         off = rb.offset
         four = rb.bound is not None and bool(lk.contracting) and lk.contracting[b]

@@ -20,6 +20,7 @@ import pytest
 import sympy as sp
 
 from symquad.codegen import c_printer, fuzzy_rules, generate, graph
+from symquad import laws as laws_mod
 from symquad.laws import allocation
 from symquad.laws import gains as gains_mod
 from symquad.ops import CASADI, SYMPY
@@ -216,6 +217,8 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     assert [f"/* rule base {b}: the four active centres" in c for b in (1, 2, 3, 4)] == [True] * 3 + [False]
     eager = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"], lazy=False)
     c = fuzzy_rules.update_block(eager)
+    n = laws_mod.MODULES[law].N_STATE
+    assert c.startswith(f"x_next[{n}] = state[{n}];")     # the scale (1) carried over
     assert c.count("symquad_clamp_abs(x_next[fz_k] + fz_push[") == 3
     assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c
     loose = fuzzy_rules.law_kernel(law, P, G)      # no dt limit known: every centre clamped
