@@ -142,10 +142,16 @@ def contracts(rb: RuleBase, dt_max: float | None) -> bool:
     fl(1 + fl(h·d)) lies in [0, 1] and |fl(η·keep)| <= |η| (rounding is monotone): a centre of a
     valid state (state_ok: |η| <= bound) that no rule of the step pushes stays within the box,
     and only the four active ones need the clamp, bit for bit the dense form's value."""
-    d = rb.decay
-    if dt_max is None or rb.bound is None or isinstance(d, bool) or not isinstance(d, (int, float)):
+    d = _constant_decay(rb)
+    if dt_max is None or rb.bound is None or d is None:
         return False
     return d <= 0.0 and 1.0 + dt_max * d >= 0.0
+
+
+def _constant_decay(rb: RuleBase) -> float | None:
+    """The base's decay when it is a number (not a symbol, not a bool), else None."""
+    d = rb.decay
+    return None if isinstance(d, bool) or not isinstance(d, (int, float)) else float(d)
 
 
 LAZY_KEEP_MIN = 0.5
@@ -162,11 +168,8 @@ def decays_lazily(bases: list[RuleBase], scale: int | None, dt_max: float | None
     exactly, when it falls below 1/2 (never below 1/4 first)."""
     if scale is None or dt_max is None or not bases:
         return False
-    d, b = bases[0].decay, bases[0].bound
-    if isinstance(d, bool) or not isinstance(d, (int, float)):
-        return False
-    if any(rb.decay != d or rb.bound != b or isinstance(rb.decay, bool)
-           or not isinstance(rb.decay, (int, float)) for rb in bases):
+    d = _constant_decay(bases[0])
+    if d is None or any(_constant_decay(rb) != d or rb.bound != bases[0].bound for rb in bases):
         return False
     return d < 0.0 and 1.0 + dt_max * d >= LAZY_KEEP_MIN
 
@@ -337,6 +340,11 @@ def _membership_c(x: str, j: int, fz: dict) -> list[str]:
             "}"]
 
 
+RULE_OFFSETS = (0, 1, 3, 4)
+"""The active rules' offsets from the first one (3·i0 + i1): r + (r >> 1) for r = 0..3."""
+assert all(r + (r >> 1) == d for r, d in enumerate(RULE_OFFSETS))
+
+
 def _sets_key(fz: dict) -> tuple:
     return tuple(sorted((k, tuple(v)) for k, v in fz.items()))
 
@@ -370,10 +378,8 @@ def rules_functions_c(lk: LawKernel) -> str:
                 "  w[2] = hi0 * lo1;",
                 "  w[3] = hi0 * hi1;",
                 "  c += *a;",
-                "  f = c[0] * w[0];",
-                "  f = f + c[1] * w[1];",
-                "  f = f + c[3] * w[2];",
-                "  f = f + c[4] * w[3];",
+                f"  f = c[{RULE_OFFSETS[0]}] * w[0];",
+                *[f"  f = f + c[{d}] * w[{r}];" for r, d in enumerate(RULE_OFFSETS) if r],
                 "  return f;",
                 "}", ""]
     return "\n".join(out)
@@ -392,11 +398,6 @@ def estimate_block(lk: LawKernel) -> str:
                 f"fz_fhat[{b}] = {scale}{names[_sets_key(rb.fuzzy)]}(state + {off}, fz_x[{2 * b}], "
                 f"fz_x[{2 * b + 1}], fz_w[{b}], &fz_a[{b}]);"]
     return "\n".join(out) + "\n"
-
-
-RULE_OFFSETS = (0, 1, 3, 4)
-"""The active rules' offsets from the first one (3·i0 + i1): r + (r >> 1) for r = 0..3."""
-assert all(r + (r >> 1) == d for r, d in enumerate(RULE_OFFSETS))
 
 
 def update_block(lk: LawKernel) -> str:
@@ -419,7 +420,7 @@ def update_block(lk: LawKernel) -> str:
         if rb.bound is not None:
             clamp = (f"symquad_clamp_abs(%s, {c_printer.f32_bits(rb.bound)}L, "
                      f"{c_printer.float_literal(rb.bound)})")
-        out += [f"for (fz_r = 0; fz_r < 4; ++fz_r) {{   /* the active rules a, a + 1, a + 3, a + 4 */",
+        out += ["for (fz_r = 0; fz_r < 4; ++fz_r) {   /* the active rules a, a + 1, a + 3, a + 4 */",
                 f"  fz_k = (uint8_t)({off} + fz_a[{b}] + fz_r + (fz_r >> 1));",
                 f"  x_next[fz_k] = {clamp % upd if four else upd};",
                 "}"]
@@ -428,7 +429,8 @@ def update_block(lk: LawKernel) -> str:
     return "\n".join(out) + "\n"
 
 
-def _ranges(idx: list[int]) -> list[tuple[int, int]]:
+def ranges(idx: list[int]) -> list[tuple[int, int]]:
+    """The indices as half-open runs [a, b) of consecutive ones, in order."""
     out: list[list[int]] = []
     for i in sorted(idx):
         if out and out[-1][1] == i:
@@ -446,15 +448,15 @@ def _lazy_update_block(lk: LawKernel) -> str:
     rounding and |s'·x'| <= bound."""
     S = lk.scale
     rb0 = lk.bases[0]
-    ranges = _ranges(lk.centres)
+    runs = ranges(lk.centres)
     out = ["/* the centres decay lazily: eta = scale * x, the scale carries keep (one multiplication) */",
            f"fz_s = state[{S}] * fz_keep[0];",
            "if (symquad_bits(fz_s) < symquad_bits(0.5f)) {   /* renormalise: scale times 2, centres halved (exact) */",
            "  fz_s = symquad_mul_2k(fz_s, 2.0f, 1);"]
     out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = symquad_mul_2k(state[fz_k], 0.5f, -1);"
-            for a, b in ranges]
+            for a, b in runs]
     out += ["} else if (x_next != state) {"]
-    out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = state[fz_k];" for a, b in ranges]
+    out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = state[fz_k];" for a, b in runs]
     out += ["}",
             "fz_rs = 1.0f / fz_s;",
             f"x_next[{S}] = fz_s;"]

@@ -329,7 +329,7 @@ def scale_meta(k: fuzzy_rules.LawKernel, meta: dict) -> dict:
     bound B'/scale (fuzzy_rules.bound_prime: the kernel's clamp bound, the same expression)."""
     if k.scale is None:
         return {"scale": None}
-    ranges = fuzzy_rules._ranges(k.centres)
+    ranges = fuzzy_rules.ranges(k.centres)
     bound = k.bases[0].bound
     lo = 0.5 if k.lazy else 1.0
     scaled_bound = k.lazy and bound is not None

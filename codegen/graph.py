@@ -517,7 +517,6 @@ def hoist_flags(kernel: Kernel) -> int:
         body.remove(ins)
         deps = {a.value for a in ins.args if isinstance(a, Operand) and a.kind == "w"}
         at = max((j for j, x in enumerate(body) if x.op != "output" and x.out in deps), default=-1)
-        at = max(at, next((j for j, x in enumerate(body) if x.op != "input"), len(body)) - 1)
         body.insert(at + 1, ins)
         moved += 1
     return moved

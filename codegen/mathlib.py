@@ -200,25 +200,16 @@ def declarations(ops: set[str]) -> str:
 
 # --- measurement (host build of the same C) -------------------------------------------
 
-def host_library(tmp_dir) -> "ctypes.CDLL":
+def host_library(tmp_dir):
     """The library compiled for the host (float32, no contraction) with a batch entry."""
-    import ctypes
-    import subprocess
-    from pathlib import Path
-    d = Path(tmp_dir)
-    src = d / "mathlib.c"
-    src.write_text("#include <stdint.h>\n" + ATAN2 + """
+    from symquad import compiled
+    return compiled.compile_c("#include <stdint.h>\n" + ATAN2 + """
 void batch_atan2(const float *y, const float *x, float *out, long n)
 {
   long i;
   for (i = 0; i < n; ++i) out[i] = symquad_atan2f(y[i], x[i]);
 }
-""")
-    so = d / "mathlib.so"
-    subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
-                    "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
-                    "-o", str(so), str(src)], check=True, capture_output=True, text=True)
-    return ctypes.CDLL(str(so))
+""", tmp_dir, "mathlib")
 
 
 def atan2_host(lib, y: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -36,6 +36,19 @@ def host_cflags() -> list[str]:
     """The host target's flags (codegen/targets/host/target.toml)."""
     return list(host_target().cflags)
 
+
+def compile_c(source: str, work: Path, name: str, extra_flags=()) -> ctypes.CDLL:
+    """One C source (``source``, generated text) built into ``work``/``name``.so with the host
+    target's flags (float32 as on the AVR) and loaded: the harness of a test or a measurement."""
+    work = Path(work)
+    src, so = work / f"{name}.c", work / f"{name}.so"
+    src.write_text(source)
+    r = subprocess.run([host_target().cc, *host_cflags(), *extra_flags, "-o", str(so), str(src), "-lm"],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise CompileError(f"host build of {src.name} failed:\n{r.stderr}")
+    return ctypes.CDLL(str(so))
+
 PLANT_PARAMS = ("mass", "g", "l", "b", "k", "Ixx", "Iyy", "Izz", "Jr")
 """Per-vehicle plant parameters of the batch loop, in this order."""
 SWEEP_CONFIG = ("T", "h", "n_sub", "n_steps", "motor_lag", "omega_init", "gyro_sigma",

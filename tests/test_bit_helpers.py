@@ -6,13 +6,13 @@ values next to overflow, infinities and NaN."""
 from __future__ import annotations
 
 import ctypes
-import subprocess
 
 import numpy as np
 import pytest
 
 import casadi as ca
 
+from symquad import compiled
 from symquad.codegen import c_printer, graph
 from symquad.codegen.graph import Operand
 
@@ -39,15 +39,8 @@ void clamp_abs(const float *x, float *out, long n, float b)
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    d = tmp_path_factory.mktemp("bits")
-    c = d / "bits.c"
-    c.write_text("#include <stdint.h>\n" + c_printer.PRELUDE + DRIVER)
-    so = d / "bits.so"
-    r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-fno-fast-math", "-Wall",
-                        "-Wextra", "-Werror", "-Wdouble-promotion", "-Wno-unused-function",
-                        "-o", str(so), str(c)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return ctypes.CDLL(str(so))
+    return compiled.compile_c("#include <stdint.h>\n" + c_printer.PRELUDE + DRIVER,
+                              tmp_path_factory.mktemp("bits"), "bits", ("-Wno-unused-function",))
 
 
 def _inputs(rng) -> np.ndarray:

@@ -11,12 +11,12 @@ and the AVR build's bits."""
 from __future__ import annotations
 
 import ctypes
-import subprocess
 
 import numpy as np
 import pytest
 
 from symquad import attitude as att
+from symquad import compiled
 from symquad import laws, params
 from symquad.codegen import c_printer, fuzzy_rules, generate, mathlib
 from symquad.laws import gains as gains_mod
@@ -57,14 +57,8 @@ void run(int which, const float *v, float *out, long m)
   }}
 }}
 """)
-    c = tmp_path / f"{law}_{id(sparse)}.c"
-    c.write_text("\n".join(src))
-    so = tmp_path / f"{law}_{id(sparse)}.so"
-    r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
-                        "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
-                        "-Wno-unused-function", "-o", str(so), str(c)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return ctypes.CDLL(str(so)), w, 4 + n + 1
+    lib = compiled.compile_c("\n".join(src), tmp_path, f"{law}_{id(sparse)}", ("-Wno-unused-function",))
+    return lib, w, 4 + n + 1
 
 
 def _vectors(law, P, G, rng, m, valid=True):
@@ -273,7 +267,7 @@ def _lazy_lib(law, P, G, tmp_path):
     nr = len(laws.MODULES[law].REF)
     w, nout = n + 1 + 7 + nr + 1 + 4 + 1, 2 * n + 11
     decode = "".join(f"    for (k = {a}; k < {b}; ++k) eta[k] = x[{n}] * x[k];\n"
-                     for a, b in fuzzy_rules._ranges(lazy.centres))
+                     for a, b in fuzzy_rules.ranges(lazy.centres))
     src = ["#include <math.h>", "#include <stdint.h>", "#include <string.h>", c_printer.PRELUDE,
            mathlib.source_for({"atan2"}), fuzzy_rules.kernel_c(lazy, with_library=False),
            fuzzy_rules.kernel_c(dense, with_library=False), f"""
@@ -294,14 +288,8 @@ void run(const float *v, float *out, long m)
   }}
 }}
 """]
-    c = tmp_path / f"lazy_{law}.c"
-    c.write_text("\n".join(src))
-    so = tmp_path / f"lazy_{law}.so"
-    r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
-                        "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
-                        "-Wno-unused-function", "-o", str(so), str(c)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return ctypes.CDLL(str(so)), lazy, n, nout
+    lib = compiled.compile_c("\n".join(src), tmp_path, f"lazy_{law}", ("-Wno-unused-function",))
+    return lib, lazy, n, nout
 
 
 @pytest.mark.parametrize("law", ["afbs_quat", "afibs_euler"])
@@ -316,7 +304,7 @@ def test_lazily_decayed_centres_equal_the_dense_update_within_the_stated_bound(l
     v = _vectors(law, P, G, rng, 100_000)
     m = len(v)
     s = np.ones(m, F32)
-    s[m // 3:2 * m // 3] = rng.uniform(0.5, 1.0, m // 3 + m % 3 * 0)[:2 * m // 3 - m // 3]
+    s[m // 3:2 * m // 3] = rng.uniform(0.5, 1.0, 2 * m // 3 - m // 3)
     s[2 * m // 3:] = np.nextafter(F32(0.5), F32(1))
     c = lazy.centres
     x = v[:, :n].copy()

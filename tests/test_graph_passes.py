@@ -12,13 +12,13 @@ the largest floats, infinities, NaN) and random ones:
 from __future__ import annotations
 
 import ctypes
-import subprocess
 
 import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
 
+from symquad import compiled
 from symquad.codegen import c_printer, fuzzy_rules, generate, graph
 from symquad import laws as laws_mod
 from symquad.laws import allocation
@@ -48,14 +48,7 @@ def _host(kernels, tmp_path):
         n, m = k.inputs[0][1], k.outputs[0][1]
         src.append(f"void run_{k.name}(const float *x, float *y, long rows)\n{{\n  long i;\n"
                    f"  for (i = 0; i < rows; ++i) {k.name}(x + {n} * i, y + {m} * i);\n}}\n")
-    c = tmp_path / "passes.c"
-    c.write_text("\n".join(src))
-    so = tmp_path / "passes.so"
-    r = subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",
-                        "-fno-fast-math", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion",
-                        "-Wno-unused-function", "-o", str(so), str(c)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    lib = ctypes.CDLL(str(so))
+    lib = compiled.compile_c("\n".join(src), tmp_path, "passes", ("-Wno-unused-function",))
     fp = ctypes.POINTER(ctypes.c_float)
 
     def runner(k):

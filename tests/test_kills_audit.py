@@ -9,7 +9,6 @@ symquad/audit/ that survived the suite).  Cheap: no full audit run, one scope at
 * the symquad-side names of the rebuilt (5.144): b4 collects exactly the constant terms of the
   rebuilt (5.141) under the law (5.142)–(5.143), and Vt solves the comparison lemma;
 * the report's symbol tables are paragraphs separated by one blank line."""
-import math
 
 import numpy as np
 import pytest

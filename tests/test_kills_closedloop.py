@@ -2,7 +2,6 @@
 stand-in simulation whose settle time is known: exact durations, limits and bisection ends."""
 import math
 
-import pytest
 
 import numpy as np
 

@@ -8,7 +8,6 @@ codegen/fuzzy_rules.py), through the compiled step of the host build:
   follow the dense update of the law (CasADi, the same inputs) closely."""
 from __future__ import annotations
 
-import ctypes
 
 import numpy as np
 import pytest
