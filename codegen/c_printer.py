@@ -59,6 +59,13 @@ static inline int32_t symquad_bits(float x)
   u.f = x;
   return u.i;
 }
+/* the float of a bit pattern */
+static inline float symquad_float(uint32_t b)
+{
+  union { uint32_t u; float f; } u;
+  u.u = b;
+  return u.f;
+}
 static inline int symquad_isnan_bits(int32_t b) { return (b & 0x7FFFFFFFL) > 0x7F800000L; }
 /* total order of the non-NaN floats as int32: negative patterns reversed */
 static inline int32_t symquad_key(int32_t b) { return b < 0 ? (b ^ 0x7FFFFFFFL) : b; }
@@ -84,6 +91,38 @@ static inline float symquad_mul_2k(float x, float c, int8_t k)
   b.u += (uint32_t)(int32_t)k << 23;
   if (symquad_bits(c) < 0) b.u ^= 0x80000000UL;
   return b.f;
+}
+/* *x = *x * 0.5f in place, the same value as the float multiply: on the float's two top bytes
+ * (little-endian: p[3] = sign and exponent bits 7..1, bit 7 of p[2] = exponent bit 0) where x
+ * is normal and its half too (biased exponent 2..254: 1 taken from the exponent field), a zero
+ * kept, anything else (subnormal, a subnormal half, inf, NaN) multiplied */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
+#error "symquad: symquad_halve and symquad_all_finite read a float's bytes little-endian (the AVR's and the hosts' order)"
+#endif
+static inline void symquad_halve(float *x)
+{
+  uint8_t *p = (uint8_t *)x;
+  uint8_t hi = (uint8_t)(p[3] & 0x7Fu), lo = p[2];
+  if (lo & 0x80u) {                    /* odd exponent: 3..253 lose their low bit */
+    if (hi != 0u && hi != 0x7Fu) {
+      p[2] = (uint8_t)(lo & 0x7Fu);
+      return;
+    }
+  } else if (hi != 0u) {               /* even exponent 2..254: borrow from the high bits */
+    p[2] = (uint8_t)(lo | 0x80u);
+    p[3] = (uint8_t)(p[3] - 1u);
+    return;
+  } else if ((uint8_t)(lo | p[1] | p[0]) == 0u) {
+    return;                            /* +-0 */
+  }
+  *x = *x * 0.5f;
+}
+/* 1 when x is infinite or NaN (exponent bits all ones), on its two top bytes */
+static inline uint8_t symquad_nonfinite(float x)
+{
+  union { float f; uint8_t b[4]; } u;
+  u.f = x;
+  return (uint8_t)((uint8_t)(u.b[3] & 0x7Fu) == 0x7Fu && (u.b[2] & 0x80u));
 }
 /* x clamped to [-b, b] for b >= 0 given with its bit pattern bb, on the bit patterns: the same
  * value as `x < -b ? -b : (x > b ? b : x)` (an infinity clamps, a NaN is kept) */
@@ -221,10 +260,12 @@ def uses_prelude(kernel: Kernel) -> bool:
                for i in kernel.body)
 
 
-KERNEL_OPT = "O2"
-"""Optimisation level of the generated kernels (a function attribute, so the wrapper and
-the rest of the firmware keep the Makefile's -Os): measured in simavr, -O2 saves about 1k
-cycles per step on the laws for a few hundred bytes of flash (README "Benchmark")."""
+KERNEL_OPT = ("O2", "no-reorder-blocks")
+"""Optimisation of the generated kernels (a function attribute, so the wrapper and the rest
+of the firmware keep the Makefile's -Os): measured in simavr, -O2 saves about 1k cycles per
+step on the laws for a few hundred bytes of flash (README "Benchmark"); without its block
+reordering the adaptive laws' kernels are smaller at the same cycles (the four law objects
+within issue 11's 24 KB)."""
 
 
 def opt_head() -> list[str]:
@@ -232,7 +273,7 @@ def opt_head() -> list[str]:
     if not KERNEL_OPT:
         return []
     return ["#if defined(__GNUC__) && !defined(__clang__)",
-            f'__attribute__((optimize("{KERNEL_OPT}")))', "#endif"]
+            "__attribute__((optimize(" + ", ".join(f'"{o}"' for o in KERNEL_OPT) + ")))", "#endif"]
 
 
 def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,

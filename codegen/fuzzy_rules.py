@@ -96,6 +96,8 @@ class LawKernel:
     so only the four updated centres are clamped"""
     scale: int | None = None      # state index of the centres' common scale (registry Law.scaled)
     lazy: bool = False            # the centres decay through the scale (:func:`decays_lazily`)
+    push_factor: int | None = None
+    """the IR slot of the pushes' common factor T (push_b = T·fz_push[b], :func:`_fold_push_factor`)"""
 
     @property
     def centres(self) -> list[int]:
@@ -113,15 +115,19 @@ class LawKernel:
     def op_counts(self) -> dict[str, int]:
         """Operation counts of the IR plus the rule bases' worst case (4 active rules)."""
         c = dict(self.kernel.op_counts())
+        n_inputs = len(rule_inputs(self)[0])
+        # per distinct input (rule_inputs): 1 add 1 mul (membership) + 1 add (1 − µ), its
+        # clamps and the interval compare
+        c["add"] += 2 * n_inputs
+        c["mul"] += n_inputs
+        c["other"] += sum(1 + _membership_clamps(dict(key)) for _, key in rule_inputs(self)[0])
         for i, rb in enumerate(self.bases):
-            # per input: 1 add 1 mul (membership) + 1 add (1 − µ); 4 weight products;
-            # estimate 4 mul 3 add; update 9 decay mul (if any) + 4 mul 4 add; lazily: no
-            # decay mul, the estimate times the scale and push over the scale instead
-            c["add"] += 2 * 2 + 3 + 4
-            c["mul"] += 2 + 4 + 4 + (2 if self.lazy else 9 if self.has_keep[i] else 0) + 4
-            c["other"] += 2 * 2 + 2   # clamps, interval compares
-        if self.lazy:   # the scale times keep, its reciprocal, the bound over it
-            c["mul"] += 1 + (1 if self.bases[0].bound is not None else 0)
+            # 4 weight products; estimate 4 mul 3 add; update 9 decay mul (if any) + 4 mul
+            # 4 add; lazily: no decay mul, the estimate times the scale and push over the scale
+            c["add"] += 3 + 4
+            c["mul"] += 4 + 4 + (2 if self.lazy else 9 if self.has_keep[i] else 0) + 4
+        if self.lazy:   # the scale times keep, its reciprocal, the bound and the pushes' factor over it
+            c["mul"] += 1 + (1 if self.bases[0].bound is not None else 0) + (self.push_factor is not None)
             c["div"] += 1
         return c
 
@@ -193,7 +199,8 @@ def pitch_guard(meas, cos2_min: float):
 
 def law_kernel(law: str, P, G, sparse: bool | None = None,
                share_reciprocals: bool = True, pitch_cos2_min: float | None = None,
-               dt_max: float | None = None, lazy: bool | None = None) -> LawKernel:
+               dt_max: float | None = None, lazy: bool | None = None,
+               reassociate: bool = True) -> LawKernel:
     """The kernel of ``law``'s step: outputs Ω, the next state and the number of clipped
     rotors (an integer); the torque τ of the step, read by nobody in the firmware, is not
     computed.  Rule bases are evaluated sparsely when the law declares them and the sets
@@ -204,7 +211,10 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
     untouched).  ``dt_max``: the largest dt the step accepts; with it, a rule base whose decay
     :func:`contracts` clamps only its four updated centres, and the centres decay lazily
     through the state's scale (:func:`decays_lazily`; ``lazy=False``: every centre decays each
-    step, the form bit for bit equal to the dense one; None: lazily whenever possible)."""
+    step, the form bit for bit equal to the dense one; None: lazily whenever possible).
+    ``reassociate``: stage 2's rewrites that round in another order (graph.collapse_linear,
+    graph.share_factors; False: the sparse and the dense forms are then the same operations,
+    which tests/test_fuzzy_rules.py compares bit for bit)."""
     Pd, Gd, state, meas, ref = laws_mod._symbols(law, P, G)
     U1, omega_last, dt = ca.SX.sym("U1"), ca.SX.sym("omega_last", 4), ca.SX.sym("dt")
     n = laws_mod.MODULES[law].N_STATE
@@ -256,9 +266,19 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
     k = graph.ssa(graph.optimise(fn, f"symquad_{law}_kernel", share_reciprocals=share_reciprocals))
     graph.select_flags(k)
     graph.sink_constants(k)
+    if reassociate:
+        graph.collapse_linear(k)
+        graph.share_factors(k)
     graph.share_negated(k)
     graph.hoist_flags(k)
     graph.finite_constants(k)
+    spec = laws_mod.registry.get(law)
+    scale = n if spec.scaled and bases else None
+    can = decays_lazily(bases, scale, dt_max)
+    if lazy and not can:
+        raise ValueError(f"{law}: the rule centres cannot decay lazily (decays_lazily)")
+    lazy = can if lazy is None else lazy
+    push_factor = _fold_push_factor(k) if lazy else None
     if bases:
         early, late = graph.schedule(k, {len(STEP_INPUTS)})
         for ins_ in late:
@@ -275,13 +295,52 @@ def law_kernel(law: str, P, G, sparse: bool | None = None,
         ids = {id(i) for i in closure}
         early = closure + [i for i in early if id(i) not in ids]
         n_guard = len(closure)
-    spec = laws_mod.registry.get(law)
-    scale = n if spec.scaled and bases else None
-    can = decays_lazily(bases, scale, dt_max)
-    if lazy and not can:
-        raise ValueError(f"{law}: the rule centres cannot decay lazily (decays_lazily)")
     return LawKernel(k, early, late, bases, kept, n, has_keep, n_guard,
-                     [contracts(rb, dt_max) for rb in bases], scale, can if lazy is None else lazy)
+                     [contracts(rb, dt_max) for rb in bases], scale, lazy, push_factor)
+
+
+def _fold_push_factor(k: graph.Kernel) -> int | None:
+    """With the lazy decay every push is divided by the scale (times its reciprocal): when the
+    pushes are products T·z_b with one common factor T (graph.share_factors makes dt·γ one),
+    each push output becomes z_b and the update multiplies T by the reciprocal once (two
+    multiplications fewer for three bases).  Returns T's slot, else None (the kernel
+    unchanged).  Runs last on the IR: T is read by the C of the update, which the IR's dead-
+    code removal does not see."""
+    po = [name for name, _ in k.outputs].index("fz_push")
+    defs = {ins.out: ins for ins in k.body if ins.op != "output"}
+    uses: dict[int, int] = {}
+    for ins in k.body:
+        if ins.op != "input":
+            for a in ins.args:
+                if isinstance(a, graph.Operand) and a.kind == "w":
+                    uses[a.value] = uses.get(a.value, 0) + 1
+    outs = [ins for ins in k.body if ins.op == "output" and ins.out[0] == po]
+    prods = []
+    for o in outs:
+        a = o.args[0]
+        d = defs.get(a.value) if a.kind == "w" else None
+        if d is None or d.op != "mul" or uses[a.value] != 1:
+            return None
+        prods.append(d)
+    common = set(prods[0].args)
+    for d in prods[1:]:
+        common &= set(d.args)
+    common = {a for a in common if a.kind == "w"}
+    if len(prods) < 2 or len(common) != 1:
+        return None
+    (t,) = common
+    drop = {id(d) for d in prods}
+    body = []
+    for ins in k.body:
+        if id(ins) in drop:
+            continue
+        if ins.op == "output" and ins.out[0] == po:
+            d = defs[ins.args[0].value]
+            z = d.args[1] if d.args[0] == t else d.args[0]
+            ins = graph.Instr("output", ins.out, (z,))
+        body.append(ins)
+    k.body[:] = body
+    return t.value
 
 
 def _check_update_form(law, bases, state, dt, state_next, step_ins, n_points: int = 5):
@@ -317,25 +376,38 @@ def _lit(x: float) -> str:
     return c_printer.operand(graph.Operand("c", x))
 
 
+def _membership_clamps(fz: dict) -> int:
+    """min/max operations of a membership's costlier branch (:func:`_membership_c`)."""
+    za, zb, zc, zd = fz["Z"]
+    return 1 if zc <= zb else 2
+
+
 def _membership_c(x: str, j: int, fz: dict) -> list[str]:
     """Active pair and memberships of input ``x`` (fuzzy.memberships' formulas and operation
     order: µN = clamp((Zb − x)/(Zb − Za)), µP = clamp((x − Zc)/(Zd − Zc)), µZ = 1 − µN − µP
-    with the other one 0) into i{j}, lo{j}, hi{j}."""
+    with the other one 0) into i{j}, lo{j}, hi{j}.  The clamp's lower end is left out where
+    the branch makes the difference non-negative: x <= Zb gives Zb − x >= 0, and x > Zb >= Zc
+    (a triangular Z) gives x − Zc > 0 — the same value, as the difference of two floats
+    never rounds below zero and a NaN passes either way."""
     za, zb, zc, zd = fz["Z"]
     kn = 1.0 / (zb - za)
     kp = 1.0 / (zd - zc)
     rn = f"-{x}" if zb == 0.0 else f"{_lit(zb)} - {x}"
     rp = x if zc == 0.0 else f"{x} - {_lit(zc)}"
     lo, hi, i = f"lo{j}", f"hi{j}", f"i{j}"
+
+    def clamp(v: str, k: float, nonneg: bool) -> str:
+        prod = f"{v} * {c_printer.float_literal(k)}"
+        return f"symquad_min_c({prod if nonneg else f'symquad_max_c({prod}, 0.0f)'}, 1.0f)"
     return [f"if ({c_printer._cmp_const(x, '>', zb)}) {{   /* (Z, P) */",
             f"  {i} = 1;",
             f"  {hi} = {rp};",
-            f"  {hi} = symquad_min_c(symquad_max_c({hi} * {c_printer.float_literal(kp)}, 0.0f), 1.0f);",
+            f"  {hi} = {clamp(hi, kp, zc <= zb)};",
             f"  {lo} = 1.0f - {hi};",
             "} else {              /* (N, Z) */",
             f"  {i} = 0;",
             f"  {lo} = {rn};",
-            f"  {lo} = symquad_min_c(symquad_max_c({lo} * {c_printer.float_literal(kn)}, 0.0f), 1.0f);",
+            f"  {lo} = {clamp(lo, kn, True)};",
             f"  {hi} = 1.0f - {lo};",
             "}"]
 
@@ -349,54 +421,125 @@ def _sets_key(fz: dict) -> tuple:
     return tuple(sorted((k, tuple(v)) for k, v in fz.items()))
 
 
-def _rule_functions(lk: LawKernel) -> dict[tuple, str]:
-    """One C function per distinct set of fuzzy sets among the law's rule bases, by key."""
+def rule_inputs(lk: LawKernel) -> tuple[list[tuple[int, tuple]], list[tuple[int, int]]]:
+    """The rule bases' distinct inputs and, per base, which two of them it reads.  Two inputs
+    are one when they are the same expression (CasADi node) over the same fuzzy sets: their
+    memberships are then the same values, computed once (the laws' three bases read three
+    inputs, each twice).  Distinct inputs as (slot in fz_x of its first use, sets key)."""
+    distinct: list[tuple[int, tuple]] = []
+    exprs: list = []
+    per_base: list[tuple[int, int]] = []
+    for b, rb in enumerate(lk.bases):
+        key = _sets_key(rb.fuzzy)
+        pair = []
+        for j, x in ((2 * b, rb.x1), (2 * b + 1, rb.x2)):
+            for u, ((_, k), e) in enumerate(zip(distinct, exprs)):
+                if k == key and ca.is_equal(e, x, 0):
+                    break
+            else:
+                u = len(distinct)
+                distinct.append((j, key))
+                exprs.append(x)
+            pair.append(u)
+        per_base.append((pair[0], pair[1]))
+    return distinct, per_base
+
+
+def _member_functions(lk: LawKernel) -> dict[tuple, str]:
+    """One membership function per distinct set of fuzzy sets among the law's rule bases, by key."""
     names: dict[tuple, str] = {}
     for rb in lk.bases:
-        names.setdefault(_sets_key(rb.fuzzy), f"{lk.name}_rules{len(names)}")
+        names.setdefault(_sets_key(rb.fuzzy), f"{lk.name}_member{len(names)}")
     return names
 
 
-def rules_functions_c(lk: LawKernel) -> str:
-    """The rule-base evaluation shared by the law's bases: from the nine centres c[0..8] and
-    the two inputs, the offset of the first active rule, the four active rules' weights and
-    the estimate f̂ (the four active centres summed in the dense order)."""
+def member_functions_c(lk: LawKernel) -> str:
+    """The memberships of one input over N, Z, P: the active pair (the return value, 0 for
+    (N, Z), 1 for (Z, P)) and its two memberships mu[0], mu[1]."""
     out = []
-    for key, name in _rule_functions(lk).items():
+    for key, name in _member_functions(lk).items():
         fz = {k: list(v) for k, v in key}
-        out += ["/* one rule base: inputs x0, x1 over N, Z, P (a partition of unity), centres c[0..8]; "
-                "*a = the first active rule, w = the 4 active rules' weights; returns the estimate */",
+        out += ["/* one input x0 over N, Z, P (a partition of unity): mu[0], mu[1] = the memberships of "
+                "the active pair, returned (0: (N, Z), 1: (Z, P)) */",
                 *c_printer.opt_head(),
-                f"static float {name}(const float *c, float x0, float x1, float w[4], uint8_t *a)",
+                f"static uint8_t {name}(float x0, float mu[2])",
                 "{",
-                "  float lo0, hi0, lo1, hi1, f;",
-                "  uint8_t i0, i1;"]
-        out += ["  " + ln for ln in _membership_c("x0", 0, fz) + _membership_c("x1", 1, fz)]
-        out += ["  *a = (uint8_t)(3 * i0 + i1);",
-                "  w[0] = lo0 * lo1;",
-                "  w[1] = lo0 * hi1;",
-                "  w[2] = hi0 * lo1;",
-                "  w[3] = hi0 * hi1;",
-                "  c += *a;",
-                f"  f = c[{RULE_OFFSETS[0]}] * w[0];",
-                *[f"  f = f + c[{d}] * w[{r}];" for r, d in enumerate(RULE_OFFSETS) if r],
-                "  return f;",
+                "  float lo0, hi0;",
+                "  uint8_t i0;"]
+        out += ["  " + ln for ln in _membership_c("x0", 0, fz)]
+        out += ["  mu[0] = lo0;",
+                "  mu[1] = hi0;",
+                "  return i0;",
                 "}", ""]
     return "\n".join(out)
 
 
+def rule_function_c(lk: LawKernel) -> str:
+    """One rule base's weights and estimate from its inputs' memberships: the four active
+    rules' weights (products of the memberships) and f̂ (the four active centres summed in the
+    dense order)."""
+    return "\n".join(
+        ["/* one rule base: centres c[0..8], a = the first active rule (3 i0 + i1), m0, m1 = its inputs' "
+         "memberships; w = the 4 active rules' weights; returns the estimate */",
+         *c_printer.opt_head(),
+         "#if defined(__GNUC__)",
+         "__attribute__((always_inline))   /* once per base: the call's argument traffic cost more than its code */",
+         "#endif",
+         f"static inline float {lk.name}_rules(const float *c, uint8_t a, const float *m0, const float *m1, float w[4])",
+         "{",
+         "  float f;",
+         "  w[0] = m0[0] * m1[0];",
+         "  w[1] = m0[0] * m1[1];",
+         "  w[2] = m0[1] * m1[0];",
+         "  w[3] = m0[1] * m1[1];",
+         "  c += a;",
+         f"  f = c[{RULE_OFFSETS[0]}] * w[0];",
+         *[f"  f = f + c[{d}] * w[{r}];" for r, d in enumerate(RULE_OFFSETS) if r],
+         "  return f;",
+         "}", ""])
+
+
+def rules_functions_c(lk: LawKernel) -> str:
+    """The C functions the rule bases share: the memberships of one input (per set of fuzzy
+    sets) and the weights and estimate of one base."""
+    return member_functions_c(lk) + rule_function_c(lk) + (halve_function_c(lk) if lk.lazy else "")
+
+
+def halve_function_c(lk: LawKernel) -> str:
+    """The renormalisation's loop (every stored centre halved exactly) as a function of its
+    own: inlined into the kernel its pointer and counter live in the kernel's stack frame,
+    here in registers (the bench's renormalising vectors measure it)."""
+    return "\n".join(
+        ["/* x[0..n-1] halved in place (symquad_halve: exact for normal halves) */",
+         *c_printer.opt_head(),
+         "#if defined(__GNUC__)",
+         "__attribute__((noinline))   /* called once: inlined, it would share the kernel's registers */",
+         "#endif",
+         f"static void {lk.name}_halve(float *x, uint8_t n)",
+         "{",
+         "  for (; n != 0; --n, ++x) symquad_halve(x);",
+         "}", ""])
+
+
 def estimate_block(lk: LawKernel) -> str:
-    """C computing fz_fhat[b] and the active rules (fz_a[b], fz_w[b][0..3]) of every base."""
-    names = _rule_functions(lk)
-    out = []
+    """C computing fz_fhat[b] and the active rules (fz_a[b], fz_w[b][0..3]) of every base:
+    first the memberships of each distinct input (:func:`rule_inputs`), then per base its
+    first active rule and the weights and estimate."""
+    names = _member_functions(lk)
+    distinct, per_base = rule_inputs(lk)
+    out = [f"/* the rule bases' {len(distinct)} distinct inputs (of {2 * len(lk.bases)}): "
+           "each one's memberships computed once */"]
+    out += [f"fz_i[{u}] = {names[key]}(fz_x[{j}], fz_mu[{u}]);" for u, (j, key) in enumerate(distinct)]
     # lazy decay: the stored centres times their scale (η̂ = s·x)
     scale = f"state[{lk.scale}] * " if lk.lazy else ""
     for b, rb in enumerate(lk.bases):
         off = rb.offset
-        out += [f"/* rule base {b + 1}: centres state[{off}..{off + 8}], inputs fz_x[{2 * b}], "
-                f"fz_x[{2 * b + 1}]; at most 4 of 9 rules fire */",
-                f"fz_fhat[{b}] = {scale}{names[_sets_key(rb.fuzzy)]}(state + {off}, fz_x[{2 * b}], "
-                f"fz_x[{2 * b + 1}], fz_w[{b}], &fz_a[{b}]);"]
+        u0, u1 = per_base[b]
+        out += [f"/* rule base {b + 1}: centres state[{off}..{off + 8}], inputs fz_x[{distinct[u0][0]}], "
+                f"fz_x[{distinct[u1][0]}]; at most 4 of 9 rules fire */",
+                f"fz_a[{b}] = (uint8_t)(3 * fz_i[{u0}] + fz_i[{u1}]);",
+                f"fz_fhat[{b}] = {scale}{lk.name}_rules(state + {off}, fz_a[{b}], fz_mu[{u0}], "
+                f"fz_mu[{u1}], fz_w[{b}]);"]
     return "\n".join(out) + "\n"
 
 
@@ -445,36 +588,44 @@ def _lazy_update_block(lk: LawKernel) -> str:
     multiplication for all 27), renormalised by an exact doubling (every stored centre halved)
     when below 1/2; the four active centres of each base x += (push/s')·w, clamped to B'/s'
     (:func:`bound_prime`), so s'·x' = keep·η̂ + push·w (common.StateRate.euler_step) up to
-    rounding and |s'·x'| <= bound."""
+    rounding and |s'·x'| <= bound; the pushes' common factor (:func:`_fold_push_factor`) over s'
+    once.  The halving is a function of its own (:func:`halve_function_c`), the updates are
+    unrolled on a pointer to the first active centre, and a non-finite updated centre makes the
+    scale NaN: the step's finite check reads the scale, not the centres (generate.scale_meta)."""
     S = lk.scale
     rb0 = lk.bases[0]
     runs = ranges(lk.centres)
     out = ["/* the centres decay lazily: eta = scale * x, the scale carries keep (one multiplication) */",
            f"fz_s = state[{S}] * fz_keep[0];",
-           "if (symquad_bits(fz_s) < symquad_bits(0.5f)) {   /* renormalise: scale times 2, centres halved (exact) */",
-           "  fz_s = symquad_mul_2k(fz_s, 2.0f, 1);"]
-    out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = symquad_mul_2k(state[fz_k], 0.5f, -1);"
-            for a, b in runs]
-    out += ["} else if (x_next != state) {"]
+           "if (x_next != state) {"]
     out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = state[fz_k];" for a, b in runs]
+    out += ["}",
+            "if (symquad_bits(fz_s) < symquad_bits(0.5f)) {   /* renormalise: scale times 2, centres halved (exact) */",
+            "  fz_s = symquad_mul_2k(fz_s, 2.0f, 1);"]
+    out += [f"  {lk.name}_halve(x_next + {a}, {b - a});" for a, b in runs]
     out += ["}",
             "fz_rs = 1.0f / fz_s;",
             f"x_next[{S}] = fz_s;"]
+    if lk.push_factor is not None:
+        out += [f"fz_t = w{lk.push_factor} * fz_rs;   /* the pushes' common factor over the scale */"]
     if rb0.bound is not None:
         out += [f"fz_m = {c_printer.float_literal(bound_prime(rb0.bound))} * fz_rs;   "
                 f"/* |x| <= fz_m keeps |scale x| <= {c_printer.float_literal(rb0.bound)} */",
                 "fz_mb = symquad_bits(fz_m);"]
     for b, rb in enumerate(lk.bases):
-        off = rb.offset
-        upd = f"x_next[fz_k] + fz_p * fz_w[{b}][fz_r]"
-        if rb.bound is not None:
-            upd = f"symquad_clamp_abs({upd}, fz_mb, fz_m)"
-        out += [f"/* rule base {b + 1}: the four active centres (common.StateRate.euler_step) */",
-                f"fz_p = fz_push[{b}] * fz_rs;",
-                "for (fz_r = 0; fz_r < 4; ++fz_r) {   /* the active rules a, a + 1, a + 3, a + 4 */",
-                f"  fz_k = (uint8_t)({off} + fz_a[{b}] + fz_r + (fz_r >> 1));",
-                f"  x_next[fz_k] = {upd};",
-                "}"]
+        out += [f"/* rule base {b + 1}: the four active centres a, a + 1, a + 3, a + 4 "
+                "(common.StateRate.euler_step), unrolled on a pointer to the first */",
+                f"fz_p = fz_push[{b}] * {'fz_t' if lk.push_factor is not None else 'fz_rs'};",
+                f"fz_c = x_next + {rb.offset} + fz_a[{b}];"]
+        for r, d in enumerate(RULE_OFFSETS):
+            upd = f"fz_c[{d}] + fz_p * fz_w[{b}][{r}]"
+            if rb.bound is not None:
+                upd = f"symquad_clamp_abs({upd}, fz_mb, fz_m)"
+            out += [f"fz_c[{d}] = {upd};",
+                    f"fz_nf |= symquad_nonfinite(fz_c[{d}]);"]
+    out += ["/* a non-finite centre makes the scale NaN: the step's finite check reads the scale, not the",
+            " * centres (the others are the state's, finite, or their exact halves) */",
+            f"if (fz_nf) x_next[{S}] = symquad_float(0x7FC00000UL);"]
     return "\n".join(out) + "\n"
 
 
@@ -496,12 +647,23 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
                                                sections=head + [early])
     nb = len(lk.bases)
     local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
+    distinct = rule_inputs(lk)[0]
+    nu = len(distinct)
+    # an input read by a second base is the first's value: its fz_x slot is not written
+    xo = [name for name, _ in k.outputs].index("fz_x")
+    read = {j for j, _ in distinct}
+    early, late = ([i for i in sec if not (i.op == "output" and i.out[0] == xo and i.out[1] not in read)]
+                   for sec in (early, lk.late))
     declare = [f"float fz_w[{nb}][4];",
-               f"uint8_t fz_a[{nb}], fz_k, fz_r;"]
+               f"float fz_mu[{nu}][2];",
+               f"uint8_t fz_a[{nb}], fz_i[{nu}], fz_k" + ("" if lk.lazy else ", fz_r") + ";"]
     if lk.lazy:
-        declare += ["float fz_s, fz_rs, fz_p" + (", fz_m;" if lk.bases[0].bound is not None else ";")]
+        declare += ["float fz_s, fz_rs, fz_p" + (", fz_m" if lk.bases[0].bound is not None else "")
+                    + (", fz_t;" if lk.push_factor is not None else ";"),
+                    "float *fz_c;",
+                    "uint8_t fz_nf = 0;"]
         if lk.bases[0].bound is not None:
             declare.append("int32_t fz_mb;")
     return lib + rules_functions_c(lk) + c_printer.kernel_function(
-        k, sections=head + [early, estimate_block(lk), lk.late, update_block(lk)],
+        k, sections=head + [early, estimate_block(lk), late, update_block(lk)],
         local_arrays=local, out_map=out_map, out_types=out_types, declare=declare)

@@ -167,7 +167,7 @@ def wrapper_ops_line(meta: dict) -> str:
              "anything; 6 mul, 4 add in symquad_check_pitch when another check failed)"
              if meta["ref_kind"] == "euler" else "")
     sc = meta.get("scale")
-    scaled = ("; the state check's box of the scaled rule centres: 1 div, 1 mul (none at scale 1)"
+    scaled = ("; the state check's box of the scaled rule centres: 1 mul (the scale times the largest |x|)"
               if sc and sc.get("bound_prime") is not None else "")
     return (f"symquad_{meta['name']}_step: the kernel plus input checks: {norms} quaternion "
             f"norm{'s' if norms > 1 else ''} on integers (4 mul, 3 add each only within "
@@ -327,9 +327,15 @@ def scale_meta(k: fuzzy_rules.LawKernel, meta: dict) -> dict:
     Law.scaled): the scale's index and range ([1/2, 1] with the lazy decay, exactly 1 without),
     the centres' index ranges, and the state groups of the centres checked against the scaled
     bound B'/scale (fuzzy_rules.bound_prime: the kernel's clamp bound, the same expression)."""
+    n = meta["n_state"]
     if k.scale is None:
-        return {"scale": None}
+        return {"scale": None, "finite_runs": [(0, n)] if n else []}
     ranges = fuzzy_rules.ranges(k.centres)
+    # the step's finite check of the next state: with the lazy decay the kernel flags a
+    # non-finite centre through the scale (fuzzy_rules._lazy_update_block), the centres
+    # themselves are not read again
+    others = [i for i in range(n) if not (k.lazy and i in set(k.centres))]
+    finite_runs = [(a, b - a) for a, b in fuzzy_rules.ranges(others)]
     bound = k.bases[0].bound
     lo = 0.5 if k.lazy else 1.0
     scaled_bound = k.lazy and bound is not None
@@ -351,8 +357,11 @@ def scale_meta(k: fuzzy_rules.LawKernel, meta: dict) -> dict:
                       "ranges": ranges,
                       "bound_prime": fuzzy_rules.bound_prime(bound) if scaled_bound else None,
                       "bound_doc": c_printer.float_literal(bound) if bound is not None else None,
-                      "bound_bits": c_printer.f32_bits(float(np.float32(bound))) if bound is not None else None},
-            "state_groups": groups}
+                      "bound_bits": c_printer.f32_bits(float(np.float32(bound))) if bound is not None else None,
+                      # |x| above bound / lo decodes above the bound at every scale >= lo
+                      "twice_bits": c_printer.f32_bits(float(np.float32(bound) / np.float32(lo))) if bound is not None else None,
+                      "twice_doc": c_printer.float_literal(float(np.float32(bound) / np.float32(lo))) if bound is not None else None},
+            "state_groups": groups, "finite_runs": finite_runs}
 
 
 def ref_offset(kind: str) -> int | None:

@@ -14,6 +14,7 @@ import math
 from collections import Counter
 
 import casadi as ca
+import numpy as np
 
 # op name -> CasADi op code
 OPS = {n[3:].lower(): getattr(ca, n) for n in dir(ca) if n.startswith("OP_")}
@@ -483,6 +484,268 @@ def select_flags(kernel: Kernel) -> int:
     if count:
         _drop_dead(kernel)
     return count
+
+
+LINEAR_COST = {"mul": 1.25, "add": 1.0, "mulpow2": 0.35}
+"""Relative cost of collapse_linear's operations (the AVR's soft-float ≈ 148 : 118 cycles, a
+multiplication by ±2^k on the exponent field ≈ 40)."""
+
+
+def _linear_parts(ins: Instr):
+    """(terms, constant) of a linear instruction: terms [(operand, coefficient)], or None."""
+    op, a = ins.op, ins.args
+    if op == "add":
+        terms, k = [], 0.0
+        for x in a:
+            if x.is_const():
+                k += x.value
+            else:
+                terms.append((x, 1.0))
+        return terms, k
+    if op == "sub":
+        terms, k = [], 0.0
+        for x, sgn in ((a[0], 1.0), (a[1], -1.0)):
+            if x.is_const():
+                k += sgn * x.value
+            else:
+                terms.append((x, sgn))
+        return terms, k
+    if op == "neg" and not a[0].is_const():
+        return [(a[0], -1.0)], 0.0
+    if op in ("mul", "mulpow2"):
+        c = _const_mul(Instr("mul", ins.out, a))
+        if c is not None:
+            return [(c[1], c[0])], 0.0
+    return None
+
+
+def collapse_linear(kernel: Kernel) -> int:
+    """A linear combination computed through a chain of sums, negations and multiplications by
+    constants whose intermediate results are read only there (the backstepping's
+    −10 ė − 2 (ė + 10 e) − e + a − (e + 10 χ)) is rewritten as Σ c_i x_i over its distinct
+    operands when that costs less (LINEAR_COST): the Euler laws' virtual-control terms lose
+    three additions per axis.  Coefficients are multiplied out at generation time (in double,
+    then rounded to float32 once), terms summed in their first-appearance order.  Not
+    bit-identical (the sum is rounded in another order; tests/test_graph_passes.py).  In
+    place on an SSA body; returns the number of chains rewritten."""
+    body = kernel.body
+    defs = {ins.out: ins for ins in body if ins.op != "output"}
+    uses: Counter = Counter()
+    user: dict[int, Instr] = {}
+    for ins in body:
+        if ins.op == "input":
+            continue
+        for a in ins.args:
+            if isinstance(a, Operand) and a.kind == "w":
+                uses[a.value] += 1
+                user[a.value] = ins
+    parts = {slot: _linear_parts(ins) for slot, ins in defs.items() if ins.op != "input"}
+
+    def interior(x: Operand) -> bool:
+        """A linear value read once, by another linear instruction: part of that one's chain."""
+        if x.kind != "w" or parts.get(x.value) is None or uses[x.value] != 1:
+            return False
+        u = user[x.value]
+        return u.op != "output" and parts.get(u.out) is not None
+
+    def cost_of(ins: Instr) -> float:
+        if ins.op == "mul":
+            return LINEAR_COST["mul"]
+        if ins.op == "mulpow2":
+            return LINEAR_COST["mulpow2"]
+        return LINEAR_COST["add"]
+
+    def expand(slot: int, scale: float, form: dict, order: list, konst: list, tree: list):
+        terms, k = parts[slot]
+        tree.append(slot)
+        konst[0] += scale * k
+        for x, c in terms:
+            if interior(x):
+                expand(x.value, scale * c, form, order, konst, tree)
+            else:
+                if x not in form:
+                    order.append(x)
+                    form[x] = 0.0
+                form[x] += scale * c
+
+    def plan_cost(form, order, k) -> float:
+        cost, n = 0.0, 0
+        for x in order:
+            c = form[x]
+            if c == 0.0:
+                continue
+            n += 1
+            if abs(c) != 1.0:
+                cost += LINEAR_COST["mulpow2"] if pow2_exponent(Operand("c", c)) else LINEAR_COST["mul"]
+        return cost + max(n - 1, 0) * LINEAR_COST["add"] + (LINEAR_COST["add"] if k != 0.0 else 0.0)
+
+    rewrites: dict[int, list[Instr]] = {}
+    for slot, ins in defs.items():
+        if parts.get(slot) is None or interior(Operand("w", slot)):
+            continue                                  # not linear, or inside another chain
+        form: dict = {}
+        order: list = []
+        konst = [0.0]
+        tree: list = []
+        expand(slot, 1.0, form, order, konst, tree)
+        if len(tree) < 2:
+            continue
+        old = sum(cost_of(defs[t]) for t in tree)
+        terms = [(x, float(np.float32(form[x]))) for x in order if form[x] != 0.0]
+        k = float(np.float32(konst[0]))
+        if not terms or any(f32_problem(c) for _, c in terms) or f32_problem(k) \
+                or plan_cost(dict(terms), [x for x, _ in terms], k) >= old - 1e-9:
+            continue
+        seq: list[Instr] = []
+
+        def fresh() -> int:
+            n = kernel.n_work
+            kernel.n_work += 1
+            return n
+
+        def scaled(x: Operand, c: float) -> Operand:
+            if c == 1.0:
+                return x
+            t = fresh()
+            op = "mulpow2" if pow2_exponent(Operand("c", c)) else "mul"
+            seq.append(Instr(op, t, (x, Operand("c", c))))
+            return Operand("w", t)
+        first = next((i for i, (_, c) in enumerate(terms) if c > 0), 0)
+        x0, c0 = terms[first]
+        if c0 == -1.0:
+            t = fresh()
+            seq.append(Instr("neg", t, (x0,)))
+            acc = Operand("w", t)
+        else:
+            acc = scaled(x0, c0)
+        for i, (x, c) in enumerate(terms):
+            if i == first:
+                continue
+            v = scaled(x, abs(c))
+            t = fresh()
+            seq.append(Instr("add" if c > 0 else "sub", t, (acc, v)))
+            acc = Operand("w", t)
+        if k != 0.0:
+            t = fresh()
+            seq.append(Instr("add" if k > 0 else "sub", t, (acc, Operand("c", abs(k)))))
+            acc = Operand("w", t)
+        last = seq[-1] if seq else None
+        if last is None or last.out != acc.value:
+            seq.append(Instr("assign", slot, (acc,)))
+        else:
+            seq[-1] = Instr(last.op, slot, last.args)
+        rewrites[slot] = seq
+    if not rewrites:
+        return 0
+    out = []
+    for ins in body:
+        if ins.op != "output" and ins.out in rewrites:
+            out += rewrites[ins.out]
+        else:
+            out.append(ins)
+    kernel.body[:] = out
+    _drop_dead(kernel)
+    return len(rewrites)
+
+
+def _product_chains(body: list[Instr]) -> dict[int, list[Operand]]:
+    """Root slot -> the factors of every product of 3 or more factors: a multiplication whose
+    factors that are themselves multiplications read only there are expanded (in order), the
+    root's own result read elsewhere or by something other than a multiplication."""
+    defs = {ins.out: ins for ins in body if ins.op != "output"}
+    uses: Counter = Counter()
+    user: dict[int, Instr] = {}
+    for ins in body:
+        if ins.op == "input":
+            continue
+        for a in ins.args:
+            if isinstance(a, Operand) and a.kind == "w":
+                uses[a.value] += 1
+                user[a.value] = ins
+
+    def inner(a: Operand) -> bool:
+        return (a.kind == "w" and uses[a.value] == 1 and a.value in defs
+                and defs[a.value].op == "mul")
+
+    def factors(ins: Instr) -> list[Operand]:
+        out: list[Operand] = []
+        for a in ins.args:
+            out += factors(defs[a.value]) if inner(a) else [a]
+        return out
+
+    chains = {}
+    for ins in body:
+        if ins.op != "mul":
+            continue
+        if uses[ins.out] == 1 and user[ins.out].op == "mul":
+            continue                                   # inside a longer product
+        f = factors(ins)
+        if len(f) >= 3 and len(set(f)) == len(f):
+            chains[ins.out] = f
+    return chains
+
+
+def share_factors(kernel: Kernel) -> int:
+    """Products of three or more factors (:func:`_product_chains`) that have two factors in
+    common with at least one other: the two are multiplied once and each product becomes one
+    multiplication shorter (the adaptive laws' updates dt·(−γ)·e·z of the three gains and
+    dt·γ·z of the three pushes share dt and their constant: 4 multiplications fewer).  The
+    pair read by the most products first; the remaining factors keep their order, after the
+    shared product.  Not bit-identical: a product's factors are rounded in another order,
+    within 2(n − 1) roundings of each other for n factors (tests/test_graph_passes.py).  In
+    place on an SSA body; returns the number of multiplications removed."""
+    removed = 0
+    while True:
+        body = kernel.body
+        chains = _product_chains(body)
+        count: Counter = Counter()
+        first: dict = {}
+        for root, f in chains.items():
+            for i in range(len(f)):
+                for j in range(i + 1, len(f)):
+                    key = frozenset((f[i], f[j]))
+                    count[key] += 1
+                    first.setdefault(key, (len(first), f[i], f[j]))
+        best = [k for k, n in count.items() if n >= 2]
+        if not best:
+            return removed
+        key = min(best, key=lambda k: (-count[k], first[k][0]))
+        _, a, b = first[key]
+        pos = {ins.out: i for i, ins in enumerate(body) if ins.op != "output"}
+        t = kernel.n_work
+        kernel.n_work += 1
+        at = max([pos[x.value] + 1 for x in (a, b) if x.kind == "w"], default=0)
+        shared = Instr("mul", t, (a, b))
+        new_defs: dict[int, list[Instr]] = {}
+        for root, f in chains.items():
+            if a not in f or b not in f:
+                continue
+            rest = [x for x in f if x != a and x != b]
+            acc = Operand("w", t)
+            seq = []
+            for k, x in enumerate(rest):
+                if k == len(rest) - 1:
+                    out = root
+                else:
+                    out = kernel.n_work
+                    kernel.n_work += 1
+                seq.append(Instr("mul", out, (acc, x)))
+                acc = Operand("w", out)
+            new_defs[root] = seq
+            removed += 1
+        removed -= 1                                   # the shared product itself
+        out_body = []
+        for i, ins in enumerate(body):
+            if i == at:
+                out_body.append(shared)
+            if ins.op != "output" and ins.out in new_defs:
+                out_body += new_defs[ins.out]
+            else:
+                out_body.append(ins)
+        if at == len(body):
+            out_body.append(shared)
+        kernel.body[:] = out_body
+        _drop_dead(kernel)
 
 
 def share_negated(kernel: Kernel) -> int:

@@ -30,9 +30,13 @@ def _build(law, P, G, tmp_path, pair=None):
     if pair is None:
         # the generator's form: the step's dt limit known, so a contracting decay clamps only
         # the four pushed centres (fuzzy_rules.contracts)
-        sparse = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"], lazy=False)
+        # without the reassociating rewrites (graph.collapse_linear, share_factors), which see
+        # the estimate as one value in the sparse form and as its sum in the dense one: the
+        # generator's kernel is compared with the dense form within stated ulp below
+        sparse = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"], lazy=False,
+                                        reassociate=False)
         assert all(sparse.contracting) and not sparse.lazy
-        dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
+        dense = fuzzy_rules.law_kernel(law, P, G, sparse=False, reassociate=False)
         assert sparse.bases and not dense.bases
     else:
         sparse, dense = pair
@@ -260,6 +264,8 @@ LAZY_OTHER_MAX_ULP = 64
 def _lazy_lib(law, P, G, tmp_path):
     """Host library: per row the dense kernel on η̂ = s·x and the lazy kernel on (x, s) in place."""
     lazy = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"])
+    # the dense form through the same stage 2 (its reassociating rewrites included): what
+    # differs is the lazy decay (graph_passes tests the rewrites, verify-firmware the whole step)
     dense = fuzzy_rules.law_kernel(law, P, G, sparse=False)
     n = laws.MODULES[law].N_STATE
     assert lazy.lazy and lazy.scale == n

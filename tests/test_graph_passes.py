@@ -205,9 +205,15 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     lk = generate.law_kernel(law, P, G)
     assert lk.contracting == [True, True, True] and lk.lazy
     c = fuzzy_rules.update_block(lk)          # lazy: the four pushed, against the scaled bound
-    assert c.count("symquad_clamp_abs(x_next[fz_k] + fz_p * fz_w[") == 3 and "fz_mb, fz_m)" in c
+    for b in range(3):
+        assert [f"fz_c[{d}] = symquad_clamp_abs(fz_c[{d}] + fz_p * fz_w[{b}][{r}], fz_mb, fz_m);" in c
+                for r, d in enumerate(fuzzy_rules.RULE_OFFSETS)] == [True] * 4
+    assert c.count("symquad_clamp_abs(") == 12 and c.count("fz_nf |= symquad_nonfinite(fz_c[") == 12
     assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c and " * fz_keep[0];" in c
     assert [f"/* rule base {b}: the four active centres" in c for b in (1, 2, 3, 4)] == [True] * 3 + [False]
+    # the pushes' common factor dt·γ over the scale once (fuzzy_rules._fold_push_factor)
+    assert lk.push_factor is not None and f"fz_t = w{lk.push_factor} * fz_rs;" in c
+    assert c.count("fz_p = fz_push[") == 3 and c.count("* fz_t;") == 3
     eager = fuzzy_rules.law_kernel(law, P, G, dt_max=generate.LIMITS["dt_max"], lazy=False)
     c = fuzzy_rules.update_block(eager)
     n = laws_mod.MODULES[law].N_STATE
@@ -248,3 +254,131 @@ def test_the_scaled_bound_decodes_within_the_bound():
         s = np.r_[rng.uniform(0.5, 1.0, 200_000), 0.5, 1.0, np.nextafter(0.5, 1.0)].astype(F32)
         m = (bp * (F32(1) / s)).astype(F32)
         assert ((s * m).astype(F32) <= F32(b)).all()
+
+
+def test_products_sharing_two_factors_multiply_them_once(tmp_path, rng):
+    """graph.share_factors: three products h·c·a_i·b_i (the gains' updates) and three h·g·z_i
+    (the pushes) share (h, c) and (h, g): 4 multiplications fewer; a product read twice is a
+    factor, not a chain; the values within 2(n − 1) roundings of the original order."""
+    x = ca.SX.sym("x", 8)
+    h = x[0] * x[7]                                   # read by every product: one value
+    outs = [h * (-0.1 * x[1]) * x[2], h * (-0.1 * x[3]) * x[4], h * (-0.1 * x[5]) * x[6],
+            h * (0.02 * x[2]), h * (0.02 * x[4]), h * (0.02 * x[6]),
+            x[1] * x[3] * x[5]]                       # shares no two factors with the rest
+    k = _kernel(outs, x, "shf")
+    ref = _kernel(outs, x, "shf_ref")
+    n0 = _ops(k).count("mul")
+    chains = graph._product_chains(k.body)
+    assert sorted(len(f) for f in chains.values()) == [3, 3, 3, 3, 4, 4, 4]
+    assert graph.share_factors(k) == 4
+    assert _ops(k).count("mul") == n0 - 4
+    assert graph.share_factors(k) == 0                # nothing left to share
+    again = _kernel(outs, x, "shf2")
+    two = [i for i in again.body if i.op != "output"]
+    v = rng.uniform(-3, 3, (20000, 8)).astype(F32)
+    v[:, 0] = rng.uniform(0, 0.01, 20000)
+    run = _host([k, ref], tmp_path)
+    got, want = run["shf"](v).astype(float), run["shf_ref"](v).astype(float)
+    exact = v.astype(float)
+    e = exact[:, 0] * exact[:, 7]
+    truth = np.c_[e * -0.1 * exact[:, 1] * exact[:, 2], e * -0.1 * exact[:, 3] * exact[:, 4],
+                  e * -0.1 * exact[:, 5] * exact[:, 6], e * 0.02 * exact[:, 2], e * 0.02 * exact[:, 4],
+                  e * 0.02 * exact[:, 6], exact[:, 1] * exact[:, 3] * exact[:, 5]]
+    ulp = np.spacing(np.abs(truth).astype(F32)).astype(float)
+    # n factors, n − 1 roundings in each order (plus h's own): within 2n ulp of each other
+    for col, n in zip(range(7), (5, 5, 5, 4, 4, 4, 3)):
+        assert np.abs(got[:, col] - want[:, col]).max() <= 2 * n * ulp[:, col].max()
+        assert (np.abs(got[:, col] - truth[:, col]) <= n * ulp[:, col]).all()
+    assert np.array_equal(got[:, 6], want[:, 6])      # the unshared product: untouched
+    assert len(two) > len([i for i in k.body if i.op != "output"])
+
+
+def test_no_product_changes_without_two_shared_factors(tmp_path, rng):
+    x = ca.SX.sym("x", 6)
+    outs = [x[0] * x[1] * x[2], x[0] * x[3] * x[4], x[5] * x[1] * x[3]]    # pairs shared once each
+    k = _kernel(outs, x, "nsh")
+    body = list(k.body)
+    assert graph.share_factors(k) == 0 and k.body == body
+    y = x[0] * x[1]
+    k2 = _kernel([y * x[2], y * x[3], y], x, "rd2")       # x0·x1 read three times: a factor
+    assert all(len(f) == 2 for f in graph._product_chains(k2.body).values()) or not graph._product_chains(k2.body)
+    assert graph.share_factors(k2) == 0
+
+
+def _prelude_lib(tmp_path):
+    src = ["#include <math.h>", "#include <stdint.h>", c_printer.PRELUDE,
+           "void halve_all(float *x, long n) { long i; for (i = 0; i < n; ++i) symquad_halve(x + i); }",
+           "void nonfinite_all(const float *x, uint8_t *y, long n) { long i; for (i = 0; i < n; ++i) y[i] = symquad_nonfinite(x[i]); }",
+           "void from_bits(const uint32_t *b, float *y, long n) { long i; for (i = 0; i < n; ++i) y[i] = symquad_float(b[i]); }"]
+    return compiled.compile_c("\n".join(src), tmp_path, "prelude", ("-Wno-unused-function",))
+
+
+def test_the_byte_helpers_equal_the_float_operations(tmp_path, rng):
+    """symquad_halve = x·0.5 bit for bit (the exponent path for normal halves, the multiply for
+    subnormal ones, ±0 kept, inf and NaN through the multiply); symquad_nonfinite = not
+    isfinite; symquad_float inverts the bit view.  Every exponent, both signs, edge mantissas."""
+    lib = _prelude_lib(tmp_path)
+    fp, bp = ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_uint8)
+    e = np.arange(256, dtype=np.uint32)
+    mant = np.r_[np.array([0, 1, 2, 0x7FFFFF, 0x400000, 0x3FFFFF], np.uint32),
+                 rng.integers(0, 1 << 23, 40, dtype=np.uint64).astype(np.uint32)]
+    bits = ((e[:, None] << 23) | mant[None, :]).ravel()
+    bits = np.r_[bits, bits | np.uint32(0x80000000),
+                 rng.integers(0, 2 ** 32, 200_000, dtype=np.uint64).astype(np.uint32)]
+    x = bits.view(F32).copy()
+    y = x.copy()
+    lib.halve_all(y.ctypes.data_as(fp), ctypes.c_long(len(y)))
+    with np.errstate(invalid="ignore"):
+        assert _same_bits(y, x * F32(0.5))
+    exact = (((bits >> 23) & 0xFF) >= 2) & (((bits >> 23) & 0xFF) <= 254)
+    assert exact.sum() > 100_000 and (~exact).sum() > 1000      # both paths taken
+    nf = np.empty(len(x), np.uint8)
+    lib.nonfinite_all(x.ctypes.data_as(fp), nf.ctypes.data_as(bp), ctypes.c_long(len(x)))
+    assert np.array_equal(nf.astype(bool), ~np.isfinite(x))
+    back = np.empty(len(x), F32)
+    lib.from_bits(bits.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32)), back.ctypes.data_as(fp),
+                  ctypes.c_long(len(x)))
+    assert np.array_equal(back.view(np.uint32), bits)
+
+
+def test_a_linear_chain_collapses_to_its_combination(tmp_path, rng):
+    """graph.collapse_linear on the Euler laws' virtual-control form
+    −10 v − 2 (v + 10 e) − e + a − (e + 10 χ) = −12 v − 22 e − 10 χ + a: three multiplications
+    and three subtractions instead of three multiplications, a doubling and six additions; a
+    value read twice stays an operand (its chain is not duplicated); a chain that would not get
+    cheaper is left alone; the result within 7.5 ulp of the largest term of the exact sum."""
+    x = ca.SX.sym("x", 4)
+    v, e, a, chi = x[0], x[1], x[2], x[3]
+    ctl = -10 * v - 2 * (v + 10 * e) - e + a - (e + 10 * chi)
+    shared = v + 3 * e                                      # read twice: an operand of both
+    outs = [ctl, shared * x[2], shared * x[3], v - e + 1.5]
+    k = _kernel(outs, x, "lin")
+    ref = _kernel(outs, x, "lin_ref")
+    before = Counter_ops(k)
+    assert graph.collapse_linear(k) == 1
+    after = Counter_ops(k)
+    # the chain's 3 mul, 1 doubling, 6 add/sub become 3 mul, 3 sub; the rest (v + 3e, its two
+    # products, v − e + 1.5: no cheaper) stays: 3 mul, 3 add/sub
+    assert (before["mul"], before["mulpow2"], before["add"] + before["sub"]) == (6, 1, 9)
+    assert (after["mul"], after["mulpow2"], after["add"] + after["sub"]) == (6, 0, 6)
+    assert graph.collapse_linear(k) == 0
+    consts = sorted(abs(i.args[1].value) for i in k.body if i.op == "mul" and i.args[1].is_const())
+    assert consts[-3:] == [10.0, 12.0, 22.0] or {10.0, 12.0, 22.0} <= set(consts)
+    vals = rng.uniform(-5, 5, (50000, 4)).astype(F32)
+    run = _host([k, ref], tmp_path)
+    got, want = run["lin"](vals), run["lin_ref"](vals)
+    d = vals.astype(float)
+    exact = -12 * d[:, 0] - 22 * d[:, 1] + d[:, 2] - 10 * d[:, 3]
+    scale = np.abs(np.c_[12 * d[:, 0], 22 * d[:, 1], d[:, 2], 10 * d[:, 3]]).max(axis=1)
+    ulp = np.spacing(scale.astype(F32)).astype(float)
+    # 3 products (half an ulp of the largest term each) and 3 sums (half an ulp of a partial sum
+    # of at most 4 terms, 4 ulp of the largest): within 7.5 ulp of the largest term
+    assert (np.abs(got[:, 0] - exact) <= 7.5 * ulp).all()
+    assert (np.abs(want[:, 0] - exact) <= 16 * ulp).all()
+    assert not np.array_equal(got[:, 0], want[:, 0])          # a different rounding order
+    assert np.array_equal(got[:, 1:], want[:, 1:])            # the other outputs untouched
+
+
+def Counter_ops(k):
+    from collections import Counter
+    return Counter(_ops(k))

@@ -26,7 +26,7 @@ def _base(offset, bound=None, decay=-0.5):
 def _worst_case_ops(c_text):
     """(add, mul) of the rule-base C executed with 4 active rules: the first branch of each
     membership `if`, `for (fz_k ...)` bodies nine times, the `for (fz_r ...)` block four times,
-    integer index arithmetic excluded."""
+    integer index and pointer arithmetic excluded."""
     add = mul = 0
     skip = active = False
     for line in c_text.splitlines():
@@ -40,8 +40,8 @@ def _worst_case_ops(c_text):
         if s.startswith("for (fz_r"):
             active = True          # the loop over the four active rules
             continue
-        if skip or s.startswith("/*") or "(uint8_t)" in s:
-            continue
+        if skip or s.startswith("/*") or "(uint8_t)" in s or s.startswith("fz_c = x_next") or "_halve(" in s:
+            continue               # comments and pointer / index arithmetic
         reps = 4 if active else 1
         if s.startswith("for (fz_k"):
             reps, s = 9, s.split(")", 1)[1]
@@ -60,10 +60,12 @@ def test_op_counts_are_the_emitted_rule_base_operations(keep):
     assert (k.op_counts()["add"], k.op_counts()["mul"]) == (1, 1)
     bases = [_base(0, bound=50.0), _base(9)]
     lk = fuzzy_rules.LawKernel(k, k.body, [], bases, [], 18, [keep, keep])
-    # the rule-base function (one per set of fuzzy sets, here one) runs once per base
-    c = (fuzzy_rules.rules_functions_c(lk) * len(bases) + fuzzy_rules.estimate_block(lk)
-         + fuzzy_rules.update_block(lk))
-    assert fuzzy_rules.rules_functions_c(lk).count("static float ") == 1
+    # the membership function (one per set of fuzzy sets, here one) runs once per distinct
+    # input (four here), the weights-and-estimate function once per base
+    assert len(fuzzy_rules.rule_inputs(lk)[0]) == 4
+    c = (fuzzy_rules.member_functions_c(lk) * 4 + fuzzy_rules.rule_function_c(lk) * len(bases)
+         + fuzzy_rules.estimate_block(lk) + fuzzy_rules.update_block(lk))
+    assert fuzzy_rules.member_functions_c(lk).count("static uint8_t ") == 1
     add, mul = _worst_case_ops(c)
     assert (add, mul) == ((2 * 2 + 3 + 4) * 2, (2 + 4 + 4 + (9 if keep else 0) + 4) * 2)   # as printed
     got = lk.op_counts()
@@ -99,11 +101,57 @@ def test_op_counts_are_the_emitted_lazy_update():
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     k = graph.to_ir(ca.Function("k", [x, y], [x * y + x]))
     bases = [_base(0, bound=50.0), _base(9, bound=50.0)]
-    lk = fuzzy_rules.LawKernel(k, k.body, [], bases, [], 18, [True, True], 0, [True, True], 18, True)
-    c = (fuzzy_rules.rules_functions_c(lk) * len(bases) + fuzzy_rules.estimate_block(lk)
-         + fuzzy_rules.update_block(lk))
-    add, mul = _worst_case_ops(c)
-    assert (add, mul) == ((2 * 2 + 3 + 4) * 2, (2 + 4 + 4 + 2 + 4) * 2 + 2)   # as printed
-    assert c.count(" / ") == 1
-    got = lk.op_counts()
-    assert (got["add"] - 1, got["mul"] - 1, got["div"]) == (add, mul, 1)
+    for factor in (None, 0):      # the pushes as they are / with a common factor (w0 of the IR)
+        lk = fuzzy_rules.LawKernel(k, k.body, [], bases, [], 18, [True, True], 0, [True, True], 18, True,
+                                   factor)
+        c = (fuzzy_rules.member_functions_c(lk) * 4 + fuzzy_rules.rule_function_c(lk) * len(bases)
+             + fuzzy_rules.estimate_block(lk) + fuzzy_rules.update_block(lk))
+        add, mul = _worst_case_ops(c)
+        assert (add, mul) == ((2 * 2 + 3 + 4) * 2, (2 + 4 + 4 + 2 + 4) * 2 + 2 + (factor is not None))
+        assert c.count(" / ") == 1
+        got = lk.op_counts()
+        assert (got["add"] - 1, got["mul"] - 1, got["div"]) == (add, mul, 1)
+
+
+def test_shared_inputs_have_their_memberships_computed_once():
+    """Three bases over three inputs, each read by two of them (the laws' pattern): three
+    membership calls, not six; the op counts drop by the three memberships (1 mul 2 add each)."""
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    k = graph.to_ir(ca.Function("k", [x, y], [x * y + x]))
+    u = [ca.SX.sym(f"u{i}") for i in range(3)]
+    pairs = [(u[0], u[1]), (u[2], u[1]), (u[2], u[0])]
+
+    def bases(share):
+        out = []
+        for b, (p, q) in enumerate(pairs):
+            rb = _base(9 * b, bound=50.0)
+            rb.x1, rb.x2 = (p, q) if share else (ca.SX.sym("p"), ca.SX.sym("q"))
+            out.append(rb)
+        return out
+    shared = fuzzy_rules.LawKernel(k, k.body, [], bases(True), [], 27, [True] * 3)
+    alone = fuzzy_rules.LawKernel(k, k.body, [], bases(False), [], 27, [True] * 3)
+    distinct, per_base = fuzzy_rules.rule_inputs(shared)
+    assert [j for j, _ in distinct] == [0, 1, 2] and per_base == [(0, 1), (2, 1), (2, 0)]
+    assert len(fuzzy_rules.rule_inputs(alone)[0]) == 6
+    est = fuzzy_rules.estimate_block(shared)
+    assert est.count("_member0(") == 3 and "fz_mu[2], fz_mu[0], fz_w[2]" in est
+    a, b = shared.op_counts(), alone.op_counts()
+    assert (b["mul"] - a["mul"], b["add"] - a["add"]) == (3, 6)
+    # inputs over different sets are not shared
+    other = bases(True)
+    other[1].fuzzy = {**FUZZY, "Z": (-3.0, -0.5, 0.5, 3.0)}
+    other[1].fuzzy = dict(other[1].fuzzy, N=(-1000.0, -999.0, -3.0, -0.5), P=(0.5, 3.0, 999.0, 1000.0))
+    lk = fuzzy_rules.LawKernel(k, k.body, [], other, [], 27, [True] * 3)
+    assert len(fuzzy_rules.rule_inputs(lk)[0]) == 5
+
+
+def test_the_membership_drops_only_the_clamps_its_branch_makes_redundant():
+    """x <= Zb: Zb − x >= 0, no lower clamp; x > Zb: the lower clamp stays unless Z is
+    triangular (Zb = Zc)."""
+    trap = fuzzy_rules._membership_c("x", 0, FUZZY)
+    assert sum("symquad_max_c" in ln for ln in trap) == 1           # the (Z, P) branch only
+    assert "symquad_max_c" in trap[3] and "symquad_max_c" not in trap[8]
+    tri = fuzzy_rules._membership_c("x", 0, {"Z": (-1.5, 0.0, 0.0, 1.5)})
+    assert not any("symquad_max_c" in ln for ln in tri)
+    assert fuzzy_rules._membership_clamps(FUZZY) == 2
+    assert fuzzy_rules._membership_clamps({"Z": (-1.5, 0.0, 0.0, 1.5)}) == 1

@@ -43,7 +43,7 @@ def test_tick_past_the_tolerance_is_refused_with_one_line(monkeypatch):
 def test_the_wrapper_line_counts_the_checks_of_each_law():
     """The law files' header line on the step's checks: one quaternion norm for an Euler law
     (the measured q), two for a quaternion law (and the reference q), the scaled state check's
-    division where the rule centres are stored scaled (codegen/generate.py wrapper_ops_line)."""
+    multiplication where the rule centres are stored scaled (codegen/generate.py wrapper_ops_line)."""
     P, G = params.load(), gains_mod.load()
     lines = {}
     for law in ("bs_euler", "afibs_euler", "bs_quat", "afbs_quat"):
@@ -52,6 +52,6 @@ def test_the_wrapper_line_counts_the_checks_of_each_law():
         lines[law] = generate.wrapper_ops_line(meta)
     assert "the kernel plus input checks: 1 quaternion norm on integers" in lines["bs_euler"]
     assert "the kernel plus input checks: 2 quaternion norms on integers" in lines["afbs_quat"]
-    scaled = "the state check's box of the scaled rule centres: 1 div, 1 mul"
+    scaled = "the state check's box of the scaled rule centres: 1 mul (the scale times the largest |x|)"
     assert [scaled in lines[l] for l in lines] == [False, True, False, True]
     assert ["pitch test in the kernel" in lines[l] for l in lines] == [True, True, False, False]
