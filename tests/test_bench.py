@@ -10,7 +10,7 @@ from symquad import laws
 from symquad.codegen import bench, harness
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (21938, 0.582), "afibs_euler": (42961, 0.484), "bs_quat": (15990, 0.745), "afbs_quat": (32570, 0.472)}
+MEASURED = {"bs_euler": (21679, 0.582), "afibs_euler": (42702, 0.484), "bs_quat": (15897, 0.745), "afbs_quat": (32477, 0.472)}
 
 
 @pytest.fixture(scope="module")
