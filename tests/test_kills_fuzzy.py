@@ -155,3 +155,47 @@ def test_the_membership_drops_only_the_clamps_its_branch_makes_redundant():
     assert not any("symquad_max_c" in ln for ln in tri)
     assert fuzzy_rules._membership_clamps(FUZZY) == 2
     assert fuzzy_rules._membership_clamps({"Z": (-1.5, 0.0, 0.0, 1.5)}) == 1
+
+
+def _push_kernel(pushes, extra=None):
+    """An IR whose output fz_push holds the given products (and, if any, an output reading one)."""
+    x = ca.SX.sym("x", 8)
+    outs = [ca.vertcat(*pushes(x))]
+    names = ["fz_push"]
+    if extra is not None:
+        outs.append(extra(x))
+        names.append("other")
+    return graph.ssa(graph.optimise(ca.Function("k", [x], outs, ["x"], names), "k"))
+
+
+def _outputs(k, name):
+    oi = [n for n, _ in k.outputs].index(name)
+    return [i.args[0] for i in k.body if i.op == "output" and i.out[0] == oi]
+
+
+def test_the_pushes_common_factor_is_folded_only_when_every_push_has_it():
+    """fuzzy_rules._fold_push_factor: T·z_b for every base (two or three of them) becomes z_b
+    with T returned; a push without T (the first, or a later one), a push read elsewhere, or
+    a single base leaves the kernel as it was."""
+    def T(x):
+        return x[0] * x[1]
+
+    def U(x):
+        return x[0] * x[7]
+    for nb in (2, 3):
+        k = _push_kernel(lambda x: [T(x) * x[2 + b] for b in range(nb)])
+        t = fuzzy_rules._fold_push_factor(k)
+        assert t is not None
+        muls = [i for i in k.body if i.op == "mul"]
+        assert len(muls) == 1 and muls[0].out == t           # only T itself is left
+        assert [a.value for a in _outputs(k, "fz_push")] == \
+            [i.out for i in k.body if i.op == "input" and i.args[1] in range(2, 2 + nb)]
+    for odd in range(3):                                    # one push without T
+        k = _push_kernel(lambda x: [(U(x) if b == odd else T(x)) * x[2 + b] for b in range(3)])
+        body = list(k.body)
+        assert fuzzy_rules._fold_push_factor(k) is None and k.body == body, odd
+    k = _push_kernel(lambda x: [T(x) * x[2 + b] for b in range(3)], extra=lambda x: T(x) * x[3] + 1)
+    body = list(k.body)
+    assert fuzzy_rules._fold_push_factor(k) is None and k.body == body      # a push read twice
+    k = _push_kernel(lambda x: [T(x) * x[2]])
+    assert fuzzy_rules._fold_push_factor(k) is None                          # one base
