@@ -486,9 +486,10 @@ def select_flags(kernel: Kernel) -> int:
     return count
 
 
-LINEAR_COST = {"mul": 1.25, "add": 1.0, "mulpow2": 0.35}
-"""Relative cost of collapse_linear's operations (the AVR's soft-float ≈ 148 : 118 cycles, a
-multiplication by ±2^k on the exponent field ≈ 40)."""
+LINEAR_COST = {"mul": 148, "add": 118, "mulpow2": 40}
+"""Cost of collapse_linear's operations in ATmega2560 cycles (the soft-float multiply and add
+with their calls, a multiplication by ±2^k on the exponent field): integers, so equal costs
+compare equal."""
 
 
 def _linear_parts(ins: Instr):
@@ -548,7 +549,7 @@ def collapse_linear(kernel: Kernel) -> int:
         u = user[x.value]
         return u.op != "output" and parts.get(u.out) is not None
 
-    def cost_of(ins: Instr) -> float:
+    def cost_of(ins: Instr) -> int:
         if ins.op == "mul":
             return LINEAR_COST["mul"]
         if ins.op == "mulpow2":
@@ -568,8 +569,8 @@ def collapse_linear(kernel: Kernel) -> int:
                     form[x] = 0.0
                 form[x] += scale * c
 
-    def plan_cost(form, order, k) -> float:
-        cost, n = 0.0, 0
+    def plan_cost(form, order, k) -> int:
+        cost, n = 0, 0
         for x in order:
             c = form[x]
             if c == 0.0:
@@ -594,7 +595,7 @@ def collapse_linear(kernel: Kernel) -> int:
         terms = [(x, float(np.float32(form[x]))) for x in order if form[x] != 0.0]
         k = float(np.float32(konst[0]))
         if not terms or any(f32_problem(c) for _, c in terms) or f32_problem(k) \
-                or plan_cost(dict(terms), [x for x, _ in terms], k) >= old - 1e-9:
+                or plan_cost(dict(terms), [x for x, _ in terms], k) >= old:
             continue
         seq: list[Instr] = []
 

@@ -205,6 +205,11 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     lk = generate.law_kernel(law, P, G)
     assert lk.contracting == [True, True, True] and lk.lazy
     c = fuzzy_rules.update_block(lk)          # lazy: the four pushed, against the scaled bound
+    lines = c.split("\n")
+    assert lines[0].startswith("/* the centres decay lazily") and lines[1].startswith("fz_s = state[")
+    for b in range(3):                        # each base: its comment, then its push over the scale
+        at = lines.index(next(ln for ln in lines if ln.startswith(f"/* rule base {b + 1}: the four active")))
+        assert lines[at + 1].startswith(f"fz_p = fz_push[{b}] * ") and lines[at + 2].startswith("fz_c = x_next + ")
     for b in range(3):
         assert [f"fz_c[{d}] = symquad_clamp_abs(fz_c[{d}] + fz_p * fz_w[{b}][{r}], fz_mb, fz_m);" in c
                 for r, d in enumerate(fuzzy_rules.RULE_OFFSETS)] == [True] * 4
@@ -377,6 +382,124 @@ def test_a_linear_chain_collapses_to_its_combination(tmp_path, rng):
     assert (np.abs(want[:, 0] - exact) <= 16 * ulp).all()
     assert not np.array_equal(got[:, 0], want[:, 0])          # a different rounding order
     assert np.array_equal(got[:, 1:], want[:, 1:])            # the other outputs untouched
+
+
+def test_linear_chains_with_constants_and_negations_collapse_exactly(tmp_path, rng):
+    """The constants of sums and differences (either operand) and a negation enter the
+    combination with their signs; a term that cancels is dropped; a form no cheaper
+    (2a + 2b as printed) is left alone."""
+    x = ca.SX.sym("x", 3)
+    a, b, c = x[0], x[1], x[2]
+    y1 = (3 - b) - (a - 2) + 4 * (a + 1.5) - (b + 0.25)            # 3a − 2b + 10.75
+    y2 = -(a + 3 * b) + c - (c - a)                                   # −3b
+    k = _kernel([y1, y2], x, "lic")
+    ops = Counter_ops(k)
+    assert ops["neg"] >= 1 or ops["sub"] >= 4                         # the negation is in the IR
+    assert graph.collapse_linear(k) == 2
+    muls = sorted((abs(i.args[1].value), i.op) for i in k.body if i.op in ("mul", "mulpow2"))
+    assert muls == [(2.0, "mulpow2"), (3.0, "mul"), (3.0, "mul")]
+    adds = [i for i in k.body if i.op in ("add", "sub")]
+    assert [a_.args[1].value for a_ in adds if a_.args[1].is_const()] == [10.75]
+    v = rng.uniform(-4, 4, (20000, 3)).astype(F32)
+    got = _host([k], tmp_path)["lic"](v).astype(float)
+    d = v.astype(float)
+    assert np.abs(got[:, 0] - (3 * d[:, 0] - 2 * d[:, 1] + 10.75)).max() <= 8e-6
+    assert np.array_equal(got[:, 1], (F32(-3) * v[:, 1]).astype(float))
+    same = _kernel([2 * a + 2 * b], x, "two")
+    assert graph.collapse_linear(same) == 0
+
+
+def _ir(n_in, body_spec):
+    """A hand-built SSA kernel: inputs w0..w{n_in-1}, then (op, *args) with args a slot number
+    or ("c", value); the last instruction is the one output."""
+    body = [graph.Instr("input", i, (0, i)) for i in range(n_in)]
+    slot = n_in
+    for op, *args in body_spec:
+        ops = tuple(graph.Operand("c", a[1]) if isinstance(a, tuple) else graph.Operand("w", a) for a in args)
+        body.append(graph.Instr(op, slot, ops))
+        slot += 1
+    body.append(graph.Instr("output", (0, 0), (graph.Operand("w", slot - 1),)))
+    return graph.Kernel("h", [("x", n_in)], [("y", 1)], slot, body)
+
+
+def _emitted(k):
+    return [(i.op, *(a.value if a.is_const() else f"w{a.value}" for a in i.args))
+            for i in k.body if i.op not in ("input", "output")]
+
+
+@pytest.mark.parametrize("spec, collapsed, want", [
+    # (a + b) + (a + c) = 2a + b + c: 40 + 2·118 < 3·118 — just cheaper
+    ([("add", 0, 1), ("add", 0, 2), ("add", 3, 4)], True, lambda a, b, c: 2 * a + b + c),
+    # 2·(2·a) = 4a: one doubling-class multiplication instead of two
+    ([("mulpow2", 0, ("c", 2.0)), ("mulpow2", 3, ("c", 2.0))], True, lambda a, b, c: 4 * a),
+    # (a + b) − b = a: nothing left to compute
+    ([("add", 0, 1), ("sub", 3, 1)], True, lambda a, b, c: a),
+    # −a + (b + a) = b: the negation's sign
+    ([("neg", 0), ("add", 1, 0), ("add", 3, 4)], True, lambda a, b, c: b),
+    # (b − 3a) + (c + 2a) = −a + b + c: a +1 term after the first is added, −1 subtracted
+    ([("mul", 0, ("c", 3.0)), ("sub", 1, 3), ("mul", 0, ("c", 2.0)), ("add", 2, 5), ("add", 4, 6)],
+     True, lambda a, b, c: -a + b + c),
+    # (a + 0.25) + (b + 0.25) = a + b + 0.5: a constant below 1 is added
+    ([("add", 0, ("c", 0.25)), ("add", 1, ("c", 0.25)), ("add", 3, 4)], True, lambda a, b, c: a + b + 0.5),
+    # 2a + 2b as printed: as cheap as its collapse (2·40 + 118), left alone
+    ([("mulpow2", 0, ("c", 2.0)), ("mulpow2", 1, ("c", 2.0)), ("add", 3, 4)], False, None),
+    # a + b alone: one operation, nothing to collapse
+    ([("add", 0, 1)], False, None),
+])
+def test_collapse_linear_decides_on_the_cost_and_keeps_the_value(spec, collapsed, want, tmp_path, rng):
+    k = _ir(3, spec)
+    before = _emitted(k)
+    assert graph.collapse_linear(k) == int(collapsed)
+    if not collapsed:
+        assert _emitted(k) == before
+        return
+    assert not any(op == "assign" for op, *_ in _emitted(k)) or len(_emitted(k)) == 1
+    assert graph.LINEAR_COST == {"mul": 148, "add": 118, "mulpow2": 40}
+    v = rng.uniform(-4, 4, (5000, 3)).astype(F32)
+    got = _host([k], tmp_path)["h"](v)[:, 0].astype(float)
+    d = v.astype(float)
+    assert np.abs(got - want(d[:, 0], d[:, 1], d[:, 2])).max() <= 4e-6
+
+
+def test_the_collapsed_chain_is_emitted_in_first_appearance_order():
+    """−10 v − 2 (v + 10 e) − e + a − (e + 10 χ): the terms in the order the chain first reads
+    them (v, e, a, χ), the sum started from the first positive one (a) and the result written
+    to the chain's own slot (no copy)."""
+    x = ca.SX.sym("x", 4)
+    v, e, a, chi = x[0], x[1], x[2], x[3]
+    k = _kernel([-10 * v - 2 * (v + 10 * e) - e + a - (e + 10 * chi)], x, "ord")
+    root = [i for i in k.body if i.op == "output"][0].args[0].value
+    assert graph.collapse_linear(k) == 1
+    got = _emitted(k)
+    assert [(op, *rest[1:]) for op, *rest in got] == [
+        ("mul", 12.0), ("sub", "w" + str([i for i in k.body if i.op == "mul" and i.args[1].value == 12.0][0].out)),
+        ("mul", 22.0), ("sub", "w" + str([i for i in k.body if i.op == "mul" and i.args[1].value == 22.0][0].out)),
+        ("mul", 10.0), ("sub", "w" + str([i for i in k.body if i.op == "mul" and i.args[1].value == 10.0][0].out))]
+    inputs = {i.args[1]: f"w{i.out}" for i in k.body if i.op == "input"}
+    assert got[0][1] == inputs[0] and got[1][1] == inputs[2]       # 12·v first; a − 12 v
+    assert got[2][1] == inputs[1] and got[4][1] == inputs[3]
+    assert [i for i in k.body if i.op != "output"][-1].out == root
+
+
+def test_the_shared_product_is_defined_before_its_first_reader(tmp_path, rng):
+    """share_factors puts a·b right after the later of a's and b's definitions: here b (an
+    input read late) is defined just before the first product that reads it."""
+    W, C = graph.Operand("w", 0), graph.Instr
+    def w(i):
+        return graph.Operand("w", i)
+    body = [C("input", 0, (0, 0)), C("input", 1, (0, 1)), C("mul", 2, (w(0), w(1))),   # a·c
+            C("input", 3, (0, 2)), C("mul", 4, (w(2), w(3))),                          # (a·c)·b
+            C("input", 5, (0, 3)), C("mul", 6, (w(0), w(5))), C("mul", 7, (w(6), w(3))),  # (a·d)·b
+            C("output", (0, 0), (w(4),)), C("output", (0, 1), (w(7),))]
+    k = graph.Kernel("late", [("x", 4)], [("y", 2)], 8, body)
+    assert graph.share_factors(k) == 1
+    order = [i.out for i in k.body if i.op != "output"]
+    shared = [i for i in k.body if i.op == "mul" and {a.value for a in i.args} == {0, 3}][0]
+    assert order.index(shared.out) == order.index(3) + 1
+    v = rng.uniform(-2, 2, (1000, 4)).astype(F32)
+    got = _host([k], tmp_path)["late"](v).astype(float)
+    d = v.astype(float)
+    assert np.allclose(got, np.c_[d[:, 0] * d[:, 1] * d[:, 2], d[:, 0] * d[:, 3] * d[:, 2]], rtol=1e-6)
 
 
 def Counter_ops(k):

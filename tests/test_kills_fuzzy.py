@@ -132,9 +132,17 @@ def test_shared_inputs_have_their_memberships_computed_once():
     alone = fuzzy_rules.LawKernel(k, k.body, [], bases(False), [], 27, [True] * 3)
     distinct, per_base = fuzzy_rules.rule_inputs(shared)
     assert [j for j, _ in distinct] == [0, 1, 2] and per_base == [(0, 1), (2, 1), (2, 0)]
+    later = bases(True)
+    later[1].x1, later[1].x2 = u[0], u[2]                  # a new input as a later base's second
+    d2, pb2 = fuzzy_rules.rule_inputs(fuzzy_rules.LawKernel(k, k.body, [], later, [], 27, [True] * 3))
+    assert [j for j, _ in d2] == [0, 1, 3] and pb2 == [(0, 1), (0, 2), (2, 0)]
     assert len(fuzzy_rules.rule_inputs(alone)[0]) == 6
     est = fuzzy_rules.estimate_block(shared)
     assert est.count("_member0(") == 3 and "fz_mu[2], fz_mu[0], fz_w[2]" in est
+    # the emitted lines, comments included (they name what the code reads)
+    assert est.startswith("/* the rule bases' 3 distinct inputs (of 6): each one's memberships computed once */\n")
+    assert ("/* rule base 2: centres state[9..17], inputs fz_x[2], fz_x[1]; at most 4 of 9 rules fire */\n"
+            "fz_a[1] = (uint8_t)(3 * fz_i[2] + fz_i[1]);\n") in est
     a, b = shared.op_counts(), alone.op_counts()
     assert (b["mul"] - a["mul"], b["add"] - a["add"]) == (3, 6)
     # inputs over different sets are not shared
@@ -182,8 +190,11 @@ def test_the_pushes_common_factor_is_folded_only_when_every_push_has_it():
 
     def U(x):
         return x[0] * x[7]
-    for nb in (2, 3):
-        k = _push_kernel(lambda x: [T(x) * x[2 + b] for b in range(nb)])
+    for nb, first in ((2, True), (3, True), (3, False)):      # T as the first / second factor
+        k = _push_kernel(lambda x: [T(x) * x[2 + b] if first else x[2 + b] * T(x) for b in range(nb)])
+        pushes = [i for i in k.body if i.op == "mul" and i.out in {a.value for a in _outputs(k, "fz_push")}]
+        assert {p.args[0 if first else 1].value for p in pushes} == {i.out for i in k.body
+                                                                      if i.op == "mul" and i not in pushes}
         t = fuzzy_rules._fold_push_factor(k)
         assert t is not None
         muls = [i for i in k.body if i.op == "mul"]
