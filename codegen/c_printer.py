@@ -97,7 +97,7 @@ static inline float symquad_mul_2k(float x, float c, int8_t k)
  * is normal and its half too (biased exponent 2..254: 1 taken from the exponent field), a zero
  * kept, anything else (subnormal, a subnormal half, inf, NaN) multiplied */
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
-#error "symquad: symquad_halve and symquad_all_finite read a float's bytes little-endian (the AVR's and the hosts' order)"
+#error "symquad: symquad_halve and symquad_nonfinite read a float's bytes little-endian (the AVR's and the hosts' order)"
 #endif
 static inline void symquad_halve(float *x)
 {
@@ -117,12 +117,12 @@ static inline void symquad_halve(float *x)
   }
   *x = *x * 0.5f;
 }
-/* 1 when x is infinite or NaN (exponent bits all ones), on its two top bytes */
-static inline uint8_t symquad_nonfinite(float x)
+/* 1 when *x is infinite or NaN (exponent bits all ones), read from its two top bytes only
+ * (little-endian: p[3] holds exponent bits 7..1, bit 7 of p[2] bit 0) */
+static inline uint8_t symquad_nonfinite(const float *x)
 {
-  union { float f; uint8_t b[4]; } u;
-  u.f = x;
-  return (uint8_t)((uint8_t)(u.b[3] & 0x7Fu) == 0x7Fu && (u.b[2] & 0x80u));
+  const uint8_t *p = (const uint8_t *)x;
+  return (uint8_t)((uint8_t)(p[3] & 0x7Fu) == 0x7Fu && (p[2] & 0x80u));
 }
 /* x clamped to [-b, b] for b >= 0 given with its bit pattern bb, on the bit patterns: the same
  * value as `x < -b ? -b : (x > b ? b : x)` (an infinity clamps, a NaN is kept) */

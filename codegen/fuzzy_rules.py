@@ -115,12 +115,13 @@ class LawKernel:
     def op_counts(self) -> dict[str, int]:
         """Operation counts of the IR plus the rule bases' worst case (4 active rules)."""
         c = dict(self.kernel.op_counts())
-        n_inputs = len(rule_inputs(self)[0])
+        distinct = rule_inputs(self)[0]
+        n_inputs = len(distinct)
         # per distinct input (rule_inputs): 1 add 1 mul (membership) + 1 add (1 − µ), its
         # clamps and the interval compare
         c["add"] += 2 * n_inputs
         c["mul"] += n_inputs
-        c["other"] += sum(1 + _membership_clamps(dict(key)) for _, key in rule_inputs(self)[0])
+        c["other"] += sum(1 + _membership_clamps(dict(key)) for _, key in distinct)
         for i, rb in enumerate(self.bases):
             # 4 weight products; estimate 4 mul 3 add; update 9 decay mul (if any) + 4 mul
             # 4 add; lazily: no decay mul, the estimate times the scale and push over the scale
@@ -307,13 +308,7 @@ def _fold_push_factor(k: graph.Kernel) -> int | None:
     unchanged).  Runs last on the IR: T is read by the C of the update, which the IR's dead-
     code removal does not see."""
     po = [name for name, _ in k.outputs].index("fz_push")
-    defs = {ins.out: ins for ins in k.body if ins.op != "output"}
-    uses: dict[int, int] = {}
-    for ins in k.body:
-        if ins.op != "input":
-            for a in ins.args:
-                if isinstance(a, graph.Operand) and a.kind == "w":
-                    uses[a.value] = uses.get(a.value, 0) + 1
+    defs, uses, _ = graph.readers(k.body)
     outs = [ins for ins in k.body if ins.op == "output" and ins.out[0] == po]
     prods = []
     for o in outs:
@@ -622,7 +617,7 @@ def _lazy_update_block(lk: LawKernel) -> str:
             if rb.bound is not None:
                 upd = f"symquad_clamp_abs({upd}, fz_mb, fz_m)"
             out += [f"fz_c[{d}] = {upd};",
-                    f"fz_nf |= symquad_nonfinite(fz_c[{d}]);"]
+                    f"fz_nf |= symquad_nonfinite(fz_c + {d});"]
     out += ["/* a non-finite centre makes the scale NaN: the step's finite check reads the scale, not the",
             " * centres (the others are the state's, finite, or their exact halves) */",
             f"if (fz_nf) x_next[{S}] = symquad_float(0x7FC00000UL);"]

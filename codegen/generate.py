@@ -331,15 +331,16 @@ def scale_meta(k: fuzzy_rules.LawKernel, meta: dict) -> dict:
     if k.scale is None:
         return {"scale": None, "finite_runs": [(0, n)] if n else []}
     ranges = fuzzy_rules.ranges(k.centres)
+    centres = set(k.centres)
     # the step's finite check of the next state: with the lazy decay the kernel flags a
     # non-finite centre through the scale (fuzzy_rules._lazy_update_block), the centres
     # themselves are not read again
-    others = [i for i in range(n) if not (k.lazy and i in set(k.centres))]
+    others = [i for i in range(n) if not (k.lazy and i in centres)]
     finite_runs = [(a, b - a) for a, b in fuzzy_rules.ranges(others)]
     bound = k.bases[0].bound
     lo = 0.5 if k.lazy else 1.0
     scaled_bound = k.lazy and bound is not None
-    centres = set(k.centres)
+    x_max = float(np.float32(bound) / np.float32(lo)) if bound is not None else None
     groups = []
     for g in meta["state_groups"]:          # split where the centres begin and end
         i, end = g["off"], g["off"] + g["n"]
@@ -359,8 +360,8 @@ def scale_meta(k: fuzzy_rules.LawKernel, meta: dict) -> dict:
                       "bound_doc": c_printer.float_literal(bound) if bound is not None else None,
                       "bound_bits": c_printer.f32_bits(float(np.float32(bound))) if bound is not None else None,
                       # |x| above bound / lo decodes above the bound at every scale >= lo
-                      "twice_bits": c_printer.f32_bits(float(np.float32(bound) / np.float32(lo))) if bound is not None else None,
-                      "twice_doc": c_printer.float_literal(float(np.float32(bound) / np.float32(lo))) if bound is not None else None},
+                      "x_max_bits": c_printer.f32_bits(x_max) if bound is not None else None,
+                      "x_max_doc": c_printer.float_literal(x_max) if bound is not None else None},
             "state_groups": groups, "finite_runs": finite_runs}
 
 

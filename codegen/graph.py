@@ -308,16 +308,25 @@ def _const_mul(ins: Instr):
     return None
 
 
-def _sink_pass(kernel: Kernel, memo: dict) -> int:
-    body = kernel.body
+def readers(body: list[Instr]) -> tuple[dict[int, Instr], Counter, dict[int, Instr]]:
+    """(definitions by slot, number of reads of each slot, the last instruction reading each
+    slot) of an SSA body: what the rewrites ask of a value's uses."""
     defs = {ins.out: ins for ins in body if ins.op != "output"}
-    uses: dict[int, int] = {}
+    uses: Counter = Counter()
+    user: dict[int, Instr] = {}
     for ins in body:
         if ins.op == "input":
             continue
         for a in ins.args:
             if isinstance(a, Operand) and a.kind == "w":
-                uses[a.value] = uses.get(a.value, 0) + 1
+                uses[a.value] += 1
+                user[a.value] = ins
+    return defs, uses, user
+
+
+def _sink_pass(kernel: Kernel, memo: dict) -> int:
+    body = kernel.body
+    defs, uses, _ = readers(body)
 
     def plan(slot: int, K: float, acts: list) -> bool:
         """Rewrites that put the factor K into the value of ``slot`` (read once): acts gets
@@ -530,16 +539,7 @@ def collapse_linear(kernel: Kernel) -> int:
     bit-identical (the sum is rounded in another order; tests/test_graph_passes.py).  In
     place on an SSA body; returns the number of chains rewritten."""
     body = kernel.body
-    defs = {ins.out: ins for ins in body if ins.op != "output"}
-    uses: Counter = Counter()
-    user: dict[int, Instr] = {}
-    for ins in body:
-        if ins.op == "input":
-            continue
-        for a in ins.args:
-            if isinstance(a, Operand) and a.kind == "w":
-                uses[a.value] += 1
-                user[a.value] = ins
+    defs, uses, user = readers(body)
     parts = {slot: _linear_parts(ins) for slot, ins in defs.items() if ins.op != "input"}
 
     def interior(x: Operand) -> bool:
@@ -653,16 +653,7 @@ def _product_chains(body: list[Instr]) -> dict[int, list[Operand]]:
     """Root slot -> the factors of every product of 3 or more factors: a multiplication whose
     factors that are themselves multiplications read only there are expanded (in order), the
     root's own result read elsewhere or by something other than a multiplication."""
-    defs = {ins.out: ins for ins in body if ins.op != "output"}
-    uses: Counter = Counter()
-    user: dict[int, Instr] = {}
-    for ins in body:
-        if ins.op == "input":
-            continue
-        for a in ins.args:
-            if isinstance(a, Operand) and a.kind == "w":
-                uses[a.value] += 1
-                user[a.value] = ins
+    defs, uses, user = readers(body)
 
     def inner(a: Operand) -> bool:
         return (a.kind == "w" and uses[a.value] == 1 and a.value in defs

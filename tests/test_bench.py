@@ -10,7 +10,7 @@ from symquad import laws
 from symquad.codegen import bench, harness
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (21679, 0.582), "afibs_euler": (42702, 0.484), "bs_quat": (15897, 0.745), "afbs_quat": (32477, 0.472)}
+MEASURED = {"bs_euler": (21678, 0.582), "afibs_euler": (42710, 0.484), "bs_quat": (15896, 0.745), "afbs_quat": (32486, 0.472)}
 
 
 @pytest.fixture(scope="module")

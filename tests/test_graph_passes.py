@@ -12,6 +12,7 @@ the largest floats, infinities, NaN) and random ones:
 from __future__ import annotations
 
 import ctypes
+from collections import Counter
 
 import casadi as ca
 import numpy as np
@@ -213,7 +214,7 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     for b in range(3):
         assert [f"fz_c[{d}] = symquad_clamp_abs(fz_c[{d}] + fz_p * fz_w[{b}][{r}], fz_mb, fz_m);" in c
                 for r, d in enumerate(fuzzy_rules.RULE_OFFSETS)] == [True] * 4
-    assert c.count("symquad_clamp_abs(") == 12 and c.count("fz_nf |= symquad_nonfinite(fz_c[") == 12
+    assert c.count("symquad_clamp_abs(") == 12 and c.count("fz_nf |= symquad_nonfinite(fz_c + ") == 12
     assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c and " * fz_keep[0];" in c
     assert [f"/* rule base {b}: the four active centres" in c for b in (1, 2, 3, 4)] == [True] * 3 + [False]
     # the pushes' common factor dt·γ over the scale once (fuzzy_rules._fold_push_factor)
@@ -278,8 +279,6 @@ def test_products_sharing_two_factors_multiply_them_once(tmp_path, rng):
     assert graph.share_factors(k) == 4
     assert _ops(k).count("mul") == n0 - 4
     assert graph.share_factors(k) == 0                # nothing left to share
-    again = _kernel(outs, x, "shf2")
-    two = [i for i in again.body if i.op != "output"]
     v = rng.uniform(-3, 3, (20000, 8)).astype(F32)
     v[:, 0] = rng.uniform(0, 0.01, 20000)
     run = _host([k, ref], tmp_path)
@@ -295,7 +294,7 @@ def test_products_sharing_two_factors_multiply_them_once(tmp_path, rng):
         assert np.abs(got[:, col] - want[:, col]).max() <= 2 * n * ulp[:, col].max()
         assert (np.abs(got[:, col] - truth[:, col]) <= n * ulp[:, col]).all()
     assert np.array_equal(got[:, 6], want[:, 6])      # the unshared product: untouched
-    assert len(two) > len([i for i in k.body if i.op != "output"])
+    assert len([i for i in ref.body if i.op != "output"]) > len([i for i in k.body if i.op != "output"])
 
 
 def test_no_product_changes_without_two_shared_factors(tmp_path, rng):
@@ -313,7 +312,7 @@ def test_no_product_changes_without_two_shared_factors(tmp_path, rng):
 def _prelude_lib(tmp_path):
     src = ["#include <math.h>", "#include <stdint.h>", c_printer.PRELUDE,
            "void halve_all(float *x, long n) { long i; for (i = 0; i < n; ++i) symquad_halve(x + i); }",
-           "void nonfinite_all(const float *x, uint8_t *y, long n) { long i; for (i = 0; i < n; ++i) y[i] = symquad_nonfinite(x[i]); }",
+           "void nonfinite_all(const float *x, uint8_t *y, long n) { long i; for (i = 0; i < n; ++i) y[i] = symquad_nonfinite(x + i); }",
            "void from_bits(const uint32_t *b, float *y, long n) { long i; for (i = 0; i < n; ++i) y[i] = symquad_float(b[i]); }"]
     return compiled.compile_c("\n".join(src), tmp_path, "prelude", ("-Wno-unused-function",))
 
@@ -359,9 +358,9 @@ def test_a_linear_chain_collapses_to_its_combination(tmp_path, rng):
     outs = [ctl, shared * x[2], shared * x[3], v - e + 1.5]
     k = _kernel(outs, x, "lin")
     ref = _kernel(outs, x, "lin_ref")
-    before = Counter_ops(k)
+    before = Counter(_ops(k))
     assert graph.collapse_linear(k) == 1
-    after = Counter_ops(k)
+    after = Counter(_ops(k))
     # the chain's 3 mul, 1 doubling, 6 add/sub become 3 mul, 3 sub; the rest (v + 3e, its two
     # products, v − e + 1.5: no cheaper) stays: 3 mul, 3 add/sub
     assert (before["mul"], before["mulpow2"], before["add"] + before["sub"]) == (6, 1, 9)
@@ -393,7 +392,7 @@ def test_linear_chains_with_constants_and_negations_collapse_exactly(tmp_path, r
     y1 = (3 - b) - (a - 2) + 4 * (a + 1.5) - (b + 0.25)            # 3a − 2b + 10.75
     y2 = -(a + 3 * b) + c - (c - a)                                   # −3b
     k = _kernel([y1, y2], x, "lic")
-    ops = Counter_ops(k)
+    ops = Counter(_ops(k))
     assert ops["neg"] >= 1 or ops["sub"] >= 4                         # the negation is in the IR
     assert graph.collapse_linear(k) == 2
     muls = sorted((abs(i.args[1].value), i.op) for i in k.body if i.op in ("mul", "mulpow2"))
@@ -484,7 +483,7 @@ def test_the_collapsed_chain_is_emitted_in_first_appearance_order():
 def test_the_shared_product_is_defined_before_its_first_reader(tmp_path, rng):
     """share_factors puts a·b right after the later of a's and b's definitions: here b (an
     input read late) is defined just before the first product that reads it."""
-    W, C = graph.Operand("w", 0), graph.Instr
+    C = graph.Instr
     def w(i):
         return graph.Operand("w", i)
     body = [C("input", 0, (0, 0)), C("input", 1, (0, 1)), C("mul", 2, (w(0), w(1))),   # a·c
@@ -500,8 +499,3 @@ def test_the_shared_product_is_defined_before_its_first_reader(tmp_path, rng):
     got = _host([k], tmp_path)["late"](v).astype(float)
     d = v.astype(float)
     assert np.allclose(got, np.c_[d[:, 0] * d[:, 1] * d[:, 2], d[:, 0] * d[:, 3] * d[:, 2]], rtol=1e-6)
-
-
-def Counter_ops(k):
-    from collections import Counter
-    return Counter(_ops(k))

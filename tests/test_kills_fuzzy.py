@@ -40,7 +40,8 @@ def _worst_case_ops(c_text):
         if s.startswith("for (fz_r"):
             active = True          # the loop over the four active rules
             continue
-        if skip or s.startswith("/*") or "(uint8_t)" in s or s.startswith("fz_c = x_next") or "_halve(" in s:
+        if skip or s.startswith("/*") or "(uint8_t)" in s or s.startswith("fz_c = x_next") or "_halve(" in s \
+                or s.startswith("fz_nf |="):
             continue               # comments and pointer / index arithmetic
         reps = 4 if active else 1
         if s.startswith("for (fz_k"):

@@ -10,6 +10,7 @@ codegen/fuzzy_rules.py), through the compiled step of the host build:
 from __future__ import annotations
 
 import ctypes
+import re
 
 import numpy as np
 import pytest
@@ -124,9 +125,9 @@ def test_a_non_finite_centre_makes_the_scale_nan(law, tmp_path):
     The kernel (static in the law's file) called directly with NaN rates — which the step's
     input checks would reject — writes NaN centres and a NaN scale; finite rates a finite
     scale.  And the step checks exactly the entries outside the centres."""
-    import re
     P, G = params.load(), gains_mod.load()
-    files = generate.render(P, G)
+    lk = generate.law_kernel(law, P, G)
+    files = generate.render(P, G, laws=[law], example_law=law)
     src = {name.split("/")[-1]: text for name, text in files.items() if name.startswith("src/")}
     for name, text in src.items():
         (tmp_path / name).write_text(text)
@@ -148,7 +149,8 @@ int run(float rate, float *scale, float *centre)
   (void)symquad_{law}_init(&s);
   symquad_{law}_kernel({", ".join(args[a] for a in names)});
   *scale = xn[{n}];
-  *centre = xn[{fuzzy_rules.law_kernel(law, P, G).centres[0]}];
+  *centre = 0.0f;   /* the number of NaN centres */
+  for (int k = 0; k < {len(lk.centres)}; ++k) *centre += (xn[{lk.centres[0]} + k] != xn[{lk.centres[0]} + k]) ? 1.0f : 0.0f;
   return pg;
 }}
 '''
@@ -156,9 +158,10 @@ int run(float rate, float *scale, float *centre)
     sc, ce = ctypes.c_float(), ctypes.c_float()
     lib.run.argtypes = [ctypes.c_float, ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_float)]
     assert lib.run(0.01, sc, ce) == 0 and np.isfinite(sc.value) and 0.5 <= sc.value <= 1.0
-    assert lib.run(float("nan"), sc, ce) == 0 and np.isnan(sc.value)
-    meta = generate.law_meta(law, P, G)
-    runs = generate.scale_meta(generate.law_kernel(law, P, G), meta)["finite_runs"]
-    centres = set(fuzzy_rules.law_kernel(law, P, G).centres)
+    assert ce.value == 0.0
+    # NaN rates: the four active centres of each of the three bases NaN, and the scale
+    assert lib.run(float("nan"), sc, ce) == 0 and np.isnan(sc.value) and ce.value == 12.0
+    runs = generate.scale_meta(lk, generate.law_meta(law, P, G))["finite_runs"]
+    centres = set(lk.centres)
     checked = {a + i for a, k in runs for i in range(k)}
     assert checked == set(range(n + 1)) - centres and n in checked       # the scale among them
