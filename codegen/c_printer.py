@@ -117,6 +117,44 @@ static inline void symquad_halve(float *x)
   }
   *x = *x * 0.5f;
 }
+/* x, or a zero of x's sign where x is subnormal (exponent field 0): how a law's kernel reads
+ * each input, so that no subnormal operand reaches avr-libc's soft-float routines (their slow
+ * normalisation paths, up to 3x a multiply's usual cycles); identical on the host build.  The
+ * exponent's top bits first (one byte test, the common path), bit 0 only where those are 0. */
+static inline float symquad_ftz(float x)
+{
+#if defined(__AVR__) && defined(__GNUC__)
+  /* on the float's registers (%D0 = sign and exponent bits 7..1, bit 7 of %C0 = exponent bit
+   * 0): a C union here would make avr-gcc spill every input byte by byte */
+  __asm__("mov __tmp_reg__, %D0\\n\\t"
+          "lsl __tmp_reg__\\n\\t"
+          "brne 1f\\n\\t"
+          "sbrc %C0, 7\\n\\t"
+          "rjmp 1f\\n\\t"
+          "clr %A0\\n\\t"
+          "clr %B0\\n\\t"
+          "clr %C0\\n"
+          "1:" : "+r"(x));
+  return x;
+#else
+  union { float f; uint32_t u; } b;
+  b.f = x;
+  if ((uint8_t)((uint8_t)(b.u >> 24) & 0x7Fu) == 0u && !((uint8_t)(b.u >> 16) & 0x80u))
+    b.u &= 0x80000000UL;
+  return b.f;
+#endif
+}
+/* *x = symquad_ftz(*x) in place, on its bytes (little-endian): a subnormal's significand bytes
+ * cleared, its sign kept */
+static inline void symquad_flush(float *x)
+{
+  uint8_t *p = (uint8_t *)x;
+  if ((uint8_t)(p[3] & 0x7Fu) == 0u && !(p[2] & 0x80u)) {
+    p[2] = 0u;
+    p[1] = 0u;
+    p[0] = 0u;
+  }
+}
 /* 1 when *x is infinite or NaN (exponent bits all ones), read from its two top bytes only
  * (little-endian: p[3] holds exponent bits 7..1, bit 7 of p[2] bit 0) */
 static inline uint8_t symquad_nonfinite(const float *x)
@@ -187,11 +225,15 @@ def condition(ins: Instr) -> str | None:
     return None
 
 
-def statement(ins: Instr, kernel: Kernel, ints: frozenset = frozenset(), out_map=None) -> str:
+def statement(ins: Instr, kernel: Kernel, ints: frozenset = frozenset(), out_map=None,
+              flush: bool = False) -> str:
+    """One IR instruction as C; ``flush``: inputs read through ``symquad_ftz`` (subnormals as
+    zeros of their sign)."""
     op, a = ins.op, ins.args
     if op == "input":
         i, nz = a
-        return f"w{ins.out} = {kernel.inputs[i][0]}[{nz}];"
+        read = f"{kernel.inputs[i][0]}[{nz}]"
+        return f"w{ins.out} = {f'symquad_ftz({read})' if flush else read};"
     if op == "output":
         i, nz = ins.out
         name = kernel.outputs[i][0]
@@ -292,7 +334,7 @@ def _inline(stmt: str, reads: dict) -> str:
 def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
                     local_arrays: dict | None = None, out_map: dict | None = None,
                     out_types: dict | None = None, declare: list[str] = (), opt=None,
-                    inline_inputs: bool = False) -> str:
+                    inline_inputs: bool = False, flush_inputs: bool = False) -> str:
     """``void name(const float *in..., float *out...)`` computing the kernel.
 
     ``sections``: the body as a list of IR instruction lists and C text blocks (default: the
@@ -300,7 +342,11 @@ def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
     function instead of parameters (name -> length), read and written by the C blocks;
     ``out_map``: output name -> element index for each nonzero (an output written sparsely);
     ``out_types``: parameter type of an output other than float (its values are integer flags,
-    graph.int_slots); ``declare``: extra declarations the C blocks need."""
+    graph.int_slots); ``declare``: extra declarations the C blocks need; ``flush_inputs``: every
+    input read as ``symquad_ftz(input[i])`` (a law's kernel: no subnormal operand in its float
+    operations; not with ``inline_inputs``)."""
+    if flush_inputs and inline_inputs:
+        raise ValueError(f"{kernel.name}: flush_inputs reads each input once into a local")
     local_arrays = local_arrays or {}
     out_types = out_types or {}
     sections = sections if sections is not None else [kernel.body]
@@ -343,7 +389,8 @@ def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
         if isinstance(sec, str):
             lines += [("  " + ln) if ln else "" for ln in sec.rstrip("\n").split("\n")]
         else:
-            lines += ["  " + _inline(statement(ins, kernel, ints, out_map), reads) for ins in sec
+            lines += ["  " + _inline(statement(ins, kernel, ints, out_map, flush_inputs), reads)
+                      for ins in sec
                       if ins.out not in reads or ins.op != "input"]
     lines.append("}")
     return "\n".join(lines) + "\n"

@@ -633,7 +633,7 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
     early = lk.early[lk.n_guard:]
     if not lk.bases:
         return lib + c_printer.kernel_function(k, out_map=out_map, out_types=out_types,
-                                               sections=head + [early])
+                                               sections=head + [early], flush_inputs=True)
     nb = len(lk.bases)
     local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
     distinct = rule_inputs(lk)[0]
@@ -655,4 +655,5 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
             declare.append("int32_t fz_mb;")
     return lib + rules_functions_c(lk) + c_printer.kernel_function(
         k, sections=head + [early, estimate_block(lk), late, update_block(lk)],
-        local_arrays=local, out_map=out_map, out_types=out_types, declare=declare)
+        local_arrays=local, out_map=out_map, out_types=out_types, declare=declare,
+        flush_inputs=True)
