@@ -9,23 +9,27 @@ compute the same bits.  Its error against the correctly rounded atan2 is measure
 "Benchmark"): at most :data:`ATAN2_MAX_ULP` ulp over finite inputs.
 
 Method: octant reduction on n = min(|y|, |x|), d = max(|y|, |x|) (integer compares of the bit
-patterns), then three intervals of t = n/d, chosen by exact tests on bit patterns (doubling a
+patterns), then three intervals of t = n/d, chosen by integer tests on bit patterns (doubling a
 float is +1 in its exponent field, a shift if subnormal):
 
-* t <= 1/4 (4n <= d): t itself;
-* 1/4 < t <= 3/4: t_r = (2n − d)/(2d + n) ∈ (−2/9, 2/11], atan t = atan(1/2) + atan t_r
-  (2n and 2d exact, 2n − d exact by Sterbenz);
-* t > 3/4 (2·(2n − d) > d): t_r = (n − d)/(n + d) ∈ (−1/7, 0], atan t = π/4 + atan t_r
-  (n − d exact by Sterbenz).
+* t <= 1/4 (4n <= d, exact): t itself;
+* 1/4 < t up to about 0.72: t_r = (2n − d)/(2d + n) ∈ (−2/9, 0.191], atan t = atan(1/2) +
+  atan t_r (2n and 2d exact, 2n − d exact by Sterbenz);
+* t above about 0.72 (:data:`UPPER_T`: bits(n) − bits(d), a piecewise-linear log2 t, against
+  a threshold; the exact 2·(2n − d) > d for subnormal n): t_r = (n − d)/(n + d) ∈ [−0.192, 0],
+  atan t = π/4 + atan t_r (n − d exact by Sterbenz).
 
 One division on every path; atan t_r = t_r + q, q = t_r z P(z), z = t_r², |t_r| <= 1/4, P of
-degree 2 (:data:`ATAN_P`, fitted by :func:`fit_atan_p`); the angle is
-B_hi + (t_r + (B_lo + q)) (or B_hi + ((B_lo − q) − t_r)) with the case's constant B (0,
-atan(1/2) or π/4, folded with the octant's π/2 and π) split in two floats, the sign of y last.
-Soft-float operations per path: 1 divide and 5 multiplies on every path; 3 adds (t <= 1/4,
-first octant), 5 (t <= 1/4 with an octant constant), 7 (the middle interval) or 8 (the upper
-one: 2n − d for the test, n − d, n + d), against 1 divide, 7 multiplies and up to 9 adds of
-the former two intervals (t <= 1/2 and (n − d)/(n + d), |t| <= 1/2, P of degree 4).
+degree 2 (:data:`ATAN_P`, fitted by :func:`fit_atan_p`); the angle is B + (t_r + q) (or
+B + (−q − t_r)) with the case's constant B (0, atan(1/2) or π/4, folded with the octant's π/2
+and π) rounded to float32, the sign of y last.  Soft-float operations per path: 1 divide and
+5 multiplies on every path; 3 adds (t <= 1/4, first octant), 4 (t <= 1/4 with an octant
+constant), 6 (the middle interval: 2n − d, 2d + n; the upper one: n − d, n + d), against 7
+and 8 adds of the former middle and upper intervals (B split in two floats, B_hi + (t_r +
+(B_lo + q)), and 2n − d computed for the upper test: issue 27 measured those paths as the
+Euler laws' worst case for banked attitudes; without B_lo the measured maximum error stays 2
+ulp) and 1 divide, 7 multiplies and up to 9 adds of the first two-interval design (t <= 1/2 and
+(n − d)/(n + d), |t| <= 1/2, P of degree 4).
 :func:`avr_atan2_cycles` measures the calls in simavr.  |x|, |y| >= 2^126 in the two reduced
 intervals are scaled by 1/4 on the exponent field (exact: both are normal there) so that
 2d + n cannot overflow.  Non-finite inputs give NaN or the limit (the step's finite checks
@@ -50,8 +54,15 @@ ATAN_P = (-0.3333288472141858, 0.19955913337577177, -0.13040012355567357)
 """atan t = t + t z P(z), z = t², on |t| <= 1/4: P = :func:`fit_atan_p` (3, ATAN_BOUND),
 relative error 1.4e-8 (0.23 ulp) before float32 rounding of the coefficients and the
 evaluation."""
+UPPER_T = 0.72
+"""The nominal start of the upper interval: t = n/d belongs to it where bits(n) − bits(d) >
+round(log2(UPPER_T) 2^23) (normal n), a piecewise-linear log2 whose error (0 … 0.086) puts the
+actual switch anywhere in [0.678, 0.764]: both sides' reduced arguments stay within 0.192 <
+ATAN_BOUND."""
 BOUNDARIES = (0.25, 0.75)
-"""t = n/d at which the reduction changes interval (the tests 4n <= d and 2(2n − d) > d)."""
+"""t = n/d of the interval tests' neighbourhoods the measurement visits: 1/4 (the exact test
+4n <= d) and 3/4 (the upper test for subnormal n, 2(2n − d) > d; :func:`boundary_inputs` adds
+the bit-pattern switch of the normal ones)."""
 
 
 def fit_atan_p(n_coef: int, bound: float, nodes: int = 2000, iters: int = 60) -> np.ndarray:
@@ -113,11 +124,12 @@ def _atan2_c() -> str:
     for k, (b, sgn) in sorted(_bases().items()):
         if b != 0.0:                 # B = 0: q + t (the default)
             hi, lo = _split(b)
-            s = f"t + ({lit(lo)} + q)" if sgn == "+" else f"({lit(lo)} - q) - t"
+            s = "t + q" if sgn == "+" else "-q - t"
             cases.append(f"    case {k}: r = {lit(hi)} + ({s}); break;")
     horner = [f"  p = {c[-1]} * z;"]
     for ci in reversed(c[:-1]):
         horner.append(f"  p = (p + ({ci})) * z;" if ci.startswith("-") else f"  p = (p + {ci}) * z;")
+    upper_bits = int(round(math.log2(UPPER_T) * 2 ** 23))
     return f"""\
 /* atan2 in float32, the same bits on the host and the AVR (codegen/mathlib.py): error at most
  * {ATAN2_MAX_ULP} ulp against the correctly rounded atan2 over finite inputs (measured). */
@@ -128,7 +140,7 @@ static float symquad_atan2f(float y, float x)
 {{
   union {{ float f; uint32_t u; }} by, bx, bn, bd, b2, b4;
   float t, z, p, q, r;
-  uint8_t k = 0;
+  uint8_t k = 0, up;
   by.f = y;
   bx.f = x;
   bn.u = by.u & 0x7FFFFFFFUL;
@@ -156,13 +168,20 @@ static float symquad_atan2f(float y, float x)
       bd.u -= 0x01000000UL;
       b2.u -= 0x01000000UL;
     }}
-    t = b2.f - bd.f;               /* 2n - d, exact (Sterbenz: d/2 < 2n <= 2d) */
-    b4.f = t;
-    if ((int32_t)b4.u > 0L) b4.u = {_DOUBLE.format("b4.u")};
-    if ((int32_t)b4.u > (int32_t)bd.u) {{   /* 2 (2n - d) > d: t > 3/4 */
+    if (bn.u >= 0x00800000UL) {{    /* n (and d) normal: t above about {UPPER_T} when the bit
+                                     * patterns' difference, a piecewise-linear log2(t) 2^23,
+                                     * exceeds {upper_bits}: one integer compare, no float op */
+      up = (int32_t)bn.u - (int32_t)bd.u > {upper_bits}L;
+    }} else {{                      /* n subnormal (d < 4n tiny too): the exact test 2 (2n - d) > d */
+      b4.f = b2.f - bd.f;
+      if ((int32_t)b4.u > 0L) b4.u = {_DOUBLE.format("b4.u")};
+      up = (int32_t)b4.u > (int32_t)bd.u;
+    }}
+    if (up) {{                       /* the upper interval: (n - d) / (n + d) */
       t = (bn.f - bd.f) / (bn.f + bd.f);
       k |= 2;
-    }} else {{                      /* 1/4 < t <= 3/4: (2n - d) / (2d + n) */
+    }} else {{                      /* the middle interval: (2n - d) / (2d + n) */
+      t = b2.f - bd.f;               /* 2n - d, exact (Sterbenz: d/2 < 2n <= 2d) */
       b2.u = {_DOUBLE.format("bd.u")};
       t = t / (b2.f + bn.f);
       k |= 1;
@@ -171,7 +190,7 @@ static float symquad_atan2f(float y, float x)
   if (bx.u & 0x80000000UL) k |= 8;
   z = t * t;
 {chr(10).join(horner)}
-  q = p * t;                   /* atan t = t + q; B_lo joins q first (both small) */
+  q = p * t;                   /* atan t = t + q, joined to B (float32) last */
   switch (k) {{
 {chr(10).join(cases)}
     default: r = q + t; break;
@@ -239,6 +258,9 @@ def boundary_inputs(n: int = 1024, seed: int = 12, ulps: int = 3) -> tuple[np.nd
     for e in (*BOUNDARIES, 0.5, 1.0):
         base = (x.astype(np.float64) * e).astype(np.float32).view(np.int32)
         ys += [(base + k).view(np.float32) for k in range(-ulps, ulps + 1)]
+    # the upper test's switch on the bit patterns (normal n): bits(n) - bits(d) at its threshold
+    base = x.view(np.int32) + int(round(math.log2(UPPER_T) * 2 ** 23))
+    ys += [(base + k).view(np.float32) for k in range(-ulps, ulps + 1)]
     y = np.concatenate(ys)
     x = np.tile(x, len(ys))
     ok = np.isfinite(y)

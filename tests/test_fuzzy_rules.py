@@ -358,12 +358,15 @@ def test_atan_polynomial_is_the_documented_fit():
 
 
 def test_atan2_at_the_interval_boundaries(tmp_path):
-    """≤ ATAN2_MAX_ULP within 5 float steps of t = 1/4, 1/2, 3/4, 1 at radii 2^-140…2^127.9
+    """≤ ATAN2_MAX_ULP within 5 float steps of t = 1/4, 1/2, 3/4, 1 and of the upper test's
+    bit-pattern switch (t ≈ 0.72) at radii 2^-140…2^127.9
     (subnormal to the exponent-field scaling) in all octants, and on every float y of
     t ∈ (1/4, 0.2565] at x = 1, 1.5 (the middle interval's largest error: its result falls
     below 0.25)."""
     r = mathlib.measure_atan2_ulp(tmp_path, inputs=mathlib.boundary_inputs(4096, ulps=5))
-    assert r["n"] > 1_400_000 and r["max_ulp"] <= mathlib.ATAN2_MAX_ULP and r["exact_fraction"] > 0.9
+    # correctly rounded on 71 % of them (95 % with B split in two floats, one add more on
+    # every path but the first: the speed of issue 27's banked attitudes)
+    assert r["n"] > 1_500_000 and r["max_ulp"] <= mathlib.ATAN2_MAX_ULP and r["exact_fraction"] > 0.7
     for xv in (1.0, 1.5):
         a, b = (np.float32(v * xv).view(np.uint32) for v in (0.25, 0.2565))
         y = np.arange(a, b + 1, dtype=np.uint32).view(np.float32)
@@ -386,7 +389,8 @@ def test_atan2_non_finite_inputs_give_nan_or_the_limit(tmp_path):
 def test_atan2_avr_bits_equal_host_bits_in_every_interval(tmp_path):
     """The AVR build (simavr) of ATAN2 computes the host's bits on t near 0, 1/4, 0.3, 1/2,
     3/4, 0.8, 1 in all eight octants, subnormal and ≥ 2^126 radii included."""
-    t = np.array([1e-5, 0.2, 0.25, 0.2500001, 0.3, 0.5, 0.75, 0.7500001, 0.8, 1.0], np.float64)
+    t = np.array([1e-5, 0.2, 0.25, 0.2500001, 0.3, 0.5, 0.68, 0.7, 0.72, 0.74, 0.76, 0.75,
+                  0.7500001, 0.8, 1.0], np.float64)
     rad = np.array([1.0, 3.7e-41, 1.5e38])
     d = np.repeat(rad, t.size)
     n = (np.tile(t, rad.size) * d).astype(np.float32)
