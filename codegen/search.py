@@ -6,9 +6,10 @@ reference and its rates, the adapted state (rule centres, inertia estimates), th
 last rotor speeds, and the measured quaternion's norm within the check's limits — encoded as
 the bench encodes its vectors (:func:`symquad.codegen.harness.encode`, float32).  The search
 starts from seeds of the classes where the step is slow (level hover, a banked attitude with
-small errors, a large rate error next to tiny components, a quaternion norm near a limit of
-the check, the envelope, subnormal rates and rule centres) and hill-climbs: each generation mutates the best inputs at three
-step sizes and keeps the slowest.  Only inputs the step accepts (status OK or SATURATED) count.
+small errors, a large rate error next to tiny components, the measured and the reference
+quaternion's norms near a limit of the check, the envelope, subnormal rates and rule centres)
+and hill-climbs: each generation mutates the best inputs at three step sizes (now and then
+moving a norm next to a limit, so that the classes combine) and keeps the slowest.  Only inputs the step accepts (status OK or SATURATED) count.
 The winners are committed (``codegen/targets/<target>/searched.json``) and run by every bench
 as its ``searched`` class; this module re-runs the search that found them."""
 from __future__ import annotations
@@ -39,7 +40,8 @@ def _genes(n_state: int) -> dict:
     return {"eta": (3, [-1.2, -1.2, -np.pi], [1.2, 1.2, np.pi]), "w": (3, -3.0, 3.0),
             "err": (3, -0.5, 0.5), "eta_dd": (3, -1.0, 1.0), "centres": (max(n_state - 3, 0), -1.0, 1.0),
             "inertia": (3 if n_state else 0, 0.5, 2.0), "thrust": (1, 0.5, 1.5),
-            "wl": (4, 0.0, 1.0), "norm2": (1, NORM2[0] * 1.0005, NORM2[1] * 0.9995)}
+            "wl": (4, 0.0, 1.0), "norm2": (1, NORM2[0] * 1.0005, NORM2[1] * 0.9995),
+            "norm2d": (1, NORM2[0] * 1.0005, NORM2[1] * 0.9995)}
 
 
 def _clip(g: dict, genes: dict) -> dict:
@@ -57,6 +59,7 @@ def encode(law: str, g: dict, P, G) -> list[float]:
     eta_d = eta + g["err"]
     eta_d[:2] = np.clip(eta_d[:2], -1.3, 1.3)
     ref = harness.ref_struct(eta_d, g["eta_dd"] * 0.5)
+    ref["q"] = list(np.array(ref["q"]) * np.sqrt(g["norm2d"][0]))   # the quaternion laws' qd
     ref["thrust"] = P.mass * P.g * float(g["thrust"][0])
     v = harness.encode(law, state, [*q, *g["w"]], ref, g["wl"] * P.omega_max, 1.0 / G.rate_hz)
     return np.array(v, np.float32).astype(np.float64).tolist()
@@ -73,7 +76,7 @@ def seeds(law: str, n_state: int, rng) -> list[dict]:
                 "centres": rng.uniform(-0.05, 0.05, genes["centres"][0]),
                 "inertia": rng.uniform(0.8, 1.25, genes["inertia"][0]),
                 "thrust": rng.uniform(0.9, 1.1, 1), "wl": rng.uniform(0.35, 0.45, 4),
-                "norm2": np.array([1.0])}
+                "norm2": np.array([1.0]), "norm2d": np.array([1.0])}
     for k in range(96):
         g = base()
         kind = k % 8
@@ -84,7 +87,11 @@ def seeds(law: str, n_state: int, rng) -> list[dict]:
             g["w"] = np.array([rng.uniform(-3, 3), rng.uniform(-1e-6, 1e-6),
                                rng.uniform(-1e-6, 1e-6)])[rng.permutation(3)]
         elif kind == 3:                                 # |q|^2 near a limit of the check
-            g["norm2"] = np.array([rng.choice(NORM2) * (1 + rng.choice([1, -1]) * 0.0006)])
+            g["norm2"] = _near_limit(rng)
+            if k % 16 == 11:                            # ... and |qd|^2, banked, small errors
+                g["norm2d"] = _near_limit(rng)
+                g["eta"][:2] = rng.uniform(-1.0, 1.0, 2)
+                g["err"] = rng.normal(scale=0.01, size=3)
         elif kind == 4:                                 # the envelope
             g["eta"] = np.r_[rng.uniform(-1.2, 1.2, 2), rng.uniform(-np.pi, np.pi)]
             g["w"] = rng.uniform(-3, 3, 3)
@@ -102,6 +109,12 @@ def seeds(law: str, n_state: int, rng) -> list[dict]:
     return out
 
 
+def _near_limit(rng) -> np.ndarray:
+    """A squared norm within 0.0006 (relative) of a limit of the check: inside the 2^-10 where
+    quat_norm_ok computes the exact sum L (its longer path)."""
+    return np.array([rng.choice(NORM2) * (1 + rng.choice([1, -1]) * 0.0006)])
+
+
 def mutate(g: dict, genes: dict, rng) -> dict:
     scale = rng.choice([0.2, 0.02, 0.001])
     c = {}
@@ -111,6 +124,9 @@ def mutate(g: dict, genes: dict, rng) -> dict:
         c[k] = v + mask * rng.normal(scale=scale, size=v.shape) * (hi - lo)
     if rng.random() < 0.1:                       # a body rate made subnormal
         c["w"][rng.integers(3)] = rng.choice([1e-40, -3e-39, 1e-45])
+    for key in ("norm2", "norm2d"):              # a norm moved next to a limit: the classes combine
+        if rng.random() < 0.1:
+            c[key] = _near_limit(rng)
     return _clip(c, genes)
 
 
