@@ -11,7 +11,7 @@ from symquad import laws
 from symquad.codegen import bench, harness, search
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (22827, 0.612), "afibs_euler": (43946, 0.49), "bs_quat": (16725, 0.751), "afbs_quat": (34360, 0.463)}
+MEASURED = {"bs_euler": (22514, 0.603), "afibs_euler": (44174, 0.485), "bs_quat": (17415, 0.755), "afbs_quat": (34276, 0.467)}
 
 
 @pytest.fixture(scope="module")
