@@ -117,8 +117,12 @@ def test_verify_firmware_targets():
     for law in laws.LAWS:
         assert q[law]["avr_vs_host"]["max_ulp"] == 0, law
         assert max(o["max_abs"] for o in q[law]["host_vs_casadi"]["outputs"].values()) <= 0.01, law
-    for law in ("bs_euler", "afibs_euler", "afbs_quat"):
+    for law in ("afibs_euler", "afbs_quat"):
         assert q[law]["host_vs_casadi"]["max_rel"] <= 1e-4
+    # bs_euler: 5e-5 before atan2 added its constant as one float (issue 27: 0.2 ulp more on
+    # average in each angle, amplified by the gains): still 20 times finer than the ESC's step
+    # of Omega_max / 1000
+    assert q["bs_euler"]["host_vs_casadi"]["max_rel"] <= 2e-4
 
 
 def test_ulp_distance():
