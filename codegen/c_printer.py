@@ -92,10 +92,11 @@ static inline float symquad_mul_2k(float x, float c, int8_t k)
   if (symquad_bits(c) < 0) b.u ^= 0x80000000UL;
   return b.f;
 }
-/* *x = *x * 0.5f in place, the same value as the float multiply: on the float's two top bytes
- * (little-endian: p[3] = sign and exponent bits 7..1, bit 7 of p[2] = exponent bit 0) where x
- * is normal and its half too (biased exponent 2..254: 1 taken from the exponent field), a zero
- * kept, anything else (subnormal, a subnormal half, inf, NaN) multiplied */
+/* *x = symquad_ftz(*x) * 0.5f in place, the same value as the float multiply: on the float's two
+ * top bytes (little-endian: p[3] = sign and exponent bits 7..1, bit 7 of p[2] = exponent bit 0)
+ * where x is normal and its half too (biased exponent 2..254: 1 taken from the exponent field),
+ * a zero kept, a subnormal flushed to the zero of its sign, anything else (a subnormal half,
+ * inf, NaN) multiplied */
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
 #error "symquad: symquad_halve and symquad_nonfinite read a float's bytes little-endian (the AVR's and the hosts' order)"
 #endif
@@ -112,8 +113,11 @@ static inline void symquad_halve(float *x)
     p[2] = (uint8_t)(lo | 0x80u);
     p[3] = (uint8_t)(p[3] - 1u);
     return;
-  } else if ((uint8_t)(lo | p[1] | p[0]) == 0u) {
-    return;                            /* +-0 */
+  } else {                             /* exponent 0: +-0 stays, a subnormal becomes the zero */
+    p[2] = 0u;                         /* of its sign (symquad_ftz's value, halved: no */
+    p[1] = 0u;                         /* subnormal operand in the multiply) */
+    p[0] = 0u;
+    return;
   }
   *x = *x * 0.5f;
 }
@@ -143,17 +147,6 @@ static inline float symquad_ftz(float x)
     b.u &= 0x80000000UL;
   return b.f;
 #endif
-}
-/* *x = symquad_ftz(*x) in place, on its bytes (little-endian): a subnormal's significand bytes
- * cleared, its sign kept */
-static inline void symquad_flush(float *x)
-{
-  uint8_t *p = (uint8_t *)x;
-  if ((uint8_t)(p[3] & 0x7Fu) == 0u && !(p[2] & 0x80u)) {
-    p[2] = 0u;
-    p[1] = 0u;
-    p[0] = 0u;
-  }
 }
 /* 1 when *x is infinite or NaN (exponent bits all ones), read from its two top bytes only
  * (little-endian: p[3] holds exponent bits 7..1, bit 7 of p[2] bit 0) */

@@ -482,8 +482,8 @@ def rule_function_c(lk: LawKernel) -> str:
          "  w[2] = m0[1] * m1[0];",
          "  w[3] = m0[1] * m1[1];",
          "  c += a;",
-         f"  f = c[{RULE_OFFSETS[0]}] * w[0];",
-         *[f"  f = f + c[{d}] * w[{r}];" for r, d in enumerate(RULE_OFFSETS) if r],
+         f"  f = symquad_ftz(c[{RULE_OFFSETS[0]}]) * w[0];",
+         *[f"  f = f + symquad_ftz(c[{d}]) * w[{r}];" for r, d in enumerate(RULE_OFFSETS) if r],
          "  return f;",
          "}", ""])
 
@@ -607,7 +607,7 @@ def _lazy_update_block(lk: LawKernel) -> str:
                 f"fz_p = fz_push[{b}] * {'fz_t' if lk.push_factor is not None else 'fz_rs'};",
                 f"fz_c = x_next + {rb.offset} + fz_a[{b}];"]
         for r, d in enumerate(RULE_OFFSETS):
-            upd = f"fz_c[{d}] + fz_p * fz_w[{b}][{r}]"
+            upd = f"symquad_ftz(fz_c[{d}]) + fz_p * fz_w[{b}][{r}]"   # a subnormal centre read as 0
             if rb.bound is not None:
                 upd = f"symquad_clamp_abs({upd}, fz_mb, fz_m)"
             out += [f"fz_c[{d}] = {upd};",

@@ -1,6 +1,6 @@
 """The subnormal flush of the laws' inputs (issue 27, "timing that does not depend on data"):
-``symquad_ftz`` (how a law's kernel reads each input) and ``symquad_flush`` (the rule centres in
-``state_ok``) turn a subnormal into a zero of its sign and leave every other float as it is —
+``symquad_ftz`` (how a law's kernel reads each input and each rule centre; symquad_halve, the
+lazy decay's renormalisation, flushes too) turns a subnormal into a zero of its sign and leave every other float as it is —
 on the host build (the C union) and on the AVR (the inline assembly on the float's
 registers), bit for bit; and a law's step given a subnormal input commands what it commands
 given the zero, its timing that of the zero."""
@@ -19,10 +19,8 @@ void apply(const float *x, float *out, long n)
 {
   long i;
   for (i = 0; i < n; ++i) {
-    float y = x[i];
     out[2 * i] = symquad_ftz(x[i]);
-    symquad_flush(&y);
-    out[2 * i + 1] = y;
+    out[2 * i + 1] = symquad_ftz(-x[i]);
   }
 }
 """
@@ -58,7 +56,7 @@ def test_host_flush_is_the_definition(tmp_path):
     lib.apply(x.ctypes.data_as(p), out.ctypes.data_as(p), ctypes.c_long(x.size))
     want = expected(x)
     assert np.array_equal(out[0::2].view(np.uint32), want)
-    assert np.array_equal(out[1::2].view(np.uint32), want)
+    assert np.array_equal(out[1::2].view(np.uint32), expected(-x))
     # the test set holds subnormals of both signs, zeros and the smallest normals
     assert ((want != x.view(np.uint32)).sum() > 100) and (want == 0x80000000).any()
 
@@ -75,10 +73,9 @@ int main(void)
 {
   uint16_t i;
   for (i = 0; i < %d; ++i) {
-    float y = symquad_float(in_v[i]), z = y;
+    float y = symquad_float(in_v[i]);
     out_v[2 * i] = symquad_ftz(y);
-    symquad_flush(&z);
-    out_v[2 * i + 1] = z;
+    out_v[2 * i + 1] = symquad_ftz(-y);
   }
   cli();
   sleep_cpu();
@@ -100,7 +97,7 @@ def test_avr_flush_is_the_host_flush(tmp_path):
     out = np.frombuffer(raw, np.uint32)
     want = expected(x.view(np.float32))
     assert np.array_equal(out[0::2], want)
-    assert np.array_equal(out[1::2], want)
+    assert np.array_equal(out[1::2], expected(-x.view(np.float32)))
 
 
 @pytest.mark.parametrize("law", ["bs_quat", "afbs_quat"])
@@ -135,5 +132,5 @@ def test_step_reads_a_subnormal_as_zero(law):
     a, b = run(sub), run(zero)
     assert a[1] == b[1] and a[1] in (0, 1)
     assert np.array_equal(a[0], b[0])
-    if lay.n_state:
-        assert np.array_equal(a[2], b[2])
+    if lay.n_state:        # the next state too, a centre the step did not update read as zero
+        assert np.array_equal(expected(a[2].view(np.float32)), expected(b[2].view(np.float32)))

@@ -212,7 +212,7 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
         at = lines.index(next(ln for ln in lines if ln.startswith(f"/* rule base {b + 1}: the four active")))
         assert lines[at + 1].startswith(f"fz_p = fz_push[{b}] * ") and lines[at + 2].startswith("fz_c = x_next + ")
     for b in range(3):
-        assert [f"fz_c[{d}] = symquad_clamp_abs(fz_c[{d}] + fz_p * fz_w[{b}][{r}], fz_mb, fz_m);" in c
+        assert [f"fz_c[{d}] = symquad_clamp_abs(symquad_ftz(fz_c[{d}]) + fz_p * fz_w[{b}][{r}], fz_mb, fz_m);" in c
                 for r, d in enumerate(fuzzy_rules.RULE_OFFSETS)] == [True] * 4
     assert c.count("symquad_clamp_abs(") == 12 and c.count("fz_nf |= symquad_nonfinite(fz_c + ") == 12
     assert "x_next[fz_k] = symquad_clamp_abs(x_next[fz_k]," not in c and " * fz_keep[0];" in c
@@ -318,8 +318,9 @@ def _prelude_lib(tmp_path):
 
 
 def test_the_byte_helpers_equal_the_float_operations(tmp_path, rng):
-    """symquad_halve = x·0.5 bit for bit (the exponent path for normal halves, the multiply for
-    subnormal ones, ±0 kept, inf and NaN through the multiply); symquad_nonfinite = not
+    """symquad_halve = ftz(x)·0.5 bit for bit, ftz = a subnormal as the zero of its sign (the
+    exponent path for normal halves, the multiply for subnormal halves of normal numbers, ±0
+    kept, inf and NaN through the multiply); symquad_nonfinite = not
     isfinite; symquad_float inverts the bit view.  Every exponent, both signs, edge mantissas."""
     lib = _prelude_lib(tmp_path)
     fp, bp = ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_uint8)
@@ -332,8 +333,11 @@ def test_the_byte_helpers_equal_the_float_operations(tmp_path, rng):
     x = bits.view(F32).copy()
     y = x.copy()
     lib.halve_all(y.ctypes.data_as(fp), ctypes.c_long(len(y)))
+    sub = (bits & 0x7F800000) == 0
+    ftz = np.where(sub, bits & 0x80000000, bits).astype(np.uint32).view(F32)
     with np.errstate(invalid="ignore"):
-        assert _same_bits(y, x * F32(0.5))
+        assert _same_bits(y, ftz * F32(0.5))
+    assert (sub & ((bits & 0x7FFFFF) != 0)).sum() > 50            # subnormals among the inputs
     exact = (((bits >> 23) & 0xFF) >= 2) & (((bits >> 23) & 0xFF) <= 254)
     assert exact.sum() > 100_000 and (~exact).sum() > 1000      # both paths taken
     nf = np.empty(len(x), np.uint8)
