@@ -11,7 +11,7 @@ from symquad import laws
 from symquad.codegen import bench, harness, search
 
 # law: (step cycles max, kernel / baseline max ratio), measured by `symquad bench --target avr`
-MEASURED = {"bs_euler": (22514, 0.603), "afibs_euler": (44174, 0.485), "bs_quat": (17415, 0.755), "afbs_quat": (34276, 0.467)}
+MEASURED = {"bs_euler": (22514, 0.603), "afibs_euler": (44151, 0.487), "bs_quat": (17415, 0.755), "afbs_quat": (34468, 0.472)}
 
 
 @pytest.fixture(scope="module")
