@@ -21,7 +21,7 @@ __all__ = [
     "euler_to_quaternion", "quaternion_to_euler", "quaternion_kinematics_matrix",
     "quaternion_derivative", "euler_rate_matrix", "body_rate_matrix", "euler_rates",
     "euler_rates_from_quaternion",
-    "quaternion_error",
+    "quaternion_error", "heading",
 ]
 
 
@@ -124,6 +124,16 @@ def quaternion_to_euler(q, ops=NUMPY):
         ops.asin(s),
         ops.atan2(2 * (q0 * q3 + q1 * q2), 1 - 2 * (q2 * q2 + q3 * q3)),
     ])
+
+
+def heading(q, ops=NUMPY):
+    """The angle a of the rotation about the inertial vertical in the swing–twist decomposition
+    Q = (cos a/2, 0, 0, sin a/2) ⊙ S, S with no vertical part (s3 = 0, a tilt only): the
+    heading that an estimate started from the accelerometer's tilt (yaw unobservable) leaves
+    out.  a = 2 atan2(q3, q0), written as atan2(2 q0 q3, q0² − q3²) so that a ∈ (−π, π] for
+    either sign of Q.  The Z-Y-X yaw of (cos a/2, 0, 0, −sin a/2) ⊙ Q is ψ − a, its roll and
+    pitch those of Q (R_z(−a) R_z(ψ) = R_z(ψ − a))."""
+    return ops.atan2(2 * q[0] * q[3], q[0] * q[0] - q[3] * q[3])
 
 
 def quaternion_kinematics_matrix(q, ops=NUMPY):

@@ -69,6 +69,18 @@ def reference(scenario: str, t: float, ops=None):
     raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
 
 
+def relative_to_heading(eta_d, psi_h):
+    """A reference (roll, pitch, yaw) in the frame whose yaw 0 is the heading ``psi_h``: the
+    yaw less ``psi_h``, roll and pitch unchanged (Z-Y-X: R_z(−ψ_h) R(η) = R(φ, θ, ψ − ψ_h);
+    rates and accelerations unchanged).  With an estimator in the loop the law gets the
+    scenario's reference so: the estimator starts from the accelerometer's tilt with yaw 0 (the
+    firmware's start-up), so its frame is the inertial one turned by the heading at the start
+    (attitude.heading of the true attitude), and the stick yaw of the firmware is relative to
+    it, as ArduCopter's yaw target is relative to the heading at arming.  The metrics stay in
+    the inertial frame: the same scenario and bands as the attitude-noise model."""
+    return (eta_d[0], eta_d[1], eta_d[2] - psi_h)
+
+
 @dataclasses.dataclass
 class Result:
     law: str
@@ -173,8 +185,12 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
     instant the IMU model (:class:`symquad.imu.Model`, parameters ``imu_params``, default the
     parameter file's [imu] at this rate, noise seeded as the sweep loop seeds it from
     ``seed``) samples the plant's body rate and specific force under the rotor speeds acting,
-    and the law gets the estimate (aligned to the true initial attitude).  The noise and bias
-    options of the attitude-noise model do not apply then."""
+    and the law gets the estimate.  Before t = 0 the loop starts as the firmware does
+    (:class:`symquad.compiled.Board`): the gyro offsets calibrated over the board's samples
+    while the vehicle stands still at ``eta0``, the estimator started at the calibration's
+    accelerometer tilt with yaw 0; the law's reference is then the scenario's relative to the
+    heading at the start (:func:`relative_to_heading`), the errors stay inertial.  The noise
+    and bias options of the attitude-noise model do not apply then."""
     from . import params as params_mod
     P = params if params is not None else params_mod.load()
     Pp = plant_params if plant_params is not None else P
@@ -201,25 +217,39 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
     ts = [0.0]
     ws, ns, tc = [], [], []
     est = sensor = None
+    psi_h = 0.0
     if estimator is not None:
+        from . import compiled
         from . import estimators
         from . import imu
         est = estimators.NumericEstimator(estimator, P, gains) if isinstance(estimator, str) else estimator
+        update = getattr(est, "update", None) or est.step
+        imu_p = imu_params if imu_params is not None else imu.param_array(P, rate)
+        sensor = imu.Model(imu_p, imu.sweep_seed(seed))
+        still = imu.Model(imu.at_rest(imu_p, P), imu.sweep_seed(seed))   # motors stopped
+        # the firmware's start-up (symquad_apm26.c), by the board's own C: the gyro offsets
+        # calibrated while the vehicle stands still at its initial attitude, the estimator
+        # started at the calibration's accelerometer tilt with yaw 0 and bias 0
+        board = compiled.Board(P, gains)
+        w_rest, f_rest = imu.rest(x[6:10], Pp.g)
+        q_start, _ = board.calibrate(lambda: still.sample(w_rest, f_rest)[0],
+                                     compiled.CAL_MAX_ATTEMPTS * board.cal_samples())
+        sensor.rng = still.rng     # the noise stream goes on into the flight
+        if q_start is None:
+            raise RuntimeError("the start-up gyro calibration did not finish at rest")
         if hasattr(est, "reset"):
             est.reset()
         st = np.array(est.state, float)
-        st[:4] = x[6:10]
+        st[:4] = q_start
         est.state = st
-        update = getattr(est, "update", None) or est.step
-        sensor = imu.Model(imu_params if imu_params is not None else imu.param_array(P, rate),
-                           imu.sweep_seed(seed))
+        psi_h = float(att.heading(x[6:10]))
     for k in range(n_ctrl):
         t = k * T
         q = x[6:10]
         w = x[10:13]
         if sensor is not None:
             raw, _ = sensor.sample(*imu.truth(x, omega_act, Pp))
-            gyro, accel = sensor.to_si(raw)
+            gyro, accel = board.convert(raw)
             q, w = update(gyro, accel, T)[:2]
             q, w = np.asarray(q, float), np.asarray(w, float)
         elif noise_attitude > 0:
@@ -230,7 +260,7 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
         if any(gyro_bias) and sensor is None:
             w = w + np.asarray(gyro_bias, float)
         eta_d, eta_d_dot, eta_d_ddot = reference(scenario, t)
-        ref = laws_mod.reference(law, eta_d, eta_d_dot, eta_d_ddot)
+        ref = laws_mod.reference(law, relative_to_heading(eta_d, psi_h), eta_d_dot, eta_d_ddot)
         omega_cmd, nsat = ctrl.step(np.r_[q, w], ref, thrust_command(q, P), T)
         omega_cmd = np.asarray(omega_cmd, float)
         ws.append(omega_cmd)

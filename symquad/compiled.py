@@ -137,9 +137,12 @@ def sweep_aux_source() -> tuple[str, int, int]:
     each: sweep_meas(x[13], nz[6], bias[3], sig[2]) -> meas[7], the measurement with gyro
     noise sig[0]·nz[0:3] and bias and the small-rotation attitude noise of
     ``closedloop.run`` (sig[1]·nz[3:6]); sweep_err(q[4], eta_d[3]) -> e[3], the Z-Y-X Euler
-    error wrapped to [-pi, pi); sweep_ref_<kind>_<scenario>(t) -> (ref, eta_d[3]), the
-    reference of ``closedloop.reference`` in the law's form (``laws.reference``).  Returns
-    the source and the largest work sizes (sz_w, sz_iw)."""
+    error wrapped to [-pi, pi); sweep_rest(q[4], g) -> (omega_b[3], f_b[3]), what the IMU
+    senses standing still (imu.rest_expr: the start-up calibration); sweep_heading(q[4]) -> a,
+    attitude.heading; sweep_ref_<kind>_<scenario>(t, psi_h) -> (ref, eta_d[3]), the
+    reference of ``closedloop.reference`` in the law's form (``laws.reference``) relative to
+    the heading psi_h (closedloop.relative_to_heading; 0: the reference itself), eta_d as the
+    scenario gives it.  Returns the source and the largest work sizes (sz_w, sz_iw)."""
     from . import attitude as att
     from . import closedloop as cl
     from .laws import common
@@ -157,12 +160,18 @@ def sweep_aux_source() -> tuple[str, int, int]:
     e = att.quaternion_to_euler(q, CASADI) - eta_d
     fns.append(ca.Function("sweep_err", [q, eta_d],
                            [e - 2 * ca.pi * ca.floor((e + ca.pi) / (2 * ca.pi))]))
+    from . import imu
+    g = ca.SX.sym("g")
+    fns.append(ca.Function("sweep_rest", [q, g], list(imu.rest_expr(q, g, CASADI))))
+    fns.append(ca.Function("sweep_heading", [q], [att.heading(q, CASADI)]))
     t = ca.SX.sym("t")
+    psi_h = ca.SX.sym("psi_h")
     for scenario in cl.SCENARIOS:
         ed, edd, eddd = cl.reference(scenario, t, CASADI)
-        for kind, ref in (("euler", common.euler_reference(ed, edd, eddd)),
-                          ("quat", common.quaternion_reference(ed, edd, CASADI))):
-            fns.append(ca.Function(f"sweep_ref_{kind}_{scenario}", [t],
+        el = cl.relative_to_heading(ed, psi_h)
+        for kind, ref in (("euler", common.euler_reference(el, edd, eddd)),
+                          ("quat", common.quaternion_reference(el, edd, CASADI))):
+            fns.append(ca.Function(f"sweep_ref_{kind}_{scenario}", [t, psi_h],
                                    [ca.vertcat(*ref), ca.vertcat(*ed)]))
     with tempfile.TemporaryDirectory() as d:
         cg = ca.CodeGenerator("sweep_aux.c", {"with_header": False})
@@ -204,7 +213,8 @@ def build_library(params_path=None, gains_path=None) -> Path:
     from .closedloop import SCENARIOS
     srcs["sweep.c"] = env.get_template("host_sweep.c.j2").render(
         version=symquad.__version__, laws=metas, scenarios=SCENARIOS, n_plant=len(PLANT_PARAMS),
-        estimators=[{"name": e} for e in estimator_names()],
+        estimators=[{"name": e} for e in estimator_names()] if "symquad_board.c" in srcs else [],
+        cal_max_attempts=CAL_MAX_ATTEMPTS, plant_g=PLANT_PARAMS.index("g"),
         config=SWEEP_CONFIG, sz_w=max(sz_w, aux_w), sz_iw=max(sz_iw, aux_iw))
     lib = _cache_dir() / f"host-{build_key(gcc, cflags, srcs)}.so"
     if lib.is_file():
@@ -424,7 +434,7 @@ class CompiledController:
         return out
 
     def sweep(self, x0, plant, cfg, seeds, scenario: str = "regulate", trajectory: bool = False,
-              estimator: str | None = None, imu_params=None):
+              estimator: str | None = None, imu_params=None, imu_rest_params=None):
         """Run N vehicles of the sweep loop (host_sweep.c.j2) in C.  ``x0``: (N, 13);
         ``plant``: (N, 11) in PLANT_PARAMS order; ``cfg``: (N, len(SWEEP_CONFIG)); ``seeds``:
         (N,) unsigned 64-bit; ``scenario``: one of closedloop.SCENARIOS.  Returns dict(err
@@ -433,7 +443,8 @@ class CompiledController:
         imu_raw (N, M, 7), est_q (N, M, 4)]) with M the largest step count.  ``estimator``:
         None = the attitude-noise model of ``cfg``; a name of symquad.estimators closes the loop
         through the IMU model (``imu_params``: (N, imu.N_PARAMS), symquad.imu.param_array) and
-        that estimator: the law gets its estimate."""
+        that estimator: the law gets its estimate; ``imu_rest_params`` (default ``imu_params``)
+        the same IMU standing still for the start-up calibration (symquad.imu.at_rest)."""
         from .closedloop import SCENARIOS
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
@@ -443,7 +454,7 @@ class CompiledController:
         cfg = np.ascontiguousarray(np.atleast_2d(cfg), dtype=np.float64)
         seeds = np.ascontiguousarray(np.atleast_1d(seeds), dtype=np.uint64)
         if estimator is None:
-            est_index, imu_p = -1, None
+            est_index, imu_p, imu_r = -1, None, None
         else:
             names = estimator_names()
             if estimator not in names:
@@ -453,6 +464,10 @@ class CompiledController:
             if imu_p.shape != (n, imu_mod.N_PARAMS):
                 raise ValueError(f"sweep: imu_params {imu_p.shape} for {n} vehicles of "
                                  f"{imu_mod.N_PARAMS} IMU parameters")
+            imu_r = np.ascontiguousarray(np.atleast_2d(imu_p if imu_rest_params is None
+                                                       else imu_rest_params), dtype=np.float64)
+            if imu_r.shape != imu_p.shape:
+                raise ValueError(f"sweep: imu_rest_params {imu_r.shape}, imu_params {imu_p.shape}")
         if plant.shape != (n, len(PLANT_PARAMS)) or cfg.shape != (n, len(SWEEP_CONFIG)) \
                 or seeds.shape != (n,):
             raise ValueError(f"sweep: x0 {x0.shape}, plant {plant.shape}, cfg {cfg.shape} and "
@@ -475,13 +490,13 @@ class CompiledController:
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, dp, dp, dp,
                        ctypes.POINTER(ctypes.c_uint64), dp, ip, ip, ip, dp, dp, dp, fp, ip,
-                       dp, ctypes.c_int, ip, ip, ctypes.POINTER(ctypes.c_int16), fp]
+                       dp, dp, ctypes.c_int, ip, ip, ctypes.POINTER(ctypes.c_int16), fp]
         ptr = lambda a, t: a.ctypes.data_as(t) if a is not None else None  # noqa: E731
         rc = fn(n, SCENARIOS.index(scenario), m_max, ptr(x0, dp), ptr(plant, dp), ptr(cfg, dp),
                 ptr(seeds, ctypes.POINTER(ctypes.c_uint64)), ptr(out["err"], dp),
                 ptr(out["sat_steps"], ip), ptr(out["rej_steps"], ip), ptr(out["last_sat"], ip),
                 ptr(out["max_omega"], dp), ptr(out["x_final"], dp), ptr(out.get("traj"), dp),
-                ptr(out.get("omega_cmd"), fp), ptr(out.get("status"), ip), ptr(imu_p, dp), est_index,
+                ptr(out.get("omega_cmd"), fp), ptr(out.get("status"), ip), ptr(imu_p, dp), ptr(imu_r, dp), est_index,
                 ptr(out["imu_clip"], ip), ptr(out["est_flag"], ip),
                 ptr(out.get("imu_raw"), ctypes.POINTER(ctypes.c_int16)), ptr(out.get("est_q"), fp))
         if rc != n:
@@ -568,3 +583,70 @@ class CompiledEstimator:
 def load_estimator(name: str, params=None, gains=None) -> CompiledEstimator:
     """The compiled estimator ``name`` (``params``/``gains`` as :func:`load`)."""
     return CompiledEstimator(name, params, gains)
+
+
+class _GyroCal(ctypes.Structure):
+    """symquad_gyro_cal of symquad_board.h (the board's start-up calibration)."""
+    _fields_ = [("sum", ctypes.c_int32 * 6), ("lo", ctypes.c_int16 * 6), ("hi", ctypes.c_int16 * 6),
+                ("n", ctypes.c_uint16)]
+
+
+CAL_BUSY, CAL_DONE, CAL_MOVED = 0, 1, 2
+"""SYMQUAD_CAL_* of symquad_board.h."""
+CAL_MAX_ATTEMPTS = 8
+"""The simulations give the start-up calibration at most this many times its sample count
+(it restarts when the vehicle moved: never at rest, where the model's noise spans a few LSB of
+the spread limits' tens)."""
+
+
+class Board:
+    """The firmware's start-up and sample conversion, the board's own C (symquad_board.c of the
+    host library, what symquad_apm26.c calls): the gyro offset calibration while still
+    (``symquad_gyro_cal_*``), the estimator's start at the accelerometer's tilt with yaw 0
+    (``symquad_tilt_quaternion``) and the register conversion with the offsets subtracted
+    (``symquad_mpu_convert``).  The sweep loop (host_sweep.c.j2) calls the same functions."""
+
+    def __init__(self, params=None, gains=None):
+        self.lib = library(params, gains)
+        L = self.lib
+        u8p, fp = ctypes.POINTER(ctypes.c_uint8), ctypes.POINTER(ctypes.c_float)
+        L.symquad_gyro_cal_start.argtypes = [ctypes.c_void_p]
+        L.symquad_gyro_cal_start.restype = None
+        L.symquad_gyro_cal_add.argtypes = [ctypes.c_void_p, u8p, fp]
+        L.symquad_gyro_cal_add.restype = ctypes.c_uint8
+        L.symquad_tilt_quaternion.argtypes = [fp, fp]
+        L.symquad_tilt_quaternion.restype = None
+        L.symquad_mpu_convert.argtypes = [u8p, fp, ctypes.c_void_p]
+        L.symquad_mpu_convert.restype = None
+        self.offsets = (ctypes.c_float * 6)()
+        self._imu = Imu()
+
+    @staticmethod
+    def _bytes(raw):
+        return (ctypes.c_uint8 * 14)(*imu_mod.raw_bytes(raw))
+
+    def calibrate(self, sample, max_samples: int) -> tuple[np.ndarray, int]:
+        """Feed ``sample()`` (the seven registers of imu.Model.sample) to the calibration until
+        it is done: (q, samples used), q the tilt quaternion of its mean accelerometer (the
+        estimator's start), or (None, max_samples) when it never finished."""
+        cal = _GyroCal()
+        self.lib.symquad_gyro_cal_start(ctypes.byref(cal))
+        for k in range(max_samples):
+            if self.lib.symquad_gyro_cal_add(ctypes.byref(cal), self._bytes(sample()),
+                                             self.offsets) == CAL_DONE:
+                q = (ctypes.c_float * 4)()
+                self.lib.symquad_tilt_quaternion(ctypes.cast(ctypes.byref(self.offsets, 12),
+                                                             ctypes.POINTER(ctypes.c_float)), q)
+                return np.array(q[:], np.float64), k + 1
+        return None, max_samples
+
+    def convert(self, raw) -> tuple[np.ndarray, np.ndarray]:
+        """(gyro, accel) of symquad_imu from the registers, the calibration's offsets
+        subtracted (float32 values)."""
+        self.lib.symquad_mpu_convert(self._bytes(raw), self.offsets, ctypes.byref(self._imu))
+        return (np.array(self._imu.gyro[:], np.float32), np.array(self._imu.accel[:], np.float32))
+
+    def cal_samples(self) -> int:
+        """SYMQUAD_GYRO_CAL_SAMPLES of this build (target.toml [board.mpu6000])."""
+        from .codegen import targets
+        return int(targets.get(targets.DEFAULT).board["mpu6000"]["calibration_samples"])

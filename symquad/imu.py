@@ -75,6 +75,18 @@ def param_array(P, rate_hz: float, **overrides) -> np.ndarray:
     return a
 
 
+def at_rest(params, P) -> np.ndarray:
+    """The parameters ``params`` of a vehicle's IMU as it stands still with its motors stopped
+    (the start-up calibration): the noise densities the parameter file's [imu] section gives
+    the chip itself (the datasheet's), not a flight's (a sweep draws those up to 10x for frame
+    vibration, which the rotors make)."""
+    a = np.array(params, float)
+    imu = P.raw["imu"]
+    for slot in ("gyro_nd", "accel_nd"):
+        a[..., LAYOUT[slot]] = imu[SECTION_KEYS[slot]].value
+    return a
+
+
 # -- the generator of sim_rng.h --------------------------------------------------------
 _M64 = (1 << 64) - 1
 
@@ -225,6 +237,23 @@ def truth_expr(x, omega, P, ops=None):
     acc = ops.vector([xd[3], xd[4], xd[5] + P["g"]])
     f = R.T @ acc
     return ops.vector([x[10], x[11], x[12]]), ops.vector([f[0], f[1], f[2]])
+
+
+def rest_expr(q, g, ops=None):
+    """(body rate, specific force) of the vehicle standing still at attitude ``q`` (the
+    start-up calibration, before release): ω = 0 and f = R(q)ᵀ g ẑ, the ground's reaction
+    (the third row of R(Q) (2.20) times g)."""
+    from .ops import CASADI
+    ops = ops if ops is not None else CASADI
+    R = att.quaternion_to_rotation(q, ops)
+    return ops.vector([0 * g, 0 * g, 0 * g]), ops.vector([g * R[2, 0], g * R[2, 1], g * R[2, 2]])
+
+
+def rest(q, g: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rest_expr` in numpy."""
+    from .ops import NUMPY
+    w, f = rest_expr(np.asarray(q, float), float(g), NUMPY)
+    return np.asarray(w, float).ravel(), np.asarray(f, float).ravel()
 
 
 def truth(x, omega, P) -> tuple[np.ndarray, np.ndarray]:

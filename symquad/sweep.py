@@ -79,7 +79,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("gyro_bias_x", "rad/s", -1.0, 1.0, "uniform:-0.005,0.005",
               "assumption: residual bias after start-up calibration and the attitude "
               "estimator's bias tracking, ±0.3 deg/s (the raw MPU-6000 offset drifts about "
-              "0.16 deg/s per deg C, datasheet ±20 deg/s over -40..85 C)"),
+              "0.16 deg/s per deg C, datasheet ±20 deg/s over -40..85 C); with --estimator the "
+              "chip's raw offset, which the simulated start-up calibration removes as the "
+              "firmware's does"),
     Parameter("gyro_bias_y", "rad/s", -1.0, 1.0, "uniform:-0.005,0.005", "as gyro_bias_x"),
     Parameter("gyro_bias_z", "rad/s", -1.0, 1.0, "uniform:-0.005,0.005", "as gyro_bias_x"),
     Parameter("attitude_noise", "rad", 0.0, 0.5, "uniform:0,0.003",
@@ -94,8 +96,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("rate", "Hz", 10.0, 10000.0, "gains",
               "the gains file's control.rate_hz (400 Hz), held: the firmware's tick is "
               "crystal-timed; sweep it to try a slower loop (e.g. rate=choice:200,250,400)"),
-    # the IMU model's (sweep --estimator: the loop closes through the sensors; the gyro
-    # biases above are the IMU's then, gyro_noise and attitude_noise are not used)
+    # the IMU model's (sweep --estimator: the loop closes through the sensors, started as the
+    # firmware with its gyro calibration at rest; the gyro biases above are the IMU's raw
+    # offsets then, gyro_noise and attitude_noise are not used)
     *(Parameter(f"accel_bias_{a}", "m/s^2", -5.0, 5.0, "uniform:-0.02,0.02",
                 "assumption: residual accelerometer offset after a six-position calibration, "
                 "±2 mg (MPU-6000 datasheet table 6.2: zero-g initial tolerance ±50 mg x, y, "
@@ -399,8 +402,10 @@ def run_vehicles(controller, P, values, seeds, scenario: str, duration: float,
     that estimator."""
     x0, plant, cfg = vehicle_arrays(P, values, duration)
     imu_p = imu_arrays(P, values) if estimator is not None else None
+    from . import imu
     out = controller.sweep(x0, plant, cfg, np.asarray(seeds, np.int64).astype(np.uint64), scenario,
-                           trajectory=trajectory, estimator=estimator, imu_params=imu_p)
+                           trajectory=trajectory, estimator=estimator, imu_params=imu_p,
+                           imu_rest_params=imu.at_rest(imu_p, P) if imu_p is not None else None)
     return metrics(out, cfg, scenario), out, cfg
 
 

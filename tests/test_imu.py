@@ -223,8 +223,9 @@ def test_attitude_noise_runs_ignore_the_imu_parameters(P):
 def test_sweep_loop_through_the_estimator_is_the_python_loop(est, P):
     """The C loop (sim_imu.c -> symquad_<est>_update -> law) and closedloop.run with the
     Python twin of the IMU, the same compiled estimator and law: the same IMU noise stream
-    (imu.sweep_seed), the same trajectory up to the float32 thrust rounding; the estimator
-    starts on the true attitude."""
+    (imu.sweep_seed), the same trajectory up to the float32 thrust rounding; both start as
+    the firmware (the board's gyro calibration at rest, the estimator at the accelerometer's
+    tilt with yaw 0)."""
     from symquad import closedloop as cl, sweep
     ctl = compiled.load("bs_quat")
     rate = float(laws_gains().data["control"]["rate_hz"])     # the build's rate: the loop runs at it
