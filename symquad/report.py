@@ -249,30 +249,22 @@ def tuning() -> str:
 
 ESTIMATOR_SWEEP_N = 1000
 ESTIMATOR_AHRS_GAIN = (1.0, 0.3)    # mahony (k_P rad/s, k_I rad/s^2): the ahrs package's defaults
-ESTIMATOR_CALIBRATED = ("gyro_bias_x=uniform:-0.0005,0.0005", "gyro_bias_y=uniform:-0.0005,0.0005",
-                        "gyro_bias_z=uniform:-0.0005,0.0005", "gyro_scale_x=uniform:-0.01,0.01",
-                        "gyro_scale_y=uniform:-0.01,0.01", "gyro_scale_z=uniform:-0.01,0.01")
-"""A gyro calibrated at start-up (bias to ±0.03 deg/s, scale to ±1 %): the sweep's other row."""
-
-
-def _gyro_bias_bound(duration: float) -> tuple[list[float], float]:
-    """The fraction of the sweep's default gyro-bias draws under which an axis can stay in its
-    regulate band to the end of a run when the estimate integrates the bias uncorrected
-    (|b| t < 2 % of the thesis' initial angle at t = duration), per axis and for all three."""
-    from . import closedloop as cl
-    from . import sweep
-    fr = []
-    for a, e0 in zip("xyz", cl.INITIAL_ETA):
-        lo, hi = sweep.parse_spec(f"gyro_bias_{a}", sweep.BY_NAME[f"gyro_bias_{a}"].default).values
-        fr.append(min(1.0, 2 * cl.REGULATE_SETTLE_FRACTION * abs(e0) / duration / (hi - lo)))
-    return fr, fr[0] * fr[1] * fr[2]
+ESTIMATOR_EXACT_ACCEL = tuple(f"accel_{k}_{a}=fixed:0" for k in ("bias", "scale") for a in "xyz")
+"""The accelerometer without bias or scale error (the estimator's tilt reference exact)."""
+ESTIMATOR_EXACT_GYRO = tuple(f"gyro_scale_{a}=fixed:0" for a in "xyz")
+"""The gyro without scale error (its offset the start-up calibration removes anyway)."""
+ESTIMATOR_QUIET = ("gyro_noise_density=fixed:8.73e-5", "accel_noise_density=fixed:0.00392")
+"""The datasheet's noise densities in flight (no frame vibration)."""
 
 
 def estimator_loop() -> str:
     """Closed-loop settle and sweep success per law with each estimator in the loop (through
-    the IMU model, sim_imu.c, on the plant with its rotor drag) against the attitude-noise
-    model, all in the compiled sweep loop (``symquad simulate --compiled``, ``symquad sweep``;
-    seeded: deterministic)."""
+    the IMU model, sim_imu.c, on the plant with its rotor drag; started as the firmware, with
+    the gyro calibration at rest and the estimate at the accelerometer's tilt, yaw 0) against
+    the attitude-noise model, all in the compiled sweep loop (``symquad simulate --compiled``,
+    ``symquad sweep``; seeded: deterministic), and what limits the sweep with an estimator:
+    the same sweep with the accelerometer's errors, then the gyro's scale errors, then the
+    flight vibration taken out."""
     from . import compiled, sweep
     from . import laws as laws_mod
     from . import params as params_mod
@@ -286,8 +278,12 @@ def estimator_loop() -> str:
               ("attitude-noise model, 0.003 rad + gyro 0.0009 rad/s", None, noisy, G, None)]
              + [(f"IMU (MPU-6000 datasheet) + `{e}`", e, {}, G, ()) for e in ests])
     if default_est in ests:
-        loops += [(f"IMU + `{default_est}`, gyro calibrated (bias ±0.0005 rad/s, scale ±1 %)",
-                   default_est, {}, G, ESTIMATOR_CALIBRATED),
+        loops += [(f"IMU + `{default_est}`, accelerometer exact (bias, scale 0)", default_est, {}, G,
+                   ESTIMATOR_EXACT_ACCEL),
+                  (f"IMU + `{default_est}`, accelerometer exact, gyro scale exact", default_est, {}, G,
+                   ESTIMATOR_EXACT_ACCEL + ESTIMATOR_EXACT_GYRO),
+                  (f"IMU + `{default_est}`, as above, no vibration (datasheet noise in flight)",
+                   default_est, {}, G, ESTIMATOR_EXACT_ACCEL + ESTIMATOR_EXACT_GYRO + ESTIMATOR_QUIET),
                   (f"IMU + `{default_est}`, the thesis' plant (rotor_drag = 0)", default_est,
                    {"rotor_drag": 0.0}, G, None)]
     if "mahony" in ests:
@@ -310,24 +306,26 @@ def estimator_loop() -> str:
                 sw = f"{100 * summ['success_rate']:.1f} %"
                 dv = _int(summ["diverged"])
             lines.append(f"| {law} | {label} | {st} | {fe:.4f} | {sw} | {dv} |")
-    fr, both = _gyro_bias_bound(5.0)
+    fmt = lambda u: ", ".join(f"`{x}`" for x in u)  # noqa: E731
     lines += ["", "(Settle: `symquad simulate --compiled --controller LAW [--estimator EST] "
               "[--plant-rotor-drag-scale 0]`, the IMU at the parameter file's datasheet figures, "
               "seed 0; sweep: `symquad sweep --controller LAW --n "
               f"{ESTIMATOR_SWEEP_N} [--estimator EST] [--uncertainty ...]`, default uncertainties "
-              "(with an estimator the IMU's biases, scale errors and noise densities replace the "
-              "attitude and gyro noise; the calibrated row: "
-              + ", ".join(f"`{u}`" for u in ESTIMATOR_CALIBRATED)
-              + "), `regulate`, 5 s, seed 0.  Estimators built: "
-              + (", ".join(f"`{e}`" for e in ests) or "none") + ".)",
-              "", "Without a magnetometer the yaw estimate integrates the gyro bias, and the "
-              "accelerometer sees the tilt only through the rotor drag, as slowly as m/k: an "
-              "axis stays within 2 % of its initial error to t = 5 s only if |b| x 5 s is below "
-              "that band, which the sweep's default residual bias (uniform ±0.005 rad/s) allows "
-              "in " + " / ".join(f"{100 * f:.0f} %" for f in fr)
-              + " of the draws (roll / pitch / yaw), "
-              f"{100 * both:.2f} % for all three: the bound on the default sweep's success with "
-              "any estimator gains."]
+              "(with an estimator the IMU's raw gyro offsets, accelerometer biases, scale errors "
+              "and noise densities replace the attitude and gyro noise), `regulate`, 5 s, seed 0; "
+              f"accelerometer exact: {fmt(ESTIMATOR_EXACT_ACCEL)}; gyro scale exact: "
+              f"{fmt(ESTIMATOR_EXACT_GYRO)}; no vibration: {fmt(ESTIMATOR_QUIET)}.  Estimators "
+              "built: " + (", ".join(f"`{e}`" for e in ests) or "none") + ".)",
+              "", "Every run with an estimator starts as the firmware: the gyro offsets calibrated "
+              "at rest (so the raw offset, however large, is gone but for the noise's mean over the "
+              "samples), the estimate at the accelerometer's tilt with yaw 0, the law's reference "
+              "relative to that heading.  What then keeps a run out of the 2 % band (1–6 mrad) is "
+              "the sensors' accuracy, not the law: the accelerometer's residual bias and ±3 % scale "
+              "error tilt the start and the slow correction's reference by milliradians, the "
+              "gyro's ±3 % scale error turns the 0.1–0.45 rad of the transient into as many "
+              "milliradians of error that the slow accelerometer correction (and, in yaw, "
+              "nothing) takes back within the run, and frame vibration (noise up to 10× the "
+              "datasheet's) adds its own; the rows above take them out one by one."]
     return "\n".join(lines)
 
 
