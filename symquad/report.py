@@ -18,10 +18,11 @@ them all.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import math
 import platform
 import re
-import json
 from pathlib import Path
 from typing import Callable
 
@@ -257,6 +258,33 @@ ESTIMATOR_QUIET = ("gyro_noise_density=fixed:8.73e-5", "accel_noise_density=fixe
 """The datasheet's noise densities in flight (no frame vibration)."""
 
 
+@functools.lru_cache(maxsize=None)
+def _est_bench() -> dict:
+    """``symquad bench --target avr``'s estimator figures (est_bench.run), once per report run
+    (the sections estimators and estimator_figures share it)."""
+    from .codegen import est_bench
+    return est_bench.run()
+
+
+@functools.lru_cache(maxsize=None)
+def _loop_figures(law: str, est, unc: tuple = ()) -> tuple[dict, dict | None]:
+    """(simulate --compiled's metrics, seed 0, regulate 5 s; the sweep's summary of
+    ESTIMATOR_SWEEP_N runs with ``unc``, None when ``unc`` is None) of ``law`` with the shipped
+    parameters and gains, through ``est`` (None: the attitude-noise model); once per report run."""
+    from . import compiled, sweep
+    from . import laws as laws_mod
+    from . import params as params_mod
+    P = params_mod.load()
+    G = laws_mod.load_gains()
+    ctl = compiled.load(law, params=P, gains=G)
+    m, _ = sweep.simulate_compiled(law, {}, 0, "regulate", 5.0, params=P, gains=G, controller=ctl,
+                                   estimator=est)
+    summ = None
+    if unc is not None:
+        _, summ = sweep.run(law, ESTIMATOR_SWEEP_N, uncertainty=unc, workers=0, estimator=est)
+    return m, summ
+
+
 def estimator_loop() -> str:
     """Closed-loop settle and sweep success per law with each estimator in the loop (through
     the IMU model, sim_imu.c, on the plant with its rotor drag; started as the firmware, with
@@ -294,15 +322,21 @@ def estimator_loop() -> str:
              f"sweep success ({ESTIMATOR_SWEEP_N:,} runs) | diverged |", "|---|---|---|---|---|---|"]
     for law in laws_mod.LAWS:
         for label, est, values, g, unc in loops:
-            ctl = compiled.load(law, params=P, gains=g)
-            m, _ = sweep.simulate_compiled(law, values, 0, "regulate", 5.0, params=P, gains=g,
-                                           controller=ctl, estimator=est)
+            if not values and g is G:
+                m, summ = _loop_figures(law, est, unc)
+            else:
+                ctl = compiled.load(law, params=P, gains=g)
+                m, _ = sweep.simulate_compiled(law, values, 0, "regulate", 5.0, params=P, gains=g,
+                                               controller=ctl, estimator=est)
+                summ = None
+                if unc is not None:
+                    _, summ = sweep.run(law, ESTIMATOR_SWEEP_N, uncertainty=unc, workers=0,
+                                        estimator=est)
             st = " / ".join(_fmt_s(m["axes"][a]["settle_s"]) for a in ("roll", "pitch", "yaw"))
             fe = max(m["axes"][a]["final_error_rad"] for a in ("roll", "pitch", "yaw"))
-            if unc is None:
+            if summ is None:
                 sw = dv = "—"
             else:
-                _, summ = sweep.run(law, ESTIMATOR_SWEEP_N, uncertainty=unc, workers=0, estimator=est)
                 sw = f"{100 * summ['success_rate']:.1f} %"
                 dv = _int(summ["diverged"])
             lines.append(f"| {law} | {label} | {st} | {fe:.4f} | {sw} | {dv} |")
@@ -435,10 +469,9 @@ def audit() -> str:
 def estimators() -> str:
     """The estimator registry, its audit figures and its AVR cost (symquad/estimators/)."""
     from .audit import estimators as audit_est
-    from .codegen import est_bench
     from .estimators import registry as est_registry
     checks = audit_est.run()
-    bench = est_bench.run()
+    bench = _est_bench()
     lines = [est_registry.markdown_table(), "",
              "| estimator | update cycles worst | hover worst | median | kernel worst | budget | flash (B) | SRAM (B) | stack (B) |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -455,6 +488,74 @@ def estimators() -> str:
     for c in checks:
         lines.append(f"| {c['estimator']} | {c['id']} | {c['status']} | {c['detail'].replace('|', '∣')} |")
     lines += ["", "(`symquad check`, section \"estimators\".)"]
+    return "\n".join(lines)
+
+
+def estimator_figures() -> str:
+    """Issue 21's closing-note figures, per estimator: AVR cycles (worst, hover class), flash and
+    SRAM (``symquad bench --target avr``), AVR vs host and host vs the double update
+    (``symquad verify-firmware``), the agreement with the ahrs package's filters and of the
+    float32 C with the double update over 10,000-step plant sequences
+    (symquad.audit.estimator_oracle), the audit's verdicts (``symquad check``); per law the
+    closed loop's regulate settle and sweep success with each estimator against the
+    attitude-noise model (the runs of the estimator_loop section)."""
+    from . import compiled
+    from . import laws as laws_mod
+    from . import params as params_mod
+    from . import verify as verify_mod
+    from .audit import estimators as audit_est
+    try:
+        from .audit import estimator_oracle as oracle
+        import ahrs  # noqa: F401
+    except ImportError:
+        raise ReportError("estimator_figures: the oracle needs the ahrs package "
+                          "(pip install 'symquad[test]')") from None
+    P = params_mod.load()
+    G = laws_mod.load_gains()
+    bench = _est_bench()["estimators"]
+    checks = audit_est.run()
+    names = list(bench)
+    lines = ["| estimator | cycles worst / hover (budget) | flash / SRAM (B) | AVR vs host: max ulp, "
+             "status mismatches | host vs double: max abs (q) | vs ahrs, max ∣Δq∣ (bound) flight / "
+             "gimbal | float32 C vs double, max ∣Δq∣ (bound) flight / gimbal | audit |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in names:
+        b = bench[name]
+        v = verify_mod.verify_estimator(name, P, G)
+        hq = max(v["host_vs_double"]["outputs"][f"q{i}"]["max_abs"] for i in range(4))
+        ora = [oracle.agreement(name, k, P) for k in oracle.SEQUENCES]
+        cag = [oracle.c_agreement(name, k, P) for k in oracle.SEQUENCES]
+        mine = [c for c in checks if c["estimator"] == name]
+        passed = sum(c["status"] == "pass" for c in mine)
+        budget = (f"{_int(b['budget_cycles'])}, {'met' if b['within_budget'] else 'not met'}"
+                  if b["budget_cycles"] else "no budget")
+        lines.append(
+            f"| {name} | {_int(b['worst_cycles'])} / {_int(b['hover_cycles'])} ({budget}) | "
+            f"{_int(b['flash_bytes'])} / {b['sram_bytes']} | {v['avr_vs_host']['max_ulp']}, "
+            f"{v['avr_vs_host']['status_mismatches']} of {_int(v['n'])} | {hq:.1e} | "
+            + " / ".join(f"{r['max_diff']:.1e} ({r['bound']:.1e})" for r in ora) + " | "
+            + " / ".join(f"{r['max_diff']:.1e}" for r in cag) + f" ({cag[0]['bound']:g}) | "
+            f"{passed} of {len(mine)} pass ({', '.join(c['id'] for c in mine)}) |")
+    ests = compiled.estimator_names()
+    lines += ["", "| law | regulate settle, slowest axis (s): attitude-noise model / "
+              + " / ".join(f"`{e}`" for e in ests) + f" | sweep success ({ESTIMATOR_SWEEP_N:,} runs): "
+              "attitude-noise model / " + " / ".join(f"`{e}`" for e in ests) + " |", "|---|---|---|"]
+    for law in laws_mod.LAWS:
+        figs = [_loop_figures(law, e, ()) for e in (None, *ests)]
+        st = " / ".join(_fmt_s(max(m["axes"][a]["settle_s"] if m["axes"][a]["settle_s"] is not None
+                                   else float("inf") for a in ("roll", "pitch", "yaw")))
+                        for m, _ in figs)
+        sw = " / ".join(f"{100 * s['success_rate']:.1f} %" for _, s in figs)
+        lines.append(f"| {law} | {st} | {sw} |")
+    lines += ["", "(Cycles: `symquad bench --target avr` (worst: seeded vectors and a search of "
+              "mutants; hover: level ± 10°, |ω| < 0.5 rad/s, |a| = g ± 10 %); ulp: `symquad "
+              "verify-firmware` (AVR in simavr vs the host build, bit for bit expected); oracle: "
+              f"{_int(oracle.N)} steps at {oracle.RATE:g} Hz, the plant flown around hover and on a "
+              "gimbal, the bound of symquad.audit.estimator_oracle; audit: `symquad check`, section "
+              "\"estimators\"; closed loop: `symquad simulate --compiled --controller LAW "
+              "[--estimator EST]` (seed 0, 5 s) and `symquad sweep --controller LAW --n "
+              f"{ESTIMATOR_SWEEP_N} [--estimator EST]` (default uncertainties, seed 0), every "
+              "estimator run started as the firmware: section estimator_loop.)"]
     return "\n".join(lines)
 
 
@@ -609,6 +710,8 @@ SECTIONS = {s.name: s for s in (
     Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
     Section("audit", "derivation audit counts", audit),
     Section("estimators", "the estimators: registry, AVR cycles, audit verdicts", estimators, cheap=False),
+    Section("estimator_figures", "issue 21's closing-note figures per estimator and per law",
+            estimator_figures, cheap=False),
     Section("mutation", "the recorded full mutation run (symquad mutate)", mutation),
     Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False),
     Section("pil", "the firmware image flown in simavr (symquad pil)", pil_section, cheap=False),

@@ -457,6 +457,10 @@ def simulate_compiled(law: str, values: dict[str, float], seed: int, scenario: s
               "seed": int(seed), "params": full, "run": row}
     if scenario == "sine":
         report["reference"] = {"amplitude_rad": list(cl.SINE_AMPLITUDE), "period_s": cl.SINE_PERIOD}
+    if estimator is not None:
+        # the heading the law's reference is relative to (the estimator's yaw 0: the firmware's
+        # start-up; closedloop.relative_to_heading)
+        report["start_heading_rad"] = float(att.heading(x[0, 6:10]))
     return report, res
 
 

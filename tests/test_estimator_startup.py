@@ -136,3 +136,14 @@ def test_the_law_gets_the_reference_relative_to_the_start_heading(P, ctl):
         yd = cl.reference(scenario, t_end)[0][2]
         assert abs(e_est[2] - (yd - a)) < 0.02, (scenario, e_est)
         assert abs(out["err"][0, 2, -1]) < 0.02
+
+
+def test_simulate_reports_the_start_heading(P, ctl):
+    """`symquad simulate --compiled --estimator` reports the heading its law's reference is
+    relative to (what a PIL comparison commands through the yaw stick); not without one."""
+    from symquad import sweep as sw
+    m, _ = sw.simulate_compiled("bs_quat", {}, 0, "regulate", 0.2, params=P, controller=ctl,
+                                estimator="mahony")
+    assert m["start_heading_rad"] == pytest.approx(att.heading(att.euler_to_quaternion(*cl.INITIAL_ETA)))
+    m0, _ = sw.simulate_compiled("bs_quat", {}, 0, "regulate", 0.2, params=P, controller=ctl)
+    assert "start_heading_rad" not in m0
