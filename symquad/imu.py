@@ -239,14 +239,12 @@ def truth_expr(x, omega, P, ops=None):
     return ops.vector([x[10], x[11], x[12]]), ops.vector([f[0], f[1], f[2]])
 
 
-def rest_expr(q, g, ops=None):
+def rest_expr(q, g, ops):
     """(body rate, specific force) of the vehicle standing still at attitude ``q`` (the
     start-up calibration, before release): ω = 0 and f = R(q)ᵀ g ẑ, the ground's reaction
-    (the third row of R(Q) (2.20) times g)."""
-    from .ops import CASADI
-    ops = ops if ops is not None else CASADI
+    (the third row of R(Q) (2.20) times g); ``ops`` a backend of symquad.ops."""
     R = att.quaternion_to_rotation(q, ops)
-    return ops.vector([0 * g, 0 * g, 0 * g]), ops.vector([g * R[2, 0], g * R[2, 1], g * R[2, 2]])
+    return ops.vector([0.0, 0.0, 0.0]), ops.vector([g * R[2, 0], g * R[2, 1], g * R[2, 2]])
 
 
 def rest(q, g: float) -> tuple[np.ndarray, np.ndarray]:
