@@ -677,20 +677,21 @@ def _cmd_report(args) -> int:
         for s in report.SECTIONS.values():
             kind = ("cheap" if s.cheap else "slow") + (", deterministic" if s.deterministic
                                                         else ", machine-dependent (not compared)")
-            print(f"{s.name:<11} {s.title} ({kind})")
+            print(f"{s.name:<14} {s.page or '(no page)':<30} {s.title} ({kind})")
         return 0
-    with _progress("report: measuring the README's figures"):
+    with _progress("report: measuring the documentation's figures"):
         if args.check:
-            stale = report.check(args.readme, only=args.only, cheap=args.cheap)
+            stale = report.check(args.root, only=args.only, cheap=args.cheap)
             if stale:
                 for name, (old, new) in stale.items():
-                    print(f"symquad: README section {name!r} differs from a fresh run:\n"
+                    print(f"symquad: {report.SECTIONS[name].page} section {name!r} differs from a fresh run:\n"
                           f"--- committed\n{old}\n--- measured\n{new}", file=sys.stderr)
                 return 1
-            print(f"{args.readme}: every checked section matches a fresh run")
+            print(f"{args.root}: every checked section matches a fresh run")
             return 0
-        names = report.update(args.readme, only=args.only, cheap=args.cheap)
-    print(f"{args.readme}: regenerated {', '.join(names)}")
+        names = report.update(args.root, only=args.only, cheap=args.cheap)
+    for page in dict.fromkeys(report.SECTIONS[n].page for n in names):
+        print(f"{page}: regenerated {', '.join(n for n in names if report.SECTIONS[n].page == page)}")
     return 0
 
 
@@ -1080,14 +1081,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "(repeatable)")
     sc.set_defaults(func=_cmd_check)
 
-    sr = _command(sub, "report", "regenerate the README's measured tables from a run",
-                  "Measure every figure of the README's marked sections (<!-- symquad-report:NAME "
-                  "--> ... <!-- /symquad-report:NAME -->) and write them in place, or with --check "
+    sr = _command(sub, "report", "regenerate the documentation's measured tables from a run",
+                  "Measure every figure of the marked sections (<!-- symquad-report:NAME --> ... "
+                  "<!-- /symquad-report:NAME -->) of the README and the guides in docs/ (each "
+                  "section's page: `--list`) and write them in place, or with --check "
                   "compare them with a fresh run (exit 1 on a difference).  Machine-dependent "
                   "throughputs are written as ratios, with the law and the machine named.",
                   ["symquad report", "symquad report --check",
                    "symquad report --only settle --only audit"])
-    sr.add_argument("--readme", metavar="FILE", default="README.md", help="the README to update")
+    sr.add_argument("--root", metavar="DIR", default=".",
+                    help="the repository whose README.md and docs/ pages to update (default: .)")
     sr.add_argument("--only", action="append", metavar="NAME",
                     help="only this section (repeatable); names: see `symquad report --list`")
     sr.add_argument("--cheap", action="store_true",

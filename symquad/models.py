@@ -3,14 +3,14 @@
 Frame convention (README "Frames"): inertial z **up**, ``R`` body → inertial,
 ``R(η) = Rz Ry Rx``.  Rotor layout of the '+' frame read off the mixing (3.8):
 
-=====  ==============  ================================
+=====  ===============  =================================
 rotor  position (x, y)  spin seen from above (thesis 2.1)
-=====  ==============  ================================
+=====  ===============  =================================
 1      (−l, 0)          clockwise
 2      (0, +l)          counter-clockwise
 3      (+l, 0)          clockwise
 4      (0, −l)          counter-clockwise
-=====  ==============  ================================
+=====  ===============  =================================
 
 so that ``τφ = b l (Ω2² − Ω4²)``, ``τθ = b l (Ω1² − Ω3²)`` and the reaction torque of the
 clockwise pair yaws the body counter-clockwise, ``τψ = k (Ω1² − Ω2² + Ω3² − Ω4²)`` (3.8).

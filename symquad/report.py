@@ -1,18 +1,20 @@
-"""``symquad report``: the README's measured figures, regenerated from a run.
+"""``symquad report``: the documentation's measured figures, regenerated from a run.
 
-Each figure of the README lives in a marked section::
+Each figure of the README and of the guides in ``docs/`` lives in a marked section::
 
     <!-- symquad-report:NAME -->
     ...generated Markdown...
     <!-- /symquad-report:NAME -->
 
-and :data:`SECTIONS` holds, per NAME, the function that measures and renders it.  ``update``
-rewrites the sections in place (nothing else of the file changes); ``check`` compares them
-with a fresh run.  Sections are *deterministic* (fixed-step simulations, simavr cycle counts,
-the audit's counts, the Arduino-core build's sizes: the same on every run of the same tree) or
+and :data:`SECTIONS` is the one table of them: per NAME, the function that measures and renders
+it and the page (a path from the repository root) whose markers hold it.  A new section is one
+line of that table (its page named there) plus its two markers in that page.  ``update``
+rewrites the sections in place (nothing else of a page changes); ``check`` compares them with
+a fresh run.  Sections are *deterministic* (fixed-step simulations, simavr cycle counts, the
+audit's counts, the Arduino-core build's sizes: the same on every run of the same tree) or
 *machine-dependent* (host throughputs, written as ratios measured in one run, with the law and
-the machine named); only the deterministic ones are compared.  The *cheap* ones (seconds)
-are compared by the test suite (``tests/test_report.py``); ``symquad report --check`` compares
+the machine named); only the deterministic ones are compared.  The *cheap* ones (seconds) are
+compared by the test suite (``tests/test_report.py``); ``symquad report --check`` compares
 them all.
 """
 from __future__ import annotations
@@ -35,6 +37,19 @@ class Section:
     render: Callable[[], str]
     cheap: bool = True
     deterministic: bool = True
+    page: str | None = None     # the page holding its markers, from the repository root
+
+
+# the pages the sections live in (README.md and the guides of the documentation site)
+README = "README.md"
+MODELS = "docs/guides/models.md"
+SIMULATION = "docs/guides/simulation.md"
+FIRMWARE = "docs/guides/firmware.md"
+PERFORMANCE = "docs/guides/performance.md"
+ESTIMATION = "docs/guides/estimation.md"
+PYTHON_API = "docs/guides/python-api.md"
+AUDIT = "docs/guides/audit.md"
+DEVELOPMENT = "docs/guides/development.md"
 
 
 def _fmt_s(v: float, digits: int = 2) -> str:
@@ -593,30 +608,37 @@ def pil_wall() -> str:
 
 
 SECTIONS = {s.name: s for s in (
-    Section("law_table", "the control laws (the law registry)", law_table),
-    Section("settle", "closed-loop settle times and saturation (regulate, the gains file's rate)", settle),
-    Section("sine", "sine tracking, afibs_euler with the thesis gains", sine),
-    Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False),
-    Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr),
-    Section("wcet_costs", "worst-case cycles of the avr-libc routines (cost table)", wcet_costs),
-    Section("sweeps", "Monte Carlo sweeps, 10,000 runs per law", sweeps, cheap=False),
+    Section("law_table", "the control laws (the law registry)", law_table, page=MODELS),
+    Section("settle", "closed-loop settle times and saturation (regulate, the gains file's rate)", settle,
+            page=SIMULATION),
+    Section("sine", "sine tracking, afibs_euler with the thesis gains", sine, page=SIMULATION),
+    Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False,
+            page=SIMULATION),
+    Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr, page=PERFORMANCE),
+    Section("wcet_costs", "worst-case cycles of the avr-libc routines (cost table)", wcet_costs,
+            page=PERFORMANCE),
+    Section("sweeps", "Monte Carlo sweeps, 10,000 runs per law", sweeps, cheap=False, page=SIMULATION),
     Section("tuning", "tuned gains against the shipped ones on a held-out sweep (symquad tune)",
-            tuning, cheap=False),
+            tuning, cheap=False, page=SIMULATION),
     Section("estimator_loop", "settle and sweep success with the estimators in the loop (IMU model)",
-            estimator_loop, cheap=False),
+            estimator_loop, cheap=False, page=SIMULATION),
     Section("bench_328p", "ATmega328P step cycles, flash, state and stack (simavr)", bench_328p,
-            cheap=False),
-    Section("arduino", "the Arduino example's flash and SRAM (Arduino core build)", arduino),
-    Section("loop_budget", "the example firmware's loop per law against the control period", loop_budget),
-    Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
-    Section("audit", "derivation audit counts", audit),
-    Section("estimators", "the estimators: registry, AVR cycles, audit verdicts", estimators, cheap=False),
-    Section("mutation", "the recorded full mutation run (symquad mutate)", mutation),
-    Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False),
-    Section("pil", "the firmware image flown in simavr (symquad pil)", pil_section, cheap=False),
-    Section("pil_laws", "every law's image flown 3 s (symquad pil)", pil_laws, cheap=False),
+            cheap=False, page=FIRMWARE),
+    Section("arduino", "the Arduino example's flash and SRAM (Arduino core build)", arduino, page=ESTIMATION),
+    Section("loop_budget", "the example firmware's loop per law against the control period", loop_budget,
+            page=ESTIMATION),
+    Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False, page=PYTHON_API),
+    Section("audit", "derivation audit counts", audit, page=AUDIT),
+    Section("estimators", "the estimators: registry, AVR cycles, audit verdicts", estimators, cheap=False,
+            page=ESTIMATION),
+    Section("mutation", "the recorded full mutation run (symquad mutate)", mutation, page=DEVELOPMENT),
+    Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False,
+            page=PYTHON_API),
+    Section("pil", "the firmware image flown in simavr (symquad pil)", pil_section, cheap=False,
+            page=ESTIMATION),
+    Section("pil_laws", "every law's image flown 3 s (symquad pil)", pil_laws, cheap=False, page=ESTIMATION),
     Section("pil_wall", "PIL wall time per simulated second", pil_wall, cheap=False,
-            deterministic=False),
+            deterministic=False, page=ESTIMATION),
 )}
 
 
@@ -630,13 +652,40 @@ def _pattern(name: str) -> re.Pattern:
 
 
 def read_sections(text: str) -> dict[str, str]:
-    """The generated text of each marked section of a README."""
+    """The generated text of each marked section of one page."""
     found = {}
     for m in re.finditer(r"<!-- symquad-report:([a-z0-9_]+) -->\n(.*?)\n?<!-- /symquad-report:\1 -->", text, re.S):
         if m.group(1) in found:
             raise ReportError(f"section {m.group(1)!r} is marked twice")
         found[m.group(1)] = m.group(2)
     return found
+
+
+def pages(root: str | Path = ".") -> list[Path]:
+    """Every page that may hold sections: the README and the Markdown of docs/ (sorted)."""
+    root = Path(root)
+    docs = sorted((root / "docs").rglob("*.md")) if (root / "docs").is_dir() else []
+    return [p for p in [root / README, *docs] if p.is_file()]
+
+
+def page_of(section: Section, root: str | Path = ".") -> Path:
+    """The page a section names; a section naming none is refused with where its markers are."""
+    if section.page is None:
+        where = [str(p.relative_to(root)) for p in pages(root)
+                 if f"<!-- symquad-report:{section.name} -->" in p.read_text(encoding="utf-8")]
+        hint = f"page={where[0]!r}" if len(where) == 1 else "page=\"docs/guides/PAGE.md\""
+        raise ReportError(f"section {section.name!r} names no page: add {hint} to its line in "
+                          f"symquad/report.py SECTIONS (markers found in: {', '.join(where) or 'no page'})")
+    return Path(root) / section.page
+
+
+def marked(root: str | Path = ".") -> dict[str, list[str]]:
+    """Section name -> the pages (from the root) whose markers hold it, over every page."""
+    out: dict[str, list[str]] = {}
+    for p in pages(root):
+        for name in read_sections(p.read_text(encoding="utf-8")):
+            out.setdefault(name, []).append(p.relative_to(root).as_posix())
+    return out
 
 
 def _select(only, cheap: bool, deterministic_only: bool = False) -> list[Section]:
@@ -648,35 +697,48 @@ def _select(only, cheap: bool, deterministic_only: bool = False) -> list[Section
             and (not deterministic_only or SECTIONS[n].deterministic)]
 
 
-def replace_section(text: str, name: str, body: str) -> str:
+def replace_section(text: str, name: str, body: str, page: str | Path = "the README") -> str:
     pat = _pattern(name)
     if not pat.search(text):
-        raise ReportError(f"no <!-- symquad-report:{name} --> ... <!-- /symquad-report:{name} --> "
-                          "markers in the README")
+        raise ReportError(f"{page}: no <!-- symquad-report:{name} --> ... <!-- /symquad-report:{name} --> "
+                          "markers (the page SECTIONS names for it)")
     return pat.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(3).lstrip("\n"), text, count=1)
 
 
-def update(readme: str | Path = "README.md", only=None, cheap: bool = False) -> list[str]:
-    """Measure and write the sections into the README; returns the names written."""
-    path = Path(readme)
-    text = path.read_text(encoding="utf-8")
-    sections = _select(only, cheap)
-    for s in sections:                 # every marker present before anything is measured
-        replace_section(text, s.name, "")
+def _texts(root, sections) -> dict[Path, str]:
+    """Each page the sections name, read, every marker checked present (before any measuring)."""
+    texts: dict[Path, str] = {}
     for s in sections:
-        text = replace_section(text, s.name, s.render())
-    path.write_text(text, encoding="utf-8")
+        path = page_of(s, root)
+        if path not in texts:
+            if not path.is_file():
+                raise ReportError(f"{path}: no such page (section {s.name!r})")
+            texts[path] = path.read_text(encoding="utf-8")
+        replace_section(texts[path], s.name, "", path)
+    return texts
+
+
+def update(root: str | Path = ".", only=None, cheap: bool = False) -> list[str]:
+    """Measure and write the sections into their pages; returns the names written."""
+    sections = _select(only, cheap)
+    texts = _texts(root, sections)
+    for s in sections:
+        path = page_of(s, root)
+        texts[path] = replace_section(texts[path], s.name, s.render(), path)
+    for path, text in texts.items():
+        if text != path.read_text(encoding="utf-8"):
+            path.write_text(text, encoding="utf-8")
     return [s.name for s in sections]
 
 
-def check(readme: str | Path = "README.md", only=None, cheap: bool = False) -> dict[str, tuple[str, str]]:
+def check(root: str | Path = ".", only=None, cheap: bool = False) -> dict[str, tuple[str, str]]:
     """Deterministic sections whose committed text differs from a fresh run: name -> (old, new)."""
-    committed = read_sections(Path(readme).read_text(encoding="utf-8"))
+    sections = _select(only, cheap, deterministic_only=True)
+    committed = {path: read_sections(text) for path, text in _texts(root, sections).items()}
     stale = {}
-    for s in _select(only, cheap, deterministic_only=True):
-        if s.name not in committed:
-            raise ReportError(f"{readme}: no section {s.name!r}")
+    for s in sections:
         fresh = s.render().rstrip("\n")
-        if committed[s.name] != fresh:
-            stale[s.name] = (committed[s.name], fresh)
+        old = committed[page_of(s, root)][s.name]
+        if old != fresh:
+            stale[s.name] = (old, fresh)
     return stale

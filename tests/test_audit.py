@@ -92,9 +92,9 @@ def test_report_is_current(run):
 def test_readme_reports_the_counts(run):
     a, verdicts, out = run
     s = out["summary"]
-    section = (ROOT / "README.md").read_text(encoding="utf-8").split("## Derivation audit", 1)[1].split("\n## ", 1)[0]
+    section = (ROOT / "docs/guides/audit.md").read_text(encoding="utf-8")   # the audit guide
     for k in audit.STATUSES:
-        assert f"{s[k]} {k}" in section, f"README 'Derivation audit' lacks the computed count '{s[k]} {k}'"
+        assert f"{s[k]} {k}" in section, f"docs/guides/audit.md lacks the computed count '{s[k]} {k}'"
 
 
 def _cli(*args):

@@ -574,8 +574,9 @@ def test_the_timing_table_is_the_benchmarks_maxima():
     (`symquad bench --target avr`, kept current by `symquad report --check`), each estimator's the
     worst codegen/est_bench.py finds now (its vectors and its search: the README's estimators)."""
     from symquad.codegen import est_bench
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    sec = readme.split("<!-- symquad-report:bench_avr -->")[1].split("<!-- /symquad-report:bench_avr -->")[0]
+    from symquad import report
+    page = Path(__file__).resolve().parent.parent / report.SECTIONS["bench_avr"].page
+    sec = report.read_sections(page.read_text(encoding="utf-8"))["bench_avr"]
     rows = {m[1]: int(m[2].replace(",", ""))
             for m in re.finditer(r"^\| (\w+) \| [\d,]+ / [\d,]+ / ([\d,]+) \|", sec, re.M)}
     assert rows == {k: int(v) for k, v in TGT.timing["law_step_max"].items()}

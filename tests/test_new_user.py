@@ -24,6 +24,7 @@ from symquad.codegen import generate
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
+PYTHON_API = (ROOT / "docs/guides/python-api.md").read_text(encoding="utf-8")   # the API guide
 
 
 def run_cli(capsys, *argv):
@@ -85,9 +86,10 @@ def test_check_takes_only_and_a_transcription():
 
 
 def test_every_entry_point_of_the_readme_is_callable_as_documented(P):
-    """README 'Python API': each documented call, with the documented arguments."""
+    """The guide's 'Python API' (docs/guides/python-api.md): each documented call, with the
+    documented arguments."""
     from symquad import attitude, closedloop, laws, models, ops, sim
-    api = README.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    api = PYTHON_API.split("## Python API", 1)[1].split("\n## ", 1)[0]
     for name in ("symquad.params.load(path=None)", "symquad.sim.simulate(params, x0, rotor_speeds, duration",
                  "symquad.laws.build_step(law, params, gains)", "symquad.closedloop.run(law, scenario, duration",
                  "symquad.compiled.load(law, params=", "symquad.check(only=None, printed=None)",

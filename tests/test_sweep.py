@@ -252,8 +252,8 @@ def test_one_run_sweep_equals_simulate_compiled(tmp_path):
 
 def test_readme_lists_the_parameters_as_the_code_has_them():
     from pathlib import Path
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    assert sweep.parameters_markdown() in readme
+    guide = (Path(__file__).resolve().parents[1] / "docs/guides/simulation.md").read_text(encoding="utf-8")
+    assert sweep.parameters_markdown() in guide
     specs = sweep.specifications((), 400.0)
     assert specs["rate"].text() == "fixed:400.0" and not specs["rate"].varies()
     assert all(specs[p.name].varies() for p in sweep.PARAMETERS if p.name != "rate")
