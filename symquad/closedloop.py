@@ -35,15 +35,16 @@ NEVER = "never"                        # a settle time that never comes, in text
 class CasadiController:
     """A law's CasADi step with its state and the last rotor command."""
 
-    def __init__(self, law: str, params, gains=None, **options):
-        self.law = law
+    def __init__(self, law, params, gains=None, **options):
+        self.spec = laws_mod.resolve(law)          # a name or the registry entry
+        self.law = self.spec.name
         self.params = params
         self.gains = gains if gains is not None else laws_mod.load_gains()
-        self.fn = laws_mod.build_step(law, params, self.gains, **options)
+        self.fn = laws_mod.build_step(self.spec, params, self.gains, **options)
         self.reset()
 
     def reset(self):
-        self.state = np.array(laws_mod.initial_state(self.law, self.params, self.gains), float)
+        self.state = np.array(laws_mod.initial_state(self.spec, self.params, self.gains), float)
         self.omega_last = np.zeros(4)   # as the firmware's init: no gyroscopic term at step 1
 
     def step(self, meas, ref, U1, dt):
@@ -157,7 +158,7 @@ def thrust_command(q, P) -> float:
     return float(allocation.collective_thrust(q, P.model_dict(), NUMPY))
 
 
-def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: float | None = None,
+def run(law, scenario: str = "regulate", duration: float = 5.0, rate_hz: float | None = None,
         params=None, plant_params=None, gains=None, controller=None, eta0=INITIAL_ETA,
         noise_gyro: float = 0.0, noise_attitude: float = 0.0, motor_tau: float = 0.0,
         seed: int = 0, plant_min_hz: float = 1000.0, gyro_bias=(0.0, 0.0, 0.0),
@@ -165,7 +166,8 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
     """Simulate one closed loop.  ``params``: the controller's model; ``plant_params``: the
     plant's (default the same); noise: gyro std (rad/s) and attitude std (rad, a random
     small rotation); ``gyro_bias``: constant gyro offsets (rad/s); ``motor_tau``: first-order
-    motor lag time constant (s), 0 = none.
+    motor lag time constant (s), 0 = none.  ``law``: a name or its registry entry
+    (:class:`symquad.laws.Law`), looked up once here and passed on.
 
     ``estimator``: close the loop through the sensors instead — a name of
     symquad.estimators (its double-precision update, ``NumericEstimator``) or an object with
@@ -176,6 +178,8 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
     and the law gets the estimate (aligned to the true initial attitude).  The noise and bias
     options of the attitude-noise model do not apply then."""
     from . import params as params_mod
+    spec = laws_mod.resolve(law)
+    law = spec.name
     P = params if params is not None else params_mod.load()
     Pp = plant_params if plant_params is not None else P
     gains = gains if gains is not None else laws_mod.load_gains()
@@ -186,7 +190,7 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
     options.duration("duration", duration, rate)   # (0, 600] s, >= one control period
     seed = options.seed("seed", seed)                # [0, 2^63 - 1], as every command's --seed
     reference(scenario, 0.0)
-    ctrl = controller if controller is not None else CasadiController(law, P, gains)
+    ctrl = controller if controller is not None else CasadiController(spec, P, gains)
     ctrl.reset()
     T = 1.0 / rate
     n_sub = plant_substeps(rate, plant_min_hz)
@@ -204,7 +208,8 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
     if estimator is not None:
         from . import estimators
         from . import imu
-        est = estimators.NumericEstimator(estimator, P, gains) if isinstance(estimator, str) else estimator
+        est = (estimators.NumericEstimator(estimator, P, gains)
+               if isinstance(estimator, (str, estimators.Estimator)) else estimator)
         if hasattr(est, "reset"):
             est.reset()
         st = np.array(est.state, float)
@@ -230,7 +235,7 @@ def run(law: str, scenario: str = "regulate", duration: float = 5.0, rate_hz: fl
         if any(gyro_bias) and sensor is None:
             w = w + np.asarray(gyro_bias, float)
         eta_d, eta_d_dot, eta_d_ddot = reference(scenario, t)
-        ref = laws_mod.reference(law, eta_d, eta_d_dot, eta_d_ddot)
+        ref = laws_mod.reference(spec, eta_d, eta_d_dot, eta_d_ddot)
         omega_cmd, nsat = ctrl.step(np.r_[q, w], ref, thrust_command(q, P), T)
         omega_cmd = np.asarray(omega_cmd, float)
         ws.append(omega_cmd)

@@ -273,9 +273,9 @@ Meas = abi.ctypes_struct(abi.MEAS)
 Ref = abi.ctypes_struct(abi.REF)
 
 
-def state_struct(law: str):
-    spec = registry.get(law)
-    return abi.ctypes_struct(abi.state_struct(law, spec.x_len))
+def state_struct(law):
+    spec = registry.resolve(law)
+    return abi.ctypes_struct(abi.state_struct(spec.name, spec.x_len))
 
 
 _LIBS: dict[tuple, ctypes.CDLL] = {}
@@ -298,12 +298,12 @@ class CompiledController:
     the law's reference vector (``symquad.laws.reference``); ``state`` is the adaptive state
     (``LAWS[law].STATE`` order), ``omega_last`` the last valid command."""
 
-    def __init__(self, law: str, params=None, gains=None):
-        self.mod = registry.get(law)
-        self.law = law
+    def __init__(self, law, params=None, gains=None):
+        self.mod = registry.resolve(law)          # a name or the registry entry
+        self.law = law = self.mod.name
         self.lib = library(params, gains)
         self.n_state = self.mod.N_STATE
-        self._State = state_struct(law)
+        self._State = state_struct(self.mod)
         self._s = self._State()
         self._m = Meas()
         self._r = Ref()
@@ -502,8 +502,8 @@ def sweep_normals(seed: int, stream: int, n: int) -> np.ndarray:
     return out
 
 
-def load(law: str, params=None, gains=None) -> CompiledController:
-    """The compiled controller of ``law``.  ``params``/``gains``: paths, or loaded objects
+def load(law, params=None, gains=None) -> CompiledController:
+    """The compiled controller of ``law`` (a name or its registry entry).  ``params``/``gains``: paths, or loaded objects
     (``Params``, ``Gains`` — modified ones too, e.g. ``gains.replace(...)`` or the CLI's
     ``--gain``): the C is rendered from their values, and the library is cached by the
     rendered sources, so overridden gains get a fresh build of their own."""

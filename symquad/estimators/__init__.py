@@ -25,7 +25,7 @@ from typing import Mapping
 import numpy as np
 
 from . import common, registry
-from .registry import STATE, Estimator, get, names, register, unregister
+from .registry import STATE, Estimator, get, names, register, resolve, unregister
 
 UPDATE_INPUTS = ("state", "gyro", "accel", "dt")
 UPDATE_OUTPUTS = ("x_next", "omega", "n", "gate")
@@ -42,12 +42,12 @@ _discover()
 ESTIMATORS = registry.REGISTRY        # name -> Estimator
 
 
-def estimator_gains(name: str, params=None, gains=None) -> dict:
+def estimator_gains(name: "str | Estimator", params=None, gains=None) -> dict:
     """The numbers one estimator's update needs: its gains section, the accelerometer gate and
     the bias bound of ``[estimation]`` and g of the parameter file."""
     from .. import params as params_mod
     from ..laws import gains as gains_mod
-    get(name)
+    name = resolve(name).name
     P = params if isinstance(params, params_mod.Params) else params_mod.load(params)
     if gains is None or isinstance(gains, (str, bytes)) or hasattr(gains, "__fspath__"):
         gains = gains_mod.load(gains)
@@ -61,19 +61,21 @@ def estimator_gains(name: str, params=None, gains=None) -> dict:
     return G
 
 
-def update_expressions(name: str, G: Mapping, state, gyro, accel, dt, ops):
+def update_expressions(name: "str | Estimator", G: Mapping, state, gyro, accel, dt, ops):
     """(x_next, omega, n, gate) as expressions of the inputs (any ops backend)."""
-    qn, omega, x_next, n, gate = get(name).update(state, gyro, accel, dt, G, ops)
+    qn, omega, x_next, n, gate = resolve(name).update(state, gyro, accel, dt, G, ops)
     return list(x_next), list(omega), n, gate
 
 
-def build_update(name: str, params=None, gains=None) -> "ca.Function":
+def build_update(name: "str | Estimator", params=None, gains=None) -> "ca.Function":
     import casadi as ca
     from ..ops import CASADI
-    G = estimator_gains(name, params, gains)
+    spec = resolve(name)
+    name = spec.name
+    G = estimator_gains(spec, params, gains)
     st, gy, ac, dt = (ca.SX.sym("state", len(STATE)), ca.SX.sym("gyro", 3), ca.SX.sym("accel", 3),
                       ca.SX.sym("dt"))
-    x, w, n, gate = update_expressions(name, G, st, gy, ac, dt, CASADI)
+    x, w, n, gate = update_expressions(spec, G, st, gy, ac, dt, CASADI)
     return ca.Function(f"{name}_update", [st, gy, ac, dt],
                        [ca.vertcat(*x), ca.vertcat(*w), n, gate], list(UPDATE_INPUTS),
                        list(UPDATE_OUTPUTS))
@@ -84,11 +86,11 @@ class NumericEstimator:
 
     ``step(gyro, accel, dt) -> (q, omega, gate)``; ``state`` = [q0..q3, b1..b3]."""
 
-    def __init__(self, name: str, params=None, gains=None):
+    def __init__(self, name: "str | Estimator", params=None, gains=None):
         from ..ops import NUMPY
-        self.spec = get(name)
-        self.name = name
-        self.G = estimator_gains(name, params, gains)
+        self.spec = resolve(name)
+        self.name = self.spec.name
+        self.G = estimator_gains(self.spec, params, gains)
         self._ops = NUMPY
         self.reset()
 
@@ -96,7 +98,7 @@ class NumericEstimator:
         self.state = np.array(self.spec.initial_state(), dtype=float)
 
     def step(self, gyro, accel, dt: float):
-        x, w, n, gate = update_expressions(self.name, self.G, self.state, np.asarray(gyro, float),
+        x, w, n, gate = update_expressions(self.spec, self.G, self.state, np.asarray(gyro, float),
                                            np.asarray(accel, float), float(dt), self._ops)
         self.state = np.array([float(v) for v in x])
         return self.state[:4].copy(), np.array([float(v) for v in w]), float(gate)
@@ -117,5 +119,5 @@ def default_name(gains=None) -> str:
 
 
 __all__ = ["ESTIMATORS", "STATE", "Estimator", "NumericEstimator", "build_update", "common",
-           "default_name", "estimator_gains", "get", "names", "register", "unregister",
+           "default_name", "estimator_gains", "get", "names", "register", "resolve", "unregister",
            "update_expressions", "UPDATE_INPUTS", "UPDATE_OUTPUTS"]

@@ -101,6 +101,12 @@ def get(name: str) -> Estimator:
         raise ValueError(f"unknown estimator {name!r}; expected one of {', '.join(REGISTRY)}") from None
 
 
+def resolve(estimator: "str | Estimator") -> Estimator:
+    """The estimator given by name (looked up, as :func:`get`) or as its :class:`Estimator`
+    (itself): the public functions take either, and pass the entry on rather than the name."""
+    return estimator if isinstance(estimator, Estimator) else get(estimator)
+
+
 def markdown_table() -> str:
     rows = ["| estimator | title | references | state | gains |", "|---|---|---|---|---|"]
     for e in REGISTRY.values():

@@ -173,6 +173,12 @@ def get(name: str) -> Law:
         raise ValueError(f"unknown law {name!r}; expected one of {', '.join(REGISTRY)}") from None
 
 
+def resolve(law: "str | Law") -> Law:
+    """The law given by name (looked up, as :func:`get`) or as its :class:`Law` (itself): the
+    public functions take either, and pass the entry on rather than the name."""
+    return law if isinstance(law, Law) else get(law)
+
+
 def late(module: str, attr: str) -> Callable:
     """``module.attr`` looked up at each call (so that a test's monkeypatch of a law module's
     function reaches the registry entry too)."""
