@@ -1,6 +1,6 @@
 """Attitude algebra of thesis chapter 2 (and the kinematics of 3.23, 3.24).
 
-Conventions (used everywhere in symquad, see README "Frames"):
+Conventions (used everywhere in symquad, see docs/guides/models.md "Frames"):
 
 * inertial frame I: z axis **up**; body frame B: x forward, y left, z up;
 * ``R`` maps body coordinates to inertial ones, ``v_I = R v_B``;

@@ -123,7 +123,7 @@ def _cmd_gains(args) -> int:
     return 0
 
 
-# Limits of the resource-bounded options (README "Command line")
+# Limits of the resource-bounded options (docs/guides/safety.md)
 SIM_MAX_DURATION_S = options.MAX_DURATION_S
 SIM_RATE_HZ = (1.0, 10000.0)
 SIM_MAX_STEPS = options.MAX_STEPS  # duration x rate (memory of the recorded trajectory)
@@ -910,7 +910,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = _command(sub, "sweep", "Monte Carlo robustness sweep of a compiled controller (Dask)",
                   "Run N vehicles of the compiled controller around the C plant, with the "
-                  "parameters drawn from the uncertainty specs (README 'Monte Carlo sweeps'), "
+                  "parameters drawn from the uncertainty specs (docs/guides/simulation.md 'Monte Carlo sweeps'), "
                   "split into chunks on a Dask LocalCluster or an existing scheduler, and "
                   "print the success rate, settle-time percentiles and the worst runs, each "
                   "with the simulate command that reproduces it.",
@@ -923,7 +923,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="regulate (default) or sine, as in simulate")
     sw.add_argument("--uncertainty", action="append", metavar="NAME=SPEC",
                     help="e.g. mass=uniform:0.9,1.1, motor_tau=fixed:0.03, rate=choice:200,400, "
-                         "gyro_noise=normal:0.005,0.001 (README 'Monte Carlo sweeps')")
+                         "gyro_noise=normal:0.005,0.001 (docs/guides/simulation.md 'Monte Carlo sweeps')")
     sw.add_argument("--seed", type=_seed, default=0,
                     help=f"master seed of parameters and run seeds, {SEED_HELP}")
     sw.add_argument("--estimator", default=None, metavar="NAME",
@@ -950,7 +950,7 @@ def build_parser() -> argparse.ArgumentParser:
                   "constraints (ranges, bounded adaptation, discrete-time stability of the "
                   "linearised loop at the control rate) and then scored by a sweep of the "
                   "compiled firmware; validate the best on a held-out sweep and write a gains "
-                  "file with its provenance (README 'Tuning').",
+                  "file with its provenance (docs/guides/simulation.md 'Tuning').",
                   ["symquad tune --controller bs_quat --trials 24 --runs-per-trial 300 --out bs_quat.toml",
                    "symquad tune --controller afibs_euler --trials 16 --runs-per-trial 200 --space space.toml --json",
                    "symquad tune --controller bs_euler --trials 8 --runs-per-trial 100 --plot tune.png"])

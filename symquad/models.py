@@ -1,6 +1,6 @@
 """Dynamic models of thesis chapter 3, as CasADi functions built from one set of equations.
 
-Frame convention (README "Frames"): inertial z **up**, ``R`` body → inertial,
+Frame convention (docs/guides/models.md "Frames"): inertial z **up**, ``R`` body → inertial,
 ``R(η) = Rz Ry Rx``.  Rotor layout of the '+' frame read off the mixing (3.8):
 
 =====  ===============  =================================

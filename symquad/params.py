@@ -372,7 +372,7 @@ def _derive(path: Path, raw: dict[str, dict[str, Quantity]]) -> dict[str, Quanti
 
 
 # ----------------------------------------------------------------------------------------
-# Physical sense: a vehicle that can hover and steer (README "Parameters", "Physical checks").
+# Physical sense: a vehicle that can hover and steer (docs/guides/models.md "Parameters", "Physical checks").
 # ----------------------------------------------------------------------------------------
 SETTLE_CLAIM_S = 3.0     # the regulate claim (symquad.closedloop.SETTLE_LIMIT_S)
 

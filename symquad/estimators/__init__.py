@@ -13,7 +13,7 @@ the audit (``symquad check``, section "estimators"), the fuzzer and the bench.
 ``x_next`` = [q⁺, b⁺] (q⁺ = x_next[0:4], the estimate), ``omega`` = gyro − b⁺, ``n`` = |q̃|²
 before the renormalisation (the generated step's state check), ``gate`` = 1 when the
 accelerometer correction was applied.  :class:`NumericEstimator` runs the same update on
-numpy floats (double) for the closed-loop simulation.  Frames: README "Frames" (body x
+numpy floats (double) for the closed-loop simulation.  Frames: docs/guides/models.md "Frames" (body x
 forward, y left, z up; accel = specific force, (0, 0, +g) level at rest).
 """
 from __future__ import annotations

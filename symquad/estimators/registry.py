@@ -8,7 +8,7 @@ primitives of :mod:`symquad.ops`:
     update(state, gyro, accel, dt, G, ops) -> (q_next, omega, state_next, accel_used)
 
 * ``state`` = [q0..q3, b1..b3]: the attitude quaternion (scalar first, body to inertial, the
-  frames of README "Frames") and the gyro-bias estimate (rad/s);
+  frames of docs/guides/models.md "Frames") and the gyro-bias estimate (rad/s);
 * ``gyro`` (rad/s) and ``accel`` (specific force, m/s², level at rest = (0, 0, +g)) in the
   body frame (x forward, y left, z up);
 * ``omega`` = gyro − b̂ (the bias-corrected rate the law takes), ``accel_used`` 1 when the

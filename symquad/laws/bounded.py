@@ -1,4 +1,4 @@
-"""symquad's bounded adaptation of the fuzzy adaptive laws (README "Bounded adaptation"), one
+"""symquad's bounded adaptation of the fuzzy adaptive laws (docs/guides/simulation.md "Bounded adaptation"), one
 definition for afibs_euler and afbs_quat: the projection box of the state (integral errors,
 rule centres, inertia estimates), the centres' bound applied by the rule bases' own update,
 the projection of the rest after each explicit Euler step, and the freeze while a rotor clips.

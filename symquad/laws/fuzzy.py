@@ -96,7 +96,7 @@ def clamp(x, lo, hi, ops=CASADI):
 def project_estimates(state, groups, ops=CASADI):
     """Parameter projection of an adaptive state after its update step: element i of
     ``state`` limited to the box ``groups`` gives for it, a list of (offset, n, lo, hi)
-    (symquad's bounded adaptation; README "Bounded adaptation")."""
+    (symquad's bounded adaptation; docs/guides/simulation.md "Bounded adaptation")."""
     size = state.shape[0] if hasattr(state, "shape") else len(state)
     out = [state[i] for i in range(size)]
     for off, n, lo, hi in groups:

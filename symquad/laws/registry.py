@@ -224,7 +224,7 @@ def _xi_bounds(vals) -> str | None:
 
 
 def bounded_adaptation(integrals: bool) -> tuple[Gain, ...]:
-    """The gains of symquad's bounded adaptation (README "Bounded adaptation"): after each
+    """The gains of symquad's bounded adaptation (docs/guides/simulation.md "Bounded adaptation"): after each
     explicit Euler step the estimates are projected onto a box — ξ̂ᵢ into xi_bounds × the nominal
     inertia, every rule centre |η̂ᵢₖ| <= eta_max[i] (rad/s²: |f̂| <= eta_max since the basis sums
     to 1), and (``integrals``) |ea|, |eb|, |ec| <= integral_max (rad s, anti-windup) — and,
