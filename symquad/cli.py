@@ -687,7 +687,9 @@ def _cmd_report(args) -> int:
                     print(f"symquad: {report.SECTIONS[name].page} section {name!r} differs from a fresh run:\n"
                           f"--- committed\n{old}\n--- measured\n{new}", file=sys.stderr)
                 return 1
-            print(f"{args.root}: every checked section matches a fresh run")
+            pages = sorted({report.SECTIONS[n].page for n in report.SECTIONS
+                            if not args.only or n in args.only})
+            print(f"every checked section matches a fresh run ({', '.join(pages)})")
             return 0
         names = report.update(args.root, only=args.only, cheap=args.cheap)
     for page in dict.fromkeys(report.SECTIONS[n].page for n in names):
