@@ -87,3 +87,16 @@ def test_the_harness_fails_on_a_changed_output_and_on_an_exit(tmp_path):
     with pytest.raises(AssertionError, match="exit 1"):
         docblocks.run(docblocks.Block("x.md", 1, "python", ">>> 1 + 1\n3\n", False), tmp_path)
     docblocks.run(docblocks.Block("x.md", 1, "python", ">>> 1 + 1\n2\n", False), tmp_path)
+
+
+def test_the_merge_aid_places_a_readme_hunk_in_the_one_guide_holding_its_text():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("readme_hunks", ROOT / "docs/tools/readme_hunks.py")
+    rh = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rh)
+    old = ["# symquad", "", "### Bad input", "", "Each step checks its inputs first.", "More.", "", "## Layout", "x"]
+    pages = {Path("a.md"): ["# A", "", "## Bad input", "", "Each step checks its inputs first.", "More.", ""],
+             Path("b.md"): ["# B", "", "## Layout", "x"]}
+    assert rh.place(pages, old, 4, 5, ["Each step checks every input first."]) == (Path("a.md"), 4, 5)
+    assert rh.place(pages, old, 8, 8, ["y"]) == (Path("b.md"), 3, 3)        # an insertion, by its context
+    assert rh.place(pages, old, 0, 1, ["# symquad 2"]) is None              # the README's own head: not placed
