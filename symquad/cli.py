@@ -123,7 +123,7 @@ def _cmd_gains(args) -> int:
     return 0
 
 
-# Limits of the resource-bounded options (README "Command line")
+# Limits of the resource-bounded options (docs/guides/safety.md)
 SIM_MAX_DURATION_S = options.MAX_DURATION_S
 SIM_RATE_HZ = (1.0, 10000.0)
 SIM_MAX_STEPS = options.MAX_STEPS  # duration x rate (memory of the recorded trajectory)
@@ -677,20 +677,23 @@ def _cmd_report(args) -> int:
         for s in report.SECTIONS.values():
             kind = ("cheap" if s.cheap else "slow") + (", deterministic" if s.deterministic
                                                         else ", machine-dependent (not compared)")
-            print(f"{s.name:<11} {s.title} ({kind})")
+            print(f"{s.name:<14} {s.page or '(no page)':<30} {s.title} ({kind})")
         return 0
-    with _progress("report: measuring the README's figures"):
+    with _progress("report: measuring the documentation's figures"):
         if args.check:
-            stale = report.check(args.readme, only=args.only, cheap=args.cheap)
+            stale = report.check(args.root, only=args.only, cheap=args.cheap)
             if stale:
                 for name, (old, new) in stale.items():
-                    print(f"symquad: README section {name!r} differs from a fresh run:\n"
+                    print(f"symquad: {report.SECTIONS[name].page} section {name!r} differs from a fresh run:\n"
                           f"--- committed\n{old}\n--- measured\n{new}", file=sys.stderr)
                 return 1
-            print(f"{args.readme}: every checked section matches a fresh run")
+            pages = sorted({report.SECTIONS[n].page for n in report.SECTIONS
+                            if not args.only or n in args.only})
+            print(f"every checked section matches a fresh run ({', '.join(pages)})")
             return 0
-        names = report.update(args.readme, only=args.only, cheap=args.cheap)
-    print(f"{args.readme}: regenerated {', '.join(names)}")
+        names = report.update(args.root, only=args.only, cheap=args.cheap)
+    for page in dict.fromkeys(report.SECTIONS[n].page for n in names):
+        print(f"{page}: regenerated {', '.join(n for n in names if report.SECTIONS[n].page == page)}")
     return 0
 
 
@@ -909,7 +912,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = _command(sub, "sweep", "Monte Carlo robustness sweep of a compiled controller (Dask)",
                   "Run N vehicles of the compiled controller around the C plant, with the "
-                  "parameters drawn from the uncertainty specs (README 'Monte Carlo sweeps'), "
+                  "parameters drawn from the uncertainty specs (docs/guides/simulation.md 'Monte Carlo sweeps'), "
                   "split into chunks on a Dask LocalCluster or an existing scheduler, and "
                   "print the success rate, settle-time percentiles and the worst runs, each "
                   "with the simulate command that reproduces it.",
@@ -922,7 +925,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="regulate (default) or sine, as in simulate")
     sw.add_argument("--uncertainty", action="append", metavar="NAME=SPEC",
                     help="e.g. mass=uniform:0.9,1.1, motor_tau=fixed:0.03, rate=choice:200,400, "
-                         "gyro_noise=normal:0.005,0.001 (README 'Monte Carlo sweeps')")
+                         "gyro_noise=normal:0.005,0.001 (docs/guides/simulation.md 'Monte Carlo sweeps')")
     sw.add_argument("--seed", type=_seed, default=0,
                     help=f"master seed of parameters and run seeds, {SEED_HELP}")
     sw.add_argument("--estimator", default=None, metavar="NAME",
@@ -949,7 +952,7 @@ def build_parser() -> argparse.ArgumentParser:
                   "constraints (ranges, bounded adaptation, discrete-time stability of the "
                   "linearised loop at the control rate) and then scored by a sweep of the "
                   "compiled firmware; validate the best on a held-out sweep and write a gains "
-                  "file with its provenance (README 'Tuning').",
+                  "file with its provenance (docs/guides/simulation.md 'Tuning').",
                   ["symquad tune --controller bs_quat --trials 24 --runs-per-trial 300 --out bs_quat.toml",
                    "symquad tune --controller afibs_euler --trials 16 --runs-per-trial 200 --space space.toml --json",
                    "symquad tune --controller bs_euler --trials 8 --runs-per-trial 100 --plot tune.png"])
@@ -1080,14 +1083,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "(repeatable)")
     sc.set_defaults(func=_cmd_check)
 
-    sr = _command(sub, "report", "regenerate the README's measured tables from a run",
-                  "Measure every figure of the README's marked sections (<!-- symquad-report:NAME "
-                  "--> ... <!-- /symquad-report:NAME -->) and write them in place, or with --check "
+    sr = _command(sub, "report", "regenerate the documentation's measured tables from a run",
+                  "Measure every figure of the marked sections (<!-- symquad-report:NAME --> ... "
+                  "<!-- /symquad-report:NAME -->) of the README and the guides in docs/ (each "
+                  "section's page: `--list`) and write them in place, or with --check "
                   "compare them with a fresh run (exit 1 on a difference).  Machine-dependent "
                   "throughputs are written as ratios, with the law and the machine named.",
                   ["symquad report", "symquad report --check",
                    "symquad report --only settle --only audit"])
-    sr.add_argument("--readme", metavar="FILE", default="README.md", help="the README to update")
+    sr.add_argument("--root", metavar="DIR", default=".",
+                    help="the repository whose README.md and docs/ pages to update (default: .)")
     sr.add_argument("--only", action="append", metavar="NAME",
                     help="only this section (repeatable); names: see `symquad report --list`")
     sr.add_argument("--cheap", action="store_true",

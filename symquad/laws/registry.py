@@ -173,6 +173,12 @@ def get(name: str) -> Law:
         raise ValueError(f"unknown law {name!r}; expected one of {', '.join(REGISTRY)}") from None
 
 
+def resolve(law: "str | Law") -> Law:
+    """The law given by name (looked up, as :func:`get`) or as its :class:`Law` (itself): the
+    public functions take either, and pass the entry on rather than the name."""
+    return law if isinstance(law, Law) else get(law)
+
+
 def late(module: str, attr: str) -> Callable:
     """``module.attr`` looked up at each call (so that a test's monkeypatch of a law module's
     function reaches the registry entry too)."""
@@ -218,7 +224,7 @@ def _xi_bounds(vals) -> str | None:
 
 
 def bounded_adaptation(integrals: bool) -> tuple[Gain, ...]:
-    """The gains of symquad's bounded adaptation (README "Bounded adaptation"): after each
+    """The gains of symquad's bounded adaptation (docs/guides/simulation.md "Bounded adaptation"): after each
     explicit Euler step the estimates are projected onto a box — ξ̂ᵢ into xi_bounds × the nominal
     inertia, every rule centre |η̂ᵢₖ| <= eta_max[i] (rad/s²: |f̂| <= eta_max since the basis sums
     to 1), and (``integrals``) |ea|, |eb|, |ec| <= integral_max (rad s, anti-windup) — and,
