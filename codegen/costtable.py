@@ -183,6 +183,94 @@ def measure(routine: str, target=None, work: Path | None = None) -> dict:
             "vectors": len(pairs), "min": min(cyc)}
 
 
+# A known constant operand (the generated code loads its constants with ldi right before the
+# call, so the static analysis sees their bits): the worst case of the routine over every class
+# of the other operand, per biased exponent of the constant in CONST_EXPONENTS (the constants of
+# the laws' kernels: gains, parameters, limits), the maximum over CONST_MANT significands.
+CONST_ROUTINES = {"__mulsf3": (0, 1), "__divsf3": (1,)}   # routine: positions of the constant
+CONST_EXPONENTS = (96, 160)
+CONST_MANT = (0, 0x7FFFFF, 0x400000, 0x2AAAAA)
+X_MANT = (0, 1, 0x7FFFFF, 0x400000, 0x3FFFFF, 0x555555)
+
+CONST_HARNESS = r"""
+#include <avr/io.h>
+#include <avr/interrupt.h>
+#include <avr/pgmspace.h>
+#include <avr/sleep.h>
+#include <stdint.h>
+#include <string.h>
+static const uint32_t cs[%(nc)d] PROGMEM = {%(cs)s};
+static const uint32_t xs[%(nx)d] PROGMEM = {%(xs)s};
+volatile float bench_out[1];
+int main(void)
+{
+  uint16_t i, j;
+  for (i = 0; i < %(nc)du; ++i)
+    for (j = 0; j < %(nx)du; ++j) {
+      volatile float vc, vx;
+      float c, x, r;
+      uint32_t w;
+      memcpy_P(&w, &cs[i], 4);
+      memcpy((void *)&vc, &w, 4);
+      memcpy_P(&w, &xs[j], 4);
+      memcpy((void *)&vx, &w, 4);
+      c = vc;
+      x = vx;
+      GPIOR0 = 1;
+      r = %(expr)s;
+      GPIOR0 = 2;
+      bench_out[0] = r;
+      GPIOR0 = 3;
+    }
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}
+"""
+
+
+def other_operands(rng) -> list[int]:
+    """Every exponent (subnormals, zero, infinity and NaN included) with extreme and
+    patterned significands, both signs of a few, and seeded random patterns."""
+    out = [_bits(e, m) for e in range(256) for m in X_MANT]
+    out += [_bits(e, int(rng.integers(0, 1 << 23)), 1) for e in range(256)]
+    return out
+
+
+def measure_constant(routine: str, position: int, target=None) -> dict:
+    """The routine's worst case with operand ``position`` a constant, per the constant's biased
+    exponent (CONST_EXPONENTS), over every class of the other operand (:func:`other_operands`)."""
+    tgt = _target(target)
+    rng = np.random.default_rng(SEED + position)
+    lo, hi = CONST_EXPONENTS
+    op = {"__mulsf3": "*", "__divsf3": "/"}[routine]
+    expr = f"c {op} x" if position == 0 else f"x {op} c"
+    xs = other_operands(rng)
+    worst = {}
+    with tempfile.TemporaryDirectory(prefix="symquad-costs-") as tmp:
+        d = Path(tmp)
+        for e0 in range(lo, hi + 1, 8):
+            exps = list(range(e0, min(e0 + 8, hi + 1)))
+            cs = [_bits(e, m, k & 1) for e in exps for k, m in enumerate(CONST_MANT)]
+            src = d / f"{routine}-c{position}-{e0}.c"
+            src.write_text(CONST_HARNESS % {
+                "nc": len(cs), "nx": len(xs), "expr": expr,
+                "cs": ",".join(f"{c:#x}UL" for c in cs), "xs": ",".join(f"{x:#x}UL" for x in xs)})
+            elf = src.with_suffix(".elf")
+            avr.compile_elf([src], elf, werror=False, target=tgt, extra=["-fno-builtin"])
+            steps, _ = avr.simulate(elf, target=tgt, timed=routine)
+            if len(steps) != len(cs) * len(xs):
+                raise RuntimeError(f"{elf.name}: {len(steps)} steps, expected {len(cs) * len(xs)}")
+            for k, c in enumerate(cs):
+                e = (c >> 23) & 0xFF
+                m = max(s["kernel_cycles"] for s in steps[k * len(xs):(k + 1) * len(xs)])
+                worst[e] = max(worst.get(e, 0), m)
+    return {"position": position, "exponents": [lo, hi],
+            "cycles": [worst[e] for e in range(lo, hi + 1)],
+            "vectors": len(xs) * len(CONST_MANT) * (hi - lo + 1)}
+
+
 def toolchain(target=None) -> dict:
     """What the figures hold for: the compiler and the C library (its libm.a's hash)."""
     tgt = _target(target)
@@ -203,9 +291,22 @@ def load(target=None) -> dict[str, int]:
     return {r: e["cycles"] for r, e in json.loads(p.read_text())["routines"].items()}
 
 
+def load_constant(target=None) -> dict:
+    """routine -> position of the constant -> {biased exponent: worst-case cycles}."""
+    t = json.loads(path(target).read_text())["routines"]
+    out = {}
+    for r, e in t.items():
+        for c in e.get("constant_operand", ()):
+            lo = c["exponents"][0]
+            out.setdefault(r, {})[c["position"]] = {lo + k: v for k, v in enumerate(c["cycles"])}
+    return out
+
+
 def build_table(target=None) -> dict:
     tgt = _target(target)
     routines = {r: measure(r, tgt) for r in ROUTINES}
+    for r, positions in CONST_ROUTINES.items():
+        routines[r]["constant_operand"] = [measure_constant(r, k, tgt) for k in positions]
     return {"target": tgt.name, "toolchain": toolchain(tgt), "simulator": "simavr (libsimavr), cycle-exact",
             "method": "codegen/costtable.py: max over operand classes, seed %d" % SEED,
             "cycles": "the routine's first instruction to its return, the call not included",

@@ -90,6 +90,7 @@ def disassemble(elf: Path) -> dict[int, Ins]:
 
 TOP = None                      # nothing known
 CALL_USED = (0, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 30, 31)
+ARGS = (22, 18)                 # first register of a float argument by position (avr-gcc ABI)
 CALL_SAVED = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 28, 29)
 DEBUG = False
 MAX_STATES = 16                 # separate paths kept per instruction before joining them all
@@ -108,9 +109,11 @@ class State:
     mem: dict                   # data address -> value (missing: unknown)
     sp: int
     cycles: int
+    path: tuple = ()            # the leaf calls on the path these cycles come from
 
     def copy(self):
-        return State(list(self.regs), dict(self.flags), dict(self.mem), self.sp, self.cycles)
+        return State(list(self.regs), dict(self.flags), dict(self.mem), self.sp, self.cycles,
+                     self.path)
 
     def key(self):
         return (tuple(self.regs), tuple(sorted(self.flags.items())),
@@ -128,7 +131,8 @@ class State:
         self.flags = {k: v for k, v in self.flags.items() if o.flags.get(k) == v}
         self.mem = {k: _join(v, o.mem.get(k)) for k, v in self.mem.items()
                     if _join(v, o.mem.get(k)) is not TOP}
-        self.cycles = max(self.cycles, o.cycles)
+        if o.cycles > self.cycles:
+            self.cycles, self.path = o.cycles, o.path
 
 
 def _join(a, b):
@@ -151,10 +155,12 @@ def _imm(ops: str, k: int = 1) -> int:
 class Program:
     """A linked ELF: its code, its function symbols and the leaf costs of its target."""
 
-    def __init__(self, elf: Path, costs: dict[str, int]):
+    def __init__(self, elf: Path, costs: dict[str, int], constant: dict | None = None):
         self.elf = Path(elf)
         self.code = disassemble(elf)
         self.costs = dict(costs)
+        # routine -> argument position -> {biased exponent of a known constant there: cycles}
+        self.constant = constant or {}
         syms = avr.symbols(elf)
         self.funcs = {n: (a, s) for n, (a, s, t) in syms.items() if t in "tTwW"}
         self.by_addr: dict[int, str] = {}
@@ -178,7 +184,12 @@ class Program:
         regs[1] = 0
         st = State(regs, {}, {}, 0x21FF - 3, 0)
         outs = a.run(self.funcs[name][0], st)
-        return Result(name, max(o.cycles for o in outs), dict(a.leaves), a.steps)
+        worst = max(outs, key=lambda o: o.cycles)
+        path, leaf_cycles = {}, {}
+        for r, c in worst.path:
+            path[r] = path.get(r, 0) + 1
+            leaf_cycles[r] = leaf_cycles.get(r, 0) + c
+        return Result(name, worst.cycles, dict(a.leaves), a.steps, path, leaf_cycles)
 
 
 @dataclasses.dataclass
@@ -187,6 +198,8 @@ class Result:
     cycles: int
     leaves: dict                # routine -> calls on the analysed paths (any path)
     steps: int
+    path: dict = dataclasses.field(default_factory=dict)   # routine -> calls on the worst path
+    path_cycles: dict = dataclasses.field(default_factory=dict)   # routine -> their cycles there
 
 
 class Analysis:
@@ -224,16 +237,30 @@ class Analysis:
             raise WcetError(f"function at {entry:#x}: no path returns")
         return exits
 
+    def leaf_cost(self, name: str, st: State) -> int:
+        """The routine's worst case from the cost table; where an argument is a constant the
+        analysis knows (all four bytes), its figure for the constant's exponent if smaller."""
+        c = self.prog.costs[name]
+        for pos, by_exp in self.prog.constant.get(name, {}).items():
+            regs = st.regs[ARGS[pos]:ARGS[pos] + 4]
+            if all(isinstance(v, int) for v in regs):
+                e = ((regs[3] << 1) | (regs[2] >> 7)) & 0xFF
+                if e in by_exp:
+                    c = min(c, by_exp[e])
+        return c
+
     def call(self, target: int, st: State, ret_pc: int, cost: int):
         name = self.prog.name_at(target)
         if name in self.prog.costs:
             self.leaves[name] = self.leaves.get(name, 0) + 1
+            leaf = self.leaf_cost(name, st)
             s = st.copy()
             for r in CALL_USED:
                 s.regs[r] = TOP
             s.regs[1] = 0
             s.flags = {}
-            s.cycles += cost + self.prog.costs[name]
+            s.cycles += cost + leaf
+            s.path = s.path + ((name, leaf),)
             return [(ret_pc, s)]
         inner = st.copy()
         inner.sp -= 3
@@ -304,7 +331,8 @@ class Analysis:
 def _add(lst: list, s: State) -> None:
     for o in lst:
         if o.compatible(s):
-            o.cycles = max(o.cycles, s.cycles)
+            if s.cycles > o.cycles:
+                o.cycles, o.path = s.cycles, s.path
             return
     lst.append(s)
     if len(lst) > MAX_STATES:
