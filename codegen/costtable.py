@@ -9,7 +9,8 @@ so each is run on a grid over those classes — every exponent difference of add
 [-40, 40] with both signs and every cancellation depth 0..24 bits, every pair of exponent
 classes of mul/div (normal, near overflow, near underflow, subnormal, zero, inf, NaN) with
 extreme and random significands, sqrt over both exponent parities and every significand
-bit pattern class — plus seeded random operands.  A routine's figure is the maximum over
+bit pattern class — plus seeded random operands; for a known constant operand of mul and div, per biased exponent of
+the constant, every exponent class of the other operand (:func:`measure_constant`).  A routine's figure is the maximum over
 its vectors of the cycles from its first instruction to its return (simavr, cycle-exact).
 ``symquad wcet --measure-costs`` re-runs it; the table is stored in the target folder
 (``costs.json``) and CI checks it is current (same routine code, same figures)."""

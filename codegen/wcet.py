@@ -14,7 +14,11 @@ covered by the path search.  The runtime routines of avr-libc (soft-float add, m
 divide, square root, conversions) are leaves: their branches depend on the operands'
 exponents and significands, so their worst case is measured over operand classes in simavr
 and stored as the target's cost table (:mod:`symquad.codegen.costtable`); a leaf clobbers the
-call-used registers.
+call-used registers.  Where the analysis knows all four bytes of an argument of ``__mulsf3`` or
+``__divsf3`` at the call (the generated code loads its constants with ``ldi`` right before it),
+the leaf costs the table's figure for that constant's exponent, the worst case over every class
+of the other operand: a product by a constant near 1 cannot take the subnormal paths a product
+by 2^14 can.
 
 What the bound assumes, beyond the instruction timings: avr-gcc's calling convention (a C
 function returns with r1 = 0 and the call-saved registers restored); the objects the step's
@@ -509,6 +513,24 @@ def _execute(m, ops, s: State, ins: Ins, nx: Ins | None) -> bool:
             R[d] = res
             _flags_res(F, res, F.get("C"), 0)
         keep_t()
+        return
+    if m in ("muls", "mulsu", "fmul", "fmuls", "fmulsu"):
+        d, r = _r(ops, 0), _r(ops, 1)
+        a, b = R[d], R[r]
+        if isinstance(a, int) and isinstance(b, int):
+            sa = a - 256 if m in ("muls", "mulsu", "fmuls", "fmulsu") and a & 0x80 else a
+            sb = b - 256 if m in ("muls", "fmuls") and b & 0x80 else b
+            p = (sa * sb) & 0xFFFF
+            c = p >> 15
+            if m.startswith("fmul"):
+                p = (p << 1) & 0xFFFF
+            R[0], R[1] = p & 0xFF, p >> 8
+            F["Z"] = 1 if p == 0 else 0
+            F["C"] = c
+        else:
+            R[0] = R[1] = TOP
+            F.pop("Z", None)
+            F.pop("C", None)
         return
     if m in ("add", "adc", "sub", "sbc", "cp", "cpc", "and", "or", "eor", "mul"):
         d, r = _r(ops, 0), _r(ops, 1)

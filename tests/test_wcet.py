@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from symquad import laws, params
@@ -91,6 +92,10 @@ def test_cost_table_is_current():
         m = costtable.measure(routine)
         assert m["cycles"] == stored["routines"][routine]["cycles"], routine
         assert m["cycles"] > m["min"]
+    # the figures for a known constant operand, per exponent of the constant
+    stored_c = {c["position"]: c for c in stored["routines"]["__mulsf3"]["constant_operand"]}
+    assert costtable.measure_constant("__mulsf3", 1) == stored_c[1]
+    assert min(stored_c[1]["cycles"]) < 150 < max(stored_c[1]["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
     # the soft-float figures exceed the typical ones of the brief: the classes find the slow paths
     assert stored["routines"]["__addsf3"]["cycles"] > 118
     assert stored["routines"]["__divsf3"]["cycles"] > 481
@@ -120,3 +125,105 @@ def test_search_is_seeded_and_finds_valid_slower_inputs(fw, tmp_path):
     d.mkdir()
     assert r["cycles"][0] > max(search.evaluate("bs_quat", hover, fw, d, objs,
                                                 search.targets_mod.get("avr")))
+
+
+_TIMED_HARNESS = r"""
+#include <avr/io.h>
+#include <avr/interrupt.h>
+#include <avr/pgmspace.h>
+#include <avr/sleep.h>
+#include <stdint.h>
+#include <string.h>
+%(code)s
+static const %(type)s vecs[%(n)d][%(k)d] PROGMEM = {%(rows)s};
+volatile %(type)s bench_out[%(nout)d];
+int main(void)
+{
+  uint16_t i;
+  %(type)s in[%(k)d], out[%(nout)d];
+  for (i = 0; i < %(n)du; ++i) {
+    memcpy_P(in, vecs[i], sizeof in);
+    GPIOR0 = 1;
+    %(fn)s(in, out);
+    GPIOR0 = 2;
+    memcpy((void *)bench_out, out, sizeof out);
+    GPIOR0 = 3;
+  }
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}
+"""
+
+
+def _timed(tmp_path, name, code, ctype, rows, nout, fn):
+    """``fn(in, out)`` of ``code`` run in simavr on every row: the ELF and each call's cycles."""
+    src = tmp_path / f"{name}.c"
+    src.write_text(_TIMED_HARNESS % {
+        "code": code, "type": ctype, "n": len(rows), "k": len(rows[0]), "nout": nout, "fn": fn,
+        "rows": ",".join("{" + ",".join(rows_k) + "}" for rows_k in rows)})
+    elf = tmp_path / f"{name}.elf"
+    avr.compile_elf([src], elf)
+    steps, _ = avr.simulate(elf, timed=fn)
+    assert len(steps) == len(rows)
+    return elf, [s["kernel_cycles"] for s in steps]
+
+
+def test_a_known_constant_operand_tightens_the_bound_and_stays_a_bound(tmp_path):
+    """x * 17386.848f (the laws' U1 / 4b) and x / 1.5f: the cost table's figure for the
+    constant's exponent replaces the routine's worst case (subnormal operands, any constant);
+    every operand class of x (each exponent, subnormals, zero, infinity, NaN) stays within it,
+    the old bound was 100+ cycles looser per operation."""
+    code = ("__attribute__((noinline)) void f(const uint32_t *in, uint32_t *out)\n{\n"
+            "  float x, y;\n  memcpy(&x, in, 4);\n  y = x * 17386.848f;\n  y = y + x / 1.5f;\n"
+            "  memcpy(out, &y, 4);\n}\n")
+    xs = costtable.other_operands(np.random.default_rng(1))
+    elf, cyc = _timed(tmp_path, "const", code, "uint32_t", [[f"{x:#x}UL"] for x in xs], 1, "f")
+    costs = costtable.load()
+    old = wcet.Program(elf, costs).bound("f")
+    new = wcet.Program(elf, costs, costtable.load_constant()).bound("f")
+    assert new.path == {"__mulsf3": 1, "__divsf3": 1, "__addsf3": 1}
+    assert max(cyc) <= new.cycles < old.cycles - 2 * 100
+    const = costtable.load_constant()
+    e_mul, e_div = 0x46 * 2 + 1, 0x3F * 2 + 1          # 17386.848 = 0x4687D5B2, 1.5 = 0x3FC00000
+    assert new.path_cycles["__mulsf3"] == const["__mulsf3"][1][e_mul] < costs["__mulsf3"]
+    assert new.path_cycles["__divsf3"] == const["__divsf3"][1][e_div] < costs["__divsf3"]
+
+
+FIXED_CODE = r"""
+typedef int32_t q16;
+static inline q16 qmul(q16 a, q16 b) { return (q16)(((int64_t)a * b) >> 16); }
+static inline q16 qsat(int32_t x, int32_t lo, int32_t hi) { return x < lo ? lo : x > hi ? hi : x; }
+__attribute__((noinline)) void fx_step(const int32_t *in, int32_t *out)
+{
+  q16 e0 = in[0] - in[3], e1 = in[1] - in[4], e2 = in[2] - in[5];
+  q16 a = qmul(e0, 123456) + qmul(e1, -23456) + qmul(e2, 777);
+  q16 b = qmul(a, a) >> 3;
+  int16_t s = (int16_t)(in[6] >> 8), h0 = (int16_t)in[5], h1 = (int16_t)(in[6] >> 16);
+  int8_t b0 = (int8_t)in[7], b1 = (int8_t)(in[7] >> 8);
+  int32_t c = (int32_t)s * (int16_t)(in[7] >> 4);
+  out[0] = qsat(a + b, -65536L * 100, 65536L * 100);
+  out[1] = qsat(c + in[0] * in[1], -1000000L, 1000000L);
+  out[2] = (in[2] / 7) + (int32_t)((uint32_t)in[3] % 1000u);
+  out[3] = (in[4] << 3) + (int32_t)h0 * h1 + (int16_t)(b0 * b1) + (int32_t)(uint16_t)in[1] * h0;
+}
+"""
+
+
+def test_fixed_point_code_is_bounded_within_10_percent(tmp_path):
+    """Integer code as a fixed-point backend emits it (Q16.16 products through int64, 16- and
+    8-bit signed multiplies, saturation, a 32-bit division and remainder): the analysis follows
+    libgcc's routines instruction by instruction (their loops have known trip counts), no cost
+    table involved; the bound covers every vector and lies within 10 % of the measured max."""
+    rng = np.random.default_rng(27)
+    ext = [0, 1, -1, 0x7FFFFFFF, -0x80000000, 65536, -65536, 123456789, -987654321]
+    rows = [[int(rng.choice(ext)) for _ in range(8)] for _ in range(200)]
+    rows += [[int(rng.integers(-2 ** 31, 2 ** 31)) >> int(rng.integers(0, 32)) for _ in range(8)]
+             for _ in range(500)]
+    elf, cyc = _timed(tmp_path, "fixed", FIXED_CODE, "int32_t",
+                      [[f"{v}L" if v != -0x80000000 else "(-2147483647L - 1)" for v in r] for r in rows],
+                      4, "fx_step")
+    r = wcet.Program(elf, {}).bound("fx_step")
+    assert r.path == {}
+    assert max(cyc) <= r.cycles <= 1.10 * max(cyc), (r.cycles, max(cyc))
