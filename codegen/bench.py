@@ -210,7 +210,11 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                      "wcet_cycles": bound.cycles if bound else None,
                      "wcet_vs_measured": (round(bound.cycles / max(s["cycles"] for s in steps), 3)
                                           if bound else None),
-                     "wcet_leaves": bound.leaves if bound else None}
+                     "wcet_leaves": bound.leaves if bound else None,
+                     # the worst path's runtime-routine calls and their cycles (the rest: the
+                     # step's own instructions)
+                     "wcet_path": bound.path if bound else None,
+                     "wcet_path_cycles": bound.path_cycles if bound else None}
             if baseline:
                 bsteps = []
                 for c in range(0, len(vectors), per_elf):

@@ -18,6 +18,7 @@ import json
 import math
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import casadi as ca
@@ -555,7 +556,8 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k, with_library=False),
             state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
-            + ops_lines(k, tgt) + [wrapper_ops_line(meta)])
+            + ops_lines(k, tgt) + [wrapper_ops_line(meta)]
+            + ([f"symquad_{meta['name']}_step: {WCET_MARK}"] if tgt.family == "avr" else []))
     est_t = env.get_template("estimator.c.j2")
     for em in est_metas:
         k = estimator_c.kernel(em["name"], P, G)
@@ -588,7 +590,77 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
                                 "whole number of microseconds per period")
         files[SKETCH] = env.get_template("sketch.ino.j2").render(
             **common_ctx, sketch=SKETCH_NAME, b=board, estimator=G.estimation["default"])
+    if tgt.family == "avr":
+        lines = wcet_lines(files, P, G, laws, tgt)
+        for law in laws:
+            name = f"{SRC_DIR}/symquad_{law}.c"
+            files[name] = files[name].replace(WCET_MARK, lines[law])
     return dict(sorted(files.items()))
+
+
+WCET_MARK = "@wcet_cycles@"        # where the bound goes in a law file's header (a comment)
+_WCET: dict[str, dict] = {}
+
+
+def wcet_lines(files: dict[str, str], P, G, laws, tgt) -> dict[str, str]:
+    """Per law, the header line of its computed timing guarantee: ``wcet_cycles`` of the public
+    step (:mod:`symquad.codegen.wcet`) on the law's object as this tree's Makefile compiles it,
+    linked as the firmware links it; what it means at the target's clock.  The tree's files are
+    compiled with the placeholder in the comment (the same machine code).  Cached per tree, cost
+    table and analysis source, in the process and on disk (the user's cache folder); without
+    the AVR toolchain or the target's cost table the line says why there is no figure."""
+    from . import avr, bench, costtable, wcet
+    if not costtable.path(tgt).is_file():
+        return {law: f"wcet_cycles not computed (no cost table for the {tgt.name})" for law in laws}
+    try:
+        for tool in (tgt.cc, "avr-objdump", "avr-nm", "make"):
+            avr.require(tool)
+        cc = avr.run([tgt.cc, "--version"]).stdout.splitlines()[0]
+    except avr.ToolchainError:
+        return {law: "wcet_cycles not computed (the AVR toolchain is not installed: "
+                     "`symquad bench --target avr --json` gives it)" for law in laws}
+    h = hashlib.sha256()
+    for part in (json.dumps(sorted(files.items())), costtable.path(tgt).read_text(encoding="utf-8"),
+                 Path(wcet.__file__).read_text(encoding="utf-8"), cc, json.dumps(list(laws))):
+        h.update(part.encode())
+        h.update(b"\0")
+    key = h.hexdigest()[:24]
+    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "symquad" / "wcet"
+    got = _WCET.get(key)
+    if got is None and (cache / f"{key}.json").is_file():
+        got = json.loads((cache / f"{key}.json").read_text(encoding="utf-8"))
+    if got is None:
+        got = {}
+        with tempfile.TemporaryDirectory(prefix="symquad-wcet-") as tmp:
+            work = Path(tmp)
+            fw = work / "fw"
+            for name, text in files.items():
+                (fw / name).parent.mkdir(parents=True, exist_ok=True)
+                (fw / name).write_text(text, encoding="utf-8", newline="\n")
+            objs = bench.firmware_objects(fw, work, laws, tgt)
+            for law in laws:
+                sub = work / law
+                sub.mkdir()
+                elf = bench.build_law_bench(law, fw, sub, bench.input_vectors(law, P, G, 1), G,
+                                            target=tgt, objects=objs)
+                got[law] = bench.wcet_bound(elf, f"symquad_{law}_step", tgt).cycles
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+            tmpf = cache / f"{key}.json.tmp{os.getpid()}"
+            tmpf.write_text(json.dumps(got), encoding="utf-8")
+            tmpf.replace(cache / f"{key}.json")
+        except OSError:
+            pass                        # a read-only cache folder: computed again next time
+    _WCET[key] = got
+    out = {}
+    for law in laws:
+        c = got[law]
+        us = c / tgt.f_cpu * 1e6
+        out[law] = (f"wcet_cycles {c} (the static bound over every input: symquad.codegen.wcet on this "
+                    f"object, the {tgt.name}'s cost table of its soft-float routines; {us:,.0f} us at "
+                    f"{tgt.f_cpu / 1e6:g} MHz, {100 * c * float(G.rate_hz) / tgt.f_cpu:.0f} % of the "
+                    f"{G.rate_hz:g} Hz period, the step alone allows {int(tgt.f_cpu // c)} Hz)")
+    return out
 
 
 def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:

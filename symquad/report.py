@@ -134,14 +134,27 @@ def bench_avr() -> str:
     lines += ["", "Timing guarantee per step (`symquad bench --target avr --json`: `wcet_cycles`, the "
               "static bound of `symquad.codegen.wcet` on the bench ELF linked from the firmware's "
               "own objects; leaves from the cost table `codegen/targets/atmega2560/costs.json`):", "",
-              f"| law | bound (cycles) | measured max | bound / measured | budget at {res['rate_hz']:g} Hz "
-              "| bound within it | rate the bound allows (Hz) |",
-              "|---|---|---|---|---|---|---|"]
+              f"| law | bound (cycles) | measured max | bound / measured | within 400 Hz (40,000) "
+              f"| budget at {res['rate_hz']:g} Hz | bound within it | rate the bound allows (Hz) "
+              "| worst path: mul / add+sub / div / sqrt calls (their cycles) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for law, e in res["laws"].items():
         w = e["wcet_cycles"]
+        pc, pn = e["wcet_path_cycles"], e["wcet_path"]
+
+        def calls(*names):
+            return f"{sum(pn.get(n, 0) for n in names)} ({_int(sum(pc.get(n, 0) for n in names))})"
         lines.append(f"| {law} | {_int(w)} | {_int(e['cycles']['max'])} | {e['wcet_vs_measured']:.2f} | "
+                     f"{'yes' if w <= res['f_cpu'] / 400 else 'no'} | "
                      f"{_int(res['budget_cycles'])} | {'yes' if w <= res['budget_cycles'] else 'no'} | "
-                     f"{res['f_cpu'] / w:.0f} |")
+                     f"{res['f_cpu'] / w:.0f} | {calls('__mulsf3')} / {calls('__addsf3', '__subsf3')} / "
+                     f"{calls('__divsf3')} / {calls('sqrt')} |")
+    lines += ["", "(The bound is the longest path through the step's machine code with each soft-float "
+              "call at its cost-table worst case — a product by a constant the code loads at its "
+              "exponent's figure; `wcet_cycles` is also in each law file's header.  The gap to the "
+              "measured maximum is the routines' slow classes summed along the path: subnormal "
+              "operands and underflow in mul/div/sqrt, cancellation in add/sub (up to 24 one-bit "
+              "normalisation turns), which no input need reach all at once.)"]
     fw = res["firmware"]
     n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
@@ -347,6 +360,17 @@ def wcet_costs() -> str:
     for r, e in t["routines"].items():
         lines.append(f"| `{r}` | {_int(e['cycles'])} | {e['min']} | {_int(e['vectors'])} | "
                      f"`{e['worst_operands'][0]}`, `{e['worst_operands'][1]}` |")
+    lines += ["", "With a known constant operand (the figure the bound uses at a call where the code "
+              "loads the constant; min–max over the constant's exponent range, the value at 1.0 and "
+              "at 2^14):", "",
+              "| routine | constant operand | exponents | cycles min–max | constant ≈ 1 | constant ≈ 2^14 |",
+              "|---|---|---|---|---|---|"]
+    for r, e in t["routines"].items():
+        for c in e.get("constant_operand", ()):
+            lo, hi = c["exponents"]
+            cyc = c["cycles"]
+            lines.append(f"| `{r}` | {'first' if c['position'] == 0 else 'second'} | {lo}–{hi} | "
+                         f"{min(cyc)}–{max(cyc)} | {cyc[127 - lo]} | {cyc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
               f"{t['method']}; cycles: {t['cycles']}.  Re-measured by tests/test_wcet.py.)"]
     return "\n".join(lines)

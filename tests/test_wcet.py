@@ -4,6 +4,7 @@ the runtime routines is what simavr measures today."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -227,3 +228,14 @@ def test_fixed_point_code_is_bounded_within_10_percent(tmp_path):
     r = wcet.Program(elf, {}).bound("fx_step")
     assert r.path == {}
     assert max(cyc) <= r.cycles <= 1.10 * max(cyc), (r.cycles, max(cyc))
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_law_header_states_the_bound(fw, benches, law):
+    """The generated law file's header carries the step's wcet_cycles, the figure of the bench
+    ELF linked from the firmware's objects (the same machine code, a different harness)."""
+    head = (generate.src(fw) / f"symquad_{law}.c").read_text().split("*/", 1)[0]
+    m = re.search(rf"symquad_{law}_step: wcet_cycles (\d+) ", head)
+    assert m, head
+    assert int(m.group(1)) == bench.wcet_bound(benches[law][0], f"symquad_{law}_step").cycles
+    assert generate.WCET_MARK not in head
