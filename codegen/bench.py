@@ -72,7 +72,8 @@ def firmware_elf(fw: Path, work: Path) -> Path:
 def wcet_bound(elf: Path, function: str, target=None) -> wcet.Result:
     """The static worst-case cycles of ``function`` in the linked ``elf``
     (:mod:`symquad.codegen.wcet`, leaves from the target's cost table)."""
-    return wcet.Program(elf, costtable.load(target), costtable.load_constant(target)).bound(function)
+    return wcet.Program(elf, costtable.load(target), costtable.load_constant(target),
+                        costtable.load_not_subnormal(target)).bound(function)
 
 
 def kernel_symbol(elf: Path, law: str) -> str | None:

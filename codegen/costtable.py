@@ -231,45 +231,100 @@ int main(void)
 """
 
 
-def other_operands(rng) -> list[int]:
+def not_subnormal(bits: int) -> bool:
+    """Normal, zero, infinity or NaN: what a flushed input (``symquad_ftz``) can be."""
+    return (bits >> 23) & 0xFF != 0 or bits & 0x7FFFFF == 0
+
+
+def other_operands(rng, ns: bool = False) -> list[int]:
     """Every exponent (subnormals, zero, infinity and NaN included) with extreme and
-    patterned significands, both signs of a few, and seeded random patterns."""
+    patterned significands, both signs of a few, and seeded random patterns; ``ns``: only
+    those that are not subnormal."""
     out = [_bits(e, m) for e in range(256) for m in X_MANT]
     out += [_bits(e, int(rng.integers(0, 1 << 23)), 1) for e in range(256)]
-    return out
+    return [x for x in out if not_subnormal(x)] if ns else out
 
 
-def measure_constant(routine: str, position: int, target=None) -> dict:
+NS_EXPONENTS = (1, 2, 20, 63, 64, 100, 126, 127, 128, 150, 190, 191, 192, 253, 254, 255)
+
+
+def _nested(routine: str, expr: str, cs: list[int], xs: list[int], tgt, d: Path, tag: str) -> list[int]:
+    """Cycles of ``expr`` for every (c, x) in cs x xs, c-major."""
+    src = d / f"{routine}-{tag}.c"
+    src.write_text(CONST_HARNESS % {
+        "nc": len(cs), "nx": len(xs), "expr": expr,
+        "cs": ",".join(f"{c:#x}UL" for c in cs), "xs": ",".join(f"{x:#x}UL" for x in xs)})
+    elf = src.with_suffix(".elf")
+    avr.compile_elf([src], elf, werror=False, target=tgt, extra=["-fno-builtin"])
+    steps, _ = avr.simulate(elf, target=tgt, timed=routine)
+    if len(steps) != len(cs) * len(xs):
+        raise RuntimeError(f"{elf.name}: {len(steps)} steps, expected {len(cs) * len(xs)}")
+    return [s["kernel_cycles"] for s in steps]
+
+
+_OPS = {"__mulsf3": "*", "__divsf3": "/"}
+
+
+def measure_constant(routine: str, position: int, target=None, exponents=None) -> dict:
     """The routine's worst case with operand ``position`` a constant, per the constant's biased
-    exponent (CONST_EXPONENTS), over every class of the other operand (:func:`other_operands`)."""
+    exponent (CONST_EXPONENTS), over every class of the other operand (:func:`other_operands`):
+    ``cycles``, and ``cycles_not_subnormal`` where the other operand is not subnormal
+    (``exponents``: a part of the range, to check the stored table)."""
     tgt = _target(target)
     rng = np.random.default_rng(SEED + position)
-    lo, hi = CONST_EXPONENTS
-    op = {"__mulsf3": "*", "__divsf3": "/"}[routine]
+    lo, hi = exponents or CONST_EXPONENTS      # a part (multiples of 8 above the table's start)
+    op = _OPS[routine]
     expr = f"c {op} x" if position == 0 else f"x {op} c"
     xs = other_operands(rng)
-    worst = {}
+    ns = [not_subnormal(x) for x in xs]
+    worst, worst_ns = {}, {}
     with tempfile.TemporaryDirectory(prefix="symquad-costs-") as tmp:
-        d = Path(tmp)
         for e0 in range(lo, hi + 1, 8):
             exps = list(range(e0, min(e0 + 8, hi + 1)))
             cs = [_bits(e, m, k & 1) for e in exps for k, m in enumerate(CONST_MANT)]
-            src = d / f"{routine}-c{position}-{e0}.c"
-            src.write_text(CONST_HARNESS % {
-                "nc": len(cs), "nx": len(xs), "expr": expr,
-                "cs": ",".join(f"{c:#x}UL" for c in cs), "xs": ",".join(f"{x:#x}UL" for x in xs)})
-            elf = src.with_suffix(".elf")
-            avr.compile_elf([src], elf, werror=False, target=tgt, extra=["-fno-builtin"])
-            steps, _ = avr.simulate(elf, target=tgt, timed=routine)
-            if len(steps) != len(cs) * len(xs):
-                raise RuntimeError(f"{elf.name}: {len(steps)} steps, expected {len(cs) * len(xs)}")
+            cyc = _nested(routine, expr, cs, xs, tgt, Path(tmp), f"c{position}-{e0}")
             for k, c in enumerate(cs):
                 e = (c >> 23) & 0xFF
-                m = max(s["kernel_cycles"] for s in steps[k * len(xs):(k + 1) * len(xs)])
-                worst[e] = max(worst.get(e, 0), m)
+                row = cyc[k * len(xs):(k + 1) * len(xs)]
+                worst[e] = max(worst.get(e, 0), max(row))
+                worst_ns[e] = max(worst_ns.get(e, 0), max(v for v, n in zip(row, ns) if n))
     return {"position": position, "exponents": [lo, hi],
             "cycles": [worst[e] for e in range(lo, hi + 1)],
+            "cycles_not_subnormal": [worst_ns[e] for e in range(lo, hi + 1)],
             "vectors": len(xs) * len(CONST_MANT) * (hi - lo + 1)}
+
+
+NS_ROUTINES = ("__mulsf3", "__divsf3", "sqrt")
+
+
+def measure_not_subnormal(routine: str, target=None) -> dict:
+    """The routine's worst case where no operand is subnormal (normal, zero, infinity, NaN:
+    flushed inputs), over every exponent of one operand against NS_EXPONENTS of the other (both
+    orders for mul and div), with extreme, patterned and random significands."""
+    tgt = _target(target)
+    rng = np.random.default_rng(SEED + 7)
+    full = other_operands(rng, ns=True)
+    with tempfile.TemporaryDirectory(prefix="symquad-costs-") as tmp:
+        if routine == "sqrt":
+            cyc = _nested(routine, "sqrtf(x) + 0.0f * c", [0], full, tgt, Path(tmp), "ns")
+            worst = max(cyc)
+            n = len(full)
+            arg = full[cyc.index(worst)]
+            ops = [f"{arg:#010x}", "0x00000000"]
+        else:
+            part = [_bits(e, m, k & 1) for e in NS_EXPONENTS for k, m in enumerate(X_MANT[:4])] + [0]
+            op = _OPS[routine]
+            c1 = _nested(routine, f"c {op} x", part, full, tgt, Path(tmp), "ns-cx")
+            c2 = _nested(routine, f"x {op} c", part, full, tgt, Path(tmp), "ns-xc")
+            worst = max(max(c1), max(c2))
+            n = len(c1) + len(c2)
+            if worst in c1:
+                k = c1.index(worst)
+                ops = [f"{part[k // len(full)]:#010x}", f"{full[k % len(full)]:#010x}"]
+            else:
+                k = c2.index(worst)
+                ops = [f"{full[k % len(full)]:#010x}", f"{part[k // len(full)]:#010x}"]
+    return {"cycles": worst, "worst_operands": ops, "vectors": n}
 
 
 def toolchain(target=None) -> dict:
@@ -293,14 +348,24 @@ def load(target=None) -> dict[str, int]:
 
 
 def load_constant(target=None) -> dict:
-    """routine -> position of the constant -> {biased exponent: worst-case cycles}."""
+    """routine -> position of the constant -> {biased exponent: worst-case cycles}; under the
+    key ``(position, "ns")`` the figures where the other operand is not subnormal."""
     t = json.loads(path(target).read_text())["routines"]
     out = {}
     for r, e in t.items():
         for c in e.get("constant_operand", ()):
             lo = c["exponents"][0]
             out.setdefault(r, {})[c["position"]] = {lo + k: v for k, v in enumerate(c["cycles"])}
+            if "cycles_not_subnormal" in c:
+                out[r][(c["position"], "ns")] = {lo + k: v for k, v in
+                                                 enumerate(c["cycles_not_subnormal"])}
     return out
+
+
+def load_not_subnormal(target=None) -> dict[str, int]:
+    """routine -> worst-case cycles where no operand is subnormal."""
+    t = json.loads(path(target).read_text())["routines"]
+    return {r: e["not_subnormal"]["cycles"] for r, e in t.items() if "not_subnormal" in e}
 
 
 def build_table(target=None) -> dict:
@@ -308,6 +373,8 @@ def build_table(target=None) -> dict:
     routines = {r: measure(r, tgt) for r in ROUTINES}
     for r, positions in CONST_ROUTINES.items():
         routines[r]["constant_operand"] = [measure_constant(r, k, tgt) for k in positions]
+    for r in NS_ROUTINES:
+        routines[r]["not_subnormal"] = measure_not_subnormal(r, tgt)
     return {"target": tgt.name, "toolchain": toolchain(tgt), "simulator": "simavr (libsimavr), cycle-exact",
             "method": "codegen/costtable.py: max over operand classes, seed %d" % SEED,
             "cycles": "the routine's first instruction to its return, the call not included",

@@ -18,7 +18,13 @@ call-used registers.  Where the analysis knows all four bytes of an argument of 
 ``__divsf3`` at the call (the generated code loads its constants with ``ldi`` right before it),
 the leaf costs the table's figure for that constant's exponent, the worst case over every class
 of the other operand: a product by a constant near 1 cannot take the subnormal paths a product
-by 2^14 can.
+by 2^14 can.  A float read through ``symquad_ftz`` (the flushing law kernels' input reads,
+recognised by its exact instruction sequence, :func:`_ftz_idiom`) is known not to be subnormal
+(``NS``, a tag on its four bytes that moves with them through registers and stack slots): a
+routine whose arguments are all ``NS`` costs the table's figure over not-subnormal operands, a
+constant's figure is the one over not-subnormal other operands; a result is ``NS`` where that
+follows from its operands (a square root always; an ``NS`` value times a constant of magnitude
+at least 1 or over one at most 1), every other result is unknown.
 
 What the bound assumes, beyond the instruction timings: avr-gcc's calling convention (a C
 function returns with r1 = 0 and the call-saved registers restored); the objects the step's
@@ -143,7 +149,7 @@ def _join(a, b):
     """One value for both: equal, or a byte of a pointer into one object at an unknown offset."""
     if a == b:
         return a
-    if _sym(a) and _sym(b) and a[:2] == b[:2]:
+    if _sym(a) and _sym(b) and a[0] in ("lo", "hi") and a[:2] == b[:2]:
         return (a[0], a[1], None)
     return TOP
 
@@ -159,12 +165,15 @@ def _imm(ops: str, k: int = 1) -> int:
 class Program:
     """A linked ELF: its code, its function symbols and the leaf costs of its target."""
 
-    def __init__(self, elf: Path, costs: dict[str, int], constant: dict | None = None):
+    def __init__(self, elf: Path, costs: dict[str, int], constant: dict | None = None,
+                 not_subnormal: dict | None = None):
         self.elf = Path(elf)
         self.code = disassemble(elf)
         self.costs = dict(costs)
         # routine -> argument position -> {biased exponent of a known constant there: cycles}
         self.constant = constant or {}
+        # routine -> worst case where no operand is subnormal
+        self.not_subnormal = dict(not_subnormal or {})
         syms = avr.symbols(elf)
         self.funcs = {n: (a, s) for n, (a, s, t) in syms.items() if t in "tTwW"}
         self.by_addr: dict[int, str] = {}
@@ -209,6 +218,7 @@ class Result:
 class Analysis:
     def __init__(self, prog: Program):
         self.prog = prog
+        self.ftz = 0                # flushed reads recognised
         self.steps = 0
         self.leaves: dict[str, int] = {}
 
@@ -241,26 +251,50 @@ class Analysis:
             raise WcetError(f"function at {entry:#x}: no path returns")
         return exits
 
-    def leaf_cost(self, name: str, st: State) -> int:
-        """The routine's worst case from the cost table; where an argument is a constant the
-        analysis knows (all four bytes), its figure for the constant's exponent if smaller."""
+    def leaf_cost(self, name: str, st: State) -> tuple[int, str | None]:
+        """The routine's worst case from the cost table for what the analysis knows of its
+        arguments at the call, and the class of its result (``NS`` or None):
+
+        - a constant (all four bytes known): the table's figure for the constant's exponent,
+          over every class of the other operand, or over the not-subnormal ones where the other
+          argument is ``NS``;
+        - ``NS`` (not subnormal: the value a flushed input read, :func:`_ftz_idiom`, or a result
+          below) for every argument: the routine's figure over not-subnormal operands;
+        - results: ``sqrt`` is never subnormal; an ``NS`` value times a constant of magnitude
+          at least 1, or over one of magnitude at most 1, is not either (|x c| >= |x| >= 2^-126
+          or zero, infinity, NaN)."""
+        args = [_float_arg(st.regs, ARGS[k]) for k in range(2 if name != "sqrt" else 1)]
         c = self.prog.costs[name]
-        for pos, by_exp in self.prog.constant.get(name, {}).items():
-            regs = st.regs[ARGS[pos]:ARGS[pos] + 4]
-            if all(isinstance(v, int) for v in regs):
-                e = ((regs[3] << 1) | (regs[2] >> 7)) & 0xFF
-                if e in by_exp:
-                    c = min(c, by_exp[e])
-        return c
+        ns = all(a == "NS" or isinstance(a, int) for a in args)
+        if ns and name in self.prog.not_subnormal and not any(isinstance(a, int) for a in args):
+            c = min(c, self.prog.not_subnormal[name])
+        table = self.prog.constant.get(name, {})
+        result = "NS" if name == "sqrt" else None
+        for pos, a in enumerate(args):
+            if not isinstance(a, int):
+                continue
+            e = (a >> 23) & 0xFF
+            other = args[1 - pos] if len(args) == 2 else None
+            key = (pos, "ns") if other == "NS" and (pos, "ns") in table else pos
+            if e in table.get(key, {}):
+                c = min(c, table[key][e])
+            mag1 = 0 < e < 255 and (e >= 127 if name == "__mulsf3" else
+                                     (e < 127 or (e == 127 and a & 0x7FFFFF == 0)))
+            if other == "NS" and mag1 and (name == "__mulsf3" or pos == 1):
+                result = "NS"
+        return c, result
 
     def call(self, target: int, st: State, ret_pc: int, cost: int):
         name = self.prog.name_at(target)
         if name in self.prog.costs:
             self.leaves[name] = self.leaves.get(name, 0) + 1
-            leaf = self.leaf_cost(name, st)
+            leaf, cls = self.leaf_cost(name, st)
             s = st.copy()
             for r in CALL_USED:
                 s.regs[r] = TOP
+            if cls is not None:
+                for k in range(4):
+                    s.regs[22 + k] = ("f", cls, k)
             s.regs[1] = 0
             s.flags = {}
             s.cycles += cost + leaf
@@ -319,6 +353,11 @@ class Analysis:
         if m in ("rjmp", "jmp"):
             a0, sz = self.prog.funcs.get(self.prog.by_addr.get(i.target, ""), (None, None))
             return go(i.target)
+        if m == "rcall" and i.target == nxt:      # avr-gcc's 3 bytes of stack frame in one word
+            for _ in range(3):
+                s.mem.pop(s.sp, None)
+                s.sp -= 1
+            return go()
         if m in ("call", "rcall"):
             return self.call(i.target, s, nxt, cyc)
         if m in ("ret", "reti"):
@@ -326,10 +365,64 @@ class Analysis:
             return [(None, s)]
         if m in ("icall", "eicall", "ijmp", "eijmp", "sleep", "break", "spm"):
             raise WcetError(f"{self.prog.elf.name}: {i}: no static bound")
+        ftz = _ftz_idiom(code, pc)
+        if ftz is not None and not all(isinstance(R[ftz[1] + k], int) for k in range(4)):
+            end, base = ftz
+            for k in range(4):
+                R[base + k] = ("f", "NS", k)
+            R[0] = TOP
+            F.clear()
+            self.ftz += 1
+            return go(end, FTZ_CYCLES)
         if _execute(m, ops, s, i, code.get(nxt)):      # fused with the next instruction
             j = code[nxt]
             return go(nxt + j.size, cyc + CYCLES.get(j.mnem, 1))
         return go()
+
+
+FTZ_CYCLES = 8                  # the idiom's longest way: a zero exponent, bit 0 clear
+
+
+def _ftz_idiom(code: dict, pc: int):
+    """``symquad_ftz`` on the AVR (codegen/c_printer.py, inline assembly): a float in r(n)..r(n+3)
+    read as itself, or as a zero of its sign where its exponent is 0 (a subnormal or a zero):
+
+        mov r0, r(n+3); add r0, r0; brne L; sbrc r(n+2), 7; rjmp L;
+        eor r(n), r(n); eor r(n+1), r(n+1); eor r(n+2), r(n+2); L:
+
+    The exact sequence, or None: (L, n).  Afterwards the value is not subnormal (``NS``)."""
+    seq = []
+    a = pc
+    for _ in range(8):
+        i = code.get(a)
+        if i is None:
+            return None
+        seq.append(i)
+        a += i.size
+    mnem = [i.mnem for i in seq]
+    if mnem != ["mov", "add", "brne", "sbrc", "rjmp", "eor", "eor", "eor"]:
+        return None
+    try:
+        d = _r(seq[0].ops, 1)
+        ok = (_r(seq[0].ops, 0) == 0 and _r(seq[1].ops, 0) == 0 == _r(seq[1].ops, 1)
+              and seq[2].target == a and seq[4].target == a
+              and _r(seq[3].ops, 0) == d - 1 and seq[3].ops.split(",")[1].strip() == "7"
+              and all(_r(seq[5 + k].ops, 0) == _r(seq[5 + k].ops, 1) == d - 3 + k for k in range(3)))
+    except (ValueError, IndexError):
+        return None
+    return (a, d - 3) if ok and d >= 3 else None
+
+
+def _float_arg(R, lo: int):
+    """What the analysis knows of the float in R[lo..lo+3]: its bits (an int), a class
+    (``"NS"``) when its four bytes are that class's bytes 0..3 in order, or None."""
+    v = R[lo:lo + 4]
+    if all(isinstance(b, int) for b in v):
+        return v[0] | (v[1] << 8) | (v[2] << 16) | (v[3] << 24)
+    if all(_sym(b) and b[0] == "f" for b in v) and len({b[1] for b in v}) == 1 and \
+            [b[2] for b in v] == [0, 1, 2, 3]:
+        return v[0][1]
+    return None
 
 
 def _add(lst: list, s: State) -> None:
@@ -381,7 +474,7 @@ def _skip(m, ops, R):
         a, b = R[_r(ops, 0)], R[_r(ops, 1)]
         if isinstance(a, int) and isinstance(b, int):
             return a == b
-        if a is not TOP and a == b:
+        if _sym(a) and a[0] in ("lo", "hi") and a[2] is not None and a == b:
             return True
         return None
     return None           # sbic/sbis: I/O bits
@@ -480,6 +573,10 @@ def _execute(m, ops, s: State, ins: Ins, nx: Ins | None) -> bool:
     if m in ("subi", "sbci", "cpi", "andi", "ori"):
         d, k = _r(ops, 0), _imm(ops)
         a = R[d]
+        if m in ("subi", "ori") and k == 0x80 and _sym(a) and a[0] == "f" and a[2] == 3:
+            F.clear()                  # a float's sign flipped (or set): the same class
+            keep_t()
+            return
         # a pointer's 16-bit add of a constant: subi lo; sbci hi (gcc's add of -k)
         if m == "subi" and _sym(a) and a[0] == "lo":
             if nx is not None and nx.mnem == "sbci" and _r(nx.ops, 0) == d + 1 and \

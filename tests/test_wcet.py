@@ -94,9 +94,16 @@ def test_cost_table_is_current():
         assert m["cycles"] == stored["routines"][routine]["cycles"], routine
         assert m["cycles"] > m["min"]
     # the figures for a known constant operand, per exponent of the constant
-    stored_c = {c["position"]: c for c in stored["routines"]["__mulsf3"]["constant_operand"]}
-    assert costtable.measure_constant("__mulsf3", 1) == stored_c[1]
-    assert min(stored_c[1]["cycles"]) < 150 < max(stored_c[1]["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
+    stored_c = {c["position"]: c for c in stored["routines"]["__mulsf3"]["constant_operand"]}[1]
+    lo = stored_c["exponents"][0]
+    part = costtable.measure_constant("__mulsf3", 1, exponents=(120, 143))
+    for key in ("cycles", "cycles_not_subnormal"):
+        assert part[key] == stored_c[key][120 - lo:144 - lo], key
+    assert min(stored_c["cycles"]) < 150 < max(stored_c["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
+    # and over not-subnormal operands
+    for routine in ("sqrt", "__mulsf3"):
+        assert costtable.measure_not_subnormal(routine) == stored["routines"][routine]["not_subnormal"]
+        assert stored["routines"][routine]["not_subnormal"]["cycles"] < stored["routines"][routine]["cycles"]
     # the soft-float figures exceed the typical ones of the brief: the classes find the slow paths
     assert stored["routines"]["__addsf3"]["cycles"] > 118
     assert stored["routines"]["__divsf3"]["cycles"] > 481
@@ -239,3 +246,68 @@ def test_law_header_states_the_bound(fw, benches, law):
     assert m, head
     assert int(m.group(1)) == bench.wcet_bound(benches[law][0], f"symquad_{law}_step").cycles
     assert generate.WCET_MARK not in head
+
+
+# symquad_ftz as the flushing law kernels read each input on the AVR (codegen/c_printer.py)
+FTZ = r"""
+static inline float ftz(float x)
+{
+  __asm__("mov __tmp_reg__, %D0\n\t"
+          "lsl __tmp_reg__\n\t"
+          "brne 1f\n\t"
+          "sbrc %C0, 7\n\t"
+          "rjmp 1f\n\t"
+          "clr %A0\n\t"
+          "clr %B0\n\t"
+          "clr %C0\n"
+          "1:" : "+r"(x));
+  return x;
+}
+"""
+
+
+def test_flushed_operands_take_the_not_subnormal_figures(tmp_path):
+    """Inputs read through the flush (no subnormal gets past it): their product costs the
+    table's figure over not-subnormal operands, a flushed value times a constant >= 1 its
+    exponent's not-subnormal figure and stays not subnormal (so does a square root, whatever its
+    argument), and a product of those again the not-subnormal figure.  Every operand class of
+    the inputs (subnormals included, flushed) stays within the bound; without the classes each
+    product is the routine's worst case."""
+    code = FTZ + ("__attribute__((noinline)) void f(const uint32_t *in, uint32_t *out)\n{\n"
+                  "  float a, b, y, z, r;\n  memcpy(&a, in, 4);\n  memcpy(&b, in + 1, 4);\n"
+                  "  a = ftz(a);\n  b = ftz(b);\n  y = a * b;\n  z = a * 17386.848f;\n"
+                  "  r = sqrtf(y);\n  y = y + z * b + r * a;\n  memcpy(out, &y, 4);\n}\n")
+    code = "#include <math.h>\n" + code
+    rng = np.random.default_rng(5)
+    xs = costtable.other_operands(rng)
+    rows = [[f"{x:#x}UL", f"{int(rng.choice(xs)):#x}UL"] for x in xs]
+    rows += [[f"{int(rng.choice(xs)):#x}UL", f"{x:#x}UL"] for x in xs[:1200]]
+    elf, cyc = _timed(tmp_path, "ftz", code, "uint32_t", rows, 1, "f")
+    costs, const, ns = costtable.load(), costtable.load_constant(), costtable.load_not_subnormal()
+    old = wcet.Program(elf, costs, const).bound("f")
+    new = wcet.Program(elf, costs, const, ns).bound("f")
+    assert new.path == {"__mulsf3": 4, "__addsf3": 2, "sqrt": 1}
+    # y = a b, z b, r a: the not-subnormal figure; a 17386.848: its exponent's
+    e = 0x46 * 2 + 1
+    assert new.path_cycles["__mulsf3"] == 3 * ns["__mulsf3"] + const["__mulsf3"][(1, "ns")][e]
+    assert max(cyc) <= new.cycles <= old.cycles - 3 * (costs["__mulsf3"] - ns["__mulsf3"])
+
+
+def test_the_flush_idiom_is_recognised_exactly():
+    """The eight instructions of symquad_ftz on r22..r25 are the idiom; a different bit
+    tested, a register out of order or a branch elsewhere is not (it is analysed as code)."""
+    def prog(lines):
+        code, a = {}, 0x100
+        for mnem, ops in lines:
+            tgt = None
+            if mnem in ("brne", "rjmp"):
+                tgt = 0x100 + 16
+            code[a] = wcet.Ins(a, 2, mnem, ops, tgt)
+            a += 2
+        return code
+    good = [("mov", "r0, r25"), ("add", "r0, r0"), ("brne", ".+10"), ("sbrc", "r24, 7"),
+            ("rjmp", ".+6"), ("eor", "r22, r22"), ("eor", "r23, r23"), ("eor", "r24, r24")]
+    assert wcet._ftz_idiom(prog(good), 0x100) == (0x110, 22)
+    for k, bad in ((3, ("sbrc", "r24, 6")), (5, ("eor", "r23, r23")), (0, ("mov", "r1, r25")),
+                   (7, ("eor", "r20, r20"))):
+        assert wcet._ftz_idiom(prog(good[:k] + [bad] + good[k + 1:]), 0x100) is None
