@@ -355,22 +355,28 @@ def wcet_costs() -> str:
     import json
     from .codegen import costtable
     t = json.loads(costtable.path().read_text(encoding="utf-8"))
-    lines = ["| routine | worst case (cycles) | best (cycles) | operand vectors | worst operands (bits) |",
-             "|---|---|---|---|---|"]
+    lines = ["| routine | worst case (cycles) | best (cycles) | operand vectors | worst operands (bits) "
+             "| no operand subnormal: worst (vectors) |",
+             "|---|---|---|---|---|---|"]
     for r, e in t["routines"].items():
+        ns = e.get("not_subnormal")
+        ns_txt = f"{_int(ns['cycles'])} ({_int(ns['vectors'])})" if ns else "—"
         lines.append(f"| `{r}` | {_int(e['cycles'])} | {e['min']} | {_int(e['vectors'])} | "
-                     f"`{e['worst_operands'][0]}`, `{e['worst_operands'][1]}` |")
+                     f"`{e['worst_operands'][0]}`, `{e['worst_operands'][1]}` | {ns_txt} |")
     lines += ["", "With a known constant operand (the figure the bound uses at a call where the code "
               "loads the constant; min–max over the constant's exponent range, the value at 1.0 and "
               "at 2^14):", "",
-              "| routine | constant operand | exponents | cycles min–max | constant ≈ 1 | constant ≈ 2^14 |",
-              "|---|---|---|---|---|---|"]
+              "| routine | constant operand | exponents | cycles min–max | constant ≈ 1 | constant ≈ 2^14 "
+              "| other operand not subnormal: ≈ 1 / ≈ 2^14 |",
+              "|---|---|---|---|---|---|---|"]
     for r, e in t["routines"].items():
         for c in e.get("constant_operand", ()):
             lo, hi = c["exponents"]
             cyc = c["cycles"]
+            nsc = c["cycles_not_subnormal"]
             lines.append(f"| `{r}` | {'first' if c['position'] == 0 else 'second'} | {lo}–{hi} | "
-                         f"{min(cyc)}–{max(cyc)} | {cyc[127 - lo]} | {cyc[141 - lo]} |")
+                         f"{min(cyc)}–{max(cyc)} | {cyc[127 - lo]} | {cyc[141 - lo]} | "
+                         f"{nsc[127 - lo]} / {nsc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
               f"{t['method']}; cycles: {t['cycles']}.  Re-measured by tests/test_wcet.py.)"]
     return "\n".join(lines)
