@@ -608,8 +608,9 @@ def wcet_lines(files: dict[str, str], P, G, laws, tgt) -> dict[str, str]:
     linked as the firmware links it; what it means at the target's clock.  The tree's files are
     compiled with the placeholder in the comment (the same machine code).  Cached per tree, cost
     table and analysis source, in the process and on disk (the user's cache folder); without
-    the AVR toolchain or the target's cost table the line says why there is no figure."""
-    from . import avr, bench, costtable, wcet
+    the AVR toolchain or the target's cost table, or where the analysis finds no bound, the line
+    says why there is no figure (generation does not fail for it)."""
+    from . import avr, costtable, wcet
     if not costtable.path(tgt).is_file():
         return {law: f"wcet_cycles not computed (no cost table for the {tgt.name})" for law in laws}
     try:
@@ -630,20 +631,13 @@ def wcet_lines(files: dict[str, str], P, G, laws, tgt) -> dict[str, str]:
     if got is None and (cache / f"{key}.json").is_file():
         got = json.loads((cache / f"{key}.json").read_text(encoding="utf-8"))
     if got is None:
-        got = {}
-        with tempfile.TemporaryDirectory(prefix="symquad-wcet-") as tmp:
-            work = Path(tmp)
-            fw = work / "fw"
-            for name, text in files.items():
-                (fw / name).parent.mkdir(parents=True, exist_ok=True)
-                (fw / name).write_text(text, encoding="utf-8", newline="\n")
-            objs = bench.firmware_objects(fw, work, laws, tgt)
-            for law in laws:
-                sub = work / law
-                sub.mkdir()
-                elf = bench.build_law_bench(law, fw, sub, bench.input_vectors(law, P, G, 1), G,
-                                            target=tgt, objects=objs)
-                got[law] = bench.wcet_bound(elf, f"symquad_{law}_step", tgt).cycles
+        try:
+            got = _compute_bounds(files, P, G, laws, tgt)
+        except avr.ToolchainError:
+            return {law: "wcet_cycles not computed (the AVR build of this tree failed)" for law in laws}
+        except wcet.WcetError as exc:       # no static bound for this code: said, not guessed
+            why = str(exc).split(": ", 1)[-1].splitlines()[0]
+            return {law: f"wcet_cycles not computed (no static bound: {why})" for law in laws}
         try:
             cache.mkdir(parents=True, exist_ok=True)
             tmpf = cache / f"{key}.json.tmp{os.getpid()}"
@@ -661,6 +655,27 @@ def wcet_lines(files: dict[str, str], P, G, laws, tgt) -> dict[str, str]:
                     f"{tgt.f_cpu / 1e6:g} MHz, {100 * c * float(G.rate_hz) / tgt.f_cpu:.0f} % of the "
                     f"{G.rate_hz:g} Hz period, the step alone allows {int(tgt.f_cpu // c)} Hz)")
     return out
+
+
+def _compute_bounds(files: dict[str, str], P, G, laws, tgt) -> dict[str, int]:
+    """wcet_cycles of each law's step: the tree written to a scratch folder, its objects built by
+    its Makefile, each law linked into the bench harness (one vector) and analysed."""
+    from . import bench
+    got = {}
+    with tempfile.TemporaryDirectory(prefix="symquad-wcet-") as tmp:
+        work = Path(tmp)
+        fw = work / "fw"
+        for name, text in files.items():
+            (fw / name).parent.mkdir(parents=True, exist_ok=True)
+            (fw / name).write_text(text, encoding="utf-8", newline="\n")
+        objs = bench.firmware_objects(fw, work, laws, tgt)
+        for law in laws:
+            sub = work / law
+            sub.mkdir()
+            elf = bench.build_law_bench(law, fw, sub, bench.input_vectors(law, P, G, 1), G,
+                                        target=tgt, objects=objs)
+            got[law] = bench.wcet_bound(elf, f"symquad_{law}_step", tgt).cycles
+    return got
 
 
 def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:

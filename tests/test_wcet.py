@@ -311,3 +311,18 @@ def test_the_flush_idiom_is_recognised_exactly():
     for k, bad in ((3, ("sbrc", "r24, 6")), (5, ("eor", "r23, r23")), (0, ("mov", "r1, r25")),
                    (7, ("eor", "r20, r20"))):
         assert wcet._ftz_idiom(prog(good[:k] + [bad] + good[k + 1:]), 0x100) is None
+
+
+def test_generation_without_a_bound_says_why(monkeypatch, tmp_path):
+    """Code the analysis cannot bound (a loop without a known trip count) does not fail the
+    generation: the header says there is no figure and why; nothing cached for it."""
+    def unbounded(*a, **k):
+        raise wcet.WcetError("bench_bs_quat.elf: 0x3902: a loop without a known trip count")
+    monkeypatch.setattr(generate, "_compute_bounds", unbounded)
+    monkeypatch.setattr(generate, "_WCET", {})
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    files = generate.render(params.load(), gains_mod.load())
+    head = files[f"{generate.SRC_DIR}/symquad_bs_quat.c"].split("*/", 1)[0]
+    assert "symquad_bs_quat_step: wcet_cycles not computed (no static bound: 0x3902: a loop " \
+           "without a known trip count)" in head
+    assert not (tmp_path / "symquad" / "wcet").exists() or not any((tmp_path / "symquad" / "wcet").iterdir())
