@@ -122,6 +122,20 @@ def operand_classes(routine: str, rng) -> list[tuple[int, int]]:
     return out
 
 
+# the timed call and the end of a cost harness (its loop closed, the simulation ended)
+TIMED = r"""
+    GPIOR0 = 1;
+    r = %(expr)s;
+    GPIOR0 = 2;
+    bench_out[0] = r;
+    GPIOR0 = 3;
+  }
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}
+"""
 HARNESS = r"""
 #include <avr/io.h>
 #include <avr/interrupt.h>
@@ -145,18 +159,7 @@ int main(void)
     a = va;
     b = vb;
     (void)b;
-    GPIOR0 = 1;
-    r = %(expr)s;
-    GPIOR0 = 2;
-    bench_out[0] = r;
-    GPIOR0 = 3;
-  }
-  cli();
-  sleep_enable();
-  sleep_cpu();
-  return 0;
-}
-"""
+""" + "%(timed)s"
 
 
 def measure(routine: str, target=None, work: Path | None = None) -> dict:
@@ -172,7 +175,7 @@ def measure(routine: str, target=None, work: Path | None = None) -> dict:
             chunk = pairs[c:c + PER_ELF]
             src = d / f"{routine}-{c}.c"
             rows = ",".join(f"{{{a:#x}UL,{b:#x}UL}}" for a, b in chunk)
-            src.write_text(HARNESS % {"n": len(chunk), "rows": rows, "expr": expr})
+            src.write_text(HARNESS % {"n": len(chunk), "rows": rows, "timed": TIMED % {"expr": expr}})
             elf = d / f"{routine}-{c}.elf"
             avr.compile_elf([src], elf, werror=False, target=tgt, extra=["-fno-builtin"])
             steps, _ = avr.simulate(elf, target=tgt, timed=routine)
@@ -217,18 +220,7 @@ int main(void)
       memcpy((void *)&vx, &w, 4);
       c = vc;
       x = vx;
-      GPIOR0 = 1;
-      r = %(expr)s;
-      GPIOR0 = 2;
-      bench_out[0] = r;
-      GPIOR0 = 3;
-    }
-  cli();
-  sleep_enable();
-  sleep_cpu();
-  return 0;
-}
-"""
+""" + "%(timed)s"
 
 
 def not_subnormal(bits: int) -> bool:
@@ -252,7 +244,7 @@ def _nested(routine: str, expr: str, cs: list[int], xs: list[int], tgt, d: Path,
     """Cycles of ``expr`` for every (c, x) in cs x xs, c-major."""
     src = d / f"{routine}-{tag}.c"
     src.write_text(CONST_HARNESS % {
-        "nc": len(cs), "nx": len(xs), "expr": expr,
+        "nc": len(cs), "nx": len(xs), "timed": TIMED % {"expr": expr},
         "cs": ",".join(f"{c:#x}UL" for c in cs), "xs": ",".join(f"{x:#x}UL" for x in xs)})
     elf = src.with_suffix(".elf")
     avr.compile_elf([src], elf, werror=False, target=tgt, extra=["-fno-builtin"])
