@@ -202,7 +202,7 @@ class Program:
         for r, c in worst.path:
             path[r] = path.get(r, 0) + 1
             leaf_cycles[r] = leaf_cycles.get(r, 0) + c
-        return Result(name, worst.cycles, dict(a.leaves), a.steps, path, leaf_cycles)
+        return Result(name, worst.cycles, dict(a.leaves), a.steps, path, leaf_cycles, frozenset(a.ftz))
 
 
 @dataclasses.dataclass
@@ -213,12 +213,13 @@ class Result:
     steps: int
     path: dict = dataclasses.field(default_factory=dict)   # routine -> calls on the worst path
     path_cycles: dict = dataclasses.field(default_factory=dict)   # routine -> their cycles there
+    flushes: frozenset = frozenset()    # addresses of the flushed reads (symquad_ftz) recognised
 
 
 class Analysis:
     def __init__(self, prog: Program):
         self.prog = prog
-        self.ftz = 0                # flushed reads recognised
+        self.ftz: set[int] = set()  # addresses of the flushed reads recognised
         self.steps = 0
         self.leaves: dict[str, int] = {}
 
@@ -372,7 +373,7 @@ class Analysis:
                 R[base + k] = ("f", "NS", k)
             R[0] = TOP
             F.clear()
-            self.ftz += 1
+            self.ftz.add(pc)
             return go(end, FTZ_CYCLES)
         if _execute(m, ops, s, i, code.get(nxt)):      # fused with the next instruction
             j = code[nxt]

@@ -326,3 +326,17 @@ def test_generation_without_a_bound_says_why(monkeypatch, tmp_path):
     assert "symquad_bs_quat_step: wcet_cycles not computed (no static bound: 0x3902: a loop " \
            "without a known trip count)" in head
     assert not (tmp_path / "symquad" / "wcet").exists() or not any((tmp_path / "symquad" / "wcet").iterdir())
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_every_flushed_read_of_a_law_is_recognised(fw, benches, law):
+    """Each symquad_ftz of the law's kernel (none where the kernels do not flush their inputs)
+    is an idiom site in the step's code, and the analysis recognised every site there."""
+    elf = benches[law][0]
+    prog = wcet.Program(elf, costtable.load())
+    sites = {pc for pc in prog.code if wcet._ftz_idiom(prog.code, pc) is not None}
+    src = (generate.src(fw) / f"symquad_{law}.c").read_text()
+    calls = src.count("symquad_ftz(") - src.count("static inline float symquad_ftz(")
+    r = bench.wcet_bound(elf, f"symquad_{law}_step")
+    assert len(sites) >= calls
+    assert r.flushes == sites
