@@ -12,7 +12,7 @@ extreme and random significands, sqrt over both exponent parities and every sign
 bit pattern class — plus seeded random operands; for a known constant operand of mul and div, per biased exponent of
 the constant, every exponent class of the other operand (:func:`measure_constant`).  A routine's figure is the maximum over
 its vectors of the cycles from its first instruction to its return (simavr, cycle-exact).
-``symquad wcet --measure-costs`` re-runs it; the table is stored in the target folder
+``symquad bench --target avr --measure-costs`` re-runs it; the table is stored in the target folder
 (``costs.json``) and CI checks it is current (same routine code, same figures)."""
 from __future__ import annotations
 
@@ -335,7 +335,7 @@ def load(target=None) -> dict[str, int]:
     """routine -> worst-case cycles (first instruction to return)."""
     p = path(target)
     if not p.is_file():
-        raise FileNotFoundError(f"{p}: no cost table; run `symquad wcet --measure-costs`")
+        raise FileNotFoundError(f"{p}: no cost table; run `symquad bench --target avr --measure-costs`")
     return {r: e["cycles"] for r, e in json.loads(p.read_text())["routines"].items()}
 
 

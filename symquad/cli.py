@@ -510,6 +510,11 @@ def _cmd_bench(args) -> int:
         tgt = targets.get(args.target)
         if tgt.family != "avr":
             raise ValueError(f"--target {args.target}: no simulator bench for this target")
+        if args.measure_costs:
+            from symquad.codegen import costtable
+            with _progress(f"bench: measuring the runtime routines' cost table in simavr ({tgt.name})"):
+                p = costtable.write(tgt)
+            print(f"bench: cost table written to {p}", file=sys.stderr)
         if args.search:
             from symquad.codegen import search
             with _progress(f"bench: searching the slowest valid inputs ({args.generations} "
@@ -1030,6 +1035,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "write its winners, the bench's `searched` class, to the target folder")
     sb.add_argument("--generations", type=_count(1, 200), default=12,
                     help="hill-climbing generations per law of --search, 1..200 (96 inputs each)")
+    sb.add_argument("--measure-costs", action="store_true",
+                    help="first re-measure the target's cost table of soft-float routines (avr; "
+                         "the leaves of the static bound wcet_cycles) over their operand classes "
+                         "and write it to the target folder (a few minutes)")
     sb.set_defaults(func=_cmd_bench)
 
     sv = _command(sub, "verify-firmware", "CasADi vs host C vs AVR (simavr), per output",
