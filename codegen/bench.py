@@ -17,7 +17,8 @@ from symquad import laws as laws_mod
 from symquad import params as params_mod
 from symquad.laws import gains as gains_mod
 
-from . import avr, costtable, generate, harness, wcet
+from . import avr, costtable, fixedpoint, generate, harness, wcet
+from symquad.laws import registry
 from . import search as search_mod
 from . import targets as targets_mod
 
@@ -132,7 +133,8 @@ def _by_class(steps, classes, key="cycles") -> dict:
 
 def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
                   n_vectors: int = N_VECTORS, baseline: bool = True, n_hover: int = N_HOVER,
-                  target: str = targets_mod.DEFAULT, searched: bool = True) -> dict:
+                  target: str = targets_mod.DEFAULT, searched: bool = True,
+                  backend: str | None = None) -> dict:
     """Per law: the whole step's cycles over all vectors and per class (hover, the envelope
     and its edge classes), the kernel's, flash/SRAM/stack, and against the CasADi baseline on
     the same vectors the ratio of the kernels' cycles (max and median)."""
@@ -141,6 +143,8 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
         raise ValueError(f"target {tgt.name}: no simulator bench (avr family only)")
     P = params_mod.load(params_path)
     G = gains_mod.load(gains_path)
+    if backend is not None:          # --backend: the gains file's [control] backend overridden
+        G = G.with_backend(backend)
     laws = tuple(laws) if laws is not None else tuple(laws_mod.LAWS)
     example = generate.EXAMPLE_LAW if generate.EXAMPLE_LAW in laws else laws[0]
     # simavr is cycle-exact: the same rendered tree and vectors give the same figures, so one
@@ -192,7 +196,7 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
             osz = avr.section_sizes(objs[f"symquad_{law}"])
             # the static bound where the target has a cost table of its runtime routines
             bound = (wcet_bound(elf, f"symquad_{law}_step", tgt)
-                     if costtable.path(tgt).is_file() else None)
+                     if costtable.path(tgt).is_file() and G.backend == "float" else None)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
             state_bytes = syms["bench_state"][1]
@@ -225,6 +229,10 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                 kc = entry["kernel_cycles"]
                 entry["kernel_vs_baseline"] = {"max": round(kc["max"] / bc["max"], 3),
                                                "median": round(kc["median"] / bc["median"], 3)}
+            entry["backend"] = "fixed" if G.backend == "fixed" and fixedpoint.supports(kernel) else "float"
+            if entry["backend"] == "fixed":
+                fk = fixedpoint.law_bound(law, kernel, P, G, generate.LIMITS, registry.get(law).ref_kind)
+                entry["error_bound"] = fk.summary()
             result["laws"][law] = entry
         # what the law objects share: symquad_io.c (input checks, safe command, ESC/RC
         # mappings, the math library of the Euler laws)

@@ -37,7 +37,7 @@ from symquad.laws import registry
 
 from symquad import estimators as est_mod
 
-from . import c_printer, estimator_c, fuzzy_rules, graph, mathlib
+from . import c_printer, estimator_c, fixedpoint, fuzzy_rules, graph, mathlib
 from . import targets as targets_mod
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -190,6 +190,7 @@ SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/abi.py", "symquad/a
            "symquad/models.py", "symquad/params.py", "symquad/laws/*.py", "symquad/estimators/*.py",
            "codegen/estimator_c.py", "codegen/generate.py",
            "codegen/graph.py", "codegen/c_printer.py", "codegen/fuzzy_rules.py", "codegen/mathlib.py",
+           "codegen/fixedpoint.py", "codegen/intervals.py",
            "codegen/templates/*.j2", "codegen/targets/__init__.py", "codegen/targets/*/target.toml",
            "codegen/targets/*/templates/*.j2")
 PACKAGE_ROOTS = {"symquad": Path(symquad.__file__).resolve().parent,
@@ -236,12 +237,21 @@ def describe(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         "params_file": Path(P.path).name,
         "gains_file": Path(G.path).name,
         "params": pj,
-        "gains": {s: v for s, v in G.as_json().items() if s in gains_mod.COMMON or s in laws},
+        "gains": _described_gains(G, laws),
         "limits": LIMITS,
         "abi": abi.describe([registry.get(law) for law in laws], list(est_mod.ESTIMATORS.values())),
         "estimators": {"names": list(est_mod.names()), "estimation": G.as_json()["estimation"],
                        "gains": {e: G.as_json()[e] for e in est_mod.names()}},
     }
+
+
+def _described_gains(G, laws) -> dict:
+    """The gains of the build description; [control] backend only when it is not the default
+    float (a float tree's description, and so every file's hash, is the one it always was)."""
+    out = {s: v for s, v in G.as_json().items() if s in gains_mod.COMMON or s in laws}
+    if out["control"].get("backend", "float") == "float":
+        out["control"] = {k: v for k, v in out["control"].items() if k != "backend"}
+    return out
 
 
 def description_hash(desc: dict) -> str:
@@ -551,11 +561,14 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
     for meta in metas:
         k = kernels[meta["name"]]
         meta = dict(meta, **scale_meta(k, meta))
+        code, extra = fuzzy_rules.kernel_c(k, with_library=False), []
+        if G.backend == "fixed" and fixedpoint.supports(k):
+            code, extra = fixedpoint.law_code(meta["name"], k, P, G, LIMITS, meta["ref_kind"])
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
-            **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k, with_library=False),
+            **common_ctx, law=meta, kernel_name=k.name, kernel_code=code,
             state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
-            + ops_lines(k, tgt) + [wrapper_ops_line(meta)])
+            + ops_lines(k, tgt) + [wrapper_ops_line(meta)] + extra)
     est_t = env.get_template("estimator.c.j2")
     for em in est_metas:
         k = estimator_c.kernel(em["name"], P, G)

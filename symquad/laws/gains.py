@@ -18,15 +18,18 @@ DEFAULT_PATH = Path(__file__).resolve().parent.parent / "data" / "default_gains.
 
 # sections that belong to no law: name -> {key: length (0 = scalar)}
 COMMON: dict[str, dict[str, int]] = {
-    "control": {"rate_hz": 0, "failsafe_error_steps": 0},
+    "control": {"rate_hz": 0, "failsafe_error_steps": 0, "backend": "name"},
     "fuzzy": {"N": 4, "Z": 4, "P": 4},
 }
 # keys of those sections a file may leave out, and their defaults
 COMMON_DEFAULTS: dict[str, dict[str, Any]] = {
     # the firmware fails safe when the estimator or the law reports an error on this many
     # consecutive steps (25 ms at 400 Hz: one bad sample is ridden out, a persistent fault is not)
-    "control": {"failsafe_error_steps": 10.0},
+    "control": {"failsafe_error_steps": 10.0, "backend": "float"},
 }
+BACKENDS = ("float", "fixed")
+"""[control] backend: the arithmetic of the generated laws' kernels (float32, or the fixed-point
+backend of codegen/fixedpoint.py with its computed error bound)."""
 INTEGER_KEYS = {("control", "failsafe_error_steps"): (1, 65535)}
 # [estimation]: what every estimator shares (symquad/estimators/): key -> (kind, default, doc)
 ESTIMATION: dict[str, tuple] = {
@@ -54,6 +57,15 @@ class Gains:
     @property
     def rate_hz(self) -> float:
         return self.data["control"]["rate_hz"]
+
+    @property
+    def backend(self) -> str:
+        """[control] backend: "float" (the default) or "fixed"."""
+        return self.data["control"].get("backend", "float")
+
+    def with_backend(self, backend: str) -> "Gains":
+        """A copy with [control] backend set (validated like the file)."""
+        return self.replace("control", backend=backend)
 
     @property
     def estimation(self) -> dict[str, Any]:
@@ -160,6 +172,12 @@ def check_entry(where: str, section: str, key: str, val: Any):
     value as stored (float, bool or tuple of floats).  Used by :func:`load`,
     :meth:`Gains.replace` and the command line's ``--gain``; the ranges are the law registry's."""
     n = schema()[section][key]
+    if (section, key) == ("control", "backend"):
+        if isinstance(val, (list, tuple)) and len(val) == 1:
+            val = val[0]
+        if not isinstance(val, str) or val not in BACKENDS:
+            raise ParamError(f"{where}: expected one of {', '.join(repr(b) for b in BACKENDS)}, got {val!r}")
+        return val
     if section == "estimation":
         return _check_estimation(where, key, val)
     if n == "bool":

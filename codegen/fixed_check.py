@@ -1,0 +1,253 @@
+"""Measurements of the fixed-point backend against its computed bound (codegen/fixedpoint.py).
+
+* :func:`sample`: valid step inputs of a law drawn over the declared domain (the box the input
+  checks accept), in classes that reach the rotors' unclipped range (where the error shows):
+  the whole box, small attitude and rate errors around a reference (hover), and a near-slab
+  class scaled so that a rotor's Ω² lies near 0 (where √ amplifies an error most).
+* :func:`exact_omega`: the law's kernel IR evaluated in float64 on the same float32 inputs
+  (the "exact" of the bound; its own error, ≤ 1e-15 relative on Ω², is far below the bound).
+* :func:`host_run`: the generated step (the library C of a rendered tree) built for the host
+  (optionally with sanitizers) and run on the vectors through a small C driver: Ω and status.
+* :func:`avr_run`: the same driver on the ATmega2560 in simavr (host ↔ AVR identity).
+"""
+from __future__ import annotations
+
+import ctypes
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from symquad import params as params_mod
+from symquad.laws import gains as gains_mod
+from symquad.laws import registry
+
+from . import generate
+
+N_IN = 7 + 7 + 1 + 4 + 1       # meas, ref (quat kind), U1, omega_last, dt
+
+
+def sample(law: str, n: int, seed: int, P) -> np.ndarray:
+    """n × 20 float32 inputs [meas(7), ref(7), U1, omega_last(4), dt] the step accepts."""
+    if registry.get(law).ref_kind != "quat":
+        raise ValueError(f"{law}: sampling of the quaternion laws only")
+    L = generate.LIMITS
+    rng = np.random.default_rng(seed)
+    out = np.zeros((n, N_IN), np.float64)
+    cls = rng.integers(0, 3, n)
+
+    def quats(m, spread):
+        base = rng.normal(size=(m, 4))
+        base /= np.linalg.norm(base, axis=1, keepdims=True)
+        return base, spread
+
+    # reference attitude anywhere, norm within the check's limits
+    qd = rng.normal(size=(n, 4))
+    qd /= np.linalg.norm(qd, axis=1, keepdims=True)
+    nrm_lo, nrm_hi = np.sqrt(L["quat_norm2_min"]) * 1.0001, np.sqrt(L["quat_norm2_max"]) * 0.9999
+    q = np.where((cls == 0)[:, None], rng.normal(size=(n, 4)), qd + rng.normal(size=(n, 4)) * 10.0 **
+                 rng.uniform(-7, -2, (n, 1)))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q *= rng.uniform(nrm_lo, nrm_hi, (n, 1))
+    qd *= rng.uniform(nrm_lo, nrm_hi, (n, 1))
+    wd = rng.uniform(-L["ref_rate_max"], L["ref_rate_max"], (n, 3)) * np.where(cls[:, None] == 0, 1.0, 0.1)
+    w = np.where((cls == 0)[:, None], rng.uniform(-L["rate_max"], L["rate_max"], (n, 3)),
+                 wd + rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-7, -1, (n, 1)))
+    w = np.clip(w, -L["rate_max"] * 0.9999, L["rate_max"] * 0.9999)
+    U1 = rng.uniform(0, float(P.thrust_total) * 0.9999, n)
+    U1 = np.where(cls == 2, rng.uniform(0, 1e-3, n) * float(P.thrust_total), U1)   # Ω² near 0
+    ol = rng.uniform(0, float(P.omega_max) * 0.9999, (n, 4))
+    dt = rng.uniform(1e-4, L["dt_max"], n)
+    out[:, 0:4], out[:, 4:7], out[:, 7:11], out[:, 11:14] = q, w, qd, wd
+    out[:, 14], out[:, 15:19], out[:, 19] = U1, ol, dt
+    return out.astype(np.float32)
+
+
+def exact_omega(law: str, P, G, X: np.ndarray) -> np.ndarray:
+    """Ω (n × 4) of the law's kernel IR evaluated in float64 on the inputs X (:func:`sample`)."""
+    lk = generate.law_kernel(law, P, G)
+    X = X.astype(np.float64)
+    cols = {1: X[:, 0:7], 2: X[:, 7:14], 3: X[:, 14:15], 4: X[:, 15:19], 5: X[:, 19:20]}
+    w: dict[int, np.ndarray] = {}
+    out = np.zeros((X.shape[0], 4))
+
+    def v(a):
+        return np.float64(a.value) if a.is_const() else w[a.value]
+
+    for ins in lk.body:
+        op = ins.op
+        if op == "input":
+            w[ins.out] = cols[ins.args[0]][:, ins.args[1]]
+        elif op == "output":
+            if ins.out[0] == 0:
+                out[:, ins.out[1]] = v(ins.args[0])
+        elif op == "add":
+            w[ins.out] = v(ins.args[0]) + v(ins.args[1])
+        elif op == "sub":
+            w[ins.out] = v(ins.args[0]) - v(ins.args[1])
+        elif op in ("mul", "mulpow2"):
+            w[ins.out] = v(ins.args[0]) * v(ins.args[1])
+        elif op == "assign":
+            w[ins.out] = v(ins.args[0])
+        elif op == "fmax":
+            w[ins.out] = np.maximum(v(ins.args[0]), v(ins.args[1]))
+        elif op == "fmin":
+            w[ins.out] = np.minimum(v(ins.args[0]), v(ins.args[1]))
+        elif op == "sqrt":
+            w[ins.out] = np.sqrt(v(ins.args[0]))
+        elif op == "lt":
+            w[ins.out] = (v(ins.args[0]) < v(ins.args[1])).astype(np.float64)
+        else:
+            raise ValueError(f"exact_omega: {op}")
+    return out
+
+
+def driver_source(law: str) -> str:
+    """C: run(n, X, omega, status): per vector a fresh state with omega_last, then one step."""
+    return f"""\
+#include <string.h>
+#include "symquad.h"
+int symquad_fixed_run(int n, const float *X, float *omega, int *status)
+{{
+  int v, i;
+  for (v = 0; v < n; ++v) {{
+    const float *x = X + (long)v * {N_IN};
+    symquad_{law}_state s;
+    symquad_meas m;
+    symquad_ref r;
+    memset(&r, 0, sizeof r);
+    symquad_{law}_init(&s);
+    for (i = 0; i < 4; ++i) m.q[i] = x[i];
+    for (i = 0; i < 3; ++i) m.omega[i] = x[4 + i];
+    for (i = 0; i < 4; ++i) r.q[i] = x[7 + i];
+    for (i = 0; i < 3; ++i) r.omega[i] = x[11 + i];
+    r.thrust = x[14];
+    for (i = 0; i < 4; ++i) s.omega_last[i] = x[15 + i];
+    status[v] = symquad_{law}_step(&s, &m, &r, x[19], omega + 4 * v);
+  }}
+  return n;
+}}
+"""
+
+
+def render(backend: str, params=None, gains=None) -> dict[str, str]:
+    P = params_mod.load(params)
+    G = gains_mod.load(gains).with_backend(backend)
+    return generate.render(P, G, budget=False)
+
+
+def build_host(files: dict[str, str], law: str, work: Path, extra_flags=()) -> ctypes.CDLL:
+    """The law's step and symquad_io.c of a rendered tree plus the driver, as a shared library."""
+    from symquad import compiled
+    srcs = generate.library_sources(files)
+    work = Path(work)
+    for name in srcs:
+        (work / name).write_text(srcs[name])
+    (work / "fixed_driver.c").write_text(driver_source(law))
+    c = [work / "symquad_io.c", work / f"symquad_{law}.c", work / "fixed_driver.c"]
+    so = work / f"fixed_{law}.so"
+    tgt = compiled.host_target()
+    cmd = [tgt.cc, *compiled.host_cflags(), *extra_flags, "-I", str(work), "-o", str(so), *map(str, c), "-lm"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"host build failed:\n{r.stderr}")
+    lib = ctypes.CDLL(str(so))
+    lib.symquad_fixed_run.restype = ctypes.c_int
+    return lib
+
+
+def host_run(lib: ctypes.CDLL, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    X = np.ascontiguousarray(X, np.float32)
+    n = X.shape[0]
+    om = np.zeros((n, 4), np.float32)
+    st = np.zeros(n, np.int32)
+    lib.symquad_fixed_run(ctypes.c_int(n), X.ctypes.data_as(ctypes.c_void_p),
+                          om.ctypes.data_as(ctypes.c_void_p), st.ctypes.data_as(ctypes.c_void_p))
+    return om, st
+
+
+def avr_run(files: dict[str, str], law: str, X: np.ndarray, work: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The same step on the ATmega2560 (simavr): Ω (float32 bits) and status per vector."""
+    from . import avr
+    from .c_printer import float_literal
+    work = Path(work)
+    srcs = generate.library_sources(files)
+    for name in srcs:
+        (work / name).write_text(srcs[name])
+    n = X.shape[0]
+    rows = ",\n".join("{" + ", ".join(float_literal(float(a)) for a in row) + "}" for row in X)
+    (work / "avr_driver.c").write_text(f"""\
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/pgmspace.h>
+#include <avr/sleep.h>
+#include <string.h>
+#include "symquad.h"
+static const float V[{n}][{N_IN}] PROGMEM = {{
+{rows}
+}};
+volatile float bench_out[5];
+int main(void)
+{{
+  uint16_t v;
+  uint8_t i;
+  for (v = 0; v < {n}U; ++v) {{
+    float x[{N_IN}], om[4];
+    symquad_{law}_state s;
+    symquad_meas m;
+    symquad_ref r;
+    int st;
+    memcpy_P(x, V[v], sizeof x);
+    memset(&r, 0, sizeof r);
+    symquad_{law}_init(&s);
+    for (i = 0; i < 4; ++i) m.q[i] = x[i];
+    for (i = 0; i < 3; ++i) m.omega[i] = x[4 + i];
+    for (i = 0; i < 4; ++i) r.q[i] = x[7 + i];
+    for (i = 0; i < 3; ++i) r.omega[i] = x[11 + i];
+    r.thrust = x[14];
+    for (i = 0; i < 4; ++i) s.omega_last[i] = x[15 + i];
+    GPIOR0 = 1;
+    st = symquad_{law}_step(&s, &m, &r, x[19], om);
+    GPIOR0 = 2;
+    for (i = 0; i < 4; ++i) bench_out[i] = om[i];
+    bench_out[4] = (float)st;
+    GPIOR0 = 3;
+  }}
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}}
+""")
+    elf = work / "fixed_avr.elf"
+    avr.compile_elf([work / "avr_driver.c", work / "symquad_io.c", work / f"symquad_{law}.c"], elf,
+                    include=[work])
+    steps, _ = avr.simulate(elf)
+    out = np.frombuffer(b"".join(s["out"] for s in steps), "<f4").reshape(-1, 5)
+    return out[:, :4].copy(), out[:, 4].astype(np.int32), [s["cycles"] for s in steps]
+
+
+def measure(law: str, n: int = 1_000_000, seed: int = 23, params=None, gains=None) -> dict:
+    """Measured max |Ω_fixed − Ω_exact| over n sampled valid vectors against the computed bound."""
+    from . import fixedpoint
+    P = params_mod.load(params)
+    G = gains_mod.load(gains).with_backend("fixed")
+    files = generate.render(P, G, budget=False)
+    lk = generate.law_kernel(law, P, G)
+    fk = fixedpoint.law_bound(law, lk, P, G, generate.LIMITS, registry.get(law).ref_kind)
+    with tempfile.TemporaryDirectory(prefix="symquad-fixed-") as d:
+        lib = build_host(files, law, Path(d))
+        errs = np.zeros(4)
+        chunk = 200_000
+        statuses = set()
+        for c in range(0, n, chunk):
+            X = sample(law, min(chunk, n - c), seed + c, P)
+            om, st = host_run(lib, X)
+            statuses |= set(np.unique(st).tolist())
+            ok = st <= 1
+            ex = exact_omega(law, P, G, X[ok])
+            errs = np.maximum(errs, np.abs(om[ok].astype(np.float64) - ex).max(axis=0))
+    b = fk.omega_bounds()
+    return {"law": law, "vectors": n, "measured_max_rad_s": errs.tolist(), "bound_rad_s": b,
+            "ratio": [float(e / bb) for e, bb in zip(errs, b)], "statuses": sorted(statuses)}

@@ -1,0 +1,603 @@
+"""The fixed-point backend: formats from an interval analysis, integer C, a sound error bound.
+
+Stage 3 alternative to :mod:`symquad.codegen.c_printer` for the laws' kernels.  From the
+optimised IR (codegen/graph.py) and the declared input domain (:func:`intervals.step_domain`):
+
+* **Formats.**  Every value is an ``int32_t`` X with a binary point: value = X·2⁻ⁿ (Qm.n,
+  m + n = 31).  n is the largest that keeps |X| ≤ 2³⁰ for every value the analysis allows
+  (its interval plus its accumulated rounding error), so no intermediate can overflow by
+  construction: the interval analysis is the proof, and the C carries no saturation.  The
+  clamps the law itself has (Ω² into [0, Ω_max²]) are the only ones.
+* **Operations.**  Additions on aligned integers (shifts by constants); multiplications by
+  ±2^k a change of format (no instruction); other products, constants included (the constant
+  normalised to 31 bits), through ``symquad_fx_mul_s``: the exact signed 32 × 32 → 64-bit
+  product's bits [32−s, 64−s) (floor), AVR inline assembly (16 hardware MULs, column-wise)
+  and the same integer function in C on the host; inputs from the float bit patterns (floor,
+  integer shifts only); √ of Ω² as a float island (the cost table decides: the integer √ and
+  the output conversion cost more than ``__floatunsisf`` + ``sqrt``), so Ω leaves the kernel
+  as float (the ABI of the float kernel, unchanged: the step, its checks and its safe command
+  are the same code).
+* **Error bound.**  Each value carries an interval containing (fixed − exact), where exact is
+  the real-number evaluation of the same graph on the same float inputs with the generator's
+  (double) constants: input floors, constant roundings, product floors, the float island's two
+  roundings, first-order and second-order terms propagated through every operation
+  (interval arithmetic over the domain, outward rounded: sound, as Daisy/FPTaylor's
+  interval mode).  The bound on |Ω_fixed − Ω_exact| per rotor is the output's.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from . import graph
+from .intervals import Interval
+
+WORD = 31                 # magnitude bits of int32
+HEADROOM = 30             # |X| <= 2^30: one bit of slack under the int32 range
+FLT_EPS = 2.0 ** -24      # float32 unit roundoff (round to nearest)
+
+# cycles of the backend's building blocks on the ATmega2560 (simavr, the call included;
+# `python -m symquad.codegen.fixedpoint --measure`), beside the soft-float cost table
+ISLAND_SQRT = ("floatunsisf", "sqrt")     # the float island √: both from costs.json (wcet)
+
+
+MUST_BOUND = 0.46         # rad/s: half an ESC step (Ω_max/1000 ≈ 0.93 rad/s), issue 23
+
+
+class FixedError(ValueError):
+    pass
+
+
+@dataclasses.dataclass
+class Val:
+    n: int                  # fraction bits
+    rng: Interval           # the exact value's range
+    err: Interval           # fixed − exact
+    c: str                  # C expression (a variable name) of X
+    floor: float | None = None   # a lower bound of the fixed value itself (a clamp's constant)
+
+    @property
+    def mag(self) -> float:
+        return max(abs(self.rng.lo + self.err.lo), abs(self.rng.hi + self.err.hi),
+                   self.rng.mag + max(abs(self.err.lo), abs(self.err.hi)))
+
+
+def frac_bits(mag: float) -> int:
+    """The largest n with mag·2ⁿ ≤ 2^HEADROOM (n may be negative)."""
+    if mag <= 0:
+        return HEADROOM
+    n = HEADROOM - math.ceil(math.log2(mag))
+    while mag * 2.0 ** n > 2.0 ** HEADROOM:
+        n -= 1
+    while mag * 2.0 ** (n + 1) <= 2.0 ** HEADROOM:
+        n += 1
+    return n
+
+
+def _u(x: float) -> float:
+    return math.nextafter(x, math.inf)
+
+
+def _e(lo: float, hi: float) -> Interval:
+    return Interval(math.nextafter(lo, -math.inf), _u(hi))
+
+
+def _mul_err(a: Val, b: Val) -> Interval:
+    """(â b̂ − a b) for â = a + ea, b̂ = b + eb: a eb + b ea + ea eb."""
+    return a.rng * b.err + b.rng * a.err + a.err * b.err
+
+
+def norm_const(c: float) -> tuple[int, int]:
+    """c = K·2⁻ᵉ with 2^30 ≤ |K| < 2^31 (K rounded to nearest): (K, e)."""
+    if c == 0:
+        return 0, 0
+    e = 30 - math.floor(math.log2(abs(c)))
+    K = round(c * 2.0 ** e)
+    while abs(K) >= 2 ** 31:
+        e -= 1
+        K = round(c * 2.0 ** e)
+    while abs(K) < 2 ** 30:
+        e += 1
+        K = round(c * 2.0 ** e)
+    return K, e
+
+
+@dataclasses.dataclass
+class FixedKernel:
+    name: str
+    c_body: list[str]
+    decls: list[str]
+    vals: dict[int, Val]
+    outputs: dict[tuple[int, int], dict]   # (output, element) -> {"bound", ...}
+    mul_variants: set[int]
+    n_ops: dict[str, int]
+    signature: str
+
+    def omega_bounds(self) -> list[float]:
+        return [self.outputs[(0, i)]["bound"] for i in range(4)]
+
+    def summary(self) -> dict:
+        """The bound and the formats, as `symquad bench --json` reports them."""
+        ns = [v.n for v in self.vals.values()]
+        return {"omega_rad_s": [round(b, 6) for b in self.omega_bounds()],
+                "max_rad_s": round(max(self.omega_bounds()), 6),
+                "must_rad_s": MUST_BOUND, "within_must": max(self.omega_bounds()) <= MUST_BOUND,
+                "formats": {"values": len(ns), "widest_int_bits": 31 - min(ns),
+                            "narrowest_int_bits": 31 - max(ns),
+                            "widest": f"Q{31 - min(ns)}.{min(ns)}", "narrowest": f"Q{31 - max(ns)}.{max(ns)}",
+                            "int16": 0},
+                "ops": dict(self.n_ops)}
+
+    def formats(self) -> list[tuple[int, int]]:
+        """(slot, n) of every int32 value."""
+        return sorted((s, v.n) for s, v in self.vals.items())
+
+
+def _shift_to(x: Val, n: int) -> tuple[str, Interval]:
+    """C of X in format n, and the rounding added (floor of a right shift)."""
+    d = x.n - n
+    if d == 0:
+        return x.c, Interval(0.0, 0.0)
+    if d > 0:
+        return f"({x.c} >> {d})", _e(-(2.0 ** -n - 2.0 ** -x.n), 0.0)
+    return f"(int32_t)((uint32_t){x.c} << {-d})", Interval(0.0, 0.0)
+
+
+def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: dict) -> FixedKernel:
+    """The fixed-point program of ``body`` (a law kernel without rule bases)."""
+    vals: dict[int, Val] = {}
+    flags: dict[int, str] = {}
+    lines: list[str] = []
+    decls: list[str] = []
+    outputs: dict = {}
+    muls: set[int] = set()
+    ops = {"mul": 0, "add": 0, "shift": 0, "in": 0, "cmp": 0, "island_sqrt": 0}
+    ints = graph.int_slots(body)
+
+    def var(slot: int) -> str:
+        return f"x{slot}"
+
+    def new(slot: int, n: int, rng: Interval, err: Interval, expr: str) -> Val:
+        v = Val(n, rng, err, var(slot))
+        if v.mag * 2.0 ** n > 2.0 ** WORD - 1:
+            raise FixedError(f"{kernel.name}: slot {slot} overflows its format Q{31 - n}.{n}")
+        decls.append(f"int32_t {v.c};")
+        lines.append(f"{v.c} = {expr};")
+        return v
+
+    def const_val(c: float, n: int) -> tuple[str, Interval]:
+        K = round(c * 2.0 ** n)
+        if abs(K) >= 2 ** 31:
+            raise FixedError(f"constant {c!r} does not fit Q.{n}")
+        return f"{K}L", _e(min(K * 2.0 ** -n - c, 0.0), max(K * 2.0 ** -n - c, 0.0))
+
+    def mul_const(x: Val, c: float, slot: int) -> Val:
+        rng = iv[slot]
+        k = graph.pow2_exponent(c) if c != 0 else None
+        if k is not None and abs(c) == 2.0 ** k:
+            # ±2^k: the same integer in the format n − k (negated for c < 0)
+            err = x.err.scale(c)
+            expr = x.c if c > 0 else f"-{x.c}"
+            return new(slot, x.n - k, rng, err, expr)
+        K, e = norm_const(c)
+        kc = K * 2.0 ** -e
+        # product K·X in format e + n; window s: n_r = e + n − 32 + s
+        err_exact = x.err.scale(kc) + x.rng.scale(kc - c)
+        mag = (rng.mag + max(abs(err_exact.lo), abs(err_exact.hi))) * (1 + 1e-9)
+        nr = min(frac_bits(mag + 2.0 ** -frac_bits(mag)), e + x.n)
+        s = nr - (e + x.n - 32)
+        if s < 0:
+            # more than 32 bits below the point: pre-shift X right
+            raise FixedError(f"{kernel.name}: slot {slot}: product window {s}")
+        s = min(s, 7)
+        nr = e + x.n - 32 + s
+        muls.add(s)
+        ops["mul"] += 1
+        err = err_exact + _e(-(2.0 ** -nr), 0.0)
+        return new(slot, nr, rng, err, f"symquad_fx_mul_{s}({x.c}, {K}L)")
+
+    def add(a: Val, b: Val, sign: int, slot: int) -> Val:
+        rng = iv[slot]
+        err0 = a.err + (b.err if sign > 0 else -b.err)
+        mag = rng.mag + max(abs(err0.lo), abs(err0.hi))
+        n = min(frac_bits(mag * (1 + 1e-9) + 2.0 ** -min(a.n, b.n) * 2), frac_bits(a.mag), frac_bits(b.mag),
+                max(a.n, b.n))
+        ca, ra = _shift_to(a, n)
+        cb, rb = _shift_to(b, n)
+        ops["add"] += 1
+        ops["shift"] += (a.n != n) + (b.n != n)
+        err = err0 + ra + (rb if sign > 0 else -rb)
+        return new(slot, n, rng, err, f"{ca} {'+' if sign > 0 else '-'} {cb}")
+
+    def add_const(a: Val, c: float, sign_a: int, slot: int) -> Val:
+        """a + c (sign_a = 1) or c − a (sign_a = −1)."""
+        rng = iv[slot]
+        n = min(a.n, frac_bits(rng.mag + max(abs(a.err.lo), abs(a.err.hi)) + 2.0 ** -a.n))
+        ca, ra = _shift_to(a, n)
+        cc, rc = const_val(c, n)
+        ops["add"] += 1
+        err = (a.err + ra if sign_a > 0 else -(a.err + ra)) + rc
+        return new(slot, n, rng, err, f"{ca} + {cc}" if sign_a > 0 else f"{cc} - {ca}")
+
+    def opnd(a) -> Val | float:
+        if a.is_const():
+            return float(a.value)
+        return vals[a.value]
+
+    for ins in body:
+        op = ins.op
+        if op == "input":
+            i, j = ins.args
+            rng = domain[(i, j)]
+            n = frac_bits(rng.mag)
+            names = [nm for nm, _ in kernel.inputs]
+            src = f"{names[i]}[{j}]"
+            ops["in"] += 1
+            vals[ins.out] = new(ins.out, n, rng, _e(-(2.0 ** -n), 0.0), f"symquad_fx_in({src}, {n})")
+            continue
+        if op == "output":
+            o, j = ins.out
+            a = ins.args[0]
+            kind = out_kinds.get(o)
+            if kind == "flag":
+                lines.append(f"{kernel.outputs[o][0]}[{j}] = {flags[a.value] if not a.is_const() else int(a.value)};")
+                continue
+            if kind == "float_done":
+                lines.append(f"{kernel.outputs[o][0]}[{j}] = f{a.value};")
+                outputs[(o, j)] = island[a.value]
+                continue
+            raise FixedError(f"{kernel.name}: output {kernel.outputs[o][0]} of a fixed value is not supported")
+        if ins.out in ints:
+            # 0/1 flags and their counts (the clipped rotors): integer compares of the formats
+            if op == "lt":
+                x, y = ins.args
+                if x.is_const():
+                    v = vals[y.value]
+                    cc, _ = const_val(float(x.value), v.n)
+                    expr = f"{cc} < {v.c}"
+                else:
+                    v = vals[x.value]
+                    cc, _ = const_val(float(y.value), v.n)
+                    expr = f"{v.c} < {cc}"
+                ops["cmp"] += 1
+            elif op == "add":
+                expr = " + ".join(flags[a.value] if not a.is_const() else str(int(a.value)) for a in ins.args)
+            else:
+                raise FixedError(f"{kernel.name}: flag operation {op!r} is not supported")
+            decls.append(f"uint8_t f{ins.out};")
+            lines.append(f"f{ins.out} = (uint8_t)({expr});")
+            flags[ins.out] = f"f{ins.out}"
+            continue
+        args = [opnd(a) for a in ins.args]
+        if op == "assign":
+            vals[ins.out] = args[0]
+        elif op in ("add", "sub"):
+            a, b = args
+            sgn = 1 if op == "add" else -1
+            if isinstance(a, float) and isinstance(b, float):
+                raise FixedError("constant folding left two constants")
+            if isinstance(b, float):
+                vals[ins.out] = add_const(a, sgn * b, 1, ins.out)
+            elif isinstance(a, float):
+                vals[ins.out] = add_const(b, a, -1 if sgn < 0 else 1, ins.out)
+            else:
+                vals[ins.out] = add(a, b, sgn, ins.out)
+        elif op in ("mul", "mulpow2"):
+            a, b = args
+            if isinstance(a, float):
+                vals[ins.out] = mul_const(b, a, ins.out)
+            elif isinstance(b, float):
+                vals[ins.out] = mul_const(a, b, ins.out)
+            else:
+                rng = iv[ins.out]
+                err_exact = _mul_err(a, b)
+                mag = (rng.mag + max(abs(err_exact.lo), abs(err_exact.hi))) * (1 + 1e-9)
+                nr = frac_bits(mag + 2.0 ** -frac_bits(mag))
+                s = nr - (a.n + b.n - 32)
+                if s < 0:
+                    raise FixedError(f"{kernel.name}: slot {ins.out}: product window {s}")
+                s = min(s, 7)
+                nr = a.n + b.n - 32 + s
+                muls.add(s)
+                ops["mul"] += 1
+                vals[ins.out] = new(ins.out, nr, rng, err_exact + _e(-(2.0 ** -nr), 0.0),
+                                    f"symquad_fx_mul_{s}({a.c}, {b.c})")
+        elif op in ("fmax", "fmin"):
+            a, b = args
+            if isinstance(a, float):
+                a, b = b, a
+            if not isinstance(b, float):
+                raise FixedError(f"{kernel.name}: {op} of two variables is not supported")
+            cc, rc = const_val(b, a.n)
+            rng = iv[ins.out]
+            # |min(â, ĉ) − min(a, c)| <= max(|â − a|, |ĉ − c|)
+            err = a.err.hull(Interval(0.0, 0.0)).hull(rc)
+            cmpop = "<" if op == "fmax" else ">"
+            ops["cmp"] += 1
+            kc = int(cc[:-1]) * 2.0 ** -a.n
+            fl = kc if op == "fmax" else a.floor if a.floor is not None and a.floor <= kc else None
+            v = Val(a.n, rng, err, var(ins.out), fl)
+            decls.append(f"int32_t {v.c};")
+            lines.append(f"{v.c} = {a.c} {cmpop} {cc} ? {cc} : {a.c};")
+            vals[ins.out] = v
+        elif op == "sqrt":
+            a = args[0]
+            # float island: Ω = sqrtf((float)X_a) · 2^(−n/2) (n even: a pre-shift by one otherwise)
+            shift = a.n % 2
+            xa = a.c if not shift else f"({a.c} >> 1)"
+            na = a.n - shift
+            rshift = _e(-(2.0 ** -na - 2.0 ** -a.n), 0.0) if shift else Interval(0.0, 0.0)
+            e2 = a.err + rshift
+            hi = a.rng.hi + e2.hi
+            conv = hi * FLT_EPS          # (float)X rounds to nearest: relative 2^-24
+            E = max(abs(e2.lo), abs(e2.hi)) + conv
+            top = math.sqrt(max(hi + conv, 0.0))
+            bound = _u(math.sqrt(E) + top * FLT_EPS * 1.000001)
+            decls.append(f"float f{ins.out};")
+            if a.rng.lo + e2.lo < 0 and not (a.floor is not None and a.floor >= 0):
+                raise FixedError(f"{kernel.name}: sqrt of a value the analysis cannot keep >= 0")
+            k = na // 2
+            lines.append(f"f{ins.out} = symquad_mul_2k_any(sqrtf((float)(uint32_t){xa}), {-k});")
+            ops["island_sqrt"] += 1
+            island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E}
+        else:
+            raise FixedError(f"{kernel.name}: operation {op!r} has no fixed-point form")
+    sig = ", ".join(f"const float *{nm}" for nm, _ in kernel.inputs)
+    return FixedKernel(kernel.name, lines, decls, vals, outputs, muls, ops, sig)
+
+
+island: dict[int, dict] = {}
+
+
+def out_kinds_of(kernel: graph.Kernel, body: list) -> dict[int, str]:
+    """How each output is written: the flag count (uint8), or the float island's result."""
+    ints = graph.int_slots(body)
+    kinds = {}
+    for ins in body:
+        if ins.op == "output":
+            o = ins.out[0]
+            a = ins.args[0]
+            if not a.is_const() and a.value in ints:
+                kinds[o] = "flag"
+            else:
+                kinds[o] = "float_done"
+    return kinds
+
+
+def fixed_kernel(lk, domain: dict) -> FixedKernel:
+    """The fixed-point form of a law's kernel (fuzzy_rules.LawKernel without rule bases)."""
+    from .intervals import analyse
+    if lk.bases:
+        raise FixedError(f"{lk.name}: rule bases have no fixed-point form yet")
+    island.clear()
+    iv = analyse(lk.body, domain)
+    fk = build(lk.kernel, lk.body, domain, iv, out_kinds_of(lk.kernel, lk.body))
+    return fk
+
+
+# ---- C ----------------------------------------------------------------------------------------
+
+def _mul_asm(s: int) -> str:
+    """AVR assembly of symquad_fx_mul_s: bits [32−s, 64−s) of the signed 64-bit product a·b
+    (floor), column-wise over the 16 byte products (unsigned MUL), then the two's-complement
+    correction of the high word, then the window's s left shifts."""
+    # operands: %0 the result r, %1 a scratch word t, %2 a zero byte z, %3 = a, %4 = b
+    A = ["%A3", "%B3", "%C3", "%D3"]
+    B = ["%A4", "%B4", "%C4", "%D4"]
+    T = ["%A1", "%B1", "%C1", "%D1"]
+    R = ["%A0", "%B0", "%C0", "%D0"]
+    Z = "%2"
+    lines = [f"clr {Z}", f"clr {T[0]}", f"clr {T[1]}", f"clr {T[2]}"]
+    acc = [T[0], T[1], T[2]]
+    free = [T[3], R[0]]
+    outs = {}
+    for k in range(8):
+        for i in range(4):
+            j = k - i
+            if 0 <= j < 4:
+                lines += [f"mul {A[i]}, {B[j]}", f"add {acc[0]}, r0", f"adc {acc[1]}, r1"]
+                if acc[2] is not None:       # from column 5 on the product has no byte above to carry into
+                    lines.append(f"adc {acc[2]}, {Z}")
+        out = acc[0]
+        if k == 7:
+            outs[k] = out
+            break
+        if k < 3:
+            new = out
+        else:
+            outs[k] = out
+            new = free.pop(0) if free else None
+        if new is not None:
+            lines.append(f"clr {new}")
+        acc = [acc[1], acc[2], new]
+    p = [outs[k] for k in range(3, 8)]        # p3 .. p7
+    # signed: subtract b (resp. a) from the high word when a (resp. b) is negative
+    lines += [f"sbrs {A[3]}, 7", "rjmp 1f", f"sub {p[1]}, {B[0]}", f"sbc {p[2]}, {B[1]}",
+              f"sbc {p[3]}, {B[2]}", f"sbc {p[4]}, {B[3]}", "1:",
+              f"sbrs {B[3]}, 7", "rjmp 2f", f"sub {p[1]}, {A[0]}", f"sbc {p[2]}, {A[1]}",
+              f"sbc {p[3]}, {A[2]}", f"sbc {p[4]}, {A[3]}", "2:"]
+    for _ in range(s):
+        lines += [f"lsl {p[0]}", f"rol {p[1]}", f"rol {p[2]}", f"rol {p[3]}", f"rol {p[4]}"]
+    # result bytes p4..p7 into r (p7 is R[0]: move it first)
+    assert p[4] == R[0] and p[3] == T[3]
+    lines += [f"mov {R[3]}, {p[4]}", f"mov {R[2]}, {p[3]}", f"mov {R[1]}, {p[2]}", f"mov {R[0]}, {p[1]}",
+              "clr __zero_reg__"]
+    return "\n".join(f'      "{ln}\\n\\t"' for ln in lines)
+
+
+def helpers_c(muls: set[int]) -> str:
+    out = ["""\
+/* fixed-point helpers (codegen/fixedpoint.py) */
+/* floor(x * 2^n) of a float whose |x| 2^n < 2^31 (the interval analysis guarantees it) */
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O2")))
+#endif
+static int32_t symquad_fx_in(float x, int8_t n)
+{
+  union { float f; uint32_t u; uint8_t b[4]; } v;
+  uint8_t e, neg, k;
+  uint32_t m;
+  v.f = x;
+  neg = (uint8_t)(v.b[3] & 0x80);
+  e = (uint8_t)((uint8_t)(v.b[3] << 1) | (uint8_t)(v.b[2] >> 7));   /* the exponent field, on bytes */
+  if (e == 0) return (neg && (v.u & 0x7FFFFFFFUL)) ? -1L : 0L;   /* zero, subnormal */
+  if ((int16_t)e + n < 119) return neg ? -1L : 0L;              /* |x| 2^n < 2^-8: floor is 0 or -1 */
+  v.b[3] = 0;
+  v.b[2] |= 0x80;                                              /* the 24-bit significand */
+  m = v.u;
+  if ((int16_t)e + n >= 150) {   /* m 2^sh, sh = e + n - 150 in 0..7 (|x| 2^n < 2^31) */
+    k = (uint8_t)(e + (uint8_t)n - 150);
+    if (k & 4) m <<= 4;
+    if (k & 2) m <<= 2;
+    if (k & 1) m <<= 1;
+    return neg ? -(int32_t)m : (int32_t)m;
+  }
+  k = (uint8_t)(150 - e - (uint8_t)n);          /* 1..31 */
+  if (neg) m -= 1UL;                              /* floor(-m/2^k) = ~((m - 1) >> k) */
+  /* constant shifts only (no loop whose trip count depends on the data) */
+  if (k & 16) m >>= 16;
+  if (k & 8) m >>= 8;
+  if (k & 4) m >>= 4;
+  if (k & 2) m >>= 2;
+  if (k & 1) m >>= 1;
+  return neg ? ~(int32_t)m : (int32_t)m;
+}
+/* x * 2^k for a float x >= 0 (exact; k small): on the exponent field */
+static inline float symquad_mul_2k_any(float x, int8_t k)
+{
+  union { float f; uint32_t u; } b;
+  b.f = x;
+  if (b.u == 0) return x;
+  b.u += (uint32_t)((int32_t)k << 23);
+  return b.f;
+}"""]
+    for s in sorted(muls):
+        out.append(f"""\
+/* bits [{32 - s}, {64 - s}) of the signed product a*b (floor(a b / 2^{32 - s})) */
+static int32_t symquad_fx_mul_{s}(int32_t a, int32_t b)
+{{
+#if defined(__AVR__)
+  int32_t r;
+  uint32_t t;
+  uint8_t z;
+  __asm__ (
+{_mul_asm(s)}
+      : "=&r" (r), "=&r" (t), "=&r" (z) : "r" (a), "r" (b) : "r0");
+  return r;
+#else
+  int64_t p = (int64_t)a * (int64_t)b;
+  return (int32_t)(p >> {32 - s});   /* arithmetic shift: floor (gcc) */
+#endif
+}}""")
+    return "\n".join(out) + "\n"
+
+
+def _decl_lines(decls: list[str]) -> list[str]:
+    by_type: dict[str, list[str]] = {}
+    for d in decls:
+        t, v = d.rstrip(";").rsplit(" ", 1)
+        by_type.setdefault(t, []).append(v)
+    out = []
+    for t, vs in by_type.items():
+        for i in range(0, len(vs), 12):
+            out.append(f"  {t} {', '.join(vs[i:i + 12])};")
+    return out
+
+
+def kernel_c(fk: FixedKernel, kernel: graph.Kernel) -> str:
+    outs = ", ".join(f"{'uint8_t' if nm == 'n_sat' else 'float'} *{nm}" for nm, _ in kernel.outputs)
+    head = ["#if defined(__GNUC__) && !defined(__clang__)", '__attribute__((optimize("O2")))', "#endif",
+            f"static void {fk.name}({fk.signature}, {outs})", "{"]
+    used = {nm for nm, _ in kernel.inputs if any(f"{nm}[" in ln for ln in fk.c_body)}
+    used |= {nm for nm, _ in kernel.outputs if any(ln.startswith(f"{nm}[") for ln in fk.c_body)}
+    voids = [f"  (void){nm};" for nm, _ in kernel.inputs + kernel.outputs if nm not in used]
+    body = _decl_lines(fk.decls) + voids + [f"  {ln}" for ln in fk.c_body]
+    return "\n".join(head + body + ["}"]) + "\n"
+
+
+def supports(lk) -> bool:
+    """A law kernel the backend can emit (no rule bases, only the operations :func:`build`
+    knows; the others stay float32, their header says so)."""
+    if lk.bases:
+        return False
+    known = {"input", "output", "add", "sub", "mul", "mulpow2", "assign", "fmin", "fmax", "sqrt", "lt"}
+    return all(ins.op in known for ins in lk.body)
+
+
+def law_bound(law: str, lk, P, G, limits: dict, ref_kind: str) -> FixedKernel:
+    from .intervals import step_domain
+    n_meas = 7
+    return fixed_kernel(lk, step_domain(law, P, G, limits, n_meas, ref_kind))
+
+
+def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list[str]]:
+    """(C of the fixed-point kernel with its helpers, the law file's header lines)."""
+    fk = law_bound(law, lk, P, G, limits, ref_kind)
+    ns = [v.n for v in fk.vals.values()]
+    header = [f"fixed-point backend (codegen/fixedpoint.py): {fk.n_ops['mul']} int32 products "
+              f"(32 x 32 -> 64, a 32-bit window), {fk.n_ops['add']} int32 add, {fk.n_ops['in']} "
+              f"float -> Q conversions, {fk.n_ops['island_sqrt']} float-island sqrt; formats "
+              f"Q{31 - max(ns)}.{max(ns)} .. Q{31 - min(ns)}.{min(ns)} from the interval analysis "
+              "of the input checks' domain (no intermediate can overflow)",
+              "computed bound |Omega_fixed - Omega_exact| per rotor (rad/s): "
+              + ", ".join(f"{b:.4f}" for b in fk.omega_bounds())]
+    return helpers_c(fk.mul_variants) + kernel_c(fk, lk.kernel), header
+
+
+def float32_bound(lk, domain: dict) -> list[float]:
+    """The same analysis for the float32 kernel (codegen/c_printer.py): every operation rounds
+    to nearest, |error| ≤ 2⁻²⁴ |result| (no subnormal result can matter at these magnitudes: a
+    subnormal's absolute error 2⁻¹⁵⁰ is added too), inputs exact, constants rounded to float32;
+    the bound on |Ω_float − Ω_exact| per rotor, the figure the fixed backend is compared with."""
+    from .intervals import analyse
+    iv = analyse(lk.body, domain)
+    err: dict[int, Interval] = {}
+    z = Interval(0.0, 0.0)
+    tiny = 2.0 ** -150
+    out = {}
+
+    def rnd(r: Interval) -> Interval:
+        m = _u(r.mag * FLT_EPS + tiny)
+        return Interval(-m, m)
+
+    def ev(a):
+        if a.is_const():
+            c = float(a.value)
+            import numpy as np
+            d = abs(float(np.float32(c)) - c)
+            return Interval.point(c), Interval(-d, d)
+        return iv[a.value], err[a.value]
+
+    for ins in lk.body:
+        op = ins.op
+        if op == "input":
+            err[ins.out] = z
+            continue
+        if op == "output":
+            a = ins.args[0]
+            if not a.is_const() and ins.out[0] == 0:
+                out[ins.out[1]] = max(abs(err[a.value].lo), abs(err[a.value].hi))
+            continue
+        args = [ev(a) for a in ins.args]
+        r = iv[ins.out]
+        if op in ("add", "sub"):
+            (ra, ea), (rb, eb) = args
+            e = (ea + eb if op == "add" else ea - eb) + rnd(r)
+        elif op in ("mul", "mulpow2"):
+            (ra, ea), (rb, eb) = args
+            e = ra * eb + rb * ea + ea * eb + (rnd(r) if op == "mul" else z)
+        elif op == "assign":
+            e = args[0][1]
+        elif op in ("fmin", "fmax"):
+            e = args[0][1].hull(args[1][1]).hull(z)
+        elif op == "lt":
+            e = z
+        elif op == "sqrt":
+            ea = args[0][1]
+            E = max(abs(ea.lo), abs(ea.hi))
+            m = _u(math.sqrt(E) + r.mag * FLT_EPS)
+            e = Interval(-m, m)
+        else:
+            raise FixedError(f"float32 bound: operation {op!r}")
+        err[ins.out] = e
+    return [out[i] for i in range(4)]
