@@ -143,16 +143,22 @@ def _shift_to(x: Val, n: int) -> tuple[str, Interval]:
     return f"(int32_t)((uint32_t){x.c} << {-d})", Interval(0.0, 0.0)
 
 
-def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: dict) -> FixedKernel:
-    """The fixed-point program of ``body`` (a law kernel without rule bases)."""
+def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: dict,
+          want: dict[int, int] | None = None, sqrt_form: str = "int") -> FixedKernel:
+    """The fixed-point program of ``body`` (a law kernel without rule bases).  ``want``: the
+    format each value's readers align it to (from a first pass): a product's window or an
+    input's conversion then produces it there directly, instead of a shift at every reader."""
+    want = want or {}
+    reads: dict[int, list[int]] = {}
     vals: dict[int, Val] = {}
     flags: dict[int, str] = {}
     lines: list[str] = []
     decls: list[str] = []
     outputs: dict = {}
     muls: set[int] = set()
-    ops = {"mul": 0, "add": 0, "shift": 0, "in": 0, "cmp": 0, "island_sqrt": 0}
+    ops = {"mul": 0, "add": 0, "shift": 0, "in": 0, "cmp": 0, "island_sqrt": 0, "int_sqrt": 0}
     ints = graph.int_slots(body)
+    aligned: dict[str, list[int]] = {}
 
     def var(slot: int) -> str:
         return f"x{slot}"
@@ -184,11 +190,11 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
         # product K·X in format e + n; window s: n_r = e + n − 32 + s
         err_exact = x.err.scale(kc) + x.rng.scale(kc - c)
         mag = (rng.mag + max(abs(err_exact.lo), abs(err_exact.hi))) * (1 + 1e-9)
-        nr = min(frac_bits(mag + 2.0 ** -frac_bits(mag)), e + x.n)
+        nr = min(frac_bits(mag + 2.0 ** -frac_bits(mag)), e + x.n, want.get(slot, 99))
         s = nr - (e + x.n - 32)
         if s < 0:
             # more than 32 bits below the point: pre-shift X right
-            raise FixedError(f"{kernel.name}: slot {slot}: product window {s}")
+            s = 0
         s = min(s, 7)
         nr = e + x.n - 32 + s
         muls.add(s)
@@ -204,6 +210,8 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
                 max(a.n, b.n))
         ca, ra = _shift_to(a, n)
         cb, rb = _shift_to(b, n)
+        aligned.setdefault(a.c, []).append(n)
+        aligned.setdefault(b.c, []).append(n)
         ops["add"] += 1
         ops["shift"] += (a.n != n) + (b.n != n)
         err = err0 + ra + (rb if sign > 0 else -rb)
@@ -214,6 +222,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
         rng = iv[slot]
         n = min(a.n, frac_bits(rng.mag + max(abs(a.err.lo), abs(a.err.hi)) + 2.0 ** -a.n))
         ca, ra = _shift_to(a, n)
+        aligned.setdefault(a.c, []).append(n)
         cc, rc = const_val(c, n)
         ops["add"] += 1
         err = (a.err + ra if sign_a > 0 else -(a.err + ra)) + rc
@@ -229,7 +238,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
         if op == "input":
             i, j = ins.args
             rng = domain[(i, j)]
-            n = frac_bits(rng.mag)
+            n = min(frac_bits(rng.mag), want.get(ins.out, 99))
             names = [nm for nm, _ in kernel.inputs]
             src = f"{names[i]}[{j}]"
             ops["in"] += 1
@@ -292,10 +301,12 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
                 rng = iv[ins.out]
                 err_exact = _mul_err(a, b)
                 mag = (rng.mag + max(abs(err_exact.lo), abs(err_exact.hi))) * (1 + 1e-9)
-                nr = frac_bits(mag + 2.0 ** -frac_bits(mag))
+                nr = min(frac_bits(mag + 2.0 ** -frac_bits(mag)), want.get(ins.out, 99))
                 s = nr - (a.n + b.n - 32)
                 if s < 0:
-                    raise FixedError(f"{kernel.name}: slot {ins.out}: product window {s}")
+                    if frac_bits(mag + 2.0 ** -frac_bits(mag)) < a.n + b.n - 32:
+                        raise FixedError(f"{kernel.name}: slot {ins.out}: product window {s}")
+                    s = 0
                 s = min(s, 7)
                 nr = a.n + b.n - 32 + s
                 muls.add(s)
@@ -322,28 +333,45 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             vals[ins.out] = v
         elif op == "sqrt":
             a = args[0]
-            # float island: Ω = sqrtf((float)X_a) · 2^(−n/2) (n even: a pre-shift by one otherwise)
-            shift = a.n % 2
-            xa = a.c if not shift else f"({a.c} >> 1)"
-            na = a.n - shift
-            rshift = _e(-(2.0 ** -na - 2.0 ** -a.n), 0.0) if shift else Interval(0.0, 0.0)
-            e2 = a.err + rshift
-            hi = a.rng.hi + e2.hi
-            conv = hi * FLT_EPS          # (float)X rounds to nearest: relative 2^-24
-            E = max(abs(e2.lo), abs(e2.hi)) + conv
-            top = math.sqrt(max(hi + conv, 0.0))
-            bound = _u(math.sqrt(E) + top * FLT_EPS * 1.000001)
-            decls.append(f"float f{ins.out};")
-            if a.rng.lo + e2.lo < 0 and not (a.floor is not None and a.floor >= 0):
+            if a.rng.lo + a.err.lo < 0 and not (a.floor is not None and a.floor >= 0):
                 raise FixedError(f"{kernel.name}: sqrt of a value the analysis cannot keep >= 0")
-            k = na // 2
-            lines.append(f"f{ins.out} = symquad_mul_2k_any(sqrtf((float)(uint32_t){xa}), {-k});")
-            ops["island_sqrt"] += 1
-            island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E}
+            decls.append(f"float f{ins.out};")
+            if sqrt_form == "int":
+                # r = floor(sqrt(X << t)): Ω in Q.(n + t)/2, exact as a float (r < 2^16)
+                t = 0
+                while a.mag * 2.0 ** (a.n + t + 1) < 2.0 ** 32:
+                    t += 1
+                if (a.n + t) % 2:
+                    t -= 1
+                nr = (a.n + t) // 2
+                E = max(abs(a.err.lo), abs(a.err.hi))
+                bound = _u(math.sqrt(E) + 2.0 ** -nr)
+                xa = f"(uint32_t){a.c}" + (f" << {t}" if t else "")
+                lines.append(f"f{ins.out} = symquad_mul_2k_any((float)symquad_fx_isqrt({xa}), {-nr});")
+                ops["int_sqrt"] = ops.get("int_sqrt", 0) + 1
+                island[ins.out] = {"bound": bound, "n_in": a.n, "sqrt_err_in": E}
+            else:
+                # float island: Ω = sqrtf((float)X_a) · 2^(−n/2) (n even: a pre-shift by one otherwise)
+                shift = a.n % 2
+                xa = a.c if not shift else f"({a.c} >> 1)"
+                na = a.n - shift
+                rshift = _e(-(2.0 ** -na - 2.0 ** -a.n), 0.0) if shift else Interval(0.0, 0.0)
+                e2 = a.err + rshift
+                hi = a.rng.hi + e2.hi
+                conv = hi * FLT_EPS          # (float)X rounds to nearest: relative 2^-24
+                E = max(abs(e2.lo), abs(e2.hi)) + conv
+                top = math.sqrt(max(hi + conv, 0.0))
+                bound = _u(math.sqrt(E) + top * FLT_EPS * 1.000001)
+                k = na // 2
+                lines.append(f"f{ins.out} = symquad_mul_2k_any(sqrtf((float)(uint32_t){xa}), {-k});")
+                ops["island_sqrt"] += 1
+                island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E}
         else:
             raise FixedError(f"{kernel.name}: operation {op!r} has no fixed-point form")
     sig = ", ".join(f"const float *{nm}" for nm, _ in kernel.inputs)
-    return FixedKernel(kernel.name, lines, decls, vals, outputs, muls, ops, sig)
+    fk = FixedKernel(kernel.name, lines, decls, vals, outputs, muls, ops, sig)
+    fk.aligned = aligned
+    return fk
 
 
 island: dict[int, dict] = {}
@@ -364,14 +392,41 @@ def out_kinds_of(kernel: graph.Kernel, body: list) -> dict[int, str]:
     return kinds
 
 
-def fixed_kernel(lk, domain: dict) -> FixedKernel:
+ISQRT_CYCLES = 588
+"""symquad_fx_isqrt (16 data-independent steps) plus the uint16 -> float conversion, the call
+included: simavr, the worst of the radicands 2^30 - 2^24, 12345 and 1."""
+ISLAND_CYCLES = 575
+"""(float)X + sqrtf on the same integer radicands (simavr, the call included): avr-libc's sqrt
+is slow only on subnormal operands, which an integer radicand never is (the cost table's
+worst case, 98 + 655, is that of any float operand)."""
+
+
+def sqrt_choice() -> tuple[str, int, int]:
+    """("int" | "island", integer cycles, float island cycles): √ in integer form when it costs
+    less than the float island on the radicands the backend gives it (whole numbers)."""
+    return ("int" if ISQRT_CYCLES < ISLAND_CYCLES else "island"), ISQRT_CYCLES, ISLAND_CYCLES
+
+
+def fixed_kernel(lk, domain: dict, target: str = "atmega2560") -> FixedKernel:
     """The fixed-point form of a law's kernel (fuzzy_rules.LawKernel without rule bases)."""
     from .intervals import analyse
     if lk.bases:
         raise FixedError(f"{lk.name}: rule bases have no fixed-point form yet")
     island.clear()
     iv = analyse(lk.body, domain)
-    fk = build(lk.kernel, lk.body, domain, iv, out_kinds_of(lk.kernel, lk.body))
+    kinds = out_kinds_of(lk.kernel, lk.body)
+    form = sqrt_choice()[0]
+    fk = build(lk.kernel, lk.body, domain, iv, kinds, sqrt_form=form)
+    # second pass: a value every reader aligns to one format is produced in it (no shifts)
+    want = {}
+    for slot, v in fk.vals.items():
+        ns = set(fk.aligned.get(v.c, []))
+        if len(ns) == 1 and min(ns) < v.n and v.c == f"x{slot}":
+            want[slot] = min(ns)
+    if want:
+        island.clear()
+        fk = build(lk.kernel, lk.body, domain, iv, kinds, want, sqrt_form=form)
+    fk.sqrt_form = form
     return fk
 
 
@@ -425,7 +480,30 @@ def _mul_asm(s: int) -> str:
     return "\n".join(f'      "{ln}\\n\\t"' for ln in lines)
 
 
-def helpers_c(muls: set[int]) -> str:
+ISQRT_C = """\
+/* floor(sqrt(x)): 16 steps of the bit-by-bit method (no data-dependent trip count) */
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("O2")))
+#endif
+static uint16_t symquad_fx_isqrt(uint32_t x)
+{
+  uint32_t res = 0, bit = 1UL << 30;
+  uint8_t i;
+  for (i = 0; i < 16; ++i) {
+    uint32_t t = res + bit;
+    res >>= 1;
+    if (x >= t) {
+      x -= t;
+      res += bit;
+    }
+    bit >>= 2;
+  }
+  return (uint16_t)res;
+}
+"""
+
+
+def helpers_c(muls: set[int], isqrt: bool = False) -> str:
     out = ["""\
 /* fixed-point helpers (codegen/fixedpoint.py) */
 /* floor(x * 2^n) of a float whose |x| 2^n < 2^31 (the interval analysis guarantees it) */
@@ -471,6 +549,8 @@ static inline float symquad_mul_2k_any(float x, int8_t k)
   b.u += (uint32_t)((int32_t)k << 23);
   return b.f;
 }"""]
+    if isqrt:
+        out.append(ISQRT_C.rstrip("\n"))
     for s in sorted(muls):
         out.append(f"""\
 /* bits [{32 - s}, {64 - s}) of the signed product a*b (floor(a b / 2^{32 - s})) */
@@ -536,12 +616,12 @@ def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list
     ns = [v.n for v in fk.vals.values()]
     header = [f"fixed-point backend (codegen/fixedpoint.py): {fk.n_ops['mul']} int32 products "
               f"(32 x 32 -> 64, a 32-bit window), {fk.n_ops['add']} int32 add, {fk.n_ops['in']} "
-              f"float -> Q conversions, {fk.n_ops['island_sqrt']} float-island sqrt; formats "
+              f"float -> Q conversions, {fk.n_ops['int_sqrt']} integer sqrt, {fk.n_ops['island_sqrt']} float-island sqrt (the cost table decides); formats "
               f"Q{31 - max(ns)}.{max(ns)} .. Q{31 - min(ns)}.{min(ns)} from the interval analysis "
               "of the input checks' domain (no intermediate can overflow)",
               "computed bound |Omega_fixed - Omega_exact| per rotor (rad/s): "
               + ", ".join(f"{b:.4f}" for b in fk.omega_bounds())]
-    return helpers_c(fk.mul_variants) + kernel_c(fk, lk.kernel), header
+    return helpers_c(fk.mul_variants, fk.n_ops["int_sqrt"] > 0) + kernel_c(fk, lk.kernel), header
 
 
 def float32_bound(lk, domain: dict) -> list[float]:

@@ -943,14 +943,14 @@ def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=Non
 
 def stale_files(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
                 laws=None, example_law: str = EXAMPLE_LAW,
-                target: str = targets_mod.DEFAULT) -> list[str]:
+                target: str = targets_mod.DEFAULT, gains: gains_mod.Gains | None = None) -> list[str]:
     """Files of the tree that differ from a fresh rendering (missing or changed).  Files
     symquad does not write (:func:`user_files`) are not part of the tree and are not stale.
     A folder that is not a symquad tree (missing, or without a symquad ``build.json``) raises
     GenerateError: it is not stale, it is something else."""
     out = Path(out_dir)
-    files = render(params_mod.load(params_path), gains_mod.load(gains_path), laws, example_law,
-                   target)
+    files = render(params_mod.load(params_path), gains if gains is not None else gains_mod.load(gains_path),
+                   laws, example_law, target)
     if not out.is_dir():
         raise GenerateError(f"{out}: {'is not a folder' if out.exists() else 'does not exist'}; "
                             "nothing to check (run `symquad generate`)")

@@ -481,19 +481,31 @@ def _finite(obj):
     return obj
 
 
+def _backend(parser) -> None:
+    from symquad.laws.gains import BACKENDS
+    parser.add_argument("--backend", choices=BACKENDS, default=None,
+                        help="the laws' arithmetic: float (float32) or fixed (the fixed-point backend "
+                             "with its computed error bound, codegen/fixedpoint.py); default: the gains "
+                             "file's [control] backend (float)")
+
+
 def _cmd_generate(args) -> int:
     from symquad.codegen import generate
     out = str(generate.DEFAULT_OUT) if args.out is None else args.out
     options.out_dir("--out", out)
+    gains = None
+    if args.backend is not None:      # --backend: the gains file's [control] backend overridden
+        from symquad.laws import gains as gains_mod
+        gains = gains_mod.load(args.gains).with_backend(args.backend)
     if args.check:
-        stale = generate.stale_files(out, args.params, args.gains, target=args.target)
+        stale = generate.stale_files(out, args.params, args.gains, target=args.target, gains=gains)
         if stale:
             print(f"symquad: {out} is stale: {', '.join(stale)} differ from a fresh generation "
                   "(run `symquad generate`)", file=sys.stderr)
             return 1
         print(f"{out}: up to date")
         return 0
-    files = generate.generate(out, args.params, args.gains, target=args.target)
+    files = generate.generate(out, args.params, args.gains, target=args.target, gains=gains)
     desc = json.loads(files["build.json"])
     print(f"generated {len(files)} files for {desc['target']['name']} into {out} "
           f"(build description {desc['description_hash']})")
@@ -518,7 +530,8 @@ def _cmd_bench(args) -> int:
                            log=lambda m: print(m, file=sys.stderr))
             print(f"bench: winners written to {search.path(tgt)}", file=sys.stderr)
         with _progress(f"bench: building and running the laws in simavr ({tgt.name})"):
-            res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors, target=tgt.name)
+            res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors, target=tgt.name,
+                                      backend=args.backend)
         from symquad.codegen import est_bench
         with _progress(f"bench: the estimators in simavr with a worst-case search ({tgt.name})"):
             res["estimators"] = est_bench.run(args.params, args.gains, target=tgt.name)["estimators"]
@@ -542,6 +555,12 @@ def _cmd_bench(args) -> int:
               "bound over all inputs (symquad.codegen.wcet), ratio = wcet / measured max; kern max: "
               "law + allocation inside the step, the slowest vector, comparable with base max: the "
               "CasADi-codegen baseline's slowest)")
+        for law, e in res["laws"].items():
+            if e.get("error_bound"):
+                eb = e["error_bound"]
+                print(f"  {law}: fixed-point backend, computed bound |Omega_fixed - Omega_exact| <= "
+                      f"{eb['max_rad_s']:.3f} rad/s per rotor (must {eb['must_rad_s']}); formats "
+                      f"{eb['formats']['narrowest']} .. {eb['formats']['widest']}")
         fw = res["firmware"]
         print(f"  example firmware ({fw['example_law']}): {fw['flash_bytes']} B flash, "
               f"{fw['sram_bytes']} B static SRAM")
@@ -995,6 +1014,7 @@ def build_parser() -> argparse.ArgumentParser:
                     + " (default atmega2560)")
     sg.add_argument("--check", action="store_true",
                     help="exit 1 when the folder differs from a fresh generation (stale)")
+    _backend(sg)
     sg.set_defaults(func=_cmd_generate)
 
     sa = _command(sub, "arduino-build", "compile the example sketch with the Arduino AVR core",
@@ -1028,6 +1048,7 @@ def build_parser() -> argparse.ArgumentParser:
     sb.add_argument("--search", action="store_true",
                     help="first re-run the seeded search for the slowest valid inputs (avr) and "
                          "write its winners, the bench's `searched` class, to the target folder")
+    _backend(sb)
     sb.add_argument("--generations", type=_count(1, 200), default=12,
                     help="hill-climbing generations per law of --search, 1..200 (96 inputs each)")
     sb.set_defaults(func=_cmd_bench)
