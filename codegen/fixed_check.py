@@ -45,7 +45,7 @@ def sample(law: str, n: int, seed: int, P) -> np.ndarray:
     # reference attitude anywhere, norm within the check's limits
     qd = rng.normal(size=(n, 4))
     qd /= np.linalg.norm(qd, axis=1, keepdims=True)
-    nrm_lo, nrm_hi = np.sqrt(L["quat_norm2_min"]) * 1.0001, np.sqrt(L["quat_norm2_max"]) * 0.9999
+    nrm_lo, nrm_hi = np.sqrt(L["quat_norm2_min"]) * 1.001, np.sqrt(L["quat_norm2_max"]) * 0.999
     q = np.where((cls == 0)[:, None], rng.normal(size=(n, 4)), qd + rng.normal(size=(n, 4)) * 10.0 **
                  rng.uniform(-7, -2, (n, 1)))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
@@ -170,13 +170,13 @@ def host_run(lib: ctypes.CDLL, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def avr_run(files: dict[str, str], law: str, X: np.ndarray, work: Path) -> tuple[np.ndarray, np.ndarray]:
     """The same step on the ATmega2560 (simavr): Ω (float32 bits) and status per vector."""
     from . import avr
-    from .c_printer import float_literal
     work = Path(work)
     srcs = generate.library_sources(files)
     for name in srcs:
         (work / name).write_text(srcs[name])
     n = X.shape[0]
-    rows = ",\n".join("{" + ", ".join(float_literal(float(a)) for a in row) + "}" for row in X)
+    bits = np.ascontiguousarray(X, np.float32).view(np.uint32)
+    rows = ",\n".join("{" + ", ".join(f"0x{int(a):08x}UL" for a in row) + "}" for row in bits)
     (work / "avr_driver.c").write_text(f"""\
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -184,7 +184,7 @@ def avr_run(files: dict[str, str], law: str, X: np.ndarray, work: Path) -> tuple
 #include <avr/sleep.h>
 #include <string.h>
 #include "symquad.h"
-static const float V[{n}][{N_IN}] PROGMEM = {{
+static const uint32_t V[{n}][{N_IN}] PROGMEM = {{   /* the float32 bit patterns */
 {rows}
 }};
 volatile float bench_out[5];
@@ -251,3 +251,89 @@ def measure(law: str, n: int = 1_000_000, seed: int = 23, params=None, gains=Non
     b = fk.omega_bounds()
     return {"law": law, "vectors": n, "measured_max_rad_s": errs.tolist(), "bound_rad_s": b,
             "ratio": [float(e / bb) for e, bb in zip(errs, b)], "statuses": sorted(statuses)}
+
+
+def build_host_exe(files: dict[str, str], law: str, work: Path, extra_flags=()) -> Path:
+    """A host program (for sanitizers: a trap ends it, not the caller): reads n × 20 float32
+    vectors from argv[1], writes Ω (n × 4 float32) and status (n int32) to argv[2]."""
+    from symquad import compiled
+    work = Path(work)
+    srcs = generate.library_sources(files)
+    for name in srcs:
+        (work / name).write_text(srcs[name])
+    (work / "fixed_driver.c").write_text(driver_source(law))
+    (work / "fixed_main.c").write_text(f"""\
+#include <stdio.h>
+#include <stdlib.h>
+int symquad_fixed_run(int n, const float *X, float *omega, int *status);
+int main(int argc, char **argv)
+{{
+  FILE *f = fopen(argv[1], "rb"), *g;
+  long n;
+  float *X, *om;
+  int *st;
+  if (!f || argc < 3) return 2;
+  fseek(f, 0, SEEK_END);
+  n = ftell(f) / (long)sizeof(float) / {N_IN};
+  fseek(f, 0, SEEK_SET);
+  X = malloc((size_t)n * {N_IN} * sizeof(float));
+  om = malloc((size_t)n * 4 * sizeof(float));
+  st = malloc((size_t)n * sizeof(int));
+  if (fread(X, sizeof(float), (size_t)n * {N_IN}, f) != (size_t)n * {N_IN}) return 2;
+  fclose(f);
+  symquad_fixed_run((int)n, X, om, st);
+  g = fopen(argv[2], "wb");
+  fwrite(om, sizeof(float), (size_t)n * 4, g);
+  fwrite(st, sizeof(int), (size_t)n, g);
+  fclose(g);
+  return 0;
+}}
+""")
+    exe = work / f"fixed_{law}"
+    tgt = compiled.host_target()
+    c = [work / "symquad_io.c", work / f"symquad_{law}.c", work / "fixed_driver.c", work / "fixed_main.c"]
+    flags = [f for f in compiled.host_cflags() if f not in ("-shared", "-fPIC")]
+    r = subprocess.run([tgt.cc, *flags, *extra_flags, "-I", str(work), "-o", str(exe), *map(str, c), "-lm"],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"host build failed:\n{r.stderr}")
+    return exe
+
+
+def corrupt(X: np.ndarray, seed: int) -> np.ndarray:
+    """A copy of X with a third of the vectors broken the ways the step must reject: NaN and
+    ±inf anywhere, rates beyond the gyro range, quaternions of norm 0, 0.5, 2 or huge, dt ≤ 0
+    or beyond dt_max, a negative or huge thrust, an omega_last outside [0, Ω_max]."""
+    rng = np.random.default_rng(seed)
+    Y = X.copy()
+    n = Y.shape[0]
+    bad = rng.random(n) < 1 / 3
+    idx = np.flatnonzero(bad)
+    col = rng.integers(0, N_IN, idx.size)
+    kind = rng.integers(0, 6, idx.size)
+    vals = np.array([np.nan, np.inf, -np.inf, 1e30, -1e30, 0.0], np.float32)
+    Y[idx, col] = vals[kind]
+    k2 = idx[rng.random(idx.size) < 0.3]
+    with np.errstate(over="ignore", invalid="ignore"):
+        Y[k2, 0:4] *= rng.choice(np.array([0.0, 0.5, 2.0, 1e19], np.float32), (k2.size, 1))
+    k3 = idx[rng.random(idx.size) < 0.2]
+    Y[k3, 4] = rng.choice(np.array([35.0, -40.0, 1e6], np.float32), k3.size)
+    k4 = idx[rng.random(idx.size) < 0.2]
+    Y[k4, 19] = rng.choice(np.array([0.0, -1e-3, 0.2, 1e9], np.float32), k4.size)
+    k5 = idx[rng.random(idx.size) < 0.2]
+    Y[k5, 15] = rng.choice(np.array([-1.0, 1e4], np.float32), k5.size)
+    return Y
+
+
+def exe_run(exe: Path, X: np.ndarray, work: Path) -> tuple[np.ndarray, np.ndarray, subprocess.CompletedProcess]:
+    work = Path(work)
+    fin, fout = work / "in.bin", work / "out.bin"
+    np.ascontiguousarray(X, np.float32).tofile(fin)
+    r = subprocess.run([str(exe), str(fin), str(fout)], capture_output=True, text=True)
+    if r.returncode != 0:
+        return None, None, r
+    raw = fout.read_bytes()
+    n = X.shape[0]
+    om = np.frombuffer(raw[:16 * n], np.float32).reshape(n, 4)
+    st = np.frombuffer(raw[16 * n:], np.int32)
+    return om, st, r

@@ -1,0 +1,277 @@
+"""The fixed-point backend (codegen/fixedpoint.py, issue 23): bs_quat.
+
+The computed bound holds on 1e6 sampled valid vectors (and is not vacuous: the measured error
+comes within a stated ratio of it); the host build with -fsanitize=undefined -ftrapv runs the
+valid and the corrupt vectors without a report; host and AVR (simavr) give the same bits and
+statuses; the step's statuses and safe command are those of the float backend on corrupt
+inputs; the closed loop settles like the float backend's; the 32 x 32 product windows of the
+AVR assembly are the exact floor on the host's int64 arithmetic.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from symquad import abi
+from symquad import params as params_mod
+from symquad.codegen import avr, fixed_check as FC, fixedpoint, generate, intervals
+from symquad.laws import gains as gains_mod
+
+LAW = "bs_quat"
+needs_avr = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc not installed")
+
+
+@pytest.fixture(scope="module")
+def P():
+    return params_mod.load()
+
+
+@pytest.fixture(scope="module")
+def G():
+    return gains_mod.load()
+
+
+@pytest.fixture(scope="module")
+def fixed_files(P, G):
+    return generate.render(P, G.with_backend("fixed"), budget=False)
+
+
+@pytest.fixture(scope="module")
+def float_files(P, G):
+    return generate.render(P, G, budget=False)
+
+
+@pytest.fixture(scope="module")
+def fk(P, G):
+    lk = generate.law_kernel(LAW, P, G)
+    return fixedpoint.law_bound(LAW, lk, P, G, generate.LIMITS, "quat")
+
+
+def test_float_backend_is_the_default_and_its_tree_unchanged(P, G, float_files):
+    assert G.backend == "float"
+    assert generate.render(P, G.with_backend("float"), budget=False) == float_files
+    desc = generate.describe(P, G)
+    assert "backend" not in desc["gains"]["control"]
+    assert "fixed-point" not in float_files[f"src/symquad_{LAW}.c"]
+
+
+def test_backend_value_is_validated(tmp_path):
+    bad = tmp_path / "g.toml"
+    bad.write_text('[control]\nrate_hz = 250\nbackend = "fix"\n')
+    with pytest.raises(params_mod.ParamError, match=r"control\.backend: expected one of 'float', 'fixed', got 'fix'"):
+        gains_mod.load(bad)
+    r = subprocess.run([sys.executable, "-m", "symquad.cli", "generate", "--gains", str(bad), "--out", str(tmp_path / "fw")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "control.backend" in r.stderr
+    assert not (tmp_path / "fw").exists()
+
+
+def test_law_header_carries_the_bound(fixed_files, fk):
+    text = fixed_files[f"src/{'symquad_' + LAW}.c"]
+    line = next(ln for ln in text.splitlines() if "computed bound" in ln)
+    printed = [float(x) for x in line.split(":")[-1].split(",")]
+    assert printed == pytest.approx(fk.omega_bounds(), abs=1e-4)
+    # the other laws stay float32 (rule bases, atan2: not in this backend yet)
+    assert "fixed-point" not in fixed_files["src/symquad_afbs_quat.c"]
+
+
+def test_formats_hold_every_value_of_the_domain(P, G, fk):
+    """The interval analysis is sound on samples: every IR value of 200k valid vectors lies in
+    its interval, and every int32 format holds it with its error (|X| < 2^31)."""
+    lk = generate.law_kernel(LAW, P, G)
+    X = FC.sample(LAW, 200_000, 5, P).astype(np.float64)
+    cols = {1: X[:, 0:7], 2: X[:, 7:14], 3: X[:, 14:15], 4: X[:, 15:19], 5: X[:, 19:20]}
+    dom = intervals.step_domain(LAW, P, G, generate.LIMITS, 7, "quat")
+    iv = intervals.analyse(lk.body, dom)
+    w = {}
+    v = lambda a: np.float64(a.value) if a.is_const() else w[a.value]   # noqa: E731
+    ops = {"add": np.add, "sub": np.subtract, "mul": np.multiply, "mulpow2": np.multiply,
+           "fmax": np.maximum, "fmin": np.minimum, "lt": lambda a, b: (a < b) * 1.0}
+    checked = 0
+    for ins in lk.body:
+        if ins.op == "input":
+            w[ins.out] = cols[ins.args[0]][:, ins.args[1]]
+        elif ins.op == "output":
+            continue
+        elif ins.op == "assign":
+            w[ins.out] = v(ins.args[0])
+        elif ins.op == "sqrt":
+            w[ins.out] = np.sqrt(v(ins.args[0]))
+        else:
+            w[ins.out] = ops[ins.op](*(v(a) for a in ins.args))
+        r = iv[ins.out]
+        assert r.lo <= w[ins.out].min() and w[ins.out].max() <= r.hi, (ins, r)
+        if ins.out in fk.vals:
+            f = fk.vals[ins.out]
+            assert f.mag * 2.0 ** f.n < 2.0 ** 31
+            checked += 1
+    assert checked > 100
+
+
+def test_bound_holds_on_a_million_vectors(fk):
+    """Measured max |Ω_fixed − Ω_exact| per rotor ≤ the computed bound on 1e6 valid vectors;
+    the bound is within a factor 6 of what the samples reach (observed: 1.0 / 1.93 rad/s)."""
+    m = FC.measure(LAW, 1_000_000, seed=23)
+    assert m["statuses"] == [0, 1]
+    for e, b in zip(m["measured_max_rad_s"], m["bound_rad_s"]):
+        assert e <= b
+    assert max(m["ratio"]) > 1 / 6, m
+    assert m["bound_rad_s"] == pytest.approx(fk.omega_bounds())
+
+
+def test_fixed_bound_is_tighter_than_float32s(P, G, fk):
+    """The same analysis for the float32 kernel gives its own bound; on this domain (rates to
+    34.9 rad/s, Ω² terms up to 3e8 cancelling to [0, Ω_max²]) float32 is 6 times looser."""
+    lk = generate.law_kernel(LAW, P, G)
+    dom = intervals.step_domain(LAW, P, G, generate.LIMITS, 7, "quat")
+    f32 = fixedpoint.float32_bound(lk, dom)
+    assert min(f32) > 5 * max(fk.omega_bounds())
+
+
+def test_sanitizers_report_nothing(fixed_files, P, tmp_path):
+    """The host build with -fsanitize=undefined (no recovery) and -ftrapv on valid and corrupt
+    vectors: exits 0, nothing on stderr (no signed overflow, no invalid shift)."""
+    exe = FC.build_host_exe(fixed_files, LAW, tmp_path,
+                            ["-fsanitize=undefined", "-fno-sanitize-recover=all", "-ftrapv"])
+    X = FC.sample(LAW, 100_000, 7, P)
+    X = np.concatenate([X, FC.corrupt(X[:50_000], 8)])
+    om, st, r = FC.exe_run(exe, X, tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr[:2000]
+    assert np.isfinite(om).all()
+    assert (om >= 0).all() and (om <= np.float32(P.omega_max)).all()
+
+
+def test_status_and_safe_command_as_the_float_backend(fixed_files, float_files, P, tmp_path):
+    """On corrupt inputs the fixed step rejects exactly what the float step rejects, with the
+    same status bits and the same safe command (bit for bit: the same C around the kernel);
+    accepted vectors give finite commands within [0, Ω_max] in both."""
+    (tmp_path / "fx").mkdir()
+    (tmp_path / "fl").mkdir()
+    lfx = FC.build_host(fixed_files, LAW, tmp_path / "fx")
+    lfl = FC.build_host(float_files, LAW, tmp_path / "fl")
+    X = FC.corrupt(FC.sample(LAW, 60_000, 9, P), 10)
+    ofx, sfx = FC.host_run(lfx, X)
+    ofl, sfl = FC.host_run(lfl, X)
+    rej = sfl > 1          # SYMQUAD_IS_ERROR: above SYMQUAD_SATURATED
+    assert rej.sum() > 10_000
+    assert (sfx[rej] == sfl[rej]).all()
+    assert (ofx[rej].view(np.uint32) == ofl[rej].view(np.uint32)).all()
+    acc = ~rej
+    assert (sfx[acc] <= 1).all()
+    assert np.isfinite(ofx).all() and (ofx >= 0).all() and (ofx <= np.float32(P.omega_max)).all()
+    # SATURATED may differ only where a rotor lies within the bound of a clip limit
+    diff = acc & (sfx != sfl)
+    assert diff.sum() < 0.01 * acc.sum()
+
+
+@needs_avr
+def test_host_and_avr_identical(fixed_files, P, tmp_path):
+    """The same vectors (valid and corrupt) on the host build and on the ATmega2560 in simavr:
+    identical Ω bits and statuses (integer arithmetic; the AVR's assembly products)."""
+    X = FC.sample(LAW, 240, 11, P)
+    X = np.concatenate([X, FC.corrupt(X[:120], 12)])
+    (tmp_path / "h").mkdir()
+    (tmp_path / "a").mkdir()
+    lib = FC.build_host(fixed_files, LAW, tmp_path / "h")
+    oh, sh = FC.host_run(lib, X)
+    oa, sa, _cycles = FC.avr_run(fixed_files, LAW, X, tmp_path / "a")
+    assert (sh == sa).all()
+    assert (oh.view(np.uint32) == oa.view(np.uint32)).all()
+
+
+@needs_avr
+def test_avr_product_windows_are_exact(tmp_path):
+    """symquad_fx_mul_s on the AVR (assembly) = floor(a b / 2^(32 − s)) for extreme and random
+    operands, s = 0, 1, 3, 7."""
+    rng = np.random.default_rng(3)
+    ext = [0, 1, -1, 2**31 - 1, -2**31, 2**30, -2**30, 12345, -12345, 0x7F00FF00, -0x00FF00FF]
+    pairs = [(a, b) for a in ext for b in ext] + [tuple(int(x) for x in rng.integers(-2**31, 2**31, 2))
+                                                  for _ in range(120)]
+    S = [0, 1, 3, 7]
+    lit = lambda x: "(-2147483647L - 1)" if x == -2**31 else f"{x}L"   # noqa: E731
+    src = tmp_path / "mul.c"
+    src.write_text(f"""\
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <stdint.h>
+static inline int32_t symquad_bits(float x) {{ union {{ float f; int32_t i; }} u; u.f = x; return u.i; }}
+{fixedpoint.helpers_c(set(S))}
+static const int32_t A[{len(pairs)}] = {{{", ".join(lit(p[0]) for p in pairs)}}};
+static const int32_t B[{len(pairs)}] = {{{", ".join(lit(p[1]) for p in pairs)}}};
+volatile int32_t bench_out[4];
+volatile float fin = 1.0f;
+volatile int32_t sink;
+int main(void)
+{{
+  uint16_t i;
+  for (i = 0; i < {len(pairs)}U; ++i) {{
+    int32_t a = A[i], b = B[i];
+    GPIOR0 = 1;
+    bench_out[0] = symquad_fx_mul_0(a, b);
+    GPIOR0 = 2;
+    bench_out[1] = symquad_fx_mul_1(a, b);
+    bench_out[2] = symquad_fx_mul_3(a, b);
+    bench_out[3] = symquad_fx_mul_7(a, b);
+    GPIOR0 = 3;
+  }}
+  sink = symquad_fx_in(fin, 3);
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}}
+""")
+    elf = tmp_path / "mul.elf"
+    avr.compile_elf([src], elf, werror=False)
+    steps, _ = avr.simulate(elf)
+    assert len(steps) == len(pairs)
+    for (a, b), st in zip(pairs, steps):
+        got = np.frombuffer(st["out"], "<i4").tolist()
+        want = [((a * b >> (32 - s)) + 2**31) % 2**32 - 2**31 for s in S]
+        assert got == want, (a, b)
+    assert max(s["cycles"] for s in steps) < 130       # the call included (measured: 108..114)
+
+
+def test_input_conversion_is_the_floor(fixed_files, tmp_path):
+    """symquad_fx_in(x, n) = floor(x 2^n) for floats of every exponent, both signs (host)."""
+    from symquad import compiled
+    src = ("#include <stdint.h>\n#include <math.h>\n"
+           "static inline int32_t symquad_bits(float x) { union { float f; int32_t i; } u; u.f = x; return u.i; }\n"
+           + fixedpoint.helpers_c(set()) +
+           "int32_t conv(float x, int n) { return symquad_fx_in(x, (int8_t)n); }\n"
+           "float keep(float x) { return symquad_mul_2k_any(x, 0); }\n")
+    import ctypes
+    lib = compiled.compile_c(src, tmp_path, "conv")
+    lib.conv.restype = ctypes.c_int32
+    lib.conv.argtypes = [ctypes.c_float, ctypes.c_int]
+    rng = np.random.default_rng(4)
+    for n in (1, 10, 25, 29):
+        lim = 2.0 ** (30 - n)
+        xs = np.concatenate([rng.uniform(-lim, lim, 3000), np.float32(10.0) ** rng.uniform(-12, math.log10(lim), 3000)
+                             * rng.choice([-1, 1], 3000), [0.0, -0.0, 2.0 ** -149, -(2.0 ** -149), -lim, lim * 0.999]])
+        for x in xs.astype(np.float32):
+            want = math.floor(float(x) * 2.0 ** n)
+            assert lib.conv(float(x), n) == want, (float(x), n)
+
+
+def test_closed_loop_settles_as_the_float_backend(P, G):
+    """regulate and sine through the compiled step of each backend: every axis's settle time
+    within 1 % of the float backend's."""
+    from symquad import closedloop as cl
+    from symquad import compiled
+    for scen in ("regulate", "sine"):
+        m = {}
+        for b in ("float", "fixed"):
+            Gb = G.with_backend(b)
+            ctrl = compiled.load(LAW, P, Gb)
+            m[b] = cl.run(LAW, scen, 5.0, params=P, gains=Gb, controller=ctrl).metrics()
+        for axis, a in m["float"]["axes"].items():
+            f, x = a["settle_s"], m["fixed"]["axes"][axis]["settle_s"]
+            assert math.isfinite(f) and abs(x - f) <= 0.01 * f, (scen, axis, f, x)
