@@ -32,8 +32,7 @@ import math
 from . import graph
 from .intervals import Interval
 
-WORD = 31                 # magnitude bits of int32
-HEADROOM = 30             # |X| <= 2^30: one bit of slack under the int32 range
+WORD = 31                 # magnitude bits of int32: every |X| <= 2^31 - 2
 FLT_EPS = 2.0 ** -24      # float32 unit roundoff (round to nearest)
 
 # cycles of the backend's building blocks on the ATmega2560 (simavr, the call included;
@@ -63,15 +62,16 @@ class Val:
 
 
 def frac_bits(mag: float) -> int:
-    """The largest n with mag·2ⁿ ≤ 2^HEADROOM (n may be negative)."""
+    """The largest n with mag·2ⁿ ≤ 2^31 − 2 (n may be negative): the int32 holds the value."""
+    top = 2.0 ** WORD - 2
     if mag <= 0:
-        return HEADROOM
-    n = HEADROOM - math.ceil(math.log2(mag))
-    while mag * 2.0 ** n > 2.0 ** HEADROOM:
+        return WORD - 1
+    n = WORD - math.ceil(math.log2(mag))
+    while mag * 2.0 ** n > top:
         n -= 1
-    while mag * 2.0 ** (n + 1) <= 2.0 ** HEADROOM:
+    while mag * 2.0 ** (n + 1) <= top:
         n += 1
-    return n
+    return min(n, 40)
 
 
 def _u(x: float) -> float:
@@ -156,7 +156,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
     decls: list[str] = []
     outputs: dict = {}
     muls: set[int] = set()
-    ops = {"mul": 0, "add": 0, "shift": 0, "in": 0, "cmp": 0, "island_sqrt": 0, "int_sqrt": 0}
+    ops = {"mul": 0, "add": 0, "shift": 0, "in": 0, "cmp": 0, "island_sqrt": 0, "table_sqrt": 0}
     ints = graph.int_slots(body)
     aligned: dict[str, list[int]] = {}
 
@@ -336,20 +336,23 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             if a.rng.lo + a.err.lo < 0 and not (a.floor is not None and a.floor >= 0):
                 raise FixedError(f"{kernel.name}: sqrt of a value the analysis cannot keep >= 0")
             decls.append(f"float f{ins.out};")
-            if sqrt_form == "int":
-                # r = floor(sqrt(X << t)): Ω in Q.(n + t)/2, exact as a float (r < 2^16)
-                t = 0
-                while a.mag * 2.0 ** (a.n + t + 1) < 2.0 ** 32:
-                    t += 1
-                if (a.n + t) % 2:
-                    t -= 1
-                nr = (a.n + t) // 2
-                E = max(abs(a.err.lo), abs(a.err.hi))
-                bound = _u(math.sqrt(E) + 2.0 ** -nr)
-                xa = f"(uint32_t){a.c}" + (f" << {t}" if t else "")
-                lines.append(f"f{ins.out} = symquad_mul_2k_any((float)symquad_fx_isqrt({xa}), {-nr});")
-                ops["int_sqrt"] = ops.get("int_sqrt", 0) + 1
-                island[ins.out] = {"bound": bound, "n_in": a.n, "sqrt_err_in": E}
+            if sqrt_form == "table":
+                # Ω = √X 2^(−n/2) from a table of √ (symquad_fx_sqrt): X normalised to [2^30, 2^32)
+                # by 2k bits, 193 entries over its top byte, linear in the next 16 bits; the float
+                # built from the 16-bit root and the exponent (exact)
+                shift = a.n % 2
+                xa = f"(uint32_t){a.c}" if not shift else f"((uint32_t){a.c} >> 1)"
+                na = a.n - shift
+                rshift = _e(-(2.0 ** -na - 2.0 ** -a.n), 0.0) if shift else Interval(0.0, 0.0)
+                e2 = a.err + rshift
+                E = max(abs(e2.lo), abs(e2.hi))
+                top = math.sqrt(max(a.rng.hi + e2.hi, 0.0))
+                if (a.rng.hi + e2.hi) * 2.0 ** na >= 2.0 ** 32:
+                    raise FixedError(f"{kernel.name}: sqrt operand beyond 32 bits")
+                bound = _u(math.sqrt(E) + top * SQRT_TABLE_REL)
+                lines.append(f"f{ins.out} = symquad_fx_sqrt({xa}, {142 - na // 2});")
+                ops["table_sqrt"] = ops.get("table_sqrt", 0) + 1
+                island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E}
             else:
                 # float island: Ω = sqrtf((float)X_a) · 2^(−n/2) (n even: a pre-shift by one otherwise)
                 shift = a.n % 2
@@ -392,9 +395,9 @@ def out_kinds_of(kernel: graph.Kernel, body: list) -> dict[int, str]:
     return kinds
 
 
-ISQRT_CYCLES = 588
-"""symquad_fx_isqrt (16 data-independent steps) plus the uint16 -> float conversion, the call
-included: simavr, the worst of the radicands 2^30 - 2^24, 12345 and 1."""
+TABLE_SQRT_CYCLES = 222
+"""symquad_fx_sqrt (normalisation, two table reads, one 16 x 16 product, the float's bits),
+the call included: simavr, the worst of the radicands 885468416, 12345, 1 and 2^30 (184..222)."""
 ISLAND_CYCLES = 575
 """(float)X + sqrtf on the same integer radicands (simavr, the call included): avr-libc's sqrt
 is slow only on subnormal operands, which an integer radicand never is (the cost table's
@@ -402,9 +405,9 @@ worst case, 98 + 655, is that of any float operand)."""
 
 
 def sqrt_choice() -> tuple[str, int, int]:
-    """("int" | "island", integer cycles, float island cycles): √ in integer form when it costs
+    """("table" | "island", table cycles, float island cycles): √ from the table when it costs
     less than the float island on the radicands the backend gives it (whole numbers)."""
-    return ("int" if ISQRT_CYCLES < ISLAND_CYCLES else "island"), ISQRT_CYCLES, ISLAND_CYCLES
+    return ("table" if TABLE_SQRT_CYCLES < ISLAND_CYCLES else "island"), TABLE_SQRT_CYCLES, ISLAND_CYCLES
 
 
 def fixed_kernel(lk, domain: dict, target: str = "atmega2560") -> FixedKernel:
@@ -480,30 +483,76 @@ def _mul_asm(s: int) -> str:
     return "\n".join(f'      "{ln}\\n\\t"' for ln in lines)
 
 
-ISQRT_C = """\
-/* floor(sqrt(x)): 16 steps of the bit-by-bit method (no data-dependent trip count) */
+def sqrt_table() -> list[int]:
+    """D[j] = round(√((j + 64) 2^24)) − 2^15, j = 0..192: √ of the normalised radicand's top byte."""
+    return [round(math.sqrt((j + 64) * 2.0 ** 24)) - 2 ** 15 for j in range(193)]
+
+
+def _sqrt_table_error() -> float:
+    """A bound on |√Y − r| in units of r (r = 2^15 + D[i] + floor((D[i+1] − D[i]) f / 2^16),
+    Y in [2^30, 2^32), i its top byte, f the next 16 bits): the chord of the concave √ lies at
+    most c_i below it (at the tangent point ((√a + √b)/2)²), the rounded entries move the chord
+    by ≤ 1/2, the floor by < 1, the 8 low bits of Y left out move √Y by < 2^8 / (2 · 2^15)."""
+    worst = 0.0
+    for i in range(64, 256):
+        a, b = i * 2.0 ** 24, (i + 1) * 2.0 ** 24
+        sa, sb = math.sqrt(a), math.sqrt(b)
+        xm = ((sa + sb) / 2) ** 2
+        chord = sa + (sb - sa) * (xm - a) / (b - a)
+        worst = max(worst, math.sqrt(xm) - chord)
+    return worst * (1 + 1e-9) + 0.5 + 1.0 + 2.0 ** 8 / 2.0 ** 16
+
+
+SQRT_TABLE_REL = _u(_sqrt_table_error() / 2.0 ** 15)
+"""|Ω_table − √(X 2^-n)| ≤ this × √(X 2^-n): the root is ≥ 2^15 units."""
+
+
+def sqrt_c() -> str:
+    rows = ", ".join(str(d) + "U" for d in sqrt_table())
+    return f"""\
+/* sqrt(y 2^-n) as a float, e0 = 142 - n/2: y normalised by 2k bits into [2^30, 2^32), the root of
+ * its top byte i (64..255) from the table (D = round(sqrt(i 2^24)) - 2^15), linear in the next 16
+ * bits, 2^15 + D the 16-bit root r; the float r 2^(15 - k - n/2) built on its bits (exact) */
+#if defined(__AVR__)
+#include <avr/pgmspace.h>
+#define SYMQUAD_FX_PROGMEM PROGMEM
+#define SYMQUAD_FX_TAB(j) pgm_read_word(&symquad_fx_sqrt_tab[j])
+#else
+#define SYMQUAD_FX_PROGMEM
+#define SYMQUAD_FX_TAB(j) (symquad_fx_sqrt_tab[j])
+#endif
+static const uint16_t symquad_fx_sqrt_tab[193] SYMQUAD_FX_PROGMEM = {{{rows}}};
 #if defined(__GNUC__) && !defined(__clang__)
 __attribute__((optimize("O2")))
 #endif
-static uint16_t symquad_fx_isqrt(uint32_t x)
-{
-  uint32_t res = 0, bit = 1UL << 30;
-  uint8_t i;
-  for (i = 0; i < 16; ++i) {
-    uint32_t t = res + bit;
-    res >>= 1;
-    if (x >= t) {
-      x -= t;
-      res += bit;
-    }
-    bit >>= 2;
-  }
-  return (uint16_t)res;
-}
-"""
+static float symquad_fx_sqrt(uint32_t y, uint8_t e0)
+{{
+  union {{ float f; uint8_t b[4]; }} o;
+  union {{ uint32_t u; uint8_t b[4]; uint16_t w[2]; }} v;
+  uint8_t k = 0, i, e;
+  uint16_t a, b, f, r;
+  if (y == 0) return 0.0f;
+  if (y < 0x10000UL) {{ y <<= 16; k = (uint8_t)(k + 8); }}
+  if (y < 0x1000000UL) {{ y <<= 8; k = (uint8_t)(k + 4); }}
+  if (y < 0x10000000UL) {{ y <<= 4; k = (uint8_t)(k + 2); }}
+  if (y < 0x40000000UL) {{ y <<= 2; k = (uint8_t)(k + 1); }}
+  v.u = y;                                /* little-endian bytes on the AVR and the host */
+  i = v.b[3];
+  f = (uint16_t)((uint16_t)v.b[2] << 8 | v.b[1]);
+  a = SYMQUAD_FX_TAB(i - 64);
+  b = SYMQUAD_FX_TAB(i - 63);
+  v.u = (uint32_t)(uint16_t)(b - a) * f;
+  r = (uint16_t)(a + v.w[1]);             /* 15 bits: the root's fraction below its leading 1 */
+  e = (uint8_t)(e0 - k);                  /* the float's exponent field */
+  o.b[0] = 0;
+  o.b[1] = (uint8_t)r;
+  o.b[2] = (uint8_t)((uint8_t)(r >> 8) | (uint8_t)(e << 7));
+  o.b[3] = (uint8_t)(e >> 1);
+  return o.f;
+}}"""
 
 
-def helpers_c(muls: set[int], isqrt: bool = False) -> str:
+def helpers_c(muls: set[int], table_sqrt: bool = False) -> str:
     out = ["""\
 /* fixed-point helpers (codegen/fixedpoint.py) */
 /* floor(x * 2^n) of a float whose |x| 2^n < 2^31 (the interval analysis guarantees it) */
@@ -549,8 +598,8 @@ static inline float symquad_mul_2k_any(float x, int8_t k)
   b.u += (uint32_t)((int32_t)k << 23);
   return b.f;
 }"""]
-    if isqrt:
-        out.append(ISQRT_C.rstrip("\n"))
+    if table_sqrt:
+        out.append(sqrt_c())
     for s in sorted(muls):
         out.append(f"""\
 /* bits [{32 - s}, {64 - s}) of the signed product a*b (floor(a b / 2^{32 - s})) */
@@ -616,12 +665,12 @@ def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list
     ns = [v.n for v in fk.vals.values()]
     header = [f"fixed-point backend (codegen/fixedpoint.py): {fk.n_ops['mul']} int32 products "
               f"(32 x 32 -> 64, a 32-bit window), {fk.n_ops['add']} int32 add, {fk.n_ops['in']} "
-              f"float -> Q conversions, {fk.n_ops['int_sqrt']} integer sqrt, {fk.n_ops['island_sqrt']} float-island sqrt (the cost table decides); formats "
+              f"float -> Q conversions, {fk.n_ops['table_sqrt']} table sqrt, {fk.n_ops['island_sqrt']} float-island sqrt (the cost table decides); formats "
               f"Q{31 - max(ns)}.{max(ns)} .. Q{31 - min(ns)}.{min(ns)} from the interval analysis "
               "of the input checks' domain (no intermediate can overflow)",
               "computed bound |Omega_fixed - Omega_exact| per rotor (rad/s): "
               + ", ".join(f"{b:.4f}" for b in fk.omega_bounds())]
-    return helpers_c(fk.mul_variants, fk.n_ops["int_sqrt"] > 0) + kernel_c(fk, lk.kernel), header
+    return helpers_c(fk.mul_variants, fk.n_ops["table_sqrt"] > 0) + kernel_c(fk, lk.kernel), header
 
 
 def float32_bound(lk, domain: dict) -> list[float]:
