@@ -43,6 +43,18 @@ ISLAND_SQRT = ("floatunsisf", "sqrt")     # the float island √: both from cost
 MUST_BOUND = 0.46         # rad/s: half an ESC step (Ω_max/1000 ≈ 0.93 rad/s), issue 23
 
 
+TRUNCATE_FROM = 20
+"""Products whose result has at least this many fraction bits leave out the three byte products
+below bit 16 (a0 b0, a0 b1, a1 b0: < 2^25.01, below the window's lowest bit 2^25): 3 MULs fewer,
+the result floor(a b / 2^w) or one less (the bound counts 2 LSB); the host computes the same
+integer (the dropped part subtracted).  Coarser products (the Ω² sums' terms, whose LSB is what
+the bound is made of) are exact floors."""
+
+
+def mul_name(s: int, truncated: bool) -> str:
+    return f"symquad_fx_mul{'t' if truncated else ''}_{s}"
+
+
 class FixedError(ValueError):
     pass
 
@@ -197,10 +209,11 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             s = 0
         s = min(s, 7)
         nr = e + x.n - 32 + s
-        muls.add(s)
+        tr = nr >= TRUNCATE_FROM
+        muls.add((s, tr))
         ops["mul"] += 1
-        err = err_exact + _e(-(2.0 ** -nr), 0.0)
-        return new(slot, nr, rng, err, f"symquad_fx_mul_{s}({x.c}, {K}L)")
+        err = err_exact + _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0)
+        return new(slot, nr, rng, err, f"{mul_name(s, tr)}({x.c}, {K}L)")
 
     def add(a: Val, b: Val, sign: int, slot: int) -> Val:
         rng = iv[slot]
@@ -309,10 +322,11 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
                     s = 0
                 s = min(s, 7)
                 nr = a.n + b.n - 32 + s
-                muls.add(s)
+                tr = nr >= TRUNCATE_FROM
+                muls.add((s, tr))
                 ops["mul"] += 1
-                vals[ins.out] = new(ins.out, nr, rng, err_exact + _e(-(2.0 ** -nr), 0.0),
-                                    f"symquad_fx_mul_{s}({a.c}, {b.c})")
+                vals[ins.out] = new(ins.out, nr, rng, err_exact + _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0),
+                                    f"{mul_name(s, tr)}({a.c}, {b.c})")
         elif op in ("fmax", "fmin"):
             a, b = args
             if isinstance(a, float):
@@ -435,7 +449,7 @@ def fixed_kernel(lk, domain: dict, target: str = "atmega2560") -> FixedKernel:
 
 # ---- C ----------------------------------------------------------------------------------------
 
-def _mul_asm(s: int) -> str:
+def _mul_asm(s: int, truncated: bool = False) -> str:
     """AVR assembly of symquad_fx_mul_s: bits [32−s, 64−s) of the signed 64-bit product a·b
     (floor), column-wise over the 16 byte products (unsigned MUL), then the two's-complement
     correction of the high word, then the window's s left shifts."""
@@ -452,7 +466,7 @@ def _mul_asm(s: int) -> str:
     for k in range(8):
         for i in range(4):
             j = k - i
-            if 0 <= j < 4:
+            if 0 <= j < 4 and not (truncated and k < 2):
                 lines += [f"mul {A[i]}, {B[j]}", f"add {acc[0]}, r0", f"adc {acc[1]}, r1"]
                 if acc[2] is not None:       # from column 5 on the product has no byte above to carry into
                     lines.append(f"adc {acc[2]}, {Z}")
@@ -552,6 +566,15 @@ static float symquad_fx_sqrt(uint32_t y, uint8_t e0)
 }}"""
 
 
+def _host_drop(truncated: bool) -> str:
+    if not truncated:
+        return ""
+    return ("  {  /* the byte products the AVR leaves out (a0 b0, a0 b1, a1 b0: unsigned low bytes) */\n"
+            "    uint32_t a0 = (uint8_t)a, a1 = (uint8_t)((uint32_t)a >> 8), b0 = (uint8_t)b, "
+            "b1 = (uint8_t)((uint32_t)b >> 8);\n"
+            "    p -= (int64_t)(a0 * b0 + ((a0 * b1 + a1 * b0) << 8));\n  }\n")
+
+
 def helpers_c(muls: set[int], table_sqrt: bool = False) -> str:
     out = ["""\
 /* fixed-point helpers (codegen/fixedpoint.py) */
@@ -600,22 +623,22 @@ static inline float symquad_mul_2k_any(float x, int8_t k)
 }"""]
     if table_sqrt:
         out.append(sqrt_c())
-    for s in sorted(muls):
+    for s, tr in sorted(muls):
         out.append(f"""\
-/* bits [{32 - s}, {64 - s}) of the signed product a*b (floor(a b / 2^{32 - s})) */
-static int32_t symquad_fx_mul_{s}(int32_t a, int32_t b)
+/* bits [{32 - s}, {64 - s}) of the signed product a*b{" less its three low byte products (TRUNCATE_FROM)" if tr else ""} (floor) */
+static int32_t {mul_name(s, tr)}(int32_t a, int32_t b)
 {{
 #if defined(__AVR__)
   int32_t r;
   uint32_t t;
   uint8_t z;
   __asm__ (
-{_mul_asm(s)}
+{_mul_asm(s, tr)}
       : "=&r" (r), "=&r" (t), "=&r" (z) : "r" (a), "r" (b) : "r0");
   return r;
 #else
   int64_t p = (int64_t)a * (int64_t)b;
-  return (int32_t)(p >> {32 - s});   /* arithmetic shift: floor (gcc) */
+{_host_drop(tr)}  return (int32_t)(p >> {32 - s});   /* arithmetic shift: floor (gcc) */
 #endif
 }}""")
     return "\n".join(out) + "\n"

@@ -188,7 +188,8 @@ def test_host_and_avr_identical(fixed_files, P, tmp_path):
 @needs_avr
 def test_avr_product_windows_are_exact(tmp_path):
     """symquad_fx_mul_s on the AVR (assembly) = floor(a b / 2^(32 − s)) for extreme and random
-    operands, s = 0, 1, 3, 7."""
+    operands, s = 0, 1, 3, 7; symquad_fx_mult_s = floor((a b − d) / 2^(32 − s)), d the three low
+    byte products it leaves out (the host's C computes the same)."""
     rng = np.random.default_rng(3)
     ext = [0, 1, -1, 2**31 - 1, -2**31, 2**30, -2**30, 12345, -12345, 0x7F00FF00, -0x00FF00FF]
     pairs = [(a, b) for a in ext for b in ext] + [tuple(int(x) for x in rng.integers(-2**31, 2**31, 2))
@@ -202,10 +203,10 @@ def test_avr_product_windows_are_exact(tmp_path):
 #include <avr/sleep.h>
 #include <stdint.h>
 static inline int32_t symquad_bits(float x) {{ union {{ float f; int32_t i; }} u; u.f = x; return u.i; }}
-{fixedpoint.helpers_c(set(S))}
+{fixedpoint.helpers_c({(s, t) for s in S for t in (False, True)})}
 static const int32_t A[{len(pairs)}] = {{{", ".join(lit(p[0]) for p in pairs)}}};
 static const int32_t B[{len(pairs)}] = {{{", ".join(lit(p[1]) for p in pairs)}}};
-volatile int32_t bench_out[4];
+volatile int32_t bench_out[8];
 volatile float fin = 1.0f;
 volatile int32_t sink;
 int main(void)
@@ -219,6 +220,10 @@ int main(void)
     bench_out[1] = symquad_fx_mul_1(a, b);
     bench_out[2] = symquad_fx_mul_3(a, b);
     bench_out[3] = symquad_fx_mul_7(a, b);
+    bench_out[4] = symquad_fx_mult_0(a, b);
+    bench_out[5] = symquad_fx_mult_1(a, b);
+    bench_out[6] = symquad_fx_mult_3(a, b);
+    bench_out[7] = symquad_fx_mult_7(a, b);
     GPIOR0 = 3;
   }}
   sink = symquad_fx_in(fin, 3);
@@ -234,9 +239,11 @@ int main(void)
     assert len(steps) == len(pairs)
     for (a, b), st in zip(pairs, steps):
         got = np.frombuffer(st["out"], "<i4").tolist()
-        want = [((a * b >> (32 - s)) + 2**31) % 2**32 - 2**31 for s in S]
+        a0, a1, b0, b1 = a & 255, (a >> 8) & 255, b & 255, (b >> 8) & 255
+        drop = a0 * b0 + ((a0 * b1 + a1 * b0) << 8)
+        want = [(((a * b - d) >> (32 - s)) + 2**31) % 2**32 - 2**31 for d in (0, drop) for s in S]
         assert got == want, (a, b)
-    assert max(s["cycles"] for s in steps) < 130       # the call included (measured: 108..114)
+    assert max(s["cycles"] for s in steps) < 130       # symquad_fx_mul_0, the call included (measured: 108..114)
 
 
 def test_input_conversion_is_the_floor(fixed_files, tmp_path):
