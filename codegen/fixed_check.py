@@ -228,14 +228,21 @@ int main(void)
     return out[:, :4].copy(), out[:, 4].astype(np.int32), [s["cycles"] for s in steps]
 
 
-def measure(law: str, n: int = 1_000_000, seed: int = 23, params=None, gains=None) -> dict:
-    """Measured max |Ω_fixed − Ω_exact| over n sampled valid vectors against the computed bound."""
-    from . import fixedpoint
+def measure(law: str, n: int = 1_000_000, seed: int = 23, params=None, gains=None,
+            backend: str = "fixed") -> dict:
+    """Measured max |Ω − Ω_exact| over n sampled valid vectors against the computed bound of the
+    backend (fixed: codegen/fixedpoint.py's; float: fixedpoint.float32_bound, the same analysis
+    for the float32 kernel)."""
+    from . import fixedpoint, intervals
     P = params_mod.load(params)
-    G = gains_mod.load(gains).with_backend("fixed")
+    G = gains_mod.load(gains).with_backend(backend)
     files = generate.render(P, G, budget=False)
     lk = generate.law_kernel(law, P, G)
-    fk = fixedpoint.law_bound(law, lk, P, G, generate.LIMITS, registry.get(law).ref_kind)
+    kind = registry.get(law).ref_kind
+    if backend == "fixed":
+        bounds = fixedpoint.law_bound(law, lk, P, G, generate.LIMITS, kind).omega_bounds()
+    else:
+        bounds = fixedpoint.float32_bound(lk, intervals.step_domain(law, P, G, generate.LIMITS, 7, kind))
     with tempfile.TemporaryDirectory(prefix="symquad-fixed-") as d:
         lib = build_host(files, law, Path(d))
         errs = np.zeros(4)
@@ -248,8 +255,8 @@ def measure(law: str, n: int = 1_000_000, seed: int = 23, params=None, gains=Non
             ok = st <= 1
             ex = exact_omega(law, P, G, X[ok])
             errs = np.maximum(errs, np.abs(om[ok].astype(np.float64) - ex).max(axis=0))
-    b = fk.omega_bounds()
-    return {"law": law, "vectors": n, "measured_max_rad_s": errs.tolist(), "bound_rad_s": b,
+    b = bounds
+    return {"law": law, "backend": backend, "vectors": n, "measured_max_rad_s": errs.tolist(), "bound_rad_s": b,
             "ratio": [float(e / bb) for e, bb in zip(errs, b)], "statuses": sorted(statuses)}
 
 

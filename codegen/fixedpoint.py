@@ -171,6 +171,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
     ops = {"mul": 0, "add": 0, "shift": 0, "in": 0, "cmp": 0, "island_sqrt": 0, "table_sqrt": 0}
     ints = graph.int_slots(body)
     aligned: dict[str, list[int]] = {}
+    ins_n: set[int] = set()
 
     def var(slot: int) -> str:
         return f"x{slot}"
@@ -255,7 +256,8 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             names = [nm for nm, _ in kernel.inputs]
             src = f"{names[i]}[{j}]"
             ops["in"] += 1
-            vals[ins.out] = new(ins.out, n, rng, _e(-(2.0 ** -n), 0.0), f"symquad_fx_in({src}, {n})")
+            ins_n.add(n)
+            vals[ins.out] = new(ins.out, n, rng, _e(-(2.0 ** -n), 0.0), f"symquad_fx_in_{n}({src})")
             continue
         if op == "output":
             o, j = ins.out
@@ -388,6 +390,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
     sig = ", ".join(f"const float *{nm}" for nm, _ in kernel.inputs)
     fk = FixedKernel(kernel.name, lines, decls, vals, outputs, muls, ops, sig)
     fk.aligned = aligned
+    fk.in_formats = ins_n
     return fk
 
 
@@ -575,14 +578,14 @@ def _host_drop(truncated: bool) -> str:
             "    p -= (int64_t)(a0 * b0 + ((a0 * b1 + a1 * b0) << 8));\n  }\n")
 
 
-def helpers_c(muls: set[int], table_sqrt: bool = False) -> str:
+def helpers_c(muls: set[int], table_sqrt: bool = False, in_formats=()) -> str:
     out = ["""\
 /* fixed-point helpers (codegen/fixedpoint.py) */
 /* floor(x * 2^n) of a float whose |x| 2^n < 2^31 (the interval analysis guarantees it) */
 #if defined(__GNUC__) && !defined(__clang__)
-__attribute__((optimize("O2")))
+__attribute__((always_inline, optimize("O2")))
 #endif
-static int32_t symquad_fx_in(float x, int8_t n)
+static inline int32_t symquad_fx_in(float x, int8_t n)
 {
   union { float f; uint32_t u; uint8_t b[4]; } v;
   uint8_t e, neg, k;
@@ -621,6 +624,9 @@ static inline float symquad_mul_2k_any(float x, int8_t k)
   b.u += (uint32_t)((int32_t)k << 23);
   return b.f;
 }"""]
+    for n in sorted(in_formats):     # inlined at each input: n a constant there (11.9k cycles, 11.4 KB
+        # for bs_quat; one called copy per format: 12.4k cycles, 6.0 KB)
+        out.append(f"#define symquad_fx_in_{n}(x) symquad_fx_in((x), {n})")
     if table_sqrt:
         out.append(sqrt_c())
     for s, tr in sorted(muls):
@@ -693,7 +699,7 @@ def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list
               "of the input checks' domain (no intermediate can overflow)",
               "computed bound |Omega_fixed - Omega_exact| per rotor (rad/s): "
               + ", ".join(f"{b:.4f}" for b in fk.omega_bounds())]
-    return helpers_c(fk.mul_variants, fk.n_ops["table_sqrt"] > 0) + kernel_c(fk, lk.kernel), header
+    return helpers_c(fk.mul_variants, fk.n_ops["table_sqrt"] > 0, fk.in_formats) + kernel_c(fk, lk.kernel), header
 
 
 def float32_bound(lk, domain: dict) -> list[float]:

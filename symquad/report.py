@@ -159,6 +159,39 @@ def bench_avr() -> str:
     return "\n".join(lines)
 
 
+FIXED_LAWS = ("bs_quat",)
+FIXED_FUZZ_N = 1_000_000
+
+
+def fixed_backend() -> str:
+    """The fixed-point backend (codegen/fixedpoint.py) against float32 per law it covers: the
+    bench's step cycles (simavr, all vectors), flash, the computed bounds on |Ω − Ω_exact| and
+    the errors measured on 1e6 valid vectors (codegen/fixed_check.py), the formats."""
+    from .codegen import bench, fixed_check
+    fl = bench.run_avr_bench()
+    fx = bench.run_avr_bench(laws=FIXED_LAWS, backend="fixed")
+    lines = ["| law | float32 step max | fixed step max | fixed / float | float32 flash (B) | fixed flash (B) "
+             "| float32 bound (rad/s) | float32 measured | fixed bound (rad/s) | fixed measured | measured / bound "
+             "| formats (narrowest .. widest) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for law in FIXED_LAWS:
+        a, b = fl["laws"][law], fx["laws"][law]
+        mf = fixed_check.measure(law, FIXED_FUZZ_N, backend="float")
+        mx = fixed_check.measure(law, FIXED_FUZZ_N, backend="fixed")
+        eb = b["error_bound"]
+        lines.append(f"| {law} | {_int(a['cycles']['max'])} | {_int(b['cycles']['max'])} | "
+                     f"{b['cycles']['max'] / a['cycles']['max']:.2f} | {_int(a['flash_bytes'])} | "
+                     f"{_int(b['flash_bytes'])} | {max(mf['bound_rad_s']):.2f} | "
+                     f"{max(mf['measured_max_rad_s']):.3f} | {eb['max_rad_s']:.2f} | "
+                     f"{max(mx['measured_max_rad_s']):.3f} | {max(mx['ratio']):.2f} | "
+                     f"{eb['formats']['narrowest']} .. {eb['formats']['widest']} |")
+    lines += ["", f"Bounds: per rotor, the largest of the four, over the whole declared input domain; measured: "
+              f"the largest |Ω − Ω_exact| over {FIXED_FUZZ_N:,} valid vectors (seed 23), Ω_exact the kernel "
+              "evaluated in float64.  The issue's target, 0.46 rad/s (half an ESC step), is not met: see "
+              "\"What limits the bound\" below."]
+    return "\n".join(lines)
+
+
 SWEEP_N = 10_000
 
 
@@ -599,6 +632,8 @@ SECTIONS = {s.name: s for s in (
     Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False),
     Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr),
     Section("wcet_costs", "worst-case cycles of the avr-libc routines (cost table)", wcet_costs),
+    Section("fixed_backend", "the fixed-point backend against float32: cycles, flash, error bounds",
+            fixed_backend, cheap=False),
     Section("sweeps", "Monte Carlo sweeps, 10,000 runs per law", sweeps, cheap=False),
     Section("tuning", "tuned gains against the shipped ones on a held-out sweep (symquad tune)",
             tuning, cheap=False),
