@@ -103,29 +103,47 @@ def exact_omega(law: str, P, G, X: np.ndarray) -> np.ndarray:
     return out
 
 
-def driver_source(law: str) -> str:
-    """C: run(n, X, omega, status): per vector a fresh state with omega_last, then one step."""
+def step_one_c(law: str) -> str:
+    """C: one step of the law on a vector x (:func:`sample`'s layout) from a fresh state with
+    x's omega_last; FIXED_MARK(k) around the step (the AVR driver's GPIOR0 markers)."""
     return f"""\
+#ifndef FIXED_MARK
+#define FIXED_MARK(k)
+#endif
+static int symquad_fixed_step1(const float *x, float *om)
+{{
+  symquad_{law}_state s;
+  symquad_meas m;
+  symquad_ref r;
+  uint8_t i;
+  int st;
+  memset(&r, 0, sizeof r);
+  symquad_{law}_init(&s);
+  for (i = 0; i < 4; ++i) m.q[i] = x[i];
+  for (i = 0; i < 3; ++i) m.omega[i] = x[4 + i];
+  for (i = 0; i < 4; ++i) r.q[i] = x[7 + i];
+  for (i = 0; i < 3; ++i) r.omega[i] = x[11 + i];
+  r.thrust = x[14];
+  for (i = 0; i < 4; ++i) s.omega_last[i] = x[15 + i];
+  FIXED_MARK(1);
+  st = symquad_{law}_step(&s, &m, &r, x[19], om);
+  FIXED_MARK(2);
+  return st;
+}}
+"""
+
+
+def driver_source(law: str) -> str:
+    """C: run(n, X, omega, status): :func:`step_one_c` on each vector."""
+    return f"""\
+#include <stdint.h>
 #include <string.h>
 #include "symquad.h"
+{step_one_c(law)}
 int symquad_fixed_run(int n, const float *X, float *omega, int *status)
 {{
-  int v, i;
-  for (v = 0; v < n; ++v) {{
-    const float *x = X + (long)v * {N_IN};
-    symquad_{law}_state s;
-    symquad_meas m;
-    symquad_ref r;
-    memset(&r, 0, sizeof r);
-    symquad_{law}_init(&s);
-    for (i = 0; i < 4; ++i) m.q[i] = x[i];
-    for (i = 0; i < 3; ++i) m.omega[i] = x[4 + i];
-    for (i = 0; i < 4; ++i) r.q[i] = x[7 + i];
-    for (i = 0; i < 3; ++i) r.omega[i] = x[11 + i];
-    r.thrust = x[14];
-    for (i = 0; i < 4; ++i) s.omega_last[i] = x[15 + i];
-    status[v] = symquad_{law}_step(&s, &m, &r, x[19], omega + 4 * v);
-  }}
+  int v;
+  for (v = 0; v < n; ++v) status[v] = symquad_fixed_step1(X + (long)v * {N_IN}, omega + 4 * v);
   return n;
 }}
 """
@@ -184,6 +202,8 @@ def avr_run(files: dict[str, str], law: str, X: np.ndarray, work: Path) -> tuple
 #include <avr/sleep.h>
 #include <string.h>
 #include "symquad.h"
+#define FIXED_MARK(k) (GPIOR0 = (k))
+{step_one_c(law)}
 static const uint32_t V[{n}][{N_IN}] PROGMEM = {{   /* the float32 bit patterns */
 {rows}
 }};
@@ -194,22 +214,9 @@ int main(void)
   uint8_t i;
   for (v = 0; v < {n}U; ++v) {{
     float x[{N_IN}], om[4];
-    symquad_{law}_state s;
-    symquad_meas m;
-    symquad_ref r;
     int st;
     memcpy_P(x, V[v], sizeof x);
-    memset(&r, 0, sizeof r);
-    symquad_{law}_init(&s);
-    for (i = 0; i < 4; ++i) m.q[i] = x[i];
-    for (i = 0; i < 3; ++i) m.omega[i] = x[4 + i];
-    for (i = 0; i < 4; ++i) r.q[i] = x[7 + i];
-    for (i = 0; i < 3; ++i) r.omega[i] = x[11 + i];
-    r.thrust = x[14];
-    for (i = 0; i < 4; ++i) s.omega_last[i] = x[15 + i];
-    GPIOR0 = 1;
-    st = symquad_{law}_step(&s, &m, &r, x[19], om);
-    GPIOR0 = 2;
+    st = symquad_fixed_step1(x, om);
     for (i = 0; i < 4; ++i) bench_out[i] = om[i];
     bench_out[4] = (float)st;
     GPIOR0 = 3;
