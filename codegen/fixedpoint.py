@@ -456,15 +456,18 @@ def _mul_asm(s: int, truncated: bool = False) -> str:
     """AVR assembly of symquad_fx_mul_s: bits [32−s, 64−s) of the signed 64-bit product a·b
     (floor), column-wise over the 16 byte products (unsigned MUL), then the two's-complement
     correction of the high word, then the window's s left shifts."""
-    # operands: %0 the result r, %1 a scratch word t, %2 a zero byte z, %3 = a, %4 = b
-    A = ["%A3", "%B3", "%C3", "%D3"]
-    B = ["%A4", "%B4", "%C4", "%D4"]
-    T = ["%A1", "%B1", "%C1", "%D1"]
+    # operands: %0 the result r (written last: it may share registers with a or b), %1..%4
+    # scratch bytes t0..t3, %5 a zero byte z, %6 a scratch byte u, %7 = a, %8 = b (single bytes:
+    # the compiler finds them among the call-clobbered registers before it saves others)
+    A = ["%A7", "%B7", "%C7", "%D7"]
+    B = ["%A8", "%B8", "%C8", "%D8"]
+    T = ["%1", "%2", "%3", "%4"]
     R = ["%A0", "%B0", "%C0", "%D0"]
-    Z = "%2"
+    U = "%6"
+    Z = "%5"
     lines = [f"clr {Z}", f"clr {T[0]}", f"clr {T[1]}", f"clr {T[2]}"]
     acc = [T[0], T[1], T[2]]
-    free = [T[3], R[0]]
+    free = [T[3], U]
     outs = {}
     for k in range(8):
         for i in range(4):
@@ -493,8 +496,8 @@ def _mul_asm(s: int, truncated: bool = False) -> str:
               f"sbc {p[3]}, {A[2]}", f"sbc {p[4]}, {A[3]}", "2:"]
     for _ in range(s):
         lines += [f"lsl {p[0]}", f"rol {p[1]}", f"rol {p[2]}", f"rol {p[3]}", f"rol {p[4]}"]
-    # result bytes p4..p7 into r (p7 is R[0]: move it first)
-    assert p[4] == R[0] and p[3] == T[3]
+    # result bytes p4..p7 into r, last (a and b are read no more: r may be their registers)
+    assert p == [T[0], T[1], T[2], T[3], U]
     lines += [f"mov {R[3]}, {p[4]}", f"mov {R[2]}, {p[3]}", f"mov {R[1]}, {p[2]}", f"mov {R[0]}, {p[1]}",
               "clr __zero_reg__"]
     return "\n".join(f'      "{ln}\\n\\t"' for ln in lines)
@@ -636,11 +639,11 @@ static int32_t {mul_name(s, tr)}(int32_t a, int32_t b)
 {{
 #if defined(__AVR__)
   int32_t r;
-  uint32_t t;
-  uint8_t z;
+  uint8_t t0, t1, t2, t3, z, u;
   __asm__ (
 {_mul_asm(s, tr)}
-      : "=&r" (r), "=&r" (t), "=&r" (z) : "r" (a), "r" (b) : "r0");
+      : "=r" (r), "=&r" (t0), "=&r" (t1), "=&r" (t2), "=&r" (t3), "=&r" (z), "=&r" (u)
+      : "r" (a), "r" (b) : "r0");
   return r;
 #else
   int64_t p = (int64_t)a * (int64_t)b;
