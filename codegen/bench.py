@@ -194,9 +194,12 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                                       objects=objs)
                 steps += avr.simulate(elf, target=tgt, timed=kernel_symbol(elf, law))[0]
             osz = avr.section_sizes(objs[f"symquad_{law}"])
-            # the static bound where the target has a cost table of its runtime routines
+            # the static bound where the target has a cost table of its runtime routines; not for a
+            # fixed-point kernel: its branchy input conversions (19 inlined, ~5 branches each)
+            # exceed the path-enumerating analysis' step limit (codegen/wcet.py MAX_STEPS)
+            fixed_law = G.backend == "fixed" and fixedpoint.supports(generate.law_kernel(law, P, G))
             bound = (wcet_bound(elf, f"symquad_{law}_step", tgt)
-                     if costtable.path(tgt).is_file() and G.backend == "float" else None)
+                     if costtable.path(tgt).is_file() and not fixed_law else None)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
             state_bytes = syms["bench_state"][1]
