@@ -282,3 +282,19 @@ def test_closed_loop_settles_as_the_float_backend(P, G):
         for axis, a in m["float"]["axes"].items():
             f, x = a["settle_s"], m["fixed"]["axes"][axis]["settle_s"]
             assert math.isfinite(f) and abs(x - f) <= 0.01 * f, (scen, axis, f, x)
+
+
+def test_project_fuzzer_passes_with_the_fixed_backend(tmp_path):
+    """`symquad fuzz`'s own harness (ASan + UBSan, NaN/inf/huge/denormal inputs, corrupt states,
+    long noisy runs) on the tree with [control] backend = "fixed": every check passes for the
+    fixed law as for the float ones."""
+    from symquad import fuzz
+    src = gains_mod.DEFAULT_PATH.read_text()
+    g = tmp_path / "fixed_gains.toml"
+    g.write_text(src.replace("[control]\n", '[control]\nbackend = "fixed"\n', 1))
+    assert gains_mod.load(g).backend == "fixed"
+    res = fuzz.run(n=20_000, gains_path=g, laws=(LAW,), n_estimators=1)
+    assert fuzz.passed(res), res
+    e = res["laws"][LAW]
+    assert e["accepted"] > 5_000 and e["rejected"] > 5_000
+    assert e["non_finite_outputs"] == 0 and e["out_of_range_outputs"] == 0
