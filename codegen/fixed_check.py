@@ -249,7 +249,8 @@ def measure(law: str, n: int = 1_000_000, seed: int = 23, params=None, gains=Non
     if backend == "fixed":
         bounds = fixedpoint.law_bound(law, lk, P, G, generate.LIMITS, kind).omega_bounds()
     else:
-        bounds = fixedpoint.float32_bound(lk, intervals.step_domain(law, P, G, generate.LIMITS, 7, kind))
+        bounds = fixedpoint.float32_bound(lk, intervals.step_domain(law, P, G, generate.LIMITS, 7, kind),
+                                          intervals.step_bilinear(kind, generate.LIMITS))
     with tempfile.TemporaryDirectory(prefix="symquad-fixed-") as d:
         lib = build_host(files, law, Path(d))
         errs = np.zeros(4)

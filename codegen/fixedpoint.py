@@ -427,13 +427,13 @@ def sqrt_choice() -> tuple[str, int, int]:
     return ("table" if TABLE_SQRT_CYCLES < ISLAND_CYCLES else "island"), TABLE_SQRT_CYCLES, ISLAND_CYCLES
 
 
-def fixed_kernel(lk, domain: dict, target: str = "atmega2560") -> FixedKernel:
+def fixed_kernel(lk, domain: dict, target: str = "atmega2560", bilinear=None) -> FixedKernel:
     """The fixed-point form of a law's kernel (fuzzy_rules.LawKernel without rule bases)."""
     from .intervals import analyse
     if lk.bases:
         raise FixedError(f"{lk.name}: rule bases have no fixed-point form yet")
     island.clear()
-    iv = analyse(lk.body, domain)
+    iv = analyse(lk.body, domain, bilinear)
     kinds = out_kinds_of(lk.kernel, lk.body)
     form = sqrt_choice()[0]
     fk = build(lk.kernel, lk.body, domain, iv, kinds, sqrt_form=form)
@@ -686,9 +686,10 @@ def supports(lk) -> bool:
 
 
 def law_bound(law: str, lk, P, G, limits: dict, ref_kind: str) -> FixedKernel:
-    from .intervals import step_domain
+    from .intervals import step_bilinear, step_domain
     n_meas = 7
-    return fixed_kernel(lk, step_domain(law, P, G, limits, n_meas, ref_kind))
+    return fixed_kernel(lk, step_domain(law, P, G, limits, n_meas, ref_kind),
+                        bilinear=step_bilinear(ref_kind, limits))
 
 
 def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list[str]]:
@@ -705,13 +706,13 @@ def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list
     return helpers_c(fk.mul_variants, fk.n_ops["table_sqrt"] > 0, fk.in_formats) + kernel_c(fk, lk.kernel), header
 
 
-def float32_bound(lk, domain: dict) -> list[float]:
+def float32_bound(lk, domain: dict, bilinear=None) -> list[float]:
     """The same analysis for the float32 kernel (codegen/c_printer.py): every operation rounds
     to nearest, |error| ≤ 2⁻²⁴ |result| (no subnormal result can matter at these magnitudes: a
     subnormal's absolute error 2⁻¹⁵⁰ is added too), inputs exact, constants rounded to float32;
     the bound on |Ω_float − Ω_exact| per rotor, the figure the fixed backend is compared with."""
     from .intervals import analyse
-    iv = analyse(lk.body, domain)
+    iv = analyse(lk.body, domain, bilinear)
     err: dict[int, Interval] = {}
     z = Interval(0.0, 0.0)
     tiny = 2.0 ** -150

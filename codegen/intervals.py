@@ -82,12 +82,22 @@ class Interval:
 BOOL = Interval(0.0, 1.0)
 
 
-def analyse(body: list, domain: dict[tuple[int, int], Interval]) -> dict[int, Interval]:
+def analyse(body: list, domain: dict[tuple[int, int], Interval],
+            bilinear: tuple | None = None) -> dict[int, Interval]:
     """Interval of every work slot of ``body`` (graph.Instr, SSA or not: a slot's interval is
     the one of its last write before each read, the program being straight-line), given the
     interval of every read input element ``domain[(input, element)]``.  An operation the
-    analysis does not know raises ValueError (never a silent unbounded value)."""
+    analysis does not know raises ValueError (never a silent unbounded value).
+
+    ``bilinear = (a, b, na, nb)``: two input vectors (input index a and b, elements 0..3, e.g.
+    the measured and the reference quaternion) whose norms are at most na and nb.  A value that
+    is a bilinear form xᵀ M y of them (sums and constant multiples of products x_i y_j) is then
+    also bounded by ‖M‖₂ na nb (Cauchy–Schwarz), which per-element intervals miss: the
+    quaternion error's components and dot products lie within |q| |q_d|, not within 4 × 1.1²."""
+    import numpy as np
     iv: dict[int, Interval] = {}
+    elem: dict[int, tuple[int, int]] = {}         # slot -> (input, element) of a read input
+    form: dict[int, "np.ndarray"] = {}            # slot -> M of a bilinear form xᵀ M y
 
     def val(a) -> Interval:
         if isinstance(a, graph.Operand):
@@ -101,6 +111,8 @@ def analyse(body: list, domain: dict[tuple[int, int], Interval]) -> dict[int, In
             if key not in domain:
                 raise ValueError(f"input {key} has no declared range")
             iv[ins.out] = domain[key]
+            elem[ins.out] = key
+            form.pop(ins.out, None)
             continue
         if op == "output":
             continue
@@ -141,8 +153,59 @@ def analyse(body: list, domain: dict[tuple[int, int], Interval]) -> dict[int, In
             r = Interval(-_up(math.pi), _up(math.pi))
         else:
             raise ValueError(f"interval analysis: operation {op!r} is not supported")
+        elem.pop(ins.out, None)
+        form.pop(ins.out, None)
+        if bilinear is not None:
+            M = _bilinear_form(op, ins.args, elem, form, bilinear)
+            if M is not None:
+                form[ins.out] = M
+                m = _up(float(np.linalg.norm(M, 2)) * (1 + 1e-12) * bilinear[2] * bilinear[3])
+                r = Interval(max(r.lo, -m), min(r.hi, m))
         iv[ins.out] = r
     return iv
+
+
+def _bilinear_form(op, args, elem, form, bilinear):
+    """M of xᵀ M y for the result of ``op`` when its operands have forms (or are x_i, y_j)."""
+    import numpy as np
+    a_in, b_in = bilinear[0], bilinear[1]
+
+    def f(x):
+        if x.is_const():
+            return None
+        return form.get(x.value)
+
+    if op == "mul":
+        x, y = args
+        if x.is_const() or y.is_const():
+            c, v = (x, y) if x.is_const() else (y, x)
+            F = f(v)
+            return None if F is None else F * float(c.value)
+        ex, ey = elem.get(x.value), elem.get(y.value)
+        if ex is None or ey is None:
+            return None
+        if ex[0] == b_in and ey[0] == a_in:
+            ex, ey = ey, ex
+        if ex[0] == a_in and ey[0] == b_in and ex[1] < 4 and ey[1] < 4:
+            M = np.zeros((4, 4))
+            M[ex[1], ey[1]] = 1.0
+            return M
+        return None
+    if op == "mulpow2":
+        x, c = args
+        F = f(x)
+        return None if F is None or not c.is_const() else F * float(c.value)
+    if op in ("add", "sub"):
+        Fx, Fy = f(args[0]), f(args[1])
+        if Fx is None or Fy is None:
+            return None
+        return Fx + Fy if op == "add" else Fx - Fy
+    if op == "neg":
+        F = f(args[0])
+        return None if F is None else -F
+    if op == "assign":
+        return f(args[0])
+    return None
 
 
 def step_domain(law: str, P, G, limits: dict, n_meas: int, ref_kind: str) -> dict[tuple[int, int], Interval]:
@@ -181,3 +244,13 @@ def step_domain(law: str, P, G, limits: dict, n_meas: int, ref_kind: str) -> dic
         for i in range(off, off + n):
             d[(0, i)] = Interval(float(lo), float(hi))
     return d
+
+
+def step_bilinear(ref_kind: str, limits: dict) -> tuple | None:
+    """The :func:`analyse` ``bilinear`` argument of a law step: the measured quaternion (input 1,
+    elements 0..3) and the reference quaternion (input 2, elements 0..3 of the quat kind), each
+    of norm at most √(quat_norm2_max) (the input checks)."""
+    if ref_kind != "quat":
+        return None
+    qm = _up(math.sqrt(limits["quat_norm2_max"]))
+    return (1, 2, qm, qm)

@@ -88,7 +88,7 @@ def test_formats_hold_every_value_of_the_domain(P, G, fk):
     X = FC.sample(LAW, 200_000, 5, P).astype(np.float64)
     cols = {1: X[:, 0:7], 2: X[:, 7:14], 3: X[:, 14:15], 4: X[:, 15:19], 5: X[:, 19:20]}
     dom = intervals.step_domain(LAW, P, G, generate.LIMITS, 7, "quat")
-    iv = intervals.analyse(lk.body, dom)
+    iv = intervals.analyse(lk.body, dom, intervals.step_bilinear("quat", generate.LIMITS))
     w = {}
     v = lambda a: np.float64(a.value) if a.is_const() else w[a.value]   # noqa: E731
     ops = {"add": np.add, "sub": np.subtract, "mul": np.multiply, "mulpow2": np.multiply,
@@ -127,10 +127,10 @@ def test_bound_holds_on_a_million_vectors(fk):
 
 def test_fixed_bound_is_tighter_than_float32s(P, G, fk):
     """The same analysis for the float32 kernel gives its own bound; on this domain (rates to
-    34.9 rad/s, Ω² terms up to 3e8 cancelling to [0, Ω_max²]) float32 is 6 times looser."""
+    34.9 rad/s, Ω² terms up to 2e8 cancelling to [0, Ω_max²]) float32's is 8 times looser."""
     lk = generate.law_kernel(LAW, P, G)
     dom = intervals.step_domain(LAW, P, G, generate.LIMITS, 7, "quat")
-    f32 = fixedpoint.float32_bound(lk, dom)
+    f32 = fixedpoint.float32_bound(lk, dom, intervals.step_bilinear("quat", generate.LIMITS))
     assert min(f32) > 5 * max(fk.omega_bounds())
 
 
