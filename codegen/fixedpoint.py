@@ -4,7 +4,7 @@ Stage 3 alternative to :mod:`symquad.codegen.c_printer` for the laws' kernels.  
 optimised IR (codegen/graph.py) and the declared input domain (:func:`intervals.step_domain`):
 
 * **Formats.**  Every value is an ``int32_t`` X with a binary point: value = X·2⁻ⁿ (Qm.n,
-  m + n = 31).  n is the largest that keeps |X| ≤ 2³⁰ for every value the analysis allows
+  m + n = 31).  n is the largest that keeps |X| < 2³¹ for every value the analysis allows
   (its interval plus its accumulated rounding error), so no intermediate can overflow by
   construction: the interval analysis is the proof, and the C carries no saturation.  The
   clamps the law itself has (Ω² into [0, Ω_max²]) are the only ones.
@@ -12,15 +12,17 @@ optimised IR (codegen/graph.py) and the declared input domain (:func:`intervals.
   ±2^k a change of format (no instruction); other products, constants included (the constant
   normalised to 31 bits), through ``symquad_fx_mul_s``: the exact signed 32 × 32 → 64-bit
   product's bits [32−s, 64−s) (floor), AVR inline assembly (16 hardware MULs, column-wise)
-  and the same integer function in C on the host; inputs from the float bit patterns (floor,
-  integer shifts only); √ of Ω² as a float island (the cost table decides: the integer √ and
-  the output conversion cost more than ``__floatunsisf`` + ``sqrt``), so Ω leaves the kernel
-  as float (the ABI of the float kernel, unchanged: the step, its checks and its safe command
-  are the same code).
+  and the same integer function in C on the host (products with ≥ TRUNCATE_FROM fraction bits
+  leave out the three lowest byte products); a product is produced in the format its readers
+  add it in; inputs from the float bit patterns (floor, integer shifts only); √ of Ω² from a
+  table of the normalised radicand (:func:`sqrt_c`; :func:`sqrt_choice` against the float
+  island ``(float)X`` + ``sqrtf``, by measured cycles), the float Ω built on its bits, so Ω
+  leaves the kernel as float (the ABI of the float kernel, unchanged: the step, its checks and
+  its safe command are the same code).
 * **Error bound.**  Each value carries an interval containing (fixed − exact), where exact is
   the real-number evaluation of the same graph on the same float inputs with the generator's
-  (double) constants: input floors, constant roundings, product floors, the float island's two
-  roundings, first-order and second-order terms propagated through every operation
+  (double) constants: input floors, constant roundings, product floors, the table √'s chord
+  error and roundings, first-order and second-order terms propagated through every operation
   (interval arithmetic over the domain, outward rounded: sound, as Daisy/FPTaylor's
   interval mode).  The bound on |Ω_fixed − Ω_exact| per rotor is the output's.
 """
@@ -35,9 +37,6 @@ from .intervals import Interval
 WORD = 31                 # magnitude bits of int32: every |X| <= 2^31 - 2
 FLT_EPS = 2.0 ** -24      # float32 unit roundoff (round to nearest)
 
-# cycles of the backend's building blocks on the ATmega2560 (simavr, the call included;
-# `python -m symquad.codegen.fixedpoint --measure`), beside the soft-float cost table
-ISLAND_SQRT = ("floatunsisf", "sqrt")     # the float island √: both from costs.json (wcet)
 
 
 MUST_BOUND = 0.46         # rad/s: half an ESC step (Ω_max/1000 ≈ 0.93 rad/s), issue 23
@@ -395,6 +394,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
 
 
 island: dict[int, dict] = {}
+"""slot -> the bound of a √ result (the kernel's float outputs), filled by :func:`build`."""
 
 
 def out_kinds_of(kernel: graph.Kernel, body: list) -> dict[int, str]:
