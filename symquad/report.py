@@ -167,13 +167,23 @@ def fixed_backend() -> str:
     """The fixed-point backend (codegen/fixedpoint.py) against float32 per law it covers: the
     bench's step cycles (simavr, all vectors), flash, the computed bounds on |Ω − Ω_exact| and
     the errors measured on 1e6 valid vectors (codegen/fixed_check.py), the formats."""
+    import tempfile
+    from . import sweep
     from .codegen import bench, fixed_check
+    from .laws import gains as gains_mod
     fl = bench.run_avr_bench()
     fx = bench.run_avr_bench(laws=FIXED_LAWS, backend="fixed")
     lines = ["| law | float32 step max | fixed step max | fixed / float | float32 flash (B) | fixed flash (B) "
              "| float32 bound (rad/s) | float32 measured | fixed bound (rad/s) | fixed measured | measured / bound "
-             "| formats (narrowest .. widest) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| formats (narrowest .. widest) | sweep success float32 / fixed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory(prefix="symquad-report-") as d:
+        gp = Path(d) / "fixed_gains.toml"
+        gp.write_text(gains_mod.DEFAULT_PATH.read_text(encoding="utf-8").replace(
+            "[control]\n", '[control]\nbackend = "fixed"\n', 1), encoding="utf-8")
+        success = {law: (sweep.run(law, SWEEP_N, workers=0)[1]["success_rate"],
+                         sweep.run(law, SWEEP_N, workers=0, gains_path=str(gp))[1]["success_rate"])
+                   for law in FIXED_LAWS}
     for law in FIXED_LAWS:
         a, b = fl["laws"][law], fx["laws"][law]
         mf = fixed_check.measure(law, FIXED_FUZZ_N, backend="float")
@@ -184,10 +194,12 @@ def fixed_backend() -> str:
                      f"{_int(b['flash_bytes'])} | {max(mf['bound_rad_s']):.2f} | "
                      f"{max(mf['measured_max_rad_s']):.3f} | {eb['max_rad_s']:.2f} | "
                      f"{max(mx['measured_max_rad_s']):.3f} | {max(mx['ratio']):.2f} | "
-                     f"{eb['formats']['narrowest']} .. {eb['formats']['widest']} |")
+                     f"{eb['formats']['narrowest']} .. {eb['formats']['widest']} | "
+                     f"{100 * success[law][0]:.2f} % / {100 * success[law][1]:.2f} % |")
     lines += ["", f"Bounds: per rotor, the largest of the four, over the whole declared input domain; measured: "
               f"the largest |Ω − Ω_exact| over {FIXED_FUZZ_N:,} valid vectors (seed 23), Ω_exact the kernel "
-              "evaluated in float64.  The issue's target, 0.46 rad/s (half an ESC step), is not met: see "
+              f"evaluated in float64; sweep: `symquad sweep --controller LAW --n {SWEEP_N:,}` (default "
+              "uncertainties, `regulate`, seed 0) with each backend's gains file.  The issue's target, 0.46 rad/s (half an ESC step), is not met: see "
               "\"What limits the bound\" below."]
     return "\n".join(lines)
 
