@@ -38,7 +38,7 @@ from symquad.laws import registry
 
 from symquad import estimators as est_mod
 
-from . import c_printer, estimator_c, fuzzy_rules, graph, mathlib
+from . import c_printer, estimator_c, fixedpoint, fuzzy_rules, graph, mathlib
 from . import targets as targets_mod
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -191,6 +191,7 @@ SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/abi.py", "symquad/a
            "symquad/models.py", "symquad/params.py", "symquad/laws/*.py", "symquad/estimators/*.py",
            "codegen/estimator_c.py", "codegen/generate.py",
            "codegen/graph.py", "codegen/c_printer.py", "codegen/fuzzy_rules.py", "codegen/mathlib.py",
+           "codegen/fixedpoint.py", "codegen/intervals.py",
            "codegen/templates/*.j2", "codegen/targets/__init__.py", "codegen/targets/*/target.toml",
            "codegen/targets/*/templates/*.j2")
 PACKAGE_ROOTS = {"symquad": Path(symquad.__file__).resolve().parent,
@@ -237,12 +238,21 @@ def describe(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         "params_file": Path(P.path).name,
         "gains_file": Path(G.path).name,
         "params": pj,
-        "gains": {s: v for s, v in G.as_json().items() if s in gains_mod.COMMON or s in laws},
+        "gains": _described_gains(G, laws),
         "limits": LIMITS,
         "abi": abi.describe([registry.get(law) for law in laws], list(est_mod.ESTIMATORS.values())),
         "estimators": {"names": list(est_mod.names()), "estimation": G.as_json()["estimation"],
                        "gains": {e: G.as_json()[e] for e in est_mod.names()}},
     }
+
+
+def _described_gains(G, laws) -> dict:
+    """The gains of the build description; [control] backend only when it is not the default
+    float (a float tree's description, and so every file's hash, is the one it always was)."""
+    out = {s: v for s, v in G.as_json().items() if s in gains_mod.COMMON or s in laws}
+    if out["control"].get("backend", "float") == "float":
+        out["control"] = {k: v for k, v in out["control"].items() if k != "backend"}
+    return out
 
 
 def description_hash(desc: dict) -> str:
@@ -552,11 +562,17 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
     for meta in metas:
         k = kernels[meta["name"]]
         meta = dict(meta, **scale_meta(k, meta))
+        code, extra = fuzzy_rules.kernel_c(k, with_library=False), []
+        if G.backend == "fixed" and fixedpoint.supports(k):
+            try:
+                code, extra = fixedpoint.law_code(meta["name"], k, P, G, LIMITS, meta["ref_kind"])
+            except fixedpoint.FixedError as exc:
+                raise GenerateError(f"{G.path}: control.backend = fixed: {meta['name']}: {exc}") from None
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
-            **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k, with_library=False),
+            **common_ctx, law=meta, kernel_name=k.name, kernel_code=code,
             state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
-            + ops_lines(k, tgt) + [wrapper_ops_line(meta)]
+            + ops_lines(k, tgt) + [wrapper_ops_line(meta)] + extra
             + ([f"symquad_{meta['name']}_step: {WCET_MARK}"] if tgt.family == "avr" else []))
     est_t = env.get_template("estimator.c.j2")
     for em in est_metas:
@@ -1017,14 +1033,14 @@ def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=Non
 
 def stale_files(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
                 laws=None, example_law: str = EXAMPLE_LAW,
-                target: str = targets_mod.DEFAULT) -> list[str]:
+                target: str = targets_mod.DEFAULT, gains: gains_mod.Gains | None = None) -> list[str]:
     """Files of the tree that differ from a fresh rendering (missing or changed).  Files
     symquad does not write (:func:`user_files`) are not part of the tree and are not stale.
     A folder that is not a symquad tree (missing, or without a symquad ``build.json``) raises
     GenerateError: it is not stale, it is something else."""
     out = Path(out_dir)
-    files = render(params_mod.load(params_path), gains_mod.load(gains_path), laws, example_law,
-                   target)
+    files = render(params_mod.load(params_path), gains if gains is not None else gains_mod.load(gains_path),
+                   laws, example_law, target)
     if not out.is_dir():
         raise GenerateError(f"{out}: {'is not a folder' if out.exists() else 'does not exist'}; "
                             "nothing to check (run `symquad generate`)")
