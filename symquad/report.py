@@ -150,14 +150,27 @@ def bench_avr() -> str:
     lines += ["", "Timing guarantee per step (`symquad bench --target avr --json`: `wcet_cycles`, the "
               "static bound of `symquad.codegen.wcet` on the bench ELF linked from the firmware's "
               "own objects; leaves from the cost table `codegen/targets/atmega2560/costs.json`):", "",
-              f"| law | bound (cycles) | measured max | bound / measured | budget at {res['rate_hz']:g} Hz "
-              "| bound within it | rate the bound allows (Hz) |",
-              "|---|---|---|---|---|---|---|"]
+              f"| law | bound (cycles) | measured max | bound / measured | within 400 Hz (40,000) "
+              f"| budget at {res['rate_hz']:g} Hz | bound within it | rate the bound allows (Hz) "
+              "| worst path: mul / add+sub / div / sqrt calls (their cycles) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for law, e in res["laws"].items():
         w = e["wcet_cycles"]
+        pc, pn = e["wcet_path_cycles"], e["wcet_path"]
+
+        def calls(*names):
+            return f"{sum(pn.get(n, 0) for n in names)} ({_int(sum(pc.get(n, 0) for n in names))})"
         lines.append(f"| {law} | {_int(w)} | {_int(e['cycles']['max'])} | {e['wcet_vs_measured']:.2f} | "
+                     f"{'yes' if w <= res['f_cpu'] / 400 else 'no'} | "
                      f"{_int(res['budget_cycles'])} | {'yes' if w <= res['budget_cycles'] else 'no'} | "
-                     f"{res['f_cpu'] / w:.0f} |")
+                     f"{res['f_cpu'] / w:.0f} | {calls('__mulsf3')} / {calls('__addsf3', '__subsf3')} / "
+                     f"{calls('__divsf3')} / {calls('sqrt')} |")
+    lines += ["", "(The bound is the longest path through the step's machine code with each soft-float "
+              "call at its cost-table worst case — a product by a constant the code loads at its "
+              "exponent's figure; `wcet_cycles` is also in each law file's header.  The gap to the "
+              "measured maximum is the routines' slow classes summed along the path: subnormal "
+              "operands and underflow in mul/div/sqrt, cancellation in add/sub (up to 24 one-bit "
+              "normalisation turns), which no input need reach all at once.)"]
     fw = res["firmware"]
     n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
@@ -172,6 +185,51 @@ def bench_avr() -> str:
               f"garbage-collected): {_int(fw['flash_bytes'])} B flash, {fw['sram_bytes']} B static SRAM "
               "(the whole image `make -C firmware_out` builds: board support and estimators included, "
               "the states static in `symquad_apm26.c`)."]
+    return "\n".join(lines)
+
+
+FIXED_LAWS = ("bs_quat",)
+FIXED_FUZZ_N = 1_000_000
+
+
+def fixed_backend() -> str:
+    """The fixed-point backend (codegen/fixedpoint.py) against float32 per law it covers: the
+    bench's step cycles (simavr, all vectors), flash, the computed bounds on |Ω − Ω_exact| and
+    the errors measured on 1e6 valid vectors (codegen/fixed_check.py), the formats."""
+    import tempfile
+    from . import sweep
+    from .codegen import bench, fixed_check
+    from .laws import gains as gains_mod
+    fl = bench.run_avr_bench()
+    fx = bench.run_avr_bench(laws=FIXED_LAWS, backend="fixed")
+    lines = ["| law | float32 step max | fixed step max | fixed / float | float32 flash (B) | fixed flash (B) "
+             "| float32 bound (rad/s) | float32 measured | fixed bound (rad/s) | fixed measured | measured / bound "
+             "| formats (narrowest .. widest) | sweep success float32 / fixed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory(prefix="symquad-report-") as d:
+        gp = Path(d) / "fixed_gains.toml"
+        gp.write_text(gains_mod.DEFAULT_PATH.read_text(encoding="utf-8").replace(
+            "[control]\n", '[control]\nbackend = "fixed"\n', 1), encoding="utf-8")
+        success = {law: (sweep.run(law, SWEEP_N, workers=0)[1]["success_rate"],
+                         sweep.run(law, SWEEP_N, workers=0, gains_path=str(gp))[1]["success_rate"])
+                   for law in FIXED_LAWS}
+    for law in FIXED_LAWS:
+        a, b = fl["laws"][law], fx["laws"][law]
+        mf = fixed_check.measure(law, FIXED_FUZZ_N, backend="float")
+        mx = fixed_check.measure(law, FIXED_FUZZ_N, backend="fixed")
+        eb = b["error_bound"]
+        lines.append(f"| {law} | {_int(a['cycles']['max'])} | {_int(b['cycles']['max'])} | "
+                     f"{b['cycles']['max'] / a['cycles']['max']:.2f} | {_int(a['flash_bytes'])} | "
+                     f"{_int(b['flash_bytes'])} | {max(mf['bound_rad_s']):.2f} | "
+                     f"{max(mf['measured_max_rad_s']):.3f} | {eb['max_rad_s']:.2f} | "
+                     f"{max(mx['measured_max_rad_s']):.3f} | {max(mx['ratio']):.2f} | "
+                     f"{eb['formats']['narrowest']} .. {eb['formats']['widest']} | "
+                     f"{100 * success[law][0]:.2f} % / {100 * success[law][1]:.2f} % |")
+    lines += ["", f"Bounds: per rotor, the largest of the four, over the whole declared input domain; measured: "
+              f"the largest |Ω − Ω_exact| over {FIXED_FUZZ_N:,} valid vectors (seed 23), Ω_exact the kernel "
+              f"evaluated in float64; sweep: `symquad sweep --controller LAW --n {SWEEP_N:,}` (default "
+              "uncertainties, `regulate`, seed 0) with each backend's gains file.  The issue's target, 0.46 rad/s (half an ESC step), is not met: see "
+              "\"What limits the bound\" below."]
     return "\n".join(lines)
 
 
@@ -389,11 +447,28 @@ def wcet_costs() -> str:
     import json
     from .codegen import costtable
     t = json.loads(costtable.path().read_text(encoding="utf-8"))
-    lines = ["| routine | worst case (cycles) | best (cycles) | operand vectors | worst operands (bits) |",
-             "|---|---|---|---|---|"]
+    lines = ["| routine | worst case (cycles) | best (cycles) | operand vectors | worst operands (bits) "
+             "| no operand subnormal: worst (vectors) |",
+             "|---|---|---|---|---|---|"]
     for r, e in t["routines"].items():
+        ns = e.get("not_subnormal")
+        ns_txt = f"{_int(ns['cycles'])} ({_int(ns['vectors'])})" if ns else "—"
         lines.append(f"| `{r}` | {_int(e['cycles'])} | {e['min']} | {_int(e['vectors'])} | "
-                     f"`{e['worst_operands'][0]}`, `{e['worst_operands'][1]}` |")
+                     f"`{e['worst_operands'][0]}`, `{e['worst_operands'][1]}` | {ns_txt} |")
+    lines += ["", "With a known constant operand (the figure the bound uses at a call where the code "
+              "loads the constant; min–max over the constant's exponent range, the value at 1.0 and "
+              "at 2^14):", "",
+              "| routine | constant operand | exponents | cycles min–max | constant ≈ 1 | constant ≈ 2^14 "
+              "| other operand not subnormal: ≈ 1 / ≈ 2^14 |",
+              "|---|---|---|---|---|---|---|"]
+    for r, e in t["routines"].items():
+        for c in e.get("constant_operand", ()):
+            lo, hi = c["exponents"]
+            cyc = c["cycles"]
+            nsc = c["cycles_not_subnormal"]
+            lines.append(f"| `{r}` | {'first' if c['position'] == 0 else 'second'} | {lo}–{hi} | "
+                         f"{min(cyc)}–{max(cyc)} | {cyc[127 - lo]} | {cyc[141 - lo]} | "
+                         f"{nsc[127 - lo]} / {nsc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
               f"{t['method']}; cycles: {t['cycles']}.  Re-measured by tests/test_wcet.py.)"]
     return "\n".join(lines)
@@ -716,6 +791,8 @@ SECTIONS = {s.name: s for s in (
     Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr, page=PERFORMANCE),
     Section("wcet_costs", "worst-case cycles of the avr-libc routines (cost table)", wcet_costs,
             page=PERFORMANCE),
+    Section("fixed_backend", "the fixed-point backend against float32: cycles, flash, error bounds",
+            fixed_backend, cheap=False, page=PERFORMANCE),
     Section("sweeps", "Monte Carlo sweeps, 10,000 runs per law", sweeps, cheap=False, page=SIMULATION),
     Section("tuning", "tuned gains against the shipped ones on a held-out sweep (symquad tune)",
             tuning, cheap=False, page=SIMULATION),

@@ -4,7 +4,9 @@ the runtime routines is what simavr measures today."""
 from __future__ import annotations
 
 import json
+import re
 
+import numpy as np
 import pytest
 
 from symquad import laws, params
@@ -91,6 +93,17 @@ def test_cost_table_is_current():
         m = costtable.measure(routine)
         assert m["cycles"] == stored["routines"][routine]["cycles"], routine
         assert m["cycles"] > m["min"]
+    # the figures for a known constant operand, per exponent of the constant
+    stored_c = {c["position"]: c for c in stored["routines"]["__mulsf3"]["constant_operand"]}[1]
+    lo = stored_c["exponents"][0]
+    part = costtable.measure_constant("__mulsf3", 1, exponents=(120, 143))
+    for key in ("cycles", "cycles_not_subnormal"):
+        assert part[key] == stored_c[key][120 - lo:144 - lo], key
+    assert min(stored_c["cycles"]) < 150 < max(stored_c["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
+    # and over not-subnormal operands
+    for routine in ("sqrt", "__mulsf3"):
+        assert costtable.measure_not_subnormal(routine) == stored["routines"][routine]["not_subnormal"]
+        assert stored["routines"][routine]["not_subnormal"]["cycles"] < stored["routines"][routine]["cycles"]
     # the soft-float figures exceed the typical ones of the brief: the classes find the slow paths
     assert stored["routines"]["__addsf3"]["cycles"] > 118
     assert stored["routines"]["__divsf3"]["cycles"] > 481
@@ -120,3 +133,210 @@ def test_search_is_seeded_and_finds_valid_slower_inputs(fw, tmp_path):
     d.mkdir()
     assert r["cycles"][0] > max(search.evaluate("bs_quat", hover, fw, d, objs,
                                                 search.targets_mod.get("avr")))
+
+
+_TIMED_HARNESS = r"""
+#include <avr/io.h>
+#include <avr/interrupt.h>
+#include <avr/pgmspace.h>
+#include <avr/sleep.h>
+#include <stdint.h>
+#include <string.h>
+%(code)s
+static const %(type)s vecs[%(n)d][%(k)d] PROGMEM = {%(rows)s};
+volatile %(type)s bench_out[%(nout)d];
+int main(void)
+{
+  uint16_t i;
+  %(type)s in[%(k)d], out[%(nout)d];
+  for (i = 0; i < %(n)du; ++i) {
+    memcpy_P(in, vecs[i], sizeof in);
+    GPIOR0 = 1;
+    %(fn)s(in, out);
+    GPIOR0 = 2;
+    memcpy((void *)bench_out, out, sizeof out);
+    GPIOR0 = 3;
+  }
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}
+"""
+
+
+def _timed(tmp_path, name, code, ctype, rows, nout, fn):
+    """``fn(in, out)`` of ``code`` run in simavr on every row: the ELF and each call's cycles."""
+    src = tmp_path / f"{name}.c"
+    src.write_text(_TIMED_HARNESS % {
+        "code": code, "type": ctype, "n": len(rows), "k": len(rows[0]), "nout": nout, "fn": fn,
+        "rows": ",".join("{" + ",".join(rows_k) + "}" for rows_k in rows)})
+    elf = tmp_path / f"{name}.elf"
+    avr.compile_elf([src], elf)
+    steps, _ = avr.simulate(elf, timed=fn)
+    assert len(steps) == len(rows)
+    return elf, [s["kernel_cycles"] for s in steps]
+
+
+def test_a_known_constant_operand_tightens_the_bound_and_stays_a_bound(tmp_path):
+    """x * 17386.848f (the laws' U1 / 4b) and x / 1.5f: the cost table's figure for the
+    constant's exponent replaces the routine's worst case (subnormal operands, any constant);
+    every operand class of x (each exponent, subnormals, zero, infinity, NaN) stays within it,
+    the old bound was 100+ cycles looser per operation."""
+    code = ("__attribute__((noinline)) void f(const uint32_t *in, uint32_t *out)\n{\n"
+            "  float x, y;\n  memcpy(&x, in, 4);\n  y = x * 17386.848f;\n  y = y + x / 1.5f;\n"
+            "  memcpy(out, &y, 4);\n}\n")
+    xs = costtable.other_operands(np.random.default_rng(1))
+    elf, cyc = _timed(tmp_path, "const", code, "uint32_t", [[f"{x:#x}UL"] for x in xs], 1, "f")
+    costs = costtable.load()
+    old = wcet.Program(elf, costs).bound("f")
+    new = wcet.Program(elf, costs, costtable.load_constant()).bound("f")
+    assert new.path == {"__mulsf3": 1, "__divsf3": 1, "__addsf3": 1}
+    assert max(cyc) <= new.cycles < old.cycles - 2 * 100
+    const = costtable.load_constant()
+    e_mul, e_div = 0x46 * 2 + 1, 0x3F * 2 + 1          # 17386.848 = 0x4687D5B2, 1.5 = 0x3FC00000
+    assert new.path_cycles["__mulsf3"] == const["__mulsf3"][1][e_mul] < costs["__mulsf3"]
+    assert new.path_cycles["__divsf3"] == const["__divsf3"][1][e_div] < costs["__divsf3"]
+
+
+FIXED_CODE = r"""
+typedef int32_t q16;
+static inline q16 qmul(q16 a, q16 b) { return (q16)(((int64_t)a * b) >> 16); }
+static inline q16 qsat(int32_t x, int32_t lo, int32_t hi) { return x < lo ? lo : x > hi ? hi : x; }
+__attribute__((noinline)) void fx_step(const int32_t *in, int32_t *out)
+{
+  q16 e0 = in[0] - in[3], e1 = in[1] - in[4], e2 = in[2] - in[5];
+  q16 a = qmul(e0, 123456) + qmul(e1, -23456) + qmul(e2, 777);
+  q16 b = qmul(a, a) >> 3;
+  int16_t s = (int16_t)(in[6] >> 8), h0 = (int16_t)in[5], h1 = (int16_t)(in[6] >> 16);
+  int8_t b0 = (int8_t)in[7], b1 = (int8_t)(in[7] >> 8);
+  int32_t c = (int32_t)s * (int16_t)(in[7] >> 4);
+  out[0] = qsat(a + b, -65536L * 100, 65536L * 100);
+  out[1] = qsat(c + in[0] * in[1], -1000000L, 1000000L);
+  out[2] = (in[2] / 7) + (int32_t)((uint32_t)in[3] % 1000u);
+  out[3] = (in[4] << 3) + (int32_t)h0 * h1 + (int16_t)(b0 * b1) + (int32_t)(uint16_t)in[1] * h0;
+}
+"""
+
+
+def test_fixed_point_code_is_bounded_within_10_percent(tmp_path):
+    """Integer code as a fixed-point backend emits it (Q16.16 products through int64, 16- and
+    8-bit signed multiplies, saturation, a 32-bit division and remainder): the analysis follows
+    libgcc's routines instruction by instruction (their loops have known trip counts), no cost
+    table involved; the bound covers every vector and lies within 10 % of the measured max."""
+    rng = np.random.default_rng(27)
+    ext = [0, 1, -1, 0x7FFFFFFF, -0x80000000, 65536, -65536, 123456789, -987654321]
+    rows = [[int(rng.choice(ext)) for _ in range(8)] for _ in range(200)]
+    rows += [[int(rng.integers(-2 ** 31, 2 ** 31)) >> int(rng.integers(0, 32)) for _ in range(8)]
+             for _ in range(500)]
+    elf, cyc = _timed(tmp_path, "fixed", FIXED_CODE, "int32_t",
+                      [[f"{v}L" if v != -0x80000000 else "(-2147483647L - 1)" for v in r] for r in rows],
+                      4, "fx_step")
+    r = wcet.Program(elf, {}).bound("fx_step")
+    assert r.path == {}
+    assert max(cyc) <= r.cycles <= 1.10 * max(cyc), (r.cycles, max(cyc))
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_law_header_states_the_bound(fw, benches, law):
+    """The generated law file's header carries the step's wcet_cycles, the figure of the bench
+    ELF linked from the firmware's objects (the same machine code, a different harness)."""
+    head = (generate.src(fw) / f"symquad_{law}.c").read_text().split("*/", 1)[0]
+    m = re.search(rf"symquad_{law}_step: wcet_cycles (\d+) ", head)
+    assert m, head
+    assert int(m.group(1)) == bench.wcet_bound(benches[law][0], f"symquad_{law}_step").cycles
+    assert generate.WCET_MARK not in head
+
+
+# symquad_ftz as the flushing law kernels read each input on the AVR (codegen/c_printer.py)
+FTZ = r"""
+static inline float ftz(float x)
+{
+  __asm__("mov __tmp_reg__, %D0\n\t"
+          "lsl __tmp_reg__\n\t"
+          "brne 1f\n\t"
+          "sbrc %C0, 7\n\t"
+          "rjmp 1f\n\t"
+          "clr %A0\n\t"
+          "clr %B0\n\t"
+          "clr %C0\n"
+          "1:" : "+r"(x));
+  return x;
+}
+"""
+
+
+def test_flushed_operands_take_the_not_subnormal_figures(tmp_path):
+    """Inputs read through the flush (no subnormal gets past it): their product costs the
+    table's figure over not-subnormal operands, a flushed value times a constant >= 1 its
+    exponent's not-subnormal figure and stays not subnormal (so does a square root, whatever its
+    argument), and a product of those again the not-subnormal figure.  Every operand class of
+    the inputs (subnormals included, flushed) stays within the bound; without the classes each
+    product is the routine's worst case."""
+    code = FTZ + ("__attribute__((noinline)) void f(const uint32_t *in, uint32_t *out)\n{\n"
+                  "  float a, b, y, z, r;\n  memcpy(&a, in, 4);\n  memcpy(&b, in + 1, 4);\n"
+                  "  a = ftz(a);\n  b = ftz(b);\n  y = a * b;\n  z = a * 17386.848f;\n"
+                  "  r = sqrtf(y);\n  y = y + z * b + r * a;\n  memcpy(out, &y, 4);\n}\n")
+    code = "#include <math.h>\n" + code
+    rng = np.random.default_rng(5)
+    xs = costtable.other_operands(rng)
+    rows = [[f"{x:#x}UL", f"{int(rng.choice(xs)):#x}UL"] for x in xs]
+    rows += [[f"{int(rng.choice(xs)):#x}UL", f"{x:#x}UL"] for x in xs[:1200]]
+    elf, cyc = _timed(tmp_path, "ftz", code, "uint32_t", rows, 1, "f")
+    costs, const, ns = costtable.load(), costtable.load_constant(), costtable.load_not_subnormal()
+    old = wcet.Program(elf, costs, const).bound("f")
+    new = wcet.Program(elf, costs, const, ns).bound("f")
+    assert new.path == {"__mulsf3": 4, "__addsf3": 2, "sqrt": 1}
+    # y = a b, z b, r a: the not-subnormal figure; a 17386.848: its exponent's
+    e = 0x46 * 2 + 1
+    assert new.path_cycles["__mulsf3"] == 3 * ns["__mulsf3"] + const["__mulsf3"][(1, "ns")][e]
+    assert max(cyc) <= new.cycles <= old.cycles - 3 * (costs["__mulsf3"] - ns["__mulsf3"])
+
+
+def test_the_flush_idiom_is_recognised_exactly():
+    """The eight instructions of symquad_ftz on r22..r25 are the idiom; a different bit
+    tested, a register out of order or a branch elsewhere is not (it is analysed as code)."""
+    def prog(lines):
+        code, a = {}, 0x100
+        for mnem, ops in lines:
+            tgt = None
+            if mnem in ("brne", "rjmp"):
+                tgt = 0x100 + 16
+            code[a] = wcet.Ins(a, 2, mnem, ops, tgt)
+            a += 2
+        return code
+    good = [("mov", "r0, r25"), ("add", "r0, r0"), ("brne", ".+10"), ("sbrc", "r24, 7"),
+            ("rjmp", ".+6"), ("eor", "r22, r22"), ("eor", "r23, r23"), ("eor", "r24, r24")]
+    assert wcet._ftz_idiom(prog(good), 0x100) == (0x110, 22)
+    for k, bad in ((3, ("sbrc", "r24, 6")), (5, ("eor", "r23, r23")), (0, ("mov", "r1, r25")),
+                   (7, ("eor", "r20, r20"))):
+        assert wcet._ftz_idiom(prog(good[:k] + [bad] + good[k + 1:]), 0x100) is None
+
+
+def test_generation_without_a_bound_says_why(monkeypatch, tmp_path):
+    """Code the analysis cannot bound (a loop without a known trip count) does not fail the
+    generation: the header says there is no figure and why; nothing cached for it."""
+    def unbounded(*a, **k):
+        raise wcet.WcetError("bench_bs_quat.elf: 0x3902: a loop without a known trip count")
+    monkeypatch.setattr(generate, "_compute_bounds", unbounded)
+    monkeypatch.setattr(generate, "_WCET", {})
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    files = generate.render(params.load(), gains_mod.load())
+    head = files[f"{generate.SRC_DIR}/symquad_bs_quat.c"].split("*/", 1)[0]
+    assert "symquad_bs_quat_step: wcet_cycles not computed (no static bound: 0x3902: a loop " \
+           "without a known trip count)" in head
+    assert not (tmp_path / "symquad" / "wcet").exists() or not any((tmp_path / "symquad" / "wcet").iterdir())
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_every_flushed_read_of_a_law_is_recognised(fw, benches, law):
+    """Each symquad_ftz of the law's kernel (none where the kernels do not flush their inputs)
+    is an idiom site in the step's code, and the analysis recognised every site there."""
+    elf = benches[law][0]
+    prog = wcet.Program(elf, costtable.load())
+    sites = {pc for pc in prog.code if wcet._ftz_idiom(prog.code, pc) is not None}
+    src = (generate.src(fw) / f"symquad_{law}.c").read_text()
+    calls = src.count("symquad_ftz(") - src.count("static inline float symquad_ftz(")
+    r = bench.wcet_bound(elf, f"symquad_{law}_step")
+    assert len(sites) >= calls
+    assert r.flushes == sites
