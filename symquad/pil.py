@@ -390,7 +390,7 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
             v = [int(x) for x in rest.split()]
             end = dict(zip(("cycles", "samples", "bursts", "lost", "spi_divider_min", "ppm_frames",
                             "gyro_fs_sel", "accel_afs_sel", "imu_status", "config_writes",
-                            "esc_rearmed", "esc_edges_dropped"), v))
+                            "esc_rearmed", "esc_edges_dropped", "serial_bytes"), v))
     return Trace(f_cpu, serial, events, np.array(rec, float).reshape(-1, 22),
                  np.array(ctl, np.int64).reshape(-1, 4), np.array(pulses, np.int64).reshape(-1, 3),
                  np.array(lost, np.int64), end, wall_s)

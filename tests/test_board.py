@@ -525,9 +525,10 @@ def image(tmp_path_factory):
 def check_never_arms_without_imu(st: dict):
     """No MPU-6000 answers on the SPI bus (WHO_AM_I reads 0): stop pulses on the four outputs,
     400 Hz ESC frames, both chip selects high, the data-ready interrupt left off, and the status
-    line of the wrong WHO_AM_I on the serial port."""
-    assert st["ocr"] == {k: 2 * 1000 for k in OCR}, st["ocr"]
-    assert st["icr"] == {"ICR1": 5000, "ICR4": 5000}
+    line of the wrong WHO_AM_I on the serial port.  Fast PWM: a frame of ICR + 1 ticks of 0.5 us,
+    a pulse of OCR + 1."""
+    assert st["ocr"] == {k: 2 * 1000 - 1 for k in OCR}, st["ocr"]
+    assert st["icr"] == {"ICR1": 4999, "ICR4": 4999}
     assert st["ddrb"] & 0x67 == 0x67 and st["portb"] & 0x01            # PB0..2 SPI + CS, PB5/PB6 ESC
     assert st["ddrg"] & 0x02 and st["portg"] & 0x02                    # MS5611 CS held high
     assert st["ddrh"] & 0x30 == 0x30                                   # PH4/PH5 ESC

@@ -179,10 +179,48 @@ def test_image_loop_timing(regulate):
     assert tm["latency_s"] < 0.5 / rep["rate_hz"]
 
 
-def test_image_esc_frames(regulate):
-    rep, _ = regulate
-    for k in ("esc1", "esc2", "esc3", "esc4"):
-        assert rep["esc"][k]["period_us"] == pytest.approx(2500, abs=1)
+def test_image_esc_frame_and_pulse_widths_are_exact(regulate, P):
+    """Fast PWM counts TOP + 1 ticks a frame and holds the output OCR + 1 ticks: the image's
+    ESC frames are the target's esc_period_us to the cycle, and every pulse a whole number of
+    microseconds (the 1 us command of symquad_esc_pulses), pulse_min exactly while disarmed.
+    simavr raises a pin between instructions: a rising edge may come up to 5 cycles (the
+    longest instruction) after its tick, never drifting, and no frame without its pulse (the
+    board model starts one at every BOTTOM, also when simavr, applying a compare write at once
+    rather than at BOTTOM, left the pin high)."""
+    rep, tr = regulate
+    f_us = TGT.f_cpu // 1_000_000
+    frame = TGT.firmware["esc_period_us"] * f_us
+    lo, hi = P.get("esc", "pulse_min"), P.get("esc", "pulse_max")
+    for ch in range(4):
+        p = tr.pulses[tr.pulses[:, 0] == ch]
+        assert len(p) > 100
+        k = np.rint((p[:, 1] - p[0, 1]) / frame).astype(np.int64)
+        late = p[:, 1] - (p[0, 1] + k * frame)
+        assert late.min() >= -5 and late.max() <= 5, (ch, late.min(), late.max())
+        assert k[-1] + 1 == len(p)
+        assert np.all(p[:, 2] % f_us == 0)
+        assert np.all((p[:, 2] >= lo * f_us) & (p[:, 2] <= hi * f_us))
+        assert p[0, 2] == lo * f_us                    # disarmed: the minimum pulse itself
+        assert rep["esc"][f"esc{ch + 1}"]["period_us"] == TGT.firmware["esc_period_us"]
+    assert np.any(tr.pulses[:, 2] > lo * f_us)         # and it flew
+
+
+def test_image_serial_log_arrives_whole(regulate):
+    """Every character the image writes reaches the line: the bytes UART0 sent are the log's
+    lines and their newlines, every line is one the image writes (start line, status codes,
+    once-a-second status with all its fields), one status line per second of loop steps, and
+    the image's own count of characters its ring could not take is 0."""
+    rep, tr = regulate
+    assert tr.end["serial_bytes"] == sum(len(s) + 1 for _, s in tr.serial)
+    status = [s.split() for _, s in tr.serial if s.startswith("symquad S ")]
+    keys = ["mode", "law", "est", "busy", "of", "io", "overruns", "dropped"]
+    for w in status:
+        assert w[2::2] == keys and all(v.lstrip("-").isdigit() for v in w[3::2])
+        assert w[w.index("dropped") + 1] == "0"
+    first_loop = tr.serial[0][0]
+    assert len(status) == int((tr.end["cycles"] / TGT.f_cpu - first_loop) // 1.0)
+    assert tr.serial[0][1].startswith("symquad ")
+    assert all(s.startswith(("symquad S ", "symquad E")) for _, s in tr.serial[1:])
 
 
 def test_image_reports_its_simulated_wall_and_cpu_time(regulate):

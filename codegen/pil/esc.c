@@ -31,7 +31,10 @@ static void esc_edge(struct avr_irq_t *irq, uint32_t value, void *param)
   const int v = (int)(value & 1u);
   const avr_cycle_count_t now = e->avr->cycle;
   (void)irq;
-  if (v == in->level) return;
+  /* simavr raises the output at every BOTTOM; one already high there (simavr applied a
+   * compare write at once, not at BOTTOM as the hardware's double buffer does, and missed the
+   * fall) still starts the hardware's next pulse */
+  if (v == in->level && !(v && now - t->tov_base < t->cs_div_value)) return;
   in->level = v;
   if (!(e->avr->data[in->ddr_addr] & in->ddr_mask)) {     /* not an output: no pulse */
     in->counting = 0;

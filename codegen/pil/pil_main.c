@@ -29,7 +29,8 @@
  *   p CH RISE WIDTH                every ESC pulse, in cycles
  *   lost C                         a sample overwritten before it was burst-read
  *   end CYCLES SAMPLES BURSTS LOST SPI_DIV_MIN PPM_FRAMES GYRO_FS ACCEL_FS IMU_STATUS WRITES
- *       REARMED DROPPED            (ESC periods simavr re-armed / rising edges not at BOTTOM)
+ *       REARMED DROPPED SERIAL     (ESC periods simavr re-armed / rising edges not at BOTTOM,
+ *                                  bytes UART0 sent)
  */
 #include <math.h>
 #include <stdio.h>
@@ -489,10 +490,11 @@ int main(int argc, char **argv)
             pil_seconds(avr, avr->cycle));
     return 4;
   }
-  printf("end %llu %llu %llu %llu %u %llu %d %d %d %llu %llu %llu\n", (unsigned long long)avr->cycle,
+  printf("end %llu %llu %llu %llu %u %llu %d %d %d %llu %llu %llu %llu\n", (unsigned long long)avr->cycle,
          s->mpu.samples, s->mpu.bursts, s->mpu.lost, s->spi.divider_min, s->rc.frames, s->gyro_fs,
          s->accel_fs, s->imu_status, s->mpu.config_writes,
          s->out.rearmed[0] + s->out.rearmed[1] + s->out.rearmed[2] + s->out.rearmed[3],
-         s->out.dropped[0] + s->out.dropped[1] + s->out.dropped[2] + s->out.dropped[3]);
+         s->out.dropped[0] + s->out.dropped[1] + s->out.dropped[2] + s->out.dropped[3],
+         s->uart.bytes);
   return 0;
 }
