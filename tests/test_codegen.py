@@ -156,14 +156,14 @@ def test_avr_build_has_no_warnings(tree, tmp_path):
 
 def test_example_firmware_runs_in_simavr_and_stops_the_motors_before_arming(tree, tmp_path):
     """The example main on a simulated ATmega2560 with no IMU on its bus (WHO_AM_I reads 0):
-    stop pulses (1000 us, OCR = 2000) on the four ESC outputs before and after the IMU's start-up,
+    stop pulses (1000 us, OCR + 1 = 2000 ticks) on the four ESC outputs before and after the IMU's start-up,
     the status line on the serial port (tests/test_board.py: the checks in full)."""
     from test_board import check_never_arms_without_imu, image_state
     d = tmp_path / "fw"
     shutil.copytree(tree, d)
     subprocess.run(["make", "-C", str(d)], capture_output=True, text=True, check=True)
     elf = d / "build" / "symquad.elf"
-    assert image_state(elf, 20_000)["ocr"] == {"OCR1A": 2000, "OCR1B": 2000, "OCR4B": 2000, "OCR4C": 2000}
+    assert image_state(elf, 20_000)["ocr"] == {"OCR1A": 1999, "OCR1B": 1999, "OCR4B": 1999, "OCR4C": 1999}
     check_never_arms_without_imu(image_state(elf, 3_200_000))
 
 
