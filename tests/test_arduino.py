@@ -45,8 +45,10 @@ def test_library_layout(tree):
         text = f.read_text()
         assert not re.search(r"\bint\s+main\s*\(", text), f.name
         # the board file's interrupts are ones the core leaves free (Timer5, INT6: no Servo, no
-        # attachInterrupt in the sketch)
-        assert set(re.findall(r"ISR\((\w+)\)", text)) <= {"TIMER5_OVF_vect", "TIMER5_CAPT_vect", "INT6_vect"}, f.name
+        # attachInterrupt in the sketch; USART0's: the sketch does not use Serial, so the core's
+        # HardwareSerial0 is not linked -- test_sketch_builds_with_the_arduino_core_without_warnings links it)
+        assert set(re.findall(r"ISR\((\w+)\)", text)) <= {"TIMER5_OVF_vect", "TIMER5_CAPT_vect", "INT6_vect",
+                                                           "USART0_UDRE_vect"}, f.name
     assert re.search(r"\bint\s+main\s*\(", (tree / "main_avr.c").read_text())
     ino = sketches[0].read_text()
     assert "ISR(" not in ino and not re.search(r"\bint\s+main\s*\(", ino)
