@@ -365,16 +365,40 @@ def thrust_kernel(P) -> graph.Kernel:
 
 
 def rc_kernel(P) -> graph.Kernel:
-    """PPM (throttle, roll, pitch, yaw) → [φd, θd, ψd, Qd (2.27), U1]."""
-    ppm = ca.SX.sym("ppm", 4)
+    """[cos, sin of φd/2, θd/2, ψd/2 (rc_tables), throttle PPM] → [Qd (2.27), U1]."""
+    rc = ca.SX.sym("rc", 7)
     lo, hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
-    a, ay = P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
-    thr = allocation.rc_throttle(ppm[0], lo, hi)
-    eta = [a * allocation.rc_stick(ppm[1], lo, hi), a * allocation.rc_stick(ppm[2], lo, hi),
-           ay * allocation.rc_stick(ppm[3], lo, hi)]
-    q = att.euler_to_quaternion(eta[0], eta[1], eta[2], CASADI)
-    out = ca.vertcat(*eta, q, thr * P.thrust_total)
-    return graph.optimise(ca.Function("symquad_rc_kernel", [ppm], [out], ["ppm"], ["ref"]))
+    q = att.quaternion_from_half_angles(*[rc[i] for i in range(6)], CASADI)
+    thr = allocation.rc_throttle(rc[6], lo, hi)
+    out = ca.vertcat(q, thr * P.thrust_total)
+    return graph.optimise(ca.Function("symquad_rc_kernel", [rc], [out], ["rc"], ["ref"]))
+
+
+RC_TABLES = (("tilt", "max_angle"), ("yaw", "max_yaw_angle"))
+"""The RC reference's tables: roll and pitch share max_angle's, yaw has its own."""
+
+
+def rc_tables(P) -> dict:
+    """The stick angles of every integer PPM width and the cosines and sines of their halves,
+    each correctly rounded to float32 from the exact value (float64 of the rational stick
+    allocation.rc_stick): the reference the step gets from a receiver, without a sine or cosine
+    on the target.  A width p (clamped to [ppm_min, ppm_max]) is d = 2 p − (ppm_min + ppm_max)
+    half-microseconds from the centre; entry i holds |d| = 2 i + parity, the sign of d that of
+    the angle and the sine."""
+    from symquad.ops import NUMPY
+    lo, hi = int(P.get("rc", "ppm_min")), int(P.get("rc", "ppm_max"))
+    if lo != P.get("rc", "ppm_min") or hi != P.get("rc", "ppm_max") or not 0 < lo < hi <= 16383:
+        raise GenerateError(f"rc.ppm_min, rc.ppm_max = {lo}, {hi}: the RC tables need integer "
+                            "widths 0 < ppm_min < ppm_max <= 16383 us")
+    parity = (hi - lo) % 2
+    d = np.arange(parity, hi - lo + 1, 2)
+    p = 0.5 * (lo + hi + d)
+    out = {"lo": lo, "hi": hi, "n": len(d), "parity": parity, "tables": []}
+    for name, key in RC_TABLES:
+        ang = P.get("rc", key) * np.asarray(allocation.rc_stick(p, lo, hi, NUMPY), float)
+        rows = np.stack([ang, np.cos(0.5 * ang), np.sin(0.5 * ang)], axis=1).astype(np.float32)
+        out["tables"].append({"name": name, "key": key, "rows": rows})
+    return out
 
 
 FLT_MAX_BITS = 0x7F7FFFFF
@@ -546,6 +570,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         pitch_code=c_printer.kernel_function(pitch_kernel(), out_types={"bad": "uint8_t"}),
         safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
+        rc=rc_tables(P),
         thrust_code=c_printer.kernel_function(tk), math_code=mathlib.source_for(math_ops, shared=True))
     law_t = env.get_template("law.c.j2")
     for meta in metas:

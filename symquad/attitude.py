@@ -102,14 +102,21 @@ def quaternion_to_rotation(q, ops=NUMPY):
 
 def euler_to_quaternion(phi, theta, psi, ops=NUMPY):
     """Z-Y-X Euler angles to the unit quaternion (2.27)."""
-    cf, sf = ops.cos(phi / 2), ops.sin(phi / 2)
-    ct, st = ops.cos(theta / 2), ops.sin(theta / 2)
-    cp, sp_ = ops.cos(psi / 2), ops.sin(psi / 2)
+    return quaternion_from_half_angles(ops.cos(phi / 2), ops.sin(phi / 2), ops.cos(theta / 2),
+                                       ops.sin(theta / 2), ops.cos(psi / 2), ops.sin(psi / 2), ops)
+
+
+def quaternion_from_half_angles(cf, sf, ct, st, cp, sp_, ops=NUMPY):
+    """(2.27) from the cosines and sines of the half angles phi/2, theta/2, psi/2, the pitch-yaw
+    products formed once (12 multiplications): the RC reference's form, whose half-angle
+    values come from tables (codegen.generate.rc_tables)."""
+    a, b = ct * cp, st * sp_
+    c, d = st * cp, ct * sp_
     return ops.vector([
-        cf * ct * cp + sf * st * sp_,
-        -cf * st * sp_ + ct * cp * sf,
-        cf * cp * st + sf * ct * sp_,
-        cf * ct * sp_ - sf * cp * st,
+        cf * a + sf * b,
+        sf * a - cf * b,
+        cf * c + sf * d,
+        cf * d - sf * c,
     ])
 
 

@@ -351,6 +351,17 @@ def _cmd_pil(args) -> int:
             args.firmware = str(pil.image_tree(args.controller, None, args.params, args.gains))
         pil.check_inputs(args.controller, args.scenario, args.duration, args.seed, args.firmware,
                          args.estimator)
+    if args.search_io:
+        with _progress(f"{args.controller}: the board's I/O over {args.search_io + 5} flights"):
+            res = pil.search_board_io(args.controller, args.search_io, args.seed, args.firmware,
+                                      params=P, gains=G)
+        if args.json:
+            print(json.dumps(res))
+        else:
+            print(f"{args.controller}: board I/O of a step that ran the law, worst of {res['flights']} "
+                  f"flights: {res['board_io_max']} cycles ({res['worst_scenario']}); worst loop "
+                  f"{res['busy_max']} cycles")
+        return 0
     sc = pil.builtin_scenario(args.scenario, args.duration, P, None) if args.scenario in pil.cl.SCENARIOS \
         else pil.load_scenario(args.scenario)
     with _progress(f"{args.controller}/{sc.name}: flying the image in simavr"):
@@ -902,6 +913,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the firmware tree to build and fly (default: firmware_out when it flies "
                          "the law from the default files, else a tree `symquad generate` makes for "
                          "the law, --params and --gains in the cache)")
+    sl.add_argument("--search-io", type=int, choices=range(0, 101), default=0, metavar="N",
+                    help="instead of one flight: the board's I/O cycles of a step that ran the law, "
+                         "the worst over regulate, sine, the status paths and N random-stick flights "
+                         "(target.toml [timing] board_io_max), [0, 100]")
     sl.add_argument("--json", action="store_true", help="print the report as one JSON object")
     sl.add_argument("--plot", metavar="FILE.png", help="write the simulate figure of the flight")
     _files(sl)

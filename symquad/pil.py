@@ -729,3 +729,56 @@ def law_flight(law: str, duration: float = 3.0, seed: int = 0) -> tuple[dict, Tr
     tree = image_tree(law, None, None, gains)
     return run(law, "regulate", duration, seed, tree, gains=gains)
 
+
+
+# -- the board's I/O: a searched worst case ----------------------------------------------------
+def _status_max(tr: Trace, field: str) -> int:
+    """The largest figure ``field`` of the image's once-a-second status lines."""
+    best = 0
+    for _, s in tr.serial:
+        w = s.split()
+        if s.startswith("symquad S ") and field in w:
+            best = max(best, int(w[w.index(field) + 1]))
+    return best
+
+
+def io_scenarios(n: int, seed: int, duration: float = 2.2) -> list[Scenario]:
+    """The flights of the I/O search: regulate, sine, the status paths (PPM loss and the
+    failsafe line, the IMU lost, the disarm gesture and its line), and ``n`` flights whose
+    sticks jump every 20 ms (about each PPM frame) to the ends of their range or anywhere in
+    it, so every table entry, throttle and ESC pulse width the image can meet may come up."""
+    rng = np.random.default_rng(seed)
+    x0 = tuple(cl.INITIAL_ETA)
+    out = [Scenario("ppm_loss", x0, [(0.0, None, 0.0, 0.0, 0.0)], None, ppm_stop_s=1.2,
+                    duration_s=duration),
+           Scenario("imu_dead", x0, [(0.0, None, 0.0, 0.0, 0.0)], None, imu_dead_s=1.2,
+                    duration_s=duration),
+           Scenario("disarm", x0, [(0.0, None, 0.0, 0.0, 0.0), (0.3, 0.0, 0.0, 0.0, -1.0)], None,
+                    duration_s=duration + 0.5)]
+    for k in range(n):
+        sticks = []
+        for t in np.arange(0.0, duration, 0.02):
+            pick = lambda: float(rng.choice([-1.0, 1.0])) if rng.random() < 0.4 else float(rng.uniform(-1, 1))
+            sticks.append((float(t), float(rng.choice([0.0, 1.0])) if rng.random() < 0.3
+                           else float(rng.uniform(0.0, 1.0)), pick(), pick(), pick()))
+        out.append(Scenario(f"sticks{k}", x0, sticks, None, duration_s=duration))
+    return out
+
+
+def search_board_io(law: str, n: int = 8, seed: int = 0, fw="firmware_out", **kw) -> dict:
+    """The board's I/O in a step that ran the law (the image's own 'io' figure: the loop less
+    estimator and law, its status lines included), the worst over regulate, sine, the status
+    paths and ``n`` random-stick flights (io_scenarios); also the worst loop ('busy').  A
+    measured worst over these inputs, the figure target.toml [timing] board_io_max takes."""
+    runs = []
+    flights = [("regulate", 2.2), ("sine", 2.2)] + [(sc, None) for sc in io_scenarios(n, seed)]
+    for sc, dur in flights:
+        rep, tr = run(law, sc, dur or 2.2, seed, fw, **kw)
+        runs.append({"scenario": rep["scenario"], "io_cycles": _status_max(tr, "io"),
+                     "busy_cycles": _status_max(tr, "busy"),
+                     "loop_cycles_max": rep["timing"]["loop_cycles"]["max"],
+                     "armed": rep["arming"]["armed_at_s"] is not None})
+    worst = max(runs, key=lambda r: r["io_cycles"])
+    return {"controller": law, "flights": len(runs), "seed": seed, "board_io_max": worst["io_cycles"],
+            "worst_scenario": worst["scenario"],
+            "busy_max": max(r["busy_cycles"] for r in runs), "runs": runs}

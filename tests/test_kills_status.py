@@ -415,3 +415,63 @@ def test_a_rejected_quaternion_gives_its_own_bit_and_no_pitch_bit(law):
     bad_ref[-1] = 1e6                      # ddpsi_d (Euler) or wd3 (quaternion) beyond its bound
     _, st = c.step(_pitched(beyond) + w0, bad_ref, U1, 0.0025)
     assert st == S["ERR_REF"] | (S["ERR_PITCH"] if euler else 0), st
+
+
+RC_Q_BOUND = 7 * 2.0 ** -24 / (1 - 7 * 2.0 ** -24)
+"""The RC reference quaternion's error bound per component against (2.27) of the exact stick
+angles: each component is a*b*c + d*e*f of table values with relative errors <= u = 2^-24
+(correctly rounded), two multiplications and the sum rounded (<= u each): gamma_7 times
+|a b c| + |d e f| <= 1 (Cauchy-Schwarz on unit half-angle pairs) bounds the error."""
+
+
+class NUMPY_ARRAYS:
+    """(2.27) on arrays of angles (the library's numpy ops make a vector of scalars)."""
+    vector = staticmethod(np.array)
+
+
+def _rc_call(lib, rows):
+    r = compiled.Ref()
+    out = np.empty((len(rows), 4))
+    eul = np.empty((len(rows), 3))
+    buf = (ctypes.c_uint16 * 4)()
+    for k, row in enumerate(rows):
+        buf[:] = [int(v) for v in row]
+        lib.symquad_rc_to_ref(buf, ctypes.byref(r))
+        out[k] = r.q[:]
+        eul[k] = r.euler[:]
+    return eul, out
+
+
+def test_rc_reference_tables_within_their_bound_over_every_stick(lib):
+    """symquad_rc_to_ref reads its angles and half-angle cosines and sines from tables (no sine
+    on the target): over every uint16 width of each stick channel (the others at their ends,
+    centre and a random value) and 20,000 random combinations inside the range, each Euler angle
+    is the float32 nearest the exact a (p - mid) / half (clamped), and each quaternion component
+    lies within RC_Q_BOUND of (2.27) of the exact angles; the bound is attained to within a
+    factor of 3 (it is not loose by orders of magnitude)."""
+    P = params.load()
+    lo, hi = int(P.get("rc", "ppm_min")), int(P.get("rc", "ppm_max"))
+    a, ay = P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    rng = np.random.default_rng(5)
+    full = np.arange(0, 65536, dtype=np.int64)
+    rows = []
+    for ch in (1, 2, 3):
+        for other in (lo, hi, int(mid), int(rng.integers(lo, hi + 1))):
+            blk = np.full((len(full), 4), other, dtype=np.int64)
+            blk[:, 0] = 1400
+            blk[:, ch] = full
+            rows.append(blk if other == lo else blk[lo - 10:hi + 11])
+    rows.append(rng.integers(lo, hi + 1, size=(20_000, 4)))
+    rows = np.unique(np.concatenate(rows), axis=0)
+    eul, q = _rc_call(lib, rows)
+    stick = np.clip((rows[:, 1:] - mid) / half, -1.0, 1.0)
+    exact = stick * np.array([a, a, ay])
+    assert np.array_equal(eul.astype(np.float32), exact.astype(np.float32))
+    h = 0.5 * exact.T
+    qx = np.asarray(att.quaternion_from_half_angles(np.cos(h[0]), np.sin(h[0]), np.cos(h[1]), np.sin(h[1]),
+                                                    np.cos(h[2]), np.sin(h[2]), NUMPY_ARRAYS)).T
+    assert np.allclose(qx[::997], [att.euler_to_quaternion(*e) for e in exact[::997]], atol=1e-15)
+    err = np.abs(q - qx).max()
+    assert err <= RC_Q_BOUND, err
+    assert err > RC_Q_BOUND / 3, err
