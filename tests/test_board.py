@@ -592,7 +592,9 @@ def test_the_shipped_defaults_fit_and_a_faster_rate_is_refused_with_the_rate_all
     assert c["total"] <= TGT.f_cpu / G0.rate_hz
     generate.validate(P0, G0)                                         # 250 Hz: accepted
     allowed = int(TGT.f_cpu // c["total"])
-    for rate in (320, 400, 500, 1000):                                # MPU rates above what fits
+    faster = [r for r in (320, 400, 500, 1000) if r > allowed]          # MPU rates above what fits
+    assert faster and G0.rate_hz <= allowed
+    for rate in faster:
         with pytest.raises(generate.GenerateError) as e:
             generate.validate(P0, G0.replace("control", rate_hz=rate))
         msg = str(e.value)
