@@ -18,10 +18,11 @@ them all.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import math
 import platform
 import re
-import json
 from pathlib import Path
 from typing import Callable
 
@@ -249,30 +250,49 @@ def tuning() -> str:
 
 ESTIMATOR_SWEEP_N = 1000
 ESTIMATOR_AHRS_GAIN = (1.0, 0.3)    # mahony (k_P rad/s, k_I rad/s^2): the ahrs package's defaults
-ESTIMATOR_CALIBRATED = ("gyro_bias_x=uniform:-0.0005,0.0005", "gyro_bias_y=uniform:-0.0005,0.0005",
-                        "gyro_bias_z=uniform:-0.0005,0.0005", "gyro_scale_x=uniform:-0.01,0.01",
-                        "gyro_scale_y=uniform:-0.01,0.01", "gyro_scale_z=uniform:-0.01,0.01")
-"""A gyro calibrated at start-up (bias to ±0.03 deg/s, scale to ±1 %): the sweep's other row."""
+ESTIMATOR_EXACT_ACCEL = tuple(f"accel_{k}_{a}=fixed:0" for k in ("bias", "scale") for a in "xyz")
+"""The accelerometer without bias or scale error (the estimator's tilt reference exact)."""
+ESTIMATOR_EXACT_GYRO = tuple(f"gyro_scale_{a}=fixed:0" for a in "xyz")
+"""The gyro without scale error (its offset the start-up calibration removes anyway)."""
+ESTIMATOR_QUIET = ("gyro_noise_density=fixed:8.73e-5", "accel_noise_density=fixed:0.00392")
+"""The datasheet's noise densities in flight (no frame vibration)."""
 
 
-def _gyro_bias_bound(duration: float) -> tuple[list[float], float]:
-    """The fraction of the sweep's default gyro-bias draws under which an axis can stay in its
-    regulate band to the end of a run when the estimate integrates the bias uncorrected
-    (|b| t < 2 % of the thesis' initial angle at t = duration), per axis and for all three."""
-    from . import closedloop as cl
-    from . import sweep
-    fr = []
-    for a, e0 in zip("xyz", cl.INITIAL_ETA):
-        lo, hi = sweep.parse_spec(f"gyro_bias_{a}", sweep.BY_NAME[f"gyro_bias_{a}"].default).values
-        fr.append(min(1.0, 2 * cl.REGULATE_SETTLE_FRACTION * abs(e0) / duration / (hi - lo)))
-    return fr, fr[0] * fr[1] * fr[2]
+@functools.lru_cache(maxsize=None)
+def _est_bench() -> dict:
+    """``symquad bench --target avr``'s estimator figures (est_bench.run), once per report run
+    (the sections estimators and estimator_figures share it)."""
+    from .codegen import est_bench
+    return est_bench.run()
+
+
+@functools.lru_cache(maxsize=None)
+def _loop_figures(law: str, est, unc: tuple = ()) -> tuple[dict, dict | None]:
+    """(simulate --compiled's metrics, seed 0, regulate 5 s; the sweep's summary of
+    ESTIMATOR_SWEEP_N runs with ``unc``, None when ``unc`` is None) of ``law`` with the shipped
+    parameters and gains, through ``est`` (None: the attitude-noise model); once per report run."""
+    from . import compiled, sweep
+    from . import laws as laws_mod
+    from . import params as params_mod
+    P = params_mod.load()
+    G = laws_mod.load_gains()
+    ctl = compiled.load(law, params=P, gains=G)
+    m, _ = sweep.simulate_compiled(law, {}, 0, "regulate", 5.0, params=P, gains=G, controller=ctl,
+                                   estimator=est)
+    summ = None
+    if unc is not None:
+        _, summ = sweep.run(law, ESTIMATOR_SWEEP_N, uncertainty=unc, workers=0, estimator=est)
+    return m, summ
 
 
 def estimator_loop() -> str:
     """Closed-loop settle and sweep success per law with each estimator in the loop (through
-    the IMU model, sim_imu.c, on the plant with its rotor drag) against the attitude-noise
-    model, all in the compiled sweep loop (``symquad simulate --compiled``, ``symquad sweep``;
-    seeded: deterministic)."""
+    the IMU model, sim_imu.c, on the plant with its rotor drag; started as the firmware, with
+    the gyro calibration at rest and the estimate at the accelerometer's tilt, yaw 0) against
+    the attitude-noise model, all in the compiled sweep loop (``symquad simulate --compiled``,
+    ``symquad sweep``; seeded: deterministic), and what limits the sweep with an estimator:
+    the same sweep with the accelerometer's errors, then the gyro's scale errors, then the
+    flight vibration taken out."""
     from . import compiled, sweep
     from . import laws as laws_mod
     from . import params as params_mod
@@ -286,8 +306,12 @@ def estimator_loop() -> str:
               ("attitude-noise model, 0.003 rad + gyro 0.0009 rad/s", None, noisy, G, None)]
              + [(f"IMU (MPU-6000 datasheet) + `{e}`", e, {}, G, ()) for e in ests])
     if default_est in ests:
-        loops += [(f"IMU + `{default_est}`, gyro calibrated (bias ±0.0005 rad/s, scale ±1 %)",
-                   default_est, {}, G, ESTIMATOR_CALIBRATED),
+        loops += [(f"IMU + `{default_est}`, accelerometer exact (bias, scale 0)", default_est, {}, G,
+                   ESTIMATOR_EXACT_ACCEL),
+                  (f"IMU + `{default_est}`, accelerometer exact, gyro scale exact", default_est, {}, G,
+                   ESTIMATOR_EXACT_ACCEL + ESTIMATOR_EXACT_GYRO),
+                  (f"IMU + `{default_est}`, as above, no vibration (datasheet noise in flight)",
+                   default_est, {}, G, ESTIMATOR_EXACT_ACCEL + ESTIMATOR_EXACT_GYRO + ESTIMATOR_QUIET),
                   (f"IMU + `{default_est}`, the thesis' plant (rotor_drag = 0)", default_est,
                    {"rotor_drag": 0.0}, G, None)]
     if "mahony" in ests:
@@ -298,36 +322,44 @@ def estimator_loop() -> str:
              f"sweep success ({ESTIMATOR_SWEEP_N:,} runs) | diverged |", "|---|---|---|---|---|---|"]
     for law in laws_mod.LAWS:
         for label, est, values, g, unc in loops:
-            ctl = compiled.load(law, params=P, gains=g)
-            m, _ = sweep.simulate_compiled(law, values, 0, "regulate", 5.0, params=P, gains=g,
-                                           controller=ctl, estimator=est)
+            if not values and g is G:
+                m, summ = _loop_figures(law, est, unc)
+            else:
+                ctl = compiled.load(law, params=P, gains=g)
+                m, _ = sweep.simulate_compiled(law, values, 0, "regulate", 5.0, params=P, gains=g,
+                                               controller=ctl, estimator=est)
+                summ = None
+                if unc is not None:
+                    _, summ = sweep.run(law, ESTIMATOR_SWEEP_N, uncertainty=unc, workers=0,
+                                        estimator=est)
             st = " / ".join(_fmt_s(m["axes"][a]["settle_s"]) for a in ("roll", "pitch", "yaw"))
             fe = max(m["axes"][a]["final_error_rad"] for a in ("roll", "pitch", "yaw"))
-            if unc is None:
+            if summ is None:
                 sw = dv = "—"
             else:
-                _, summ = sweep.run(law, ESTIMATOR_SWEEP_N, uncertainty=unc, workers=0, estimator=est)
                 sw = f"{100 * summ['success_rate']:.1f} %"
                 dv = _int(summ["diverged"])
             lines.append(f"| {law} | {label} | {st} | {fe:.4f} | {sw} | {dv} |")
-    fr, both = _gyro_bias_bound(5.0)
+    fmt = lambda u: ", ".join(f"`{x}`" for x in u)  # noqa: E731
     lines += ["", "(Settle: `symquad simulate --compiled --controller LAW [--estimator EST] "
               "[--plant-rotor-drag-scale 0]`, the IMU at the parameter file's datasheet figures, "
               "seed 0; sweep: `symquad sweep --controller LAW --n "
               f"{ESTIMATOR_SWEEP_N} [--estimator EST] [--uncertainty ...]`, default uncertainties "
-              "(with an estimator the IMU's biases, scale errors and noise densities replace the "
-              "attitude and gyro noise; the calibrated row: "
-              + ", ".join(f"`{u}`" for u in ESTIMATOR_CALIBRATED)
-              + "), `regulate`, 5 s, seed 0.  Estimators built: "
-              + (", ".join(f"`{e}`" for e in ests) or "none") + ".)",
-              "", "Without a magnetometer the yaw estimate integrates the gyro bias, and the "
-              "accelerometer sees the tilt only through the rotor drag, as slowly as m/k: an "
-              "axis stays within 2 % of its initial error to t = 5 s only if |b| x 5 s is below "
-              "that band, which the sweep's default residual bias (uniform ±0.005 rad/s) allows "
-              "in " + " / ".join(f"{100 * f:.0f} %" for f in fr)
-              + " of the draws (roll / pitch / yaw), "
-              f"{100 * both:.2f} % for all three: the bound on the default sweep's success with "
-              "any estimator gains."]
+              "(with an estimator the IMU's raw gyro offsets, accelerometer biases, scale errors "
+              "and noise densities replace the attitude and gyro noise), `regulate`, 5 s, seed 0; "
+              f"accelerometer exact: {fmt(ESTIMATOR_EXACT_ACCEL)}; gyro scale exact: "
+              f"{fmt(ESTIMATOR_EXACT_GYRO)}; no vibration: {fmt(ESTIMATOR_QUIET)}.  Estimators "
+              "built: " + (", ".join(f"`{e}`" for e in ests) or "none") + ".)",
+              "", "Every run with an estimator starts as the firmware: the gyro offsets calibrated "
+              "at rest (so the raw offset, however large, is gone but for the noise's mean over the "
+              "samples), the estimate at the accelerometer's tilt with yaw 0, the law's reference "
+              "relative to that heading.  What then keeps a run out of the 2 % band (1–6 mrad) is "
+              "the sensors' accuracy, not the law: the accelerometer's residual bias and ±3 % scale "
+              "error tilt the start and the slow correction's reference by milliradians, the "
+              "gyro's ±3 % scale error turns the 0.1–0.45 rad of the transient into as many "
+              "milliradians of error that the slow accelerometer correction (and, in yaw, "
+              "nothing) takes back within the run, and frame vibration (noise up to 10× the "
+              "datasheet's) adds its own; the rows above take them out one by one."]
     return "\n".join(lines)
 
 
@@ -437,10 +469,9 @@ def audit() -> str:
 def estimators() -> str:
     """The estimator registry, its audit figures and its AVR cost (symquad/estimators/)."""
     from .audit import estimators as audit_est
-    from .codegen import est_bench
     from .estimators import registry as est_registry
     checks = audit_est.run()
-    bench = est_bench.run()
+    bench = _est_bench()
     lines = [est_registry.markdown_table(), "",
              "| estimator | update cycles worst | hover worst | median | kernel worst | budget | flash (B) | SRAM (B) | stack (B) |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -457,6 +488,74 @@ def estimators() -> str:
     for c in checks:
         lines.append(f"| {c['estimator']} | {c['id']} | {c['status']} | {c['detail'].replace('|', '∣')} |")
     lines += ["", "(`symquad check`, section \"estimators\".)"]
+    return "\n".join(lines)
+
+
+def estimator_figures() -> str:
+    """Issue 21's closing-note figures, per estimator: AVR cycles (worst, hover class), flash and
+    SRAM (``symquad bench --target avr``), AVR vs host and host vs the double update
+    (``symquad verify-firmware``), the agreement with the ahrs package's filters and of the
+    float32 C with the double update over 10,000-step plant sequences
+    (symquad.audit.estimator_oracle), the audit's verdicts (``symquad check``); per law the
+    closed loop's regulate settle and sweep success with each estimator against the
+    attitude-noise model (the runs of the estimator_loop section)."""
+    from . import compiled
+    from . import laws as laws_mod
+    from . import params as params_mod
+    from . import verify as verify_mod
+    from .audit import estimators as audit_est
+    try:
+        from .audit import estimator_oracle as oracle
+        import ahrs  # noqa: F401
+    except ImportError:
+        raise ReportError("estimator_figures: the oracle needs the ahrs package "
+                          "(pip install 'symquad[test]')") from None
+    P = params_mod.load()
+    G = laws_mod.load_gains()
+    bench = _est_bench()["estimators"]
+    checks = audit_est.run()
+    names = list(bench)
+    lines = ["| estimator | cycles worst / hover (budget) | flash / SRAM (B) | AVR vs host: max ulp, "
+             "status mismatches | host vs double: max abs (q) | vs ahrs, max ∣Δq∣ (bound) flight / "
+             "gimbal | float32 C vs double, max ∣Δq∣ (bound) flight / gimbal | audit |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in names:
+        b = bench[name]
+        v = verify_mod.verify_estimator(name, P, G)
+        hq = max(v["host_vs_double"]["outputs"][f"q{i}"]["max_abs"] for i in range(4))
+        ora = [oracle.agreement(name, k, P) for k in oracle.SEQUENCES]
+        cag = [oracle.c_agreement(name, k, P) for k in oracle.SEQUENCES]
+        mine = [c for c in checks if c["estimator"] == name]
+        passed = sum(c["status"] == "pass" for c in mine)
+        budget = (f"{_int(b['budget_cycles'])}, {'met' if b['within_budget'] else 'not met'}"
+                  if b["budget_cycles"] else "no budget")
+        lines.append(
+            f"| {name} | {_int(b['worst_cycles'])} / {_int(b['hover_cycles'])} ({budget}) | "
+            f"{_int(b['flash_bytes'])} / {b['sram_bytes']} | {v['avr_vs_host']['max_ulp']}, "
+            f"{v['avr_vs_host']['status_mismatches']} of {_int(v['n'])} | {hq:.1e} | "
+            + " / ".join(f"{r['max_diff']:.1e} ({r['bound']:.1e})" for r in ora) + " | "
+            + " / ".join(f"{r['max_diff']:.1e}" for r in cag) + f" ({cag[0]['bound']:g}) | "
+            f"{passed} of {len(mine)} pass ({', '.join(c['id'] for c in mine)}) |")
+    ests = compiled.estimator_names()
+    lines += ["", "| law | regulate settle, slowest axis (s): attitude-noise model / "
+              + " / ".join(f"`{e}`" for e in ests) + f" | sweep success ({ESTIMATOR_SWEEP_N:,} runs): "
+              "attitude-noise model / " + " / ".join(f"`{e}`" for e in ests) + " |", "|---|---|---|"]
+    for law in laws_mod.LAWS:
+        figs = [_loop_figures(law, e, ()) for e in (None, *ests)]
+        st = " / ".join(_fmt_s(max(m["axes"][a]["settle_s"] if m["axes"][a]["settle_s"] is not None
+                                   else float("inf") for a in ("roll", "pitch", "yaw")))
+                        for m, _ in figs)
+        sw = " / ".join(f"{100 * s['success_rate']:.1f} %" for _, s in figs)
+        lines.append(f"| {law} | {st} | {sw} |")
+    lines += ["", "(Cycles: `symquad bench --target avr` (worst: seeded vectors and a search of "
+              "mutants; hover: level ± 10°, |ω| < 0.5 rad/s, |a| = g ± 10 %); ulp: `symquad "
+              "verify-firmware` (AVR in simavr vs the host build, bit for bit expected); oracle: "
+              f"{_int(oracle.N)} steps at {oracle.RATE:g} Hz, the plant flown around hover and on a "
+              "gimbal, the bound of symquad.audit.estimator_oracle; audit: `symquad check`, section "
+              "\"estimators\"; closed loop: `symquad simulate --compiled --controller LAW "
+              "[--estimator EST]` (seed 0, 5 s) and `symquad sweep --controller LAW --n "
+              f"{ESTIMATOR_SWEEP_N} [--estimator EST]` (default uncertainties, seed 0), every "
+              "estimator run started as the firmware: section estimator_loop.)"]
     return "\n".join(lines)
 
 
@@ -611,6 +710,8 @@ SECTIONS = {s.name: s for s in (
     Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
     Section("audit", "derivation audit counts", audit),
     Section("estimators", "the estimators: registry, AVR cycles, audit verdicts", estimators, cheap=False),
+    Section("estimator_figures", "issue 21's closing-note figures per estimator and per law",
+            estimator_figures, cheap=False),
     Section("mutation", "the recorded full mutation run (symquad mutate)", mutation),
     Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False),
     Section("pil", "the firmware image flown in simavr (symquad pil)", pil_section, cheap=False),
