@@ -351,9 +351,13 @@ def norm_exact_bounds() -> tuple[int, int]:
 
 
 def esc_kernel(P) -> graph.Kernel:
+    """omega → the pulse widths of allocation.esc_pulse_us plus 1/2 (symquad_esc_pulses
+    truncates: the nearest microsecond), the half folded into pulse_min: one multiplication and
+    one addition a motor."""
     omega = ca.SX.sym("omega", 4)
     lo, hi = P.get("esc", "pulse_min"), P.get("esc", "pulse_max")
-    us = ca.vertcat(*[allocation.esc_pulse_us(omega[i], P.model_dict(), lo, hi) for i in range(4)])
+    us = ca.vertcat(*[allocation.esc_pulse_us(omega[i], P.model_dict(), lo + 0.5, hi + 0.5)
+                      for i in range(4)])
     return graph.optimise(ca.Function("symquad_esc_kernel", [omega], [us], ["omega"], ["us"]))
 
 

@@ -196,19 +196,28 @@ class Scenario:
 def builtin_scenario(name: str, duration: float, P, tgt=None) -> Scenario:
     """regulate: held at the thesis' initial attitude, sticks centred; sine: level, the sine
     references of closedloop as stick inputs (the RC map's angles, reversed sticks
-    reversed), every millisecond."""
+    reversed), every millisecond.  The stick yaw is the reference's relative to the heading
+    the vehicle stands at while the firmware calibrates (closedloop.relative_to_heading): the
+    image's estimator starts there with yaw 0, as `simulate --estimator`'s does, so both fly
+    the same inertial reference and the metrics compare."""
+    from . import attitude as att
+    from .codegen import targets
+    rev = _rc_map(tgt or targets.get("atmega2560"))[1]
+    a = P.get("rc", "max_angle"), P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
+    sign = [-1.0 if n in rev else 1.0 for n in ("roll", "pitch", "yaw")]
+
+    def stick(eta, x0):
+        rel = cl.relative_to_heading(eta, float(att.heading(att.euler_to_quaternion(*x0))))
+        return [sign[i] * float(rel[i]) / a[i] for i in range(3)]
     if name == "regulate":
-        return Scenario("regulate", tuple(cl.INITIAL_ETA), [(0.0, None, 0.0, 0.0, 0.0)], "regulate")
+        x0 = tuple(cl.INITIAL_ETA)
+        return Scenario("regulate", x0, [(0.0, None, *stick((0.0, 0.0, 0.0), x0))], "regulate")
     if name == "sine":
-        from .codegen import targets
-        rev = _rc_map(tgt or targets.get("atmega2560"))[1]
-        a = P.get("rc", "max_angle"), P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
-        sign = [-1.0 if n in rev else 1.0 for n in ("roll", "pitch", "yaw")]
+        x0 = (0.0, 0.0, 0.0)
         sticks = []
         for t in np.arange(0.0, duration + 1e-9, 1e-3):
-            eta = cl.reference("sine", float(t))[0]
-            sticks.append((float(t), None, *[sign[i] * float(eta[i]) / a[i] for i in range(3)]))
-        return Scenario("sine", (0.0, 0.0, 0.0), sticks, "sine")
+            sticks.append((float(t), None, *stick(cl.reference("sine", float(t))[0], x0)))
+        return Scenario("sine", x0, sticks, "sine")
     raise PilError(f"unknown scenario {name!r}")
 
 

@@ -44,9 +44,10 @@ def collective_thrust(q, P: Mapping, ops=CASADI):
 
 def esc_pulse_us(omega, P: Mapping, pulse_min, pulse_max, ops=CASADI):
     """ESC pulse width (µs) for a rotor speed: linear from pulse_min at 0 to pulse_max at
-    Ω_max (assumption: the ESC's throttle maps linearly to speed), clamped to the range."""
-    u = ops.fmin(ops.fmax(omega * (1.0 / P["omega_max"]), 0), 1)
-    return pulse_min + (pulse_max - pulse_min) * u
+    Ω_max (assumption: the ESC's throttle maps linearly to speed), clamped to the range: one
+    multiplication and one addition (the span's factor folded into the slope)."""
+    span = pulse_max - pulse_min
+    return pulse_min + ops.fmin(ops.fmax(omega * (span / P["omega_max"]), 0), span)
 
 
 def rc_stick(ppm, ppm_min, ppm_max, ops=CASADI):
