@@ -710,11 +710,11 @@ def figures(law: str, fw, seed: int = 0, duration: float = 3.0) -> dict:
     return out
 
 
-LAW_RATE_HZ = {"bs_euler": 250, "bs_quat": 250, "afbs_quat": 200, "afibs_euler": 160}
+LAW_RATE_HZ = {"bs_euler": 250, "bs_quat": 250, "afbs_quat": 250, "afibs_euler": 200}
 """A control rate each law's whole loop (law + estimator + board I/O) fits on the APM 2.6 --
-the generator refuses the shipped 250 Hz for the adaptive laws and names the rates they allow
-(223 and 197 Hz, README loop_budget) -- that the MPU-6000 makes exactly (8 kHz / an integer):
-the per-law flights of the tests and of the README."""
+the generator refuses the shipped 250 Hz for afibs_euler and names the rate it allows (230 Hz,
+README loop_budget) -- that the MPU-6000 makes exactly (8 kHz / an integer): the per-law
+flights of the tests and of the README."""
 
 
 def gains_at(rate_hz: float, folder: Path, gains_path=None) -> Path:

@@ -599,12 +599,14 @@ def test_the_shipped_defaults_fit_and_a_faster_rate_is_refused_with_the_rate_all
             generate.validate(P0, G0.replace("control", rate_hz=rate))
         msg = str(e.value)
         assert "\n" not in msg and msg.endswith(f"this loop allows at most {allowed} Hz"), msg
-    # another example law: its own figure (afbs_quat + mahony + board I/O > 64,000 cycles)
+    # another example law: its own figure (afibs_euler + mahony + board I/O > 64,000 cycles)
     t = TGT.timing
+    assert t["law_step_max"]["afibs_euler"] + t["estimator_update_max"]["mahony"] + t["board_io_max"] \
+        > TGT.f_cpu / G0.rate_hz
     with pytest.raises(generate.GenerateError,
-                       match=rf"afbs_quat {t['law_step_max']['afbs_quat']:,} \(measured\) \+ mahony "
+                       match=rf"afibs_euler {t['law_step_max']['afibs_euler']:,} \(measured\) \+ mahony "
                              rf"{t['estimator_update_max']['mahony']:,}"):
-        generate.validate(P0, G0, example_law="afbs_quat")
+        generate.validate(P0, G0, example_law="afibs_euler")
 
 
 def test_a_rate_the_mpu_cannot_sample_is_refused_naming_the_rates_it_can():
