@@ -104,12 +104,15 @@ def test_spi_bytes_take_eight_clocks(P, tmp):
 # -- PPM ---------------------------------------------------------------------------------
 def test_ppm_train_decoded_by_timer5_input_capture(P, tmp):
     """Timer5 ICP at 0.5 us ticks measures every channel as 2x its width (within a tick):
-    roll/pitch/yaw centred at 1502 us, throttle at the hover stick, channels 5-8 at 1001."""
+    roll/pitch centred at 1502 us, yaw at the regulate scenario's stick (the reference yaw 0
+    relative to the start heading), throttle at the hover stick, channels 5-8 at 1001."""
     tr = probe_run(P, probe_elf("ppm_probe", tmp), 0.5, gesture=False)
     lines = [s.split() for _, s in tr.serial if s.startswith("ppm")]
     assert lines
     ch = [int(v) for v in lines[-1][1:9]]
-    us = pil._ppm_us(P, pil.hover_throttle(P), 0.0, 0.0, 0.0, pil._rc_map(TGT))
+    sticks = pil.builtin_scenario("regulate", 0.5, P).sticks[0][2:]
+    assert sticks[:2] == (0.0, 0.0) and sticks[2] != 0.0
+    us = pil._ppm_us(P, pil.hover_throttle(P), *sticks, pil._rc_map(TGT))
     assert all(abs(c - 2 * u) <= 1 for c, u in zip(ch, us))
     assert tr.end["ppm_frames"] == pytest.approx(0.5 / pil.PPM_FRAME_S, abs=1)
 
