@@ -226,6 +226,26 @@ def test_image_serial_log_arrives_whole(regulate):
     assert all(s.startswith(("symquad S ", "symquad E")) for _, s in tr.serial[1:])
 
 
+@pytest.fixture(scope="module")
+def long_flight(law):
+    return pil.run(law, "regulate", 3.5, 0, FW)
+
+
+def test_image_io_and_loop_within_the_budget_of_target_toml(long_flight, law):
+    """The image's own figures of this flight against target.toml [timing]: the board's I/O of
+    every second (its status lines' io) within board_io_max (a searched worst:
+    `symquad pil --search-io`), and its loop within law + estimator + board I/O."""
+    rep, tr = long_flight
+    armed_or_skip(rep, tr)
+    t = TGT.timing
+    est = pil.image_estimator(FW)
+    io = [int(s.split()[s.split().index("io") + 1]) for _, s in tr.serial if s.startswith("symquad S ")]
+    assert max(io) > 0.8 * t["board_io_max"]          # it flew, armed: the figure is near the worst
+    assert max(io) <= t["board_io_max"]
+    budget = t["law_step_max"][law] + t["estimator_update_max"][est] + t["board_io_max"]
+    assert rep["timing"]["loop_cycles"]["max"] <= budget
+
+
 def test_image_reports_its_simulated_wall_and_cpu_time(regulate):
     """The speed itself is a benchmark figure (README pil_wall), not a timed test: the report
     carries the simulated time (start-up, gesture, 0.5 s of flight) and the times it took."""
@@ -410,12 +430,12 @@ def test_pil_settle_matches_the_compiled_closed_loop(law):
         assert (math.isinf(ts) and math.isinf(tp)) or abs(tp - ts) <= max(0.02 * ts, 0.010), (a, tp, ts)
 
 
-def test_loop_time_agrees_with_the_images_own_busy_figure(law):
+def test_loop_time_agrees_with_the_images_own_busy_figure(long_flight):
     """The board model's loop time (data-ready to the last ESC compare write) against what
     the image measures itself (its once-a-second 'busy <cycles> of <period>' line: the
     largest loop of the second before the line, on its Timer5 from the sample to the loop's
     end): within 1 % of each other, second by second of flight."""
-    rep, tr = pil.run(law, "regulate", 3.5, 0, FW)
+    rep, tr = long_flight
     armed_or_skip(rep, tr)
     rel = rep["arming"]["released_at_s"]
     f = tr.f_cpu
