@@ -225,6 +225,13 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                 kc = entry["kernel_cycles"]
                 entry["kernel_vs_baseline"] = {"max": round(kc["max"] / bc["max"], 3),
                                                "median": round(kc["median"] / bc["median"], 3)}
+            if "board_io_max" in tgt.timing:     # the example firmware's whole loop with this law (issue 22)
+                lc = generate.loop_cycles(tgt, P, G, law)
+                whole = entry["cycles"]["max"] + lc["estimator"] + lc["io"]
+                entry["loop"] = {"law_cycles": entry["cycles"]["max"], "estimator": lc["estimator_name"],
+                                 "estimator_cycles": lc["estimator"], "board_io_cycles": lc["io"],
+                                 "cycles": whole, "max_rate_hz": int(tgt.f_cpu // whole),
+                                 "fits_rate": whole <= tgt.f_cpu / G.rate_hz}
             result["laws"][law] = entry
         # what the law objects share: symquad_io.c (input checks, safe command, ESC/RC
         # mappings, the math library of the Euler laws)

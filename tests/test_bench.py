@@ -46,3 +46,18 @@ def test_step_cycles_within_the_measured_bound(res, law):
 def test_hover_vectors_clip_no_rotor(res):
     assert all(s == [0] for s in (sorted({st for st in res["laws"][l]["statuses"]})[:1]
                                   for l in laws.LAWS))
+
+
+def test_whole_loop_per_law(res):
+    """The example firmware's whole loop with each law (issue 22): this bench's step maximum +
+    the estimator's and the board's I/O of target.toml [timing] (the searched figures), and the
+    control rate it reaches."""
+    from symquad.codegen import targets
+    tgt = targets.get(res["target"])
+    t = tgt.timing
+    for law in laws.LAWS:
+        lp = res["laws"][law]["loop"]
+        assert lp["law_cycles"] == res["laws"][law]["cycles"]["max"]
+        assert lp["cycles"] == lp["law_cycles"] + t["estimator_update_max"][lp["estimator"]] + t["board_io_max"]
+        assert lp["max_rate_hz"] == tgt.f_cpu // lp["cycles"]
+        assert lp["fits_rate"] == (lp["cycles"] <= tgt.f_cpu / res["rate_hz"])
