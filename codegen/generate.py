@@ -373,8 +373,7 @@ def rc_kernel(P) -> graph.Kernel:
     rc = ca.SX.sym("rc", 7)
     lo, hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
     q = att.quaternion_from_half_angles(*[rc[i] for i in range(6)], CASADI)
-    thr = allocation.rc_throttle(rc[6], lo, hi)
-    out = ca.vertcat(q, thr * P.thrust_total)
+    out = ca.vertcat(q, allocation.rc_throttle(rc[6], lo, hi, CASADI, P.thrust_total))
     return graph.optimise(ca.Function("symquad_rc_kernel", [rc], [out], ["rc"], ["ref"]))
 
 

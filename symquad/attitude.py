@@ -107,16 +107,13 @@ def euler_to_quaternion(phi, theta, psi, ops=NUMPY):
 
 
 def quaternion_from_half_angles(cf, sf, ct, st, cp, sp_, ops=NUMPY):
-    """(2.27) from the cosines and sines of the half angles phi/2, theta/2, psi/2, the pitch-yaw
-    products formed once (12 multiplications): the RC reference's form, whose half-angle
-    values come from tables (codegen.generate.rc_tables)."""
-    a, b = ct * cp, st * sp_
-    c, d = st * cp, ct * sp_
+    """(2.27) from the cosines and sines of the half angles phi/2, theta/2, psi/2 (the RC
+    reference's form, whose half-angle values come from tables: codegen.generate.rc_tables)."""
     return ops.vector([
-        cf * a + sf * b,
-        sf * a - cf * b,
-        cf * c + sf * d,
-        cf * d - sf * c,
+        cf * ct * cp + sf * st * sp_,
+        -cf * st * sp_ + ct * cp * sf,
+        cf * cp * st + sf * ct * sp_,
+        cf * ct * sp_ - sf * cp * st,
     ])
 
 

@@ -57,6 +57,7 @@ def rc_stick(ppm, ppm_min, ppm_max, ops=CASADI):
     return ops.fmin(ops.fmax((ppm - mid) * (1.0 / half), -1), 1)
 
 
-def rc_throttle(ppm, ppm_min, ppm_max, ops=CASADI):
-    """The throttle stick (does not return to centre) to [0, 1], clamped."""
-    return ops.fmin(ops.fmax((ppm - ppm_min) * (1.0 / (ppm_max - ppm_min)), 0), 1)
+def rc_throttle(ppm, ppm_min, ppm_max, ops=CASADI, full=1.0):
+    """The throttle stick (does not return to centre) to [0, full] (default [0, 1]), clamped:
+    full = the thrust at full stick gives U1 in one multiplication."""
+    return ops.fmin(ops.fmax((ppm - ppm_min) * (full / (ppm_max - ppm_min)), 0), full)
