@@ -72,7 +72,8 @@ def firmware_elf(fw: Path, work: Path) -> Path:
 def wcet_bound(elf: Path, function: str, target=None) -> wcet.Result:
     """The static worst-case cycles of ``function`` in the linked ``elf``
     (:mod:`symquad.codegen.wcet`, leaves from the target's cost table)."""
-    return wcet.Program(elf, costtable.load(target)).bound(function)
+    return wcet.Program(elf, costtable.load(target), costtable.load_constant(target),
+                        costtable.load_not_subnormal(target)).bound(function)
 
 
 def kernel_symbol(elf: Path, law: str) -> str | None:
@@ -210,7 +211,11 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                      "wcet_cycles": bound.cycles if bound else None,
                      "wcet_vs_measured": (round(bound.cycles / max(s["cycles"] for s in steps), 3)
                                           if bound else None),
-                     "wcet_leaves": bound.leaves if bound else None}
+                     "wcet_leaves": bound.leaves if bound else None,
+                     # the worst path's runtime-routine calls and their cycles (the rest: the
+                     # step's own instructions)
+                     "wcet_path": bound.path if bound else None,
+                     "wcet_path_cycles": bound.path_cycles if bound else None}
             if baseline:
                 bsteps = []
                 for c in range(0, len(vectors), per_elf):

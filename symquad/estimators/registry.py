@@ -8,7 +8,7 @@ primitives of :mod:`symquad.ops`:
     update(state, gyro, accel, dt, G, ops) -> (q_next, omega, state_next, accel_used)
 
 * ``state`` = [q0..q3, b1..b3]: the attitude quaternion (scalar first, body to inertial, the
-  frames of README "Frames") and the gyro-bias estimate (rad/s);
+  frames of docs/guides/models.md "Frames") and the gyro-bias estimate (rad/s);
 * ``gyro`` (rad/s) and ``accel`` (specific force, m/s², level at rest = (0, 0, +g)) in the
   body frame (x forward, y left, z up);
 * ``omega`` = gyro − b̂ (the bias-corrected rate the law takes), ``accel_used`` 1 when the
@@ -99,6 +99,12 @@ def get(name: str) -> Estimator:
         return REGISTRY[name]
     except KeyError:
         raise ValueError(f"unknown estimator {name!r}; expected one of {', '.join(REGISTRY)}") from None
+
+
+def resolve(estimator: "str | Estimator") -> Estimator:
+    """The estimator given by name (looked up, as :func:`get`) or as its :class:`Estimator`
+    (itself): the public functions take either, and pass the entry on rather than the name."""
+    return estimator if isinstance(estimator, Estimator) else get(estimator)
 
 
 def markdown_table() -> str:
