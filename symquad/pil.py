@@ -196,19 +196,28 @@ class Scenario:
 def builtin_scenario(name: str, duration: float, P, tgt=None) -> Scenario:
     """regulate: held at the thesis' initial attitude, sticks centred; sine: level, the sine
     references of closedloop as stick inputs (the RC map's angles, reversed sticks
-    reversed), every millisecond."""
+    reversed), every millisecond.  The stick yaw is the reference's relative to the heading
+    the vehicle stands at while the firmware calibrates (closedloop.relative_to_heading): the
+    image's estimator starts there with yaw 0, as `simulate --estimator`'s does, so both fly
+    the same inertial reference and the metrics compare."""
+    from . import attitude as att
+    from .codegen import targets
+    rev = _rc_map(tgt or targets.get("atmega2560"))[1]
+    a = P.get("rc", "max_angle"), P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
+    sign = [-1.0 if n in rev else 1.0 for n in ("roll", "pitch", "yaw")]
+
+    def stick(eta, x0):
+        rel = cl.relative_to_heading(eta, float(att.heading(att.euler_to_quaternion(*x0))))
+        return [sign[i] * float(rel[i]) / a[i] for i in range(3)]
     if name == "regulate":
-        return Scenario("regulate", tuple(cl.INITIAL_ETA), [(0.0, None, 0.0, 0.0, 0.0)], "regulate")
+        x0 = tuple(cl.INITIAL_ETA)
+        return Scenario("regulate", x0, [(0.0, None, *stick((0.0, 0.0, 0.0), x0))], "regulate")
     if name == "sine":
-        from .codegen import targets
-        rev = _rc_map(tgt or targets.get("atmega2560"))[1]
-        a = P.get("rc", "max_angle"), P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
-        sign = [-1.0 if n in rev else 1.0 for n in ("roll", "pitch", "yaw")]
+        x0 = (0.0, 0.0, 0.0)
         sticks = []
         for t in np.arange(0.0, duration + 1e-9, 1e-3):
-            eta = cl.reference("sine", float(t))[0]
-            sticks.append((float(t), None, *[sign[i] * float(eta[i]) / a[i] for i in range(3)]))
-        return Scenario("sine", (0.0, 0.0, 0.0), sticks, "sine")
+            sticks.append((float(t), None, *stick(cl.reference("sine", float(t))[0], x0)))
+        return Scenario("sine", x0, sticks, "sine")
     raise PilError(f"unknown scenario {name!r}")
 
 
@@ -390,7 +399,7 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
             v = [int(x) for x in rest.split()]
             end = dict(zip(("cycles", "samples", "bursts", "lost", "spi_divider_min", "ppm_frames",
                             "gyro_fs_sel", "accel_afs_sel", "imu_status", "config_writes",
-                            "esc_rearmed", "esc_edges_dropped"), v))
+                            "esc_rearmed", "esc_edges_dropped", "serial_bytes"), v))
     return Trace(f_cpu, serial, events, np.array(rec, float).reshape(-1, 22),
                  np.array(ctl, np.int64).reshape(-1, 4), np.array(pulses, np.int64).reshape(-1, 3),
                  np.array(lost, np.int64), end, wall_s)
@@ -701,11 +710,11 @@ def figures(law: str, fw, seed: int = 0, duration: float = 3.0) -> dict:
     return out
 
 
-LAW_RATE_HZ = {"bs_euler": 250, "bs_quat": 250, "afbs_quat": 200, "afibs_euler": 160}
+LAW_RATE_HZ = {"bs_euler": 250, "bs_quat": 250, "afbs_quat": 250, "afibs_euler": 200}
 """A control rate each law's whole loop (law + estimator + board I/O) fits on the APM 2.6 --
-the generator refuses the shipped 250 Hz for the adaptive laws and names the rates they allow
-(223 and 197 Hz, README loop_budget) -- that the MPU-6000 makes exactly (8 kHz / an integer):
-the per-law flights of the tests and of the README."""
+the generator refuses the shipped 250 Hz for afibs_euler and names the rate it allows (230 Hz,
+README loop_budget) -- that the MPU-6000 makes exactly (8 kHz / an integer): the per-law
+flights of the tests and of the README."""
 
 
 def gains_at(rate_hz: float, folder: Path, gains_path=None) -> Path:
@@ -729,3 +738,56 @@ def law_flight(law: str, duration: float = 3.0, seed: int = 0) -> tuple[dict, Tr
     tree = image_tree(law, None, None, gains)
     return run(law, "regulate", duration, seed, tree, gains=gains)
 
+
+
+# -- the board's I/O: a searched worst case ----------------------------------------------------
+def _status_max(tr: Trace, field: str) -> int:
+    """The largest figure ``field`` of the image's once-a-second status lines."""
+    best = 0
+    for _, s in tr.serial:
+        w = s.split()
+        if s.startswith("symquad S ") and field in w:
+            best = max(best, int(w[w.index(field) + 1]))
+    return best
+
+
+def io_scenarios(n: int, seed: int, duration: float = 2.2) -> list[Scenario]:
+    """The flights of the I/O search: regulate, sine, the status paths (PPM loss and the
+    failsafe line, the IMU lost, the disarm gesture and its line), and ``n`` flights whose
+    sticks jump every 20 ms (about each PPM frame) to the ends of their range or anywhere in
+    it, so every table entry, throttle and ESC pulse width the image can meet may come up."""
+    rng = np.random.default_rng(seed)
+    x0 = tuple(cl.INITIAL_ETA)
+    out = [Scenario("ppm_loss", x0, [(0.0, None, 0.0, 0.0, 0.0)], None, ppm_stop_s=1.2,
+                    duration_s=duration),
+           Scenario("imu_dead", x0, [(0.0, None, 0.0, 0.0, 0.0)], None, imu_dead_s=1.2,
+                    duration_s=duration),
+           Scenario("disarm", x0, [(0.0, None, 0.0, 0.0, 0.0), (0.3, 0.0, 0.0, 0.0, -1.0)], None,
+                    duration_s=duration + 0.5)]
+    for k in range(n):
+        sticks = []
+        for t in np.arange(0.0, duration, 0.02):
+            pick = lambda: float(rng.choice([-1.0, 1.0])) if rng.random() < 0.4 else float(rng.uniform(-1, 1))
+            sticks.append((float(t), float(rng.choice([0.0, 1.0])) if rng.random() < 0.3
+                           else float(rng.uniform(0.0, 1.0)), pick(), pick(), pick()))
+        out.append(Scenario(f"sticks{k}", x0, sticks, None, duration_s=duration))
+    return out
+
+
+def search_board_io(law: str, n: int = 8, seed: int = 0, fw="firmware_out", **kw) -> dict:
+    """The board's I/O in a step that ran the law (the image's own 'io' figure: the loop less
+    estimator and law, its status lines included), the worst over regulate, sine, the status
+    paths and ``n`` random-stick flights (io_scenarios); also the worst loop ('busy').  A
+    measured worst over these inputs, the figure target.toml [timing] board_io_max takes."""
+    runs = []
+    flights = [("regulate", 2.2), ("sine", 2.2)] + [(sc, None) for sc in io_scenarios(n, seed)]
+    for sc, dur in flights:
+        rep, tr = run(law, sc, dur or 2.2, seed, fw, **kw)
+        runs.append({"scenario": rep["scenario"], "io_cycles": _status_max(tr, "io"),
+                     "busy_cycles": _status_max(tr, "busy"),
+                     "loop_cycles_max": rep["timing"]["loop_cycles"]["max"],
+                     "armed": rep["arming"]["armed_at_s"] is not None})
+    worst = max(runs, key=lambda r: r["io_cycles"])
+    return {"controller": law, "flights": len(runs), "seed": seed, "board_io_max": worst["io_cycles"],
+            "worst_scenario": worst["scenario"],
+            "busy_max": max(r["busy_cycles"] for r in runs), "runs": runs}

@@ -525,9 +525,10 @@ def image(tmp_path_factory):
 def check_never_arms_without_imu(st: dict):
     """No MPU-6000 answers on the SPI bus (WHO_AM_I reads 0): stop pulses on the four outputs,
     400 Hz ESC frames, both chip selects high, the data-ready interrupt left off, and the status
-    line of the wrong WHO_AM_I on the serial port."""
-    assert st["ocr"] == {k: 2 * 1000 for k in OCR}, st["ocr"]
-    assert st["icr"] == {"ICR1": 5000, "ICR4": 5000}
+    line of the wrong WHO_AM_I on the serial port.  Fast PWM: a frame of ICR + 1 ticks of 0.5 us,
+    a pulse of OCR + 1."""
+    assert st["ocr"] == {k: 2 * 1000 - 1 for k in OCR}, st["ocr"]
+    assert st["icr"] == {"ICR1": 4999, "ICR4": 4999}
     assert st["ddrb"] & 0x67 == 0x67 and st["portb"] & 0x01            # PB0..2 SPI + CS, PB5/PB6 ESC
     assert st["ddrg"] & 0x02 and st["portg"] & 0x02                    # MS5611 CS held high
     assert st["ddrh"] & 0x30 == 0x30                                   # PH4/PH5 ESC
@@ -592,17 +593,21 @@ def test_the_shipped_defaults_fit_and_a_faster_rate_is_refused_with_the_rate_all
     assert c["total"] <= TGT.f_cpu / G0.rate_hz
     generate.validate(P0, G0)                                         # 250 Hz: accepted
     allowed = int(TGT.f_cpu // c["total"])
-    for rate in (320, 400, 500, 1000):                                # MPU rates above what fits
+    faster = [r for r in (320, 400, 500, 1000) if r > allowed]          # MPU rates above what fits
+    assert faster and G0.rate_hz <= allowed
+    for rate in faster:
         with pytest.raises(generate.GenerateError) as e:
             generate.validate(P0, G0.replace("control", rate_hz=rate))
         msg = str(e.value)
         assert "\n" not in msg and msg.endswith(f"this loop allows at most {allowed} Hz"), msg
-    # another example law: its own figure (afbs_quat + mahony + board I/O > 64,000 cycles)
+    # another example law: its own figure (afibs_euler + mahony + board I/O > 64,000 cycles)
     t = TGT.timing
+    assert t["law_step_max"]["afibs_euler"] + t["estimator_update_max"]["mahony"] + t["board_io_max"] \
+        > TGT.f_cpu / G0.rate_hz
     with pytest.raises(generate.GenerateError,
-                       match=rf"afbs_quat {t['law_step_max']['afbs_quat']:,} \(measured\) \+ mahony "
+                       match=rf"afibs_euler {t['law_step_max']['afibs_euler']:,} \(measured\) \+ mahony "
                              rf"{t['estimator_update_max']['mahony']:,}"):
-        generate.validate(P0, G0, example_law="afbs_quat")
+        generate.validate(P0, G0, example_law="afibs_euler")
 
 
 def test_a_rate_the_mpu_cannot_sample_is_refused_naming_the_rates_it_can():

@@ -104,12 +104,15 @@ def test_spi_bytes_take_eight_clocks(P, tmp):
 # -- PPM ---------------------------------------------------------------------------------
 def test_ppm_train_decoded_by_timer5_input_capture(P, tmp):
     """Timer5 ICP at 0.5 us ticks measures every channel as 2x its width (within a tick):
-    roll/pitch/yaw centred at 1502 us, throttle at the hover stick, channels 5-8 at 1001."""
+    roll/pitch centred at 1502 us, yaw at the regulate scenario's stick (the reference yaw 0
+    relative to the start heading), throttle at the hover stick, channels 5-8 at 1001."""
     tr = probe_run(P, probe_elf("ppm_probe", tmp), 0.5, gesture=False)
     lines = [s.split() for _, s in tr.serial if s.startswith("ppm")]
     assert lines
     ch = [int(v) for v in lines[-1][1:9]]
-    us = pil._ppm_us(P, pil.hover_throttle(P), 0.0, 0.0, 0.0, pil._rc_map(TGT))
+    sticks = pil.builtin_scenario("regulate", 0.5, P).sticks[0][2:]
+    assert sticks[:2] == (0.0, 0.0) and sticks[2] != 0.0
+    us = pil._ppm_us(P, pil.hover_throttle(P), *sticks, pil._rc_map(TGT))
     assert all(abs(c - 2 * u) <= 1 for c, u in zip(ch, us))
     assert tr.end["ppm_frames"] == pytest.approx(0.5 / pil.PPM_FRAME_S, abs=1)
 
@@ -179,10 +182,68 @@ def test_image_loop_timing(regulate):
     assert tm["latency_s"] < 0.5 / rep["rate_hz"]
 
 
-def test_image_esc_frames(regulate):
-    rep, _ = regulate
-    for k in ("esc1", "esc2", "esc3", "esc4"):
-        assert rep["esc"][k]["period_us"] == pytest.approx(2500, abs=1)
+def test_image_esc_frame_and_pulse_widths_are_exact(regulate, P):
+    """Fast PWM counts TOP + 1 ticks a frame and holds the output OCR + 1 ticks: the image's
+    ESC frames are the target's esc_period_us to the cycle, and every pulse a whole number of
+    microseconds (the 1 us command of symquad_esc_pulses), pulse_min exactly while disarmed.
+    simavr raises a pin between instructions: a rising edge may come up to 5 cycles (the
+    longest instruction) after its tick, never drifting, and no frame without its pulse (the
+    board model starts one at every BOTTOM, also when simavr, applying a compare write at once
+    rather than at BOTTOM, left the pin high)."""
+    rep, tr = regulate
+    f_us = TGT.f_cpu // 1_000_000
+    frame = TGT.firmware["esc_period_us"] * f_us
+    lo, hi = P.get("esc", "pulse_min"), P.get("esc", "pulse_max")
+    for ch in range(4):
+        p = tr.pulses[tr.pulses[:, 0] == ch]
+        assert len(p) > 100
+        k = np.rint((p[:, 1] - p[0, 1]) / frame).astype(np.int64)
+        late = p[:, 1] - (p[0, 1] + k * frame)
+        assert late.min() >= -5 and late.max() <= 5, (ch, late.min(), late.max())
+        assert k[-1] + 1 == len(p)
+        assert np.all(p[:, 2] % f_us == 0)
+        assert np.all((p[:, 2] >= lo * f_us) & (p[:, 2] <= hi * f_us))
+        assert p[0, 2] == lo * f_us                    # disarmed: the minimum pulse itself
+        assert rep["esc"][f"esc{ch + 1}"]["period_us"] == TGT.firmware["esc_period_us"]
+    assert np.any(tr.pulses[:, 2] > lo * f_us)         # and it flew
+
+
+def test_image_serial_log_arrives_whole(regulate):
+    """Every character the image writes reaches the line: the bytes UART0 sent are the log's
+    lines and their newlines, every line is one the image writes (start line, status codes,
+    once-a-second status with all its fields), one status line per second of loop steps, and
+    the image's own count of characters its ring could not take is 0."""
+    rep, tr = regulate
+    assert tr.end["serial_bytes"] == sum(len(s) + 1 for _, s in tr.serial)
+    status = [s.split() for _, s in tr.serial if s.startswith("symquad S ")]
+    keys = ["mode", "law", "est", "busy", "of", "io", "overruns", "dropped"]
+    for w in status:
+        assert w[2::2] == keys and all(v.lstrip("-").isdigit() for v in w[3::2])
+        assert w[w.index("dropped") + 1] == "0"
+    first_loop = tr.serial[0][0]
+    assert len(status) == int((tr.end["cycles"] / TGT.f_cpu - first_loop) // 1.0)
+    assert tr.serial[0][1].startswith("symquad ")
+    assert all(s.startswith(("symquad S ", "symquad E")) for _, s in tr.serial[1:])
+
+
+@pytest.fixture(scope="module")
+def long_flight(law):
+    return pil.run(law, "regulate", 3.5, 0, FW)
+
+
+def test_image_io_and_loop_within_the_budget_of_target_toml(long_flight, law):
+    """The image's own figures of this flight against target.toml [timing]: the board's I/O of
+    every second (its status lines' io) within board_io_max (a searched worst:
+    `symquad pil --search-io`), and its loop within law + estimator + board I/O."""
+    rep, tr = long_flight
+    armed_or_skip(rep, tr)
+    t = TGT.timing
+    est = pil.image_estimator(FW)
+    io = [int(s.split()[s.split().index("io") + 1]) for _, s in tr.serial if s.startswith("symquad S ")]
+    assert max(io) > 0.8 * t["board_io_max"]          # it flew, armed: the figure is near the worst
+    assert max(io) <= t["board_io_max"]
+    budget = t["law_step_max"][law] + t["estimator_update_max"][est] + t["board_io_max"]
+    assert rep["timing"]["loop_cycles"]["max"] <= budget
 
 
 def test_image_reports_its_simulated_wall_and_cpu_time(regulate):
@@ -339,11 +400,13 @@ def test_arming_within_two_seconds_and_disarm(law, tmp):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the loops start their estimators differently: `simulate --compiled --estimator` at the true "
-    "attitude, the image at the calibration's accelerometer tilt with yaw 0 (unobservable "
-    "without a magnetometer), so yaw settles in one (2.4 s for bs_quat) and keeps its 0.3 rad in "
-    "the other; roll and pitch settle in neither (the thesis plant's specific force is thrust "
-    "only: the accelerometer cannot see the tilt in flight)"))
+    "both loops start their estimators alike now (gyro calibration at rest, the accelerometer's tilt, "
+    "yaw 0; the PIL sticks give the reference relative to the start heading, as simulate's law gets "
+    "it), and every axis settles in both (bs_quat, seed 0: roll 2.116 / 2.096 s, pitch 2.560 / 2.372 s, "
+    "yaw 1.764 / 1.960 s, PIL / simulate), but not within 2 %: the 2 % band of a slow tail turns "
+    "sub-mrad differences into 100+ ms -- the yaw reference's 1 us PPM quantisation (1.5 mrad of its "
+    "5.8 mrad band: yaw 6.27 mrad per us), the IMU noise realisation (the image also samples the "
+    "2.3 s on the stand while it arms), the ESC's 1 us (0.93 rad/s)"))
 def test_pil_settle_matches_the_compiled_closed_loop(law):
     """PIL settle times within 2 % (or 10 ms) of `simulate --compiled --estimator` with the
     same seed and sensor model (a settle time that never comes on both sides agrees); what
@@ -367,12 +430,12 @@ def test_pil_settle_matches_the_compiled_closed_loop(law):
         assert (math.isinf(ts) and math.isinf(tp)) or abs(tp - ts) <= max(0.02 * ts, 0.010), (a, tp, ts)
 
 
-def test_loop_time_agrees_with_the_images_own_busy_figure(law):
+def test_loop_time_agrees_with_the_images_own_busy_figure(long_flight):
     """The board model's loop time (data-ready to the last ESC compare write) against what
     the image measures itself (its once-a-second 'busy <cycles> of <period>' line: the
     largest loop of the second before the line, on its Timer5 from the sample to the loop's
     end): within 1 % of each other, second by second of flight."""
-    rep, tr = pil.run(law, "regulate", 3.5, 0, FW)
+    rep, tr = long_flight
     armed_or_skip(rep, tr)
     rel = rep["arming"]["released_at_s"]
     f = tr.f_cpu
