@@ -694,11 +694,6 @@ def _cmd_report(args) -> int:
     return 0
 
 
-def _cmd_mutate(args) -> int:
-    from . import mutation
-    return mutation.command(args)
-
-
 class _Formatter(argparse.RawDescriptionHelpFormatter):
     """Descriptions and examples as written; an option's default after its help, unless the
     help names it already or there is none to show."""
@@ -1097,17 +1092,6 @@ def build_parser() -> argparse.ArgumentParser:
     sr.add_argument("--list", action="store_true", help="list the sections and exit")
     sr.set_defaults(func=_cmd_report)
 
-    sm = _command(sub, "mutate", "mutation testing: do the tests catch real bugs?",
-                  "Apply each mutant of mutation.toml alone in a scratch copy of the repository "
-                  "(AST operators over symquad/ and codegen/, the project's list of template "
-                  "operators for the emitted C), run the tests mapped to its file and print "
-                  "{mutants, killed, survived, equivalent, score}; survivors and their diffs go to "
-                  "--out.  Exit 1 below the recorded score, 2 on an operator that no longer applies.",
-                  ["symquad mutate", "symquad mutate --quick", "symquad mutate --list",
-                   "symquad mutate --only 'templates::io-*' --out /tmp/mut"])
-    from . import mutation
-    mutation.add_arguments(sm)
-    sm.set_defaults(func=_cmd_mutate)
     return ap
 
 

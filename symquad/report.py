@@ -460,14 +460,19 @@ def estimators() -> str:
     return "\n".join(lines)
 
 
+MUTATION_CONFIG = "dev/mutation/mutation.toml"
+
+
 def mutation() -> str:
-    """The recorded full mutation run (``symquad mutate`` writes ``[score] record``)."""
-    from . import mutation as mut
+    """The recorded full mutation run (``python -m dev.mutation``, a development tool of the
+    repository, writes ``[score] record`` of its configuration)."""
+    import tomllib
     root = Path(__file__).resolve().parent.parent
-    if not (root / mut.CONFIG_NAME).is_file():
-        raise ReportError(f"mutation: no {mut.CONFIG_NAME} beside the package (an installed "
+    conf = root / MUTATION_CONFIG
+    if not conf.is_file():
+        raise ReportError(f"mutation: no {MUTATION_CONFIG} beside the package (an installed "
                           "symquad: run `symquad report` in the repository)")
-    cfg = mut.load_config(root)
+    cfg = tomllib.loads(conf.read_text(encoding="utf-8"))
     rec = json.loads((root / cfg["score"]["record"]).read_text(encoding="utf-8"))
     lines = ["| package | mutants | killed | timeout | survived | equivalent | score |",
              "|---|---|---|---|---|---|---|"]
@@ -611,7 +616,7 @@ SECTIONS = {s.name: s for s in (
     Section("verify", "CasADi vs host vs AVR errors (verify-firmware)", verify, cheap=False),
     Section("audit", "derivation audit counts", audit),
     Section("estimators", "the estimators: registry, AVR cycles, audit verdicts", estimators, cheap=False),
-    Section("mutation", "the recorded full mutation run (symquad mutate)", mutation),
+    Section("mutation", "the recorded full mutation run (python -m dev.mutation)", mutation),
     Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False),
     Section("pil", "the firmware image flown in simavr (symquad pil)", pil_section, cheap=False),
     Section("pil_laws", "every law's image flown 3 s (symquad pil)", pil_laws, cheap=False),

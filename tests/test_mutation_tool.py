@@ -1,4 +1,4 @@
-"""The mutation-testing tool (symquad/mutation.py, issue 15): operators, ids, the repository's
+"""The mutation-testing tool (dev/mutation/, issues 15, 29): operators, ids, the repository's
 own configuration, and one end-to-end run on a tiny repository."""
 import ast
 import json
@@ -8,7 +8,7 @@ import textwrap
 from pathlib import Path
 
 
-from symquad import mutation as mu
+from dev import mutation as mu
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -132,7 +132,8 @@ def _tiny_repo(tmp_path) -> Path:
         def test_template():
             assert "x > 3" in (Path(__file__).parent.parent / "codegen" / "t.c.j2").read_text()
         '''))
-    (root / "mutation.toml").write_text(textwrap.dedent('''\
+    (root / "dev" / "mutation").mkdir(parents=True)
+    (root / "dev" / "mutation" / "mutation.toml").write_text(textwrap.dedent('''\
         [run]
         min_timeout = 30
         [score]
@@ -234,7 +235,7 @@ def test_per_file_scores_and_the_changed_files(tmp_path):
     (root / "symquad" / "other.py").write_text("def two():\n    return 2\n")
     (root / "tests" / "test_other.py").write_text(
         "from symquad.other import two\ndef test_two():\n    assert two() == 2\n")
-    toml = root / "mutation.toml"
+    toml = root / "dev" / "mutation" / "mutation.toml"
     toml.write_text(toml.read_text().replace('files = ["symquad/**/*.py"]',
                                              'files = ["symquad/**/*.py"]\nsample_every = 1000000\n'
                                              'rotation = 999999')
@@ -253,7 +254,7 @@ def test_per_file_scores_and_the_changed_files(tmp_path):
     # other.py: num0 (1 -> 2), num1, arith0 (+ -> -): all killed; clamp.py is not in the run
     assert s["changed"] == ["symquad/other.py"] and s["mutants"] == 4 and s["killed"] == 4
     assert s["files"]["symquad/other.py"] == {"mutants": 3, "killed": 3, "survived": 0,
-                                              "equivalent": 0, "timeout": 0, "errors": 0,
+                                              "equivalent": 0, "timeout": 0, "errors": 0, "pending": 0,
                                               "score": 1.0}
     rec = json.loads((root / "rec" / "m.json").read_text())
     assert rec["files"] == s["files"] and rec["changed"] == ["symquad/other.py"]

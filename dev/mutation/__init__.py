@@ -1,9 +1,10 @@
 """Mutation testing of symquad: do the tests catch the bugs a real change would make?
 
-One command (``symquad mutate`` or ``python -m symquad.mutation``) builds every mutant of the
-configured scope, applies each alone in a scratch copy of the repository (never in the user's
-tree), runs the tests mapped to the mutated file (``pytest -x`` with a timeout) and classifies it
-as killed, survived or timed out.  It prints one JSON object
+A development tool of the repository, not shipped in the wheel: ``python -m dev.mutation``
+(from the repository root) builds every mutant of the configured scope, applies each alone in a
+scratch copy of the repository (never in the user's tree), runs the tests that execute the
+mutated lines (``pytest -x`` with a timeout; see "Test selection") and classifies it as killed,
+survived or timed out.  It prints one JSON object
 ``{"mutants", "killed", "survived", "equivalent", "timeout", "errors", "score", ...}`` and writes
 each survivor with its diff to the output folder.
 
@@ -18,9 +19,23 @@ Two kinds of mutants, both listed by the same command:
   project-owned list ``[[template]]`` of ``mutation.toml``, each an exact snippet, its
   replacement and the bug it stands for.  A snippet that is not found exactly once is an error.
 
-The configuration, the source → tests map, the reduced CI set with its recorded score and the
-exclusion list of truly equivalent mutants (each with its reason) live in ``mutation.toml`` at
-the repository root.  Tests that compare against the committed ``firmware_out/`` or committed
+Test selection (the full run): the tests mapped to a file (``[tests]``) are first run once
+unmutated under a line tracer (:mod:`dev.mutation.cover`, lazily, one test file at a time,
+cached under ``dev/mutation/.cache/`` by a hash of the tree); a Python mutant then runs only the
+mapped tests that executed one of its lines (in the test process or in a subprocess it started),
+every mapped test when its lines run at import time, and none when no test executes them (it
+survives without a run: "not covered").  Template mutants run every mapped test.  The coverage
+run is the baseline: its durations set the timeouts, and a test that fails unmutated is never
+selected.
+
+Resumable: the full run stores each result at once in ``[run] store``
+(``dev/mutation/results.jsonl``, committed), keyed by the mutant id and a hash of its file; a
+later run reuses a stored kill while the file is unchanged, and a stored survivor while the tests
+are unchanged too.  An interrupted run (or one stopped by ``--max-seconds``) continues where it
+stopped; ``--record-only`` writes the record of what is stored without running anything.
+
+The configuration (``dev/mutation/mutation.toml``), the source → tests map, the reduced CI set with its recorded score and the
+exclusion list of truly equivalent mutants (each with its reason) live in ``dev/mutation/mutation.toml``.  Tests that compare against the committed ``firmware_out/`` or committed
 reports are deselected (``[run] deselect``): a hash/regeneration diff is not a kill; a mutant
 of a template or of the generator is seen by the tests that render the firmware themselves
 (in a temporary tree), and ``regenerate`` groups also rewrite the scratch ``firmware_out/``.
@@ -49,7 +64,8 @@ import tomllib
 import zlib
 from pathlib import Path
 
-CONFIG_NAME = "mutation.toml"
+CONFIG_NAME = "dev/mutation/mutation.toml"
+HERE = Path(__file__).resolve().parent
 
 OPERATORS = {
     "cmp": "comparison flipped at its boundary (< <=, > >=) or negated (== !=, in / not in, is / is not)",
@@ -85,6 +101,8 @@ class Mutant:
     reason: str
     quick: bool = False
     sampled: bool = True  # in the full run (Python mutants: the [python] sample, see _sampled)
+    first: int = 0        # the lines the replaced segment spans (first .. last)
+    last: int = 0
 
     def apply(self, text: bytes) -> bytes:
         return text[:self.start] + self.replacement + text[self.end:]
@@ -105,6 +123,22 @@ def find_root(start: Path | None = None) -> Path:
         if (d / CONFIG_NAME).is_file():
             return d
     raise MutationError(f"no {CONFIG_NAME} in {p} or above: run from the symquad repository")
+
+
+def _sha(data: bytes) -> str:
+    import hashlib
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
+def tree_hash(root: Path, files: list[str], dirs=("symquad/", "codegen/", "tests/")) -> str:
+    """A hash of the contents of ``files`` under ``dirs``: the key of the coverage map (any change
+    of the code or the tests builds it again) and, over ``tests/``, of a stored survivor."""
+    import hashlib
+    h = hashlib.sha256()
+    for f in sorted(files):
+        if f.startswith(tuple(dirs)):
+            h.update(f.encode() + b"\0" + (root / f).read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 def load_config(root: Path) -> dict:
@@ -331,7 +365,8 @@ def python_mutants(root: Path, file: str, operators=None) -> list[Mutant]:
             continue
         k = seen.get((func, op), 0)
         seen[(func, op)] = k + 1
-        out.append(Mutant(f"{file}::{func}::{op}{k}", pkg, file, a, b, repl, line, what))
+        out.append(Mutant(f"{file}::{func}::{op}{k}", pkg, file, a, b, repl, line, what,
+                          first=src.count(b"\n", 0, a) + 1, last=src.count(b"\n", 0, max(a, b - 1)) + 1))
     return out
 
 
@@ -452,6 +487,10 @@ class _ScratchFinder:
                 name, _MAP[name] + "/__init__.py", submodule_search_locations=[_MAP[name]])
         return None
 sys.meta_path.insert(0, _ScratchFinder)
+import os
+if os.environ.get("SYMQUAD_MUT_COVER_TEST"):
+    import _symquad_mut_cover
+    _symquad_mut_cover.from_site()
 '''
 
 
@@ -476,8 +515,12 @@ class Scratch:
         site.mkdir()
         (site / "sitecustomize.py").write_text(_SITE.format(sq=str(self.dir / "symquad"),
                                                             cg=str(self.dir / "codegen")))
+        shutil.copy2(HERE / "cover.py", site / "_symquad_mut_cover.py")
         self.env = dict(os.environ, PYTHONPATH=str(site), PYTHONDONTWRITEBYTECODE="1",
-                        XDG_CACHE_HOME=str(base / "cache"), MPLBACKEND="Agg")
+                        XDG_CACHE_HOME=str(base / "cache"), MPLBACKEND="Agg",
+                        SYMQUAD_MUT_ROOT=str(self.dir))
+        for k in ("SYMQUAD_MUT_COVER_DIR", "SYMQUAD_MUT_COVER_TEST"):
+            self.env.pop(k, None)
 
     def restore(self, file: str, regenerated: bool):
         shutil.copy2(self.root / file, self.dir / file)
@@ -508,7 +551,142 @@ def pytest_cmd(cfg: dict, tests: list[str]) -> list[str]:
     return cmd + tests
 
 
-def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float) -> dict:
+def _entry_files(root: Path, entry: str) -> list[str]:
+    """The test files of one ``[tests]`` entry (a folder, a file or a node id)."""
+    path = entry.split("::")[0]
+    if (root / path).is_dir():
+        return sorted(p.relative_to(root).as_posix() for p in (root / path).rglob("test_*.py"))
+    return [path]
+
+
+class CoverMap:
+    """Which unmutated test executes which line (see :mod:`dev.mutation.cover`), built lazily
+    one test file at a time in an unmutated scratch copy and cached in ``cache`` (one JSON file
+    per test file, under a folder named by the tree hash)."""
+
+    def __init__(self, cfg: dict, cache: Path | None, progress=None):
+        self.cfg, self.cache, self.progress = cfg, cache, progress
+        self.data: dict[str, dict] = {}          # test file -> its map
+        self.locks: dict[str, threading.Lock] = {}
+        self.lock = threading.Lock()
+
+    def ensure(self, files, sc: "Scratch", timeout: float):
+        for f in files:
+            with self.lock:
+                lk = self.locks.setdefault(f, threading.Lock())
+            with lk:
+                if f not in self.data:
+                    self.data[f] = self._load_or_build(f, sc, timeout)
+
+    def _load_or_build(self, f: str, sc: "Scratch", timeout: float) -> dict:
+        path = self.cache / (re.sub(r"[^A-Za-z0-9_.-]+", "_", f) + ".json") if self.cache else None
+        if path is not None and path.is_file():
+            return json.loads(path.read_text())
+        out = Path(tempfile.mkdtemp(prefix="cover-", dir=sc.dir.parent))
+        env = dict(sc.env, SYMQUAD_MUT_COVER_DIR=str(out))
+        cmd = [c for c in pytest_cmd(self.cfg, [f]) if c != "-x"] + ["-p", "_symquad_mut_cover"]
+        st, rc, log, dt = _run(cmd, sc.dir, env, timeout)
+        merged = {"nodes": [], "durations": {}, "failed": [], "lines": {}, "import": {},
+                  "seconds": round(dt, 1), "status": st, "rc": rc}
+        for p in sorted(out.glob("*.json")):
+            d = json.loads(p.read_text())
+            if d["nodes"]:
+                merged["nodes"], merged["durations"], merged["failed"] = d["nodes"], d["durations"], d["failed"]
+            for ctx, fl in d["contexts"].items():
+                tgt = merged["lines"].setdefault(ctx, {})
+                for file, lines in fl.items():
+                    tgt[file] = sorted(set(tgt.get(file, [])) | set(lines))
+            for file, lines in d["import"].items():
+                merged["import"][file] = sorted(set(merged["import"].get(file, [])) | set(lines))
+        shutil.rmtree(out, ignore_errors=True)
+        if st != "done" or not merged["nodes"]:
+            # no usable map: every test of the file stays a candidate, none is known to pass
+            merged["failed"] = merged["nodes"] or [f]
+            merged["error"] = log.strip()[-1500:]
+        if self.progress:
+            self.progress(f"coverage {f}: {len(merged['nodes'])} tests in {dt:.1f} s"
+                          + (f", failing unmutated: {merged['failed']}" if merged["failed"] else ""))
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            ign = path.parent.parent / ".gitignore"      # the cache is never part of a scratch copy
+            if not ign.exists():
+                ign.write_text("*\n")
+            path.write_text(json.dumps(merged))
+        return merged
+
+    def candidates(self, root: Path, entries: list[str]) -> list[str]:
+        """The node ids of ``entries`` that pass unmutated, in the entries' order."""
+        out, seen = [], set()
+        for e in entries:
+            for f in _entry_files(root, e):
+                d = self.data[f]
+                bad = set(d["failed"])
+                for n in d["nodes"]:
+                    if n in seen or n in bad:
+                        continue
+                    if "::" in e and not (n == e or n.startswith(e + "[") or n.startswith(e + "::")):
+                        continue
+                    seen.add(n)
+                    out.append(n)
+        return out
+
+    def select(self, root: Path, entries: list[str], m: Mutant) -> tuple[list[str], str]:
+        """The candidates that execute a line of ``m`` and why: ``covered``, ``import`` (its lines
+        run outside any test: every candidate) or ``none``."""
+        cands = self.candidates(root, entries)
+        lines = set(range(m.first or m.line, (m.last or m.line) + 1))
+        files = {f for e in entries for f in _entry_files(root, e)}
+        for f in files:
+            d = self.data[f]
+            if lines & set(d["import"].get(m.file, ())) or lines & set(d["lines"].get("<collect>", {}).get(m.file, ())):
+                return cands, "import"
+        hit = set()
+        for f in files:
+            for node, fl in self.data[f]["lines"].items():
+                if lines & set(fl.get(m.file, ())):
+                    hit.add(node)
+        sel = [n for n in cands if n in hit]
+        return sel, "covered" if sel else "none"
+
+    def seconds(self, nodes: list[str]) -> float:
+        dur = {}
+        for d in self.data.values():
+            dur.update(d["durations"])
+        return sum(dur.get(n, 0.0) for n in nodes)
+
+
+class Store:
+    """The full run's results, one JSON line per finished mutant (appended at once, the last line
+    of an id wins): ``{"id", "key", "tests", "status", ...}``, ``key`` = hash of the mutated
+    file, ``tests`` = hash of ``tests/``.  A stored result is reused while its file is unchanged
+    (a survivor only while the tests are unchanged too; an error never)."""
+
+    def __init__(self, path: Path):
+        self.path, self.rows, self.lock = path, {}, threading.Lock()
+        if path.is_file():
+            for ln in path.read_text(encoding="utf-8").splitlines():
+                if ln.strip():
+                    r = json.loads(ln)
+                    self.rows[r["id"]] = r
+
+    def get(self, mid: str, key: str, tests: str) -> dict | None:
+        r = self.rows.get(mid)
+        if r is None or r["key"] != key or r["status"] in ("error", "equivalent"):
+            return None
+        if r["status"] == "survived" and r["tests"] != tests:
+            return None
+        return {k: v for k, v in r.items() if k not in ("id", "key", "tests")}
+
+    def put(self, mid: str, key: str, tests: str, result: dict):
+        row = {"id": mid, "key": key, "tests": tests, **result}
+        with self.lock:
+            self.rows[mid] = row
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with self.path.open("a", encoding="utf-8") as fh:
+                fh.write(json.dumps(row, sort_keys=True) + "\n")
+
+
+def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float, tests: list[str] | None = None) -> dict:
     target = sc.dir / m.file
     original = target.read_bytes()
     target.write_bytes(m.apply(original))
@@ -520,7 +698,7 @@ def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float) -> dict:
                 return {"status": "timeout", "detail": "symquad generate timed out"}
             if rc != 0:
                 return {"status": "killed", "detail": "symquad generate failed: " + out.strip()[-300:]}
-        st, rc, out, dt = _run(pytest_cmd(cfg, tests_for(cfg, m.file)), sc.dir, sc.env, timeout)
+        st, rc, out, dt = _run(pytest_cmd(cfg, tests or tests_for(cfg, m.file)), sc.dir, sc.env, timeout)
         if st == "timeout":
             return {"status": "timeout", "seconds": round(dt, 1)}
         if rc == 0:
@@ -536,10 +714,17 @@ def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float) -> dict:
 
 def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, out_dir: Path | None = None,
         progress=None, keep: bool = False, baseline_runs: bool = True, record: str | None = None,
-        changed: str | None = None) -> dict:
+        changed: str | None = None, select: bool | None = None, store: str | None = None,
+        max_seconds: float | None = None, first=(), record_only: bool = False) -> dict:
     """Every mutant of the set (full, ``quick`` or ``only``) in ``jobs`` scratch copies; the
     summary.  A full run writes it to ``record`` (relative to ``root``) as well; ``changed``
-    (a git revision) adds every Python mutant of the files changed since it to the full run."""
+    (a git revision) adds every Python mutant of the files changed since it to the full run.
+
+    ``select`` (default: on, except for the quick set): each Python mutant runs only the mapped
+    tests that execute its lines (:class:`CoverMap`).  ``store`` (a path relative to ``root``):
+    results are read from and appended to it (:class:`Store`), so a run resumes.  ``max_seconds``
+    stops starting mutants after that time (the rest is ``pending``); ``first`` (globs) runs the
+    matching mutants before the others; ``record_only`` runs nothing and summarises the store."""
     changed_list = changed_files(root, changed) if changed else []
     muts, errors = all_mutants(root, cfg, changed_list)
     if errors:
@@ -554,21 +739,46 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
     else:
         enumerated = _count(muts)
         muts = [m for m in muts if m.sampled]
+    if select is None:
+        select = not quick
     equivalent = {e["id"]: e["reason"] for e in cfg.get("equivalent", [])}
-    todo = [m for m in muts if m.id not in equivalent]
     results: dict[str, dict] = {m.id: {"status": "equivalent", "detail": equivalent[m.id]}
                                 for m in muts if m.id in equivalent}
-    base = Path(tempfile.mkdtemp(prefix="symquad-mutation-"))
     files = _repo_files(root)
+    st_obj = Store(root / store) if store else None
+    keys = {f: _sha((root / f).read_bytes()) for f in {m.file for m in muts}}
+    tests_key = tree_hash(root, files, ("tests/",))
+    todo = []
+    for m in muts:
+        if m.id in equivalent:
+            continue
+        r = st_obj.get(m.id, keys[m.file], tests_key) if st_obj else None
+        if r is not None:
+            results[m.id] = {**r, "stored": True}
+        else:
+            todo.append(m)
+    if first:
+        todo.sort(key=lambda m: next((i for i, g in enumerate(first) if fnmatch.fnmatch(m.id, g)), len(first)))
+    if record_only:
+        for m in todo:
+            results[m.id] = {"status": "pending"}
+        todo = []
     t_start = time.monotonic()
+    base = Path(tempfile.mkdtemp(prefix="symquad-mutation-"))
+    rcfg = cfg["run"]
+    cover = None
+    skipped = True
     try:
         jobs = max(1, min(jobs, len(todo) or 1))
-        scratches = [Scratch(root, base, i, files) for i in range(jobs)]
-        # baseline: every test set passes unmutated, and its time sets the mutants' timeout
-        rcfg = cfg["run"]
-        sets = sorted({tuple(tests_for(cfg, m.file)) for m in todo})
+        scratches = [Scratch(root, base, i, files) for i in range(jobs)] if todo else []
+        if select and todo:
+            cache = root / rcfg.get("cache", "dev/mutation/.cache") / f"cover-{tree_hash(root, files)}"
+            cover = CoverMap(cfg, cache, progress)
         free = list(scratches)
         lock = threading.Lock()
+        sets = sorted({tuple(tests_for(cfg, m.file)) for m in todo})
+        cover_timeout = float(rcfg.get("cover_timeout", 3600))
+        fixed = float(rcfg.get("no_baseline_timeout", 300))
 
         def baseline(tests: tuple):
             with lock:
@@ -586,27 +796,53 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
                 progress(f"baseline {' '.join(tests)}: {dt:.1f} s")
             return tests, max(float(rcfg.get("min_timeout", 60)), float(rcfg.get("timeout_factor", 3)) * dt)
 
+        def timeout_of(seconds: float) -> float:
+            return max(float(rcfg.get("min_timeout", 60)), float(rcfg.get("timeout_factor", 3)) * seconds)
+
         def work(m: Mutant):
+            if max_seconds is not None and time.monotonic() - t_start > max_seconds:
+                return m, {"status": "pending"}
             with lock:
                 sc = free.pop()
             try:
-                r = run_one(m, sc, cfg, timeouts[tuple(tests_for(cfg, m.file))])
+                entries = tests_for(cfg, m.file)
+                if cover is None:
+                    r = run_one(m, sc, cfg, timeouts[tuple(entries)])
+                else:
+                    cover.ensure(sorted({f for e in entries for f in _entry_files(root, e)}), sc, cover_timeout)
+                    if m.package == "templates":
+                        sel, why = cover.candidates(root, entries), "template"
+                    else:
+                        sel, why = cover.select(root, entries, m)
+                    if not sel:
+                        r = {"status": "survived", "seconds": 0.0, "selected": 0, "selection": why,
+                             "detail": f"no mapped test executes lines {m.first}-{m.last} (coverage map)"}
+                    else:
+                        whole = sel == cover.candidates(root, entries)
+                        t = timeout_of(cover.seconds(sel)) + (fixed if regenerates(cfg, m.file) else 0)
+                        r = run_one(m, sc, cfg, t, None if whole else sel)
+                        r.update(selected=len(sel), selection=why)
             finally:
                 with lock:
                     free.append(sc)
+            if st_obj is not None and r["status"] != "error":
+                st_obj.put(m.id, keys[m.file], tests_key, r)
             if progress:
-                progress(f"{r['status']:9s} {m.id}  ({m.reason}) {r.get('seconds', '')}")
+                progress(f"{r['status']:9s} {m.id}  ({m.reason}) {r.get('seconds', '')}"
+                         f"{' [' + str(r.get('selected')) + ' tests, ' + r.get('selection', '') + ']' if 'selection' in r else ''}")
             return m, r
 
         with concurrent.futures.ThreadPoolExecutor(jobs) as ex:
             skipped = not baseline_runs or (quick and not cfg["quick"].get("baseline", True))
-            if skipped:
-                timeouts = {s: float(rcfg.get("no_baseline_timeout", 300)) for s in sets}
+            if cover is not None:
+                timeouts = {}
+            elif skipped:
+                timeouts = {s: fixed for s in sets}
             else:
                 timeouts = dict(ex.map(baseline, sets))
             for m, r in ex.map(work, todo):
                 results[m.id] = r
-        if skipped:
+        if skipped and cover is None and todo:
             _check_killers(cfg, scratches[0], todo, results, progress)
     finally:
         if not keep:
@@ -617,9 +853,13 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
         summary["rotation"] = int(cfg["python"].get("rotation", 0))
         summary["changed"] = sorted({m.file for m in muts if m.file in changed_list})
     summary["seconds"] = round(time.monotonic() - t_start, 1)
+    if st_obj is not None:
+        summary["seconds_stored"] = round(sum(float(results[m.id].get("seconds", 0) or 0) for m in muts
+                                              if m.id in results), 1)
     summary["set"] = "only" if only else "quick" if quick else "full"
     summary["jobs"] = jobs
     summary["baseline"] = baseline_runs
+    summary["selection"] = bool(select)
     if out_dir is not None:
         write_report(root, out_dir, muts, results, summary)
     if summary["set"] == "full" and record is not None:
@@ -627,9 +867,9 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
     return summary
 
 
-RECORD_KEYS = ("mutants", "killed", "survived", "equivalent", "timeout", "errors", "score",
-               "packages", "files", "survivors", "seconds", "jobs", "baseline", "enumerated",
-               "rotation", "changed")
+RECORD_KEYS = ("mutants", "killed", "survived", "equivalent", "timeout", "errors", "pending", "score",
+               "packages", "files", "survivors", "not_covered", "seconds", "seconds_stored", "jobs",
+               "baseline", "selection", "enumerated", "rotation", "changed")
 
 
 def write_record(path: Path, summary: dict, cfg: dict) -> None:
@@ -673,12 +913,13 @@ def _check_killers(cfg: dict, sc: Scratch, todo, results: dict, progress=None):
 
 def summarise(muts: list[Mutant], results: dict) -> dict:
     def count(ms):
-        c = {k: 0 for k in ("mutants", "killed", "survived", "equivalent", "timeout", "errors")}
+        c = {k: 0 for k in ("mutants", "killed", "survived", "equivalent", "timeout", "errors", "pending")}
         for m in ms:
             c["mutants"] += 1
             s = results[m.id]["status"]
             c[{"error": "errors"}.get(s, s)] += 1
-        live = c["mutants"] - c["equivalent"]
+        # the score of what has run: a pending mutant (not run yet) counts in neither part
+        live = c["mutants"] - c["equivalent"] - c["pending"]
         c["score"] = round((c["killed"] + c["timeout"]) / live, 4) if live else 1.0
         return c
     out = count(muts)
@@ -686,6 +927,7 @@ def summarise(muts: list[Mutant], results: dict) -> dict:
                        for p in sorted({m.package for m in muts})}
     out["files"] = {f: count([m for m in muts if m.file == f]) for f in sorted({m.file for m in muts})}
     out["survivors"] = [m.id for m in muts if results[m.id]["status"] == "survived"]
+    out["not_covered"] = [m.id for m in muts if results[m.id].get("selection") == "none"]
     return out
 
 
@@ -718,6 +960,16 @@ def add_arguments(p: argparse.ArgumentParser):
     p.add_argument("--changed", metavar="REV",
                    help="the full run also takes every Python mutant of the files changed since "
                         "this git revision (e.g. main), besides the [python] sample")
+    p.add_argument("--no-select", action="store_true",
+                   help="run every mapped test for each mutant instead of the tests that execute its lines")
+    p.add_argument("--fresh", action="store_true",
+                   help="the full run ignores the stored results ([run] store) and runs every mutant again")
+    p.add_argument("--max-seconds", type=float, metavar="S",
+                   help="start no mutant after S seconds: the rest stays pending for the next run")
+    p.add_argument("--first", action="append", metavar="GLOB", default=[],
+                   help="run the mutants whose id matches this glob first (repeatable, in order)")
+    p.add_argument("--record-only", action="store_true",
+                   help="run nothing: write the record of the full run from the stored results")
     p.add_argument("--no-baseline", action="store_true",
                    help="skip the unmutated run of each test set (when the suite has just passed); "
                         "every mutant then gets [run] no_baseline_timeout seconds")
@@ -737,36 +989,43 @@ def command(args) -> int:
             print(json.dumps({"enumerated": _count(muts), "full_run": _count([m for m in muts if m.sampled]),
                               "quick": _count([m for m in muts if m.quick])}))
             for e in errors:
-                print(f"symquad mutate: error: {e}", file=sys.stderr)
+                print(f"python -m dev.mutation: error: {e}", file=sys.stderr)
             return 2 if errors else 0
         log = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
         out = Path(args.out)
+        full = not (args.quick or args.only)
+        store = cfg["run"].get("store") if full and not args.fresh else None
+        if args.fresh and full and cfg["run"].get("store"):
+            (root / cfg["run"]["store"]).unlink(missing_ok=True)
+            store = cfg["run"]["store"]
         summary = run(root, cfg, quick=args.quick, only=args.only, jobs=args.jobs,
                       out_dir=out if out.is_absolute() else Path.cwd() / out, progress=log, keep=args.keep,
                       baseline_runs=not args.no_baseline, record=cfg.get("score", {}).get("record"),
-                      changed=args.changed)
+                      changed=args.changed, select=False if args.no_select else None, store=store,
+                      max_seconds=args.max_seconds, first=args.first, record_only=args.record_only)
     except MutationError as exc:
-        print(f"symquad mutate: error: {exc}", file=sys.stderr)
+        print(f"python -m dev.mutation: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(summary if args.json else {k: summary[k] for k in
-                     ("mutants", "killed", "survived", "equivalent", "timeout", "errors", "score",
+                     ("mutants", "killed", "survived", "equivalent", "timeout", "errors", "pending", "score",
                       "packages", "enumerated", "seconds", "set") if k in summary}))
     if summary["errors"]:
         return 2
+    if summary.get("pending"):
+        print(f"python -m dev.mutation: {summary['pending']} of {summary['mutants']} mutants pending "
+              "(run it again to continue)", file=sys.stderr)
+        return 0
     recorded = (None if args.only else cfg["quick"].get("score") if args.quick
                 else cfg.get("score", {}).get("full"))
     if recorded is not None and summary["score"] < float(recorded):
-        print(f"symquad mutate: score {summary['score']:.4f} is below the recorded {float(recorded):.4f} "
+        print(f"python -m dev.mutation: score {summary['score']:.4f} is below the recorded {float(recorded):.4f} "
               f"({CONFIG_NAME}); survivors: {', '.join(summary['survivors'])}", file=sys.stderr)
         return 1
     return 0
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m symquad.mutation", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m dev.mutation", description=__doc__.split("\n\n")[0])
     add_arguments(ap)
     return command(ap.parse_args(argv))
 
-
-if __name__ == "__main__":
-    sys.exit(main())
