@@ -463,22 +463,26 @@ def estimators() -> str:
 MUTATION_CONFIG = "dev/mutation/mutation.toml"
 
 
-def mutation() -> str:
+def mutation(root: Path | None = None) -> str:
     """The recorded full mutation run (``python -m dev.mutation``, a development tool of the
-    repository, writes ``[score] record`` of its configuration)."""
+    repository, writes ``[score] record`` of its configuration; ``root``: the repository)."""
     import tomllib
-    root = Path(__file__).resolve().parent.parent
+    root = root or Path(__file__).resolve().parent.parent
     conf = root / MUTATION_CONFIG
     if not conf.is_file():
         raise ReportError(f"mutation: no {MUTATION_CONFIG} beside the package (an installed "
                           "symquad: run `symquad report` in the repository)")
     cfg = tomllib.loads(conf.read_text(encoding="utf-8"))
     rec = json.loads((root / cfg["score"]["record"]).read_text(encoding="utf-8"))
-    lines = ["| package | mutants | killed | timeout | survived | equivalent | score |",
-             "|---|---|---|---|---|---|---|"]
+
+    def row(name, c):
+        return (f"| {name} | {c['mutants']} | {c['killed']} | {c['timeout']} | {c['survived']} | "
+                f"{c['equivalent']} | {c.get('pending', 0)} | {100 * c['score']:.1f} % |")
+    head = ["| {} | mutants | killed | timeout | survived | equivalent | pending | score |",
+            "|---|---|---|---|---|---|---|---|"]
+    lines = [head[0].format("package"), head[1]]
     for name, c in list(rec["packages"].items()) + [("all", rec)]:
-        lines.append(f"| {name} | {c['mutants']} | {c['killed']} | {c['timeout']} | {c['survived']} | "
-                     f"{c['equivalent']} | {100 * c['score']:.1f} % |")
+        lines.append(row(name, c))
     surv = ", ".join(f"`{s}`" for s in rec["survivors"]) or "none"
     sample = f"Python mutants 1 in {rec['sample_every']}"
     if "enumerated" in rec:
@@ -491,16 +495,24 @@ def mutation() -> str:
         sample += f" plus every mutant of the {n} changed file{'s' if n != 1 else ''}"
     files = ""
     if "files" in rec:
-        rows = ["| file | mutants | killed | timeout | survived | equivalent | score |",
-                "|---|---|---|---|---|---|---|"]
+        rows = [head[0].format("file"), head[1]]
         for name, c in rec["files"].items():
-            rows.append(f"| `{name}` | {c['mutants']} | {c['killed']} | {c['timeout']} | "
-                        f"{c['survived']} | {c['equivalent']} | {100 * c['score']:.1f} % |")
-        files = "Per file:\n\n" + "\n".join(rows) + "\n\n"
-    return ("\n".join(lines) + "\n\n" + files +
+            if c.get("pending", 0) < c["mutants"]:
+                rows.append(row(f"`{name}`", c))
+        files = "Per file (the files with a finished mutant):\n\n" + "\n".join(rows) + "\n\n"
+    pending = rec.get("pending", 0)
+    state = (f"**partial: {_int(rec['mutants'] - pending)} of {_int(rec['mutants'])} mutants run, "
+             f"{_int(pending)} pending** (the score is that of the finished ones; "
+             "`python -m dev.mutation` continues from `[run] store`).  " if pending else "")
+    took = (f"{_int(round(rec['seconds_stored']))} s of mutant runs (stored)" if "seconds_stored" in rec
+            else f"{_int(round(rec['seconds']))} s")
+    how = (" with test selection (coverage map)" if rec.get("selection") else
+           f"{'' if rec['baseline'] else ' --no-baseline'}")
+    nc = rec.get("not_covered")
+    return ("\n".join(lines) + "\n\n" + files + state +
             f"Full run ({sample}, every template operator): "
-            f"{_int(round(rec['seconds']))} s with `--jobs {rec['jobs']}"
-            f"{'' if rec['baseline'] else ' --no-baseline'}`; {rec['errors']} errors; survivors: {surv}.  "
+            f"{took} with `--jobs {rec['jobs']}`{how}; {rec['errors']} errors; survivors: {surv}"
+            + (f" (of which not executed by any mapped test: {len(nc)})" if nc else "") + ".  "
             f"Threshold `[score] full` = {cfg['score']['full']}, quick set `[quick] score` = "
             f"{cfg['quick']['score']} ({len(cfg['quick']['ids'])} mutants).")
 

@@ -267,7 +267,7 @@ def test_per_file_scores_and_the_changed_files(tmp_path):
         raise AssertionError("an unknown revision accepted")
 
 
-def test_the_readme_section_shows_the_per_file_scores(tmp_path, monkeypatch):
+def test_the_readme_section_shows_the_per_file_scores(tmp_path):
     """`symquad report --only mutation` renders the record's per-file counts and its sample."""
     from symquad import report
     real = mu.load_config(ROOT)
@@ -276,11 +276,134 @@ def test_the_readme_section_shows_the_per_file_scores(tmp_path, monkeypatch):
     rec = {**c, "packages": {"symquad": c}, "files": {"symquad/a.py": c}, "survivors": ["symquad/a.py::f::cmp0"],
            "seconds": 12.4, "jobs": 2, "baseline": False, "sample_every": 5, "rotation": 3,
            "changed": ["symquad/a.py"], "enumerated": {"symquad": 4100, "codegen": 1700, "templates": 39}}
-    path = tmp_path / "rec.json"
-    path.write_text(json.dumps(rec))
-    monkeypatch.setattr(mu, "load_config", lambda root: {**real, "score": {**real["score"], "record": str(path)}})
-    text = report.mutation()
-    assert "| `symquad/a.py` | 4 | 2 | 0 | 1 | 1 | 66.7 % |" in text
+    conf = tmp_path / "dev" / "mutation" / "mutation.toml"
+    conf.parent.mkdir(parents=True)
+    conf.write_text((ROOT / mu.CONFIG_NAME).read_text().replace(
+        f'record = "{real["score"]["record"]}"', 'record = "rec.json"'))
+    (tmp_path / "rec.json").write_text(json.dumps(rec))
+    text = report.mutation(tmp_path)
+    assert "| `symquad/a.py` | 4 | 2 | 0 | 1 | 1 | 0 | 66.7 % |" in text and "partial" not in text
     assert ("Full run (Python mutants 1 in 5 of 4,100 symquad + 1,700 codegen (class 3 of the id "
             "hash) plus every mutant of the 1 changed file, every template operator): 12 s") in text
     assert "survivors: `symquad/a.py::f::cmp0`" in text
+
+
+def _selection_repo(tmp_path) -> tuple[Path, Path]:
+    """A tiny repository whose tests cover its code in known ways: ``test_nothing`` covers no
+    line of symquad/ (it appends to a marker file each time it runs), ``test_sub`` reaches
+    ``offset`` only through a subprocess, ``LIMIT`` is read at import time."""
+    root = _tiny_repo(tmp_path)
+    mark = tmp_path / "ran.txt"
+    (root / "symquad" / "more.py").write_text(textwrap.dedent('''\
+        LIMIT = 3
+
+
+        def offset(x):
+            return x + 10
+
+
+        def capped(x):
+            return x if x < LIMIT else 0
+        '''))
+    (root / "tests" / "test_more.py").write_text(textwrap.dedent(f'''\
+        import subprocess, sys
+        from symquad.more import capped
+        def test_nothing():
+            with open({str(mark)!r}, "a") as fh:
+                fh.write("x\\n")
+        def test_capped():
+            assert capped(1) == 1 and capped(3) == 0
+        def test_sub():
+            out = subprocess.run([sys.executable, "-c", "from symquad.more import offset; print(offset(1))"],
+                                 capture_output=True, text=True, check=True).stdout
+            assert out.strip() == "11"
+        '''))
+    toml = root / "dev" / "mutation" / "mutation.toml"
+    toml.write_text(toml.read_text().replace('"*" = ', '"symquad/more.py" = ["tests/test_more.py"]\n"*" = '))
+    return root, mark
+
+
+def test_each_mutant_runs_only_the_tests_that_execute_its_lines(tmp_path):
+    """Issue 29: the coverage map selects per mutant the mapped tests that execute its lines (in
+    the test process or in a subprocess it started); a test that covers nothing is never run for
+    a mutant, a mutant is still killed by its covering tests, an import-time line takes every
+    test of the file, and a line no test executes survives without a run."""
+    root, mark = _selection_repo(tmp_path)
+    cfg = mu.load_config(root)
+    s = mu.run(root, cfg, jobs=1, only=["symquad/more.py::*"], out_dir=tmp_path / "out")
+    res = {m["id"]: m for m in json.loads((tmp_path / "out" / "results.json").read_text())["mutants"]}
+    # test_nothing ran in the coverage run and for the one import-time mutant (LIMIT), never
+    # for a mutant of a function
+    assert mark.read_text() == "x\n" * 2
+    # offset: reached only through test_sub's subprocess, selected and killed
+    assert res["symquad/more.py::offset::arith0"]["status"] == "killed"
+    assert (res["symquad/more.py::offset::arith0"]["selected"], res["symquad/more.py::offset::num0"]["selected"]) == (1, 1)
+    assert "test_sub" in res["symquad/more.py::offset::arith0"]["detail"]
+    # capped: only test_capped executes it
+    assert res["symquad/more.py::capped::cmp0"]["status"] == "killed"
+    assert res["symquad/more.py::capped::cmp0"]["selection"] == "covered"
+    assert "test_capped" in res["symquad/more.py::capped::cmp0"]["detail"]
+    # LIMIT = 3 runs at import: every test of the file is selected (3), and it is killed
+    assert res["symquad/more.py::<module>::num0"]["selection"] == "import"
+    assert res["symquad/more.py::<module>::num0"]["selected"] == 3
+    assert s["survived"] == 0 and s["killed"] == s["mutants"]
+
+
+def test_a_line_no_test_executes_survives_without_a_run(tmp_path):
+    root, mark = _selection_repo(tmp_path)
+    (root / "symquad" / "more.py").write_text((root / "symquad" / "more.py").read_text()
+                                              + "\n\ndef unused(x):\n    return x - 1\n")
+    cfg = mu.load_config(root)
+    s = mu.run(root, cfg, jobs=1, only=["symquad/more.py::unused::*"])
+    assert s["survivors"] == s["not_covered"] == ["symquad/more.py::unused::arith0", "symquad/more.py::unused::num0"]
+
+
+def test_a_run_resumes_from_its_stored_results(tmp_path):
+    """A full run stores each result keyed by the mutant id and its file's hash: a second run
+    runs nothing while nothing changed; a survivor runs again when the tests change, a kill only
+    when its file changes.  ``record_only`` summarises the store, the rest counted pending."""
+    root = _tiny_repo(tmp_path)
+    t = root / "tests" / "test_clamp.py"
+    t.write_text(t.read_text().replace("clamp(5, 0, 3) == 3 and ", ""))
+    cfg = mu.load_config(root)
+    s = mu.run(root, cfg, jobs=1, store="dev/mutation/results.jsonl", record_only=True)
+    assert s["pending"] == 4 and s["equivalent"] == 1 and s["score"] == 1.0
+    s = mu.run(root, cfg, jobs=1, store="dev/mutation/results.jsonl", max_seconds=0)
+    assert s["pending"] == 4
+    s = mu.run(root, cfg, jobs=1, store="dev/mutation/results.jsonl")
+    assert (s["killed"], s["survived"], s["pending"]) == (3, 1, 0)
+    rows = (root / "dev" / "mutation" / "results.jsonl").read_text().splitlines()
+    assert len(rows) == 4 and all(json.loads(r)["key"] for r in rows)
+    s = mu.run(root, cfg, jobs=1, store="dev/mutation/results.jsonl", out_dir=tmp_path / "o")
+    res = json.loads((tmp_path / "o" / "results.json").read_text())["mutants"]
+    assert all(m.get("stored") for m in res if m["status"] != "equivalent")
+    assert len((root / "dev" / "mutation" / "results.jsonl").read_text().splitlines()) == 4
+    # the test is strengthened again: only the survivor runs again, and is killed
+    t.write_text(t.read_text().replace("assert clamp(", "assert clamp(5, 0, 3) == 3 and clamp("))
+    s = mu.run(root, cfg, jobs=1, store="dev/mutation/results.jsonl")
+    assert (s["killed"], s["survived"]) == (4, 0)
+    assert len((root / "dev" / "mutation" / "results.jsonl").read_text().splitlines()) == 5
+
+
+def test_the_readme_section_says_when_the_run_is_partial(tmp_path):
+    """A record of an unfinished run (pending mutants) says how many ran; its score is that of
+    the finished ones; a file with no finished mutant has no row."""
+    from symquad import report
+    done = {"mutants": 3, "killed": 2, "survived": 0, "equivalent": 1, "timeout": 0, "errors": 0,
+            "pending": 0, "score": 1.0}
+    todo = {"mutants": 5, "killed": 0, "survived": 0, "equivalent": 0, "timeout": 0, "errors": 0,
+            "pending": 5, "score": 1.0}
+    rec = {"mutants": 8, "killed": 2, "survived": 0, "equivalent": 1, "timeout": 0, "errors": 0,
+           "pending": 5, "score": 1.0, "packages": {"symquad": {**done, "mutants": 8, "pending": 5}},
+           "files": {"symquad/a.py": done, "symquad/b.py": todo}, "survivors": [], "not_covered": [],
+           "seconds": 3.0, "seconds_stored": 40.2, "jobs": 1, "baseline": True, "selection": True,
+           "sample_every": 5}
+    conf = tmp_path / "dev" / "mutation" / "mutation.toml"
+    conf.parent.mkdir(parents=True)
+    conf.write_text((ROOT / mu.CONFIG_NAME).read_text().replace(
+        f'record = "{mu.load_config(ROOT)["score"]["record"]}"', 'record = "rec.json"'))
+    (tmp_path / "rec.json").write_text(json.dumps(rec))
+    text = report.mutation(tmp_path)
+    assert "**partial: 3 of 8 mutants run, 5 pending**" in text
+    assert "`symquad/a.py`" in text and "`symquad/b.py`" not in text
+    assert "40 s of mutant runs (stored) with `--jobs 1` with test selection" in text

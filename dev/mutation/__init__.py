@@ -631,22 +631,22 @@ class CoverMap:
         return out
 
     def select(self, root: Path, entries: list[str], m: Mutant) -> tuple[list[str], str]:
-        """The candidates that execute a line of ``m`` and why: ``covered``, ``import`` (its lines
-        run outside any test: every candidate) or ``none``."""
-        cands = self.candidates(root, entries)
+        """The candidates that execute a line of ``m`` and why: ``covered``, ``import`` (in some
+        test file its lines run outside any test -- at collection or as module or class body --
+        so every candidate of that file is taken: its state is shared by them all) or ``none``."""
         lines = set(range(m.first or m.line, (m.last or m.line) + 1))
-        files = {f for e in entries for f in _entry_files(root, e)}
-        for f in files:
+        take, shared = set(), False
+        for f in {f for e in entries for f in _entry_files(root, e)}:
             d = self.data[f]
             if lines & set(d["import"].get(m.file, ())) or lines & set(d["lines"].get("<collect>", {}).get(m.file, ())):
-                return cands, "import"
-        hit = set()
-        for f in files:
-            for node, fl in self.data[f]["lines"].items():
+                take.update(d["nodes"])
+                shared = True
+                continue
+            for node, fl in d["lines"].items():
                 if lines & set(fl.get(m.file, ())):
-                    hit.add(node)
-        sel = [n for n in cands if n in hit]
-        return sel, "covered" if sel else "none"
+                    take.add(node)
+        sel = [n for n in self.candidates(root, entries) if n in take]
+        return sel, "import" if shared and sel else "covered" if sel else "none"
 
     def seconds(self, nodes: list[str]) -> float:
         dur = {}
@@ -699,6 +699,12 @@ def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float, tests: list[str] 
             if rc != 0:
                 return {"status": "killed", "detail": "symquad generate failed: " + out.strip()[-300:]}
         st, rc, out, dt = _run(pytest_cmd(cfg, tests or tests_for(cfg, m.file)), sc.dir, sc.env, timeout)
+        if st == "done" and rc == 4 and tests and "found no collectors" in out:
+            # a selected node id that the mutant made disappear (a test module that no longer
+            # imports, a parametrisation that changed): run the whole files of the selection
+            files = list(dict.fromkeys(t.split("::")[0] for t in tests))
+            st, rc, out, dt2 = _run(pytest_cmd(cfg, files), sc.dir, sc.env, timeout)
+            dt += dt2
         if st == "timeout":
             return {"status": "timeout", "seconds": round(dt, 1)}
         if rc == 0:
@@ -828,6 +834,8 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
             if st_obj is not None and r["status"] != "error":
                 st_obj.put(m.id, keys[m.file], tests_key, r)
             if progress:
+                if r["status"] == "error":
+                    progress(f"error {m.id}: {r.get('detail', '')[-400:]}")
                 progress(f"{r['status']:9s} {m.id}  ({m.reason}) {r.get('seconds', '')}"
                          f"{' [' + str(r.get('selected')) + ' tests, ' + r.get('selection', '') + ']' if 'selection' in r else ''}")
             return m, r

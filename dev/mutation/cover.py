@@ -107,8 +107,9 @@ def from_site():
 
 
 # ---------------------------------------------------------------- the pytest plugin
-
-def pytest_configure(config):
+# loaded by `-p` before any conftest.py, so that what the conftests import is traced too: the
+# pytest process is the one with the output folder and no test in its environment
+if _OUT and not os.environ.get("SYMQUAD_MUT_COVER_TEST"):
     start("<collect>")
 
 
