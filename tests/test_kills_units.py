@@ -74,3 +74,84 @@ def test_a_value_in_any_unit_loads_as_its_si_value(tmp_path, dim, unit):
         p = params.load(_write(tmp_path, section, key, si / DEFINITIONS[(dim, unit)], unit))
         assert p.get(section, key) == pytest.approx(si, rel=1e-12), (section, key, unit)
         assert p.raw[section][key].unit == params.SI_UNIT[dim]
+
+
+# ------------------------------------------------------------------ the float32 range edges
+@pytest.mark.parametrize("value,ok", [
+    (params.FLOAT32_MAX, True), (-params.FLOAT32_MAX, True),
+    (math.nextafter(params.FLOAT32_MAX, math.inf), False),
+    (params.FLOAT32_MIN_NORMAL, True), (-params.FLOAT32_MIN_NORMAL, True),
+    (math.nextafter(params.FLOAT32_MIN_NORMAL, 0.0), False), (0.0, True)])
+def test_the_float32_range_is_closed_at_both_ends(value, ok):
+    """A value the firmware's float32 holds as a normal number (both ends included, and 0) is
+    accepted; one beyond either end is refused with its key named."""
+    entry = {"value": value, "unit": "rad/s", "source": "test"}
+    if ok:
+        assert params._entry("p.toml", "imu", "gyro_bias_x", entry, "angular_rate", False).value == value
+    else:
+        with pytest.raises(params.ParamError, match="imu.gyro_bias_x.*float32"):
+            params._entry("p.toml", "imu", "gyro_bias_x", entry, "angular_rate", False)
+
+
+# ------------------------------------------------------------------ the lumped inertia model
+PARTS = {"arm_length": 0.25, "motor_mass": 0.0625, "prop_mass": 0.03125, "esc_mass": 0.015625,
+         "arm_mass": 0.0625, "battery_mass": 0.25, "battery_length": 0.15, "battery_width": 0.05,
+         "battery_height": 0.03, "hub_radius": 0.06, "hub_height": 0.04}
+COMPONENTS = 4 * (0.0625 + 0.03125 + 0.015625 + 0.0625) + 0.25      # = 0.9375 exactly
+
+
+def _inertia_by_hand(p):
+    """The lumped model written out term by term: point masses (motor + propeller at l, ESC at
+    l/2) on the +-arms, thin rods m l^2/3 about their end, the battery a cuboid m(a^2+b^2)/12
+    with its length along x, the hub a solid cylinder (m(3r^2+h^2)/12 about x and y, m r^2/2
+    about z) of the remaining mass."""
+    l = p["arm_length"]
+    point = 2 * (p["motor_mass"] + p["prop_mass"]) * l**2 + 2 * p["esc_mass"] * (l / 2) ** 2
+    rods = 2 * p["arm_mass"] * l**2 / 3
+    mb, L, W, H = p["battery_mass"], p["battery_length"], p["battery_width"], p["battery_height"]
+    mh = p["mass"] - COMPONENTS
+    r, h = p["hub_radius"], p["hub_height"]
+    ixx = point + rods + mb * (W**2 + H**2) / 12 + mh * (3 * r**2 + h**2) / 12
+    iyy = point + rods + mb * (L**2 + H**2) / 12 + mh * (3 * r**2 + h**2) / 12
+    izz = 2 * point + 2 * rods + mb * (L**2 + W**2) / 12 + mh * r**2 / 2
+    return ixx, iyy, izz
+
+
+def test_the_lumped_inertia_is_the_sum_of_its_parts():
+    p = dict(PARTS, mass=1.2)
+    (ixx, iyy, izz), parts = params.lumped_inertia(p)
+    assert (ixx, iyy, izz) == pytest.approx(_inertia_by_hand(p), rel=1e-12)
+    # the battery's length lies along x: its Ixx does not contain its length, its Iyy does
+    mb, L, W, H = 0.25, 0.15, 0.05, 0.03
+    assert parts["battery"][1] == pytest.approx((mb * (W**2 + H**2) / 12, mb * (L**2 + H**2) / 12,
+                                                 mb * (L**2 + W**2) / 12), rel=1e-12)
+    assert parts["hub"][0] == pytest.approx(1.2 - COMPONENTS, rel=1e-12)
+
+
+def test_no_mass_left_for_the_hub_is_refused_even_at_exactly_zero():
+    """The hub (frame, electronics, wiring) gets what the listed components leave: a vehicle
+    mass equal to their sum (exactly, in binary fractions) leaves none and is refused, as is one
+    below; the next float above is accepted."""
+    for mass in (COMPONENTS, COMPONENTS - 0.125):
+        with pytest.raises(params.ParamError, match="no mass is left for the hub"):
+            params.lumped_inertia(dict(PARTS, mass=mass))
+    (ixx, _, _), parts = params.lumped_inertia(dict(PARTS, mass=math.nextafter(COMPONENTS, 2.0)))
+    assert parts["hub"][0] > 0
+
+
+# ------------------------------------------------------------------ the plant's inertia scale
+def test_the_inertia_scale_multiplies_the_three_inertias_and_nothing_else():
+    base = params.load()
+    p = base.with_inertia_scale(2.5)
+    for n in ("Ixx", "Iyy", "Izz"):
+        assert getattr(p, n) == pytest.approx(2.5 * getattr(base, n), rel=1e-15)
+        assert "scaled by 2.5" in p.derived[n].source
+    assert {k: v for k, v in p.model_dict().items() if not k.startswith("I")} == \
+        {k: v for k, v in base.model_dict().items() if not k.startswith("I")}
+    assert p.raw is base.raw
+
+
+@pytest.mark.parametrize("factor", [0.0, -1.0, -0.0, math.nan])
+def test_an_inertia_scale_that_is_not_positive_is_refused(factor):
+    with pytest.raises(params.ParamError, match="inertia scale must be > 0"):
+        params.load().with_inertia_scale(factor)

@@ -579,7 +579,9 @@ class CoverMap:
                     self.data[f] = self._load_or_build(f, sc, timeout)
 
     def _load_or_build(self, f: str, sc: "Scratch", timeout: float) -> dict:
-        path = self.cache / (re.sub(r"[^A-Za-z0-9_.-]+", "_", f) + ".json") if self.cache else None
+        # one map per test file and version of it (the folder: the version of everything else)
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "_", f) + "-" + _sha((sc.dir / f).read_bytes()) + ".json"
+        path = self.cache / name if self.cache else None
         if path is not None and path.is_file():
             return json.loads(path.read_text())
         out = Path(tempfile.mkdtemp(prefix="cover-", dir=sc.dir.parent))
@@ -778,7 +780,9 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
         jobs = max(1, min(jobs, len(todo) or 1))
         scratches = [Scratch(root, base, i, files) for i in range(jobs)] if todo else []
         if select and todo:
-            cache = root / rcfg.get("cache", "dev/mutation/.cache") / f"cover-{tree_hash(root, files)}"
+            # the maps stay valid while the code and the tests' shared files are unchanged
+            shared = [f for f in files if not re.match(r"tests/(.*/)?test_[^/]*\.py$", f)]
+            cache = root / rcfg.get("cache", "dev/mutation/.cache") / f"cover-{tree_hash(root, shared)}"
             cover = CoverMap(cfg, cache, progress)
         free = list(scratches)
         lock = threading.Lock()
