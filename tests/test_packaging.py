@@ -41,3 +41,15 @@ def test_every_data_file_is_package_data():
 def test_no_generic_top_level_module():
     assert "codegen" not in CONF["packages"]
     assert CONF["package-dir"] == {"symquad.codegen": "codegen"}
+
+
+def test_the_development_tools_are_not_in_the_package():
+    """Issue 26: mutation testing is a development tool (dev/mutation/, `python -m dev.mutation`):
+    no package module, no packaged configuration, no CLI command of the installed tool."""
+    assert not (ROOT / "symquad" / "mutation.py").exists() and not (ROOT / "mutation.toml").exists()
+    assert (ROOT / "dev" / "mutation" / "__init__.py").is_file()
+    assert (ROOT / "dev" / "mutation" / "mutation.toml").is_file()
+    assert not any(p == "dev" or p.startswith("dev.") for p in CONF["packages"])
+    from symquad import cli
+    sub = next(a for a in cli.build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    assert "mutate" not in sub.choices
