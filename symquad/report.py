@@ -497,11 +497,12 @@ def mutation(root: Path | None = None) -> str:
     if "files" in rec:
         rows = [head[0].format("file"), head[1]]
         for name, c in rec["files"].items():
-            if c.get("pending", 0) < c["mutants"]:
+            if c["killed"] + c["timeout"] + c["survived"] + c["errors"]:
                 rows.append(row(f"`{name}`", c))
         files = "Per file (the files with a finished mutant):\n\n" + "\n".join(rows) + "\n\n"
     pending = rec.get("pending", 0)
-    state = (f"**partial: {_int(rec['mutants'] - pending)} of {_int(rec['mutants'])} mutants run, "
+    live = rec["mutants"] - rec["equivalent"]
+    state = (f"**partial: {_int(live - pending)} of the {_int(live)} non-equivalent mutants run, "
              f"{_int(pending)} pending** (the score is that of the finished ones; "
              "`python -m dev.mutation` continues from `[run] store`).  " if pending else "")
     took = (f"{_int(round(rec['seconds_stored']))} s of mutant runs (stored)" if "seconds_stored" in rec

@@ -404,6 +404,6 @@ def test_the_readme_section_says_when_the_run_is_partial(tmp_path):
         f'record = "{mu.load_config(ROOT)["score"]["record"]}"', 'record = "rec.json"'))
     (tmp_path / "rec.json").write_text(json.dumps(rec))
     text = report.mutation(tmp_path)
-    assert "**partial: 3 of 8 mutants run, 5 pending**" in text
+    assert "**partial: 2 of the 7 non-equivalent mutants run, 5 pending**" in text
     assert "`symquad/a.py`" in text and "`symquad/b.py`" not in text
     assert "40 s of mutant runs (stored) with `--jobs 1` with test selection" in text
