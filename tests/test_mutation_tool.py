@@ -162,7 +162,8 @@ def _tiny_repo(tmp_path) -> Path:
 def test_end_to_end_on_a_tiny_repository(tmp_path, monkeypatch, capsys):
     root = _tiny_repo(tmp_path)
     cfg = mu.load_config(root)
-    s = mu.run(root, cfg, out_dir=tmp_path / "out", jobs=2)
+    # without test selection (the quick set's way): every mapped test, after a baseline run
+    s = mu.run(root, cfg, out_dir=tmp_path / "out", jobs=2, select=False)
     # clamp: bound0 (max dropped) and bound1 (min dropped) killed; scale: num0 (1 -> 2) killed,
     # arith0 (* -> /) listed as equivalent; the template flip is killed
     assert (s["mutants"], s["killed"], s["survived"], s["equivalent"]) == (5, 4, 0, 1)
@@ -194,7 +195,7 @@ def test_a_full_run_records_its_summary(tmp_path):
     cfg = mu.load_config(root)
     mu.run(root, cfg, jobs=1, only=["symquad/clamp.py::clamp::*"], record="rec/m.json")
     assert not (root / "rec" / "m.json").exists()
-    s = mu.run(root, cfg, jobs=2, baseline_runs=False, record="rec/m.json")
+    s = mu.run(root, cfg, jobs=2, baseline_runs=False, record="rec/m.json", select=False)
     rec = json.loads((root / "rec" / "m.json").read_text())
     assert rec["score"] == s["score"] == 1.0 and rec["mutants"] == 5 and rec["equivalent"] == 1
     assert rec["packages"]["templates"]["killed"] == 1 and rec["survivors"] == []
