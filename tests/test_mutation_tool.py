@@ -408,3 +408,16 @@ def test_the_readme_section_says_when_the_run_is_partial(tmp_path):
     assert "**partial: 2 of the 7 non-equivalent mutants run, 5 pending**" in text
     assert "`symquad/a.py`" in text and "`symquad/b.py`" not in text
     assert "40 s of mutant runs (stored) with `--jobs 1` with test selection" in text
+
+
+def test_a_test_file_without_a_coverage_map_runs_whole(tmp_path):
+    """A test file whose traced run does not finish (here: past `[run] cover_timeout`) gives no
+    map: its mutants run the whole file, as without selection, and are still killed."""
+    root = _tiny_repo(tmp_path)
+    t = root / "tests" / "test_clamp.py"
+    t.write_text(t.read_text().replace("def test_clamp():\n", "def test_clamp():\n    import time; time.sleep(3)\n"))
+    cfg = mu.load_config(root)
+    cfg["run"]["cover_timeout"] = 1
+    s = mu.run(root, cfg, jobs=1, only=["symquad/clamp.py::clamp::*"], out_dir=tmp_path / "out")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())["mutants"]
+    assert s["killed"] == 2 and {m["selection"] for m in res} == {"import"}

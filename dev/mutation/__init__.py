@@ -602,9 +602,9 @@ class CoverMap:
                 merged["import"][file] = sorted(set(merged["import"].get(file, [])) | set(lines))
         shutil.rmtree(out, ignore_errors=True)
         if st != "done" or not merged["nodes"]:
-            # no usable map: every test of the file stays a candidate, none is known to pass
-            merged["failed"] = merged["nodes"] or [f]
-            merged["error"] = log.strip()[-1500:]
+            # no usable map (the run timed out or collected nothing): the file is run whole for
+            # every mutant that maps to it, as without selection
+            merged["error"] = f"{st}, exit {rc}: " + log.strip()[-1500:]
         if self.progress:
             self.progress(f"coverage {f}: {len(merged['nodes'])} tests in {dt:.1f} s"
                           + (f", failing unmutated: {merged['failed']}" if merged["failed"] else ""))
@@ -622,6 +622,11 @@ class CoverMap:
         for e in entries:
             for f in _entry_files(root, e):
                 d = self.data[f]
+                if d.get("error"):
+                    if e not in seen:
+                        seen.add(e)
+                        out.append(e)
+                    continue
                 bad = set(d["failed"])
                 for n in d["nodes"]:
                     if n in seen or n in bad:
@@ -640,6 +645,10 @@ class CoverMap:
         take, shared = set(), False
         for f in {f for e in entries for f in _entry_files(root, e)}:
             d = self.data[f]
+            if d.get("error"):
+                take.update(e for e in entries if e.split("::")[0] == f or f in _entry_files(root, e))
+                shared = True
+                continue
             if lines & set(d["import"].get(m.file, ())) or lines & set(d["lines"].get("<collect>", {}).get(m.file, ())):
                 take.update(d["nodes"])
                 shared = True
@@ -651,10 +660,13 @@ class CoverMap:
         return sel, "import" if shared and sel else "covered" if sel else "none"
 
     def seconds(self, nodes: list[str]) -> float:
-        dur = {}
-        for d in self.data.values():
+        """The unmutated time of ``nodes`` (a file without a map: its whole traced run)."""
+        dur, whole = {}, {}
+        for f, d in self.data.items():
             dur.update(d["durations"])
-        return sum(dur.get(n, 0.0) for n in nodes)
+            if d.get("error"):
+                whole[f] = d["seconds"]
+        return sum(dur.get(n, whole.get(n.split("::")[0], 0.0)) for n in nodes)
 
 
 class Store:
