@@ -155,3 +155,35 @@ def test_the_inertia_scale_multiplies_the_three_inertias_and_nothing_else():
 def test_an_inertia_scale_that_is_not_positive_is_refused(factor):
     with pytest.raises(params.ParamError, match="inertia scale must be > 0"):
         params.load().with_inertia_scale(factor)
+
+
+# ------------------------------------------------------------------ the settle claim's edge
+def _yaw_angle_at(claim):
+    """The largest full-stick yaw angle whose rest-to-rest bang-bang time 2 sqrt(angle Izz /
+    tau) at the hover yaw-torque authority is exactly ``claim`` (searched among the floats)."""
+    p = params.load()
+    izz, tau = p.Izz, p.derived["tau_psi_max_hover"].value
+    t = lambda a: 2.0 * math.sqrt(a * izz / tau)          # noqa: E731 - the definition
+    a = (claim / 2.0) ** 2 * tau / izz
+    for _ in range(200):
+        if t(a) > claim:
+            a = math.nextafter(a, 0.0)
+        elif t(math.nextafter(a, math.inf)) <= claim:
+            a = math.nextafter(a, math.inf)
+        else:
+            break
+    return a, t
+
+
+def test_a_manoeuvre_exactly_at_the_settle_claim_is_accepted(tmp_path):
+    """check_physical: the full-stick yaw manoeuvre must take *at most* SETTLE_CLAIM_S: an angle
+    whose time is exactly the claim loads, the next float above it is refused naming the key."""
+    a, t = _yaw_angle_at(params.SETTLE_CLAIM_S)
+    if t(a) != params.SETTLE_CLAIM_S:
+        pytest.skip("no float angle reaches the claim exactly with this vehicle")
+    p = params.load(_write(tmp_path, "rc", "max_yaw_angle", a, "rad"))
+    assert p.get("rc", "max_yaw_angle") == a
+    above = math.nextafter(a, math.inf)
+    assert t(above) > params.SETTLE_CLAIM_S
+    with pytest.raises(params.ParamError, match="rc.max_yaw_angle"):
+        params.load(_write(tmp_path, "rc", "max_yaw_angle", above, "rad"))
