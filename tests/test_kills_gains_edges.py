@@ -38,7 +38,8 @@ def test_failsafe_steps_are_a_whole_number_from_1_to_65535(tmp_path, value, ok):
     if ok:
         assert G.load(f).data["control"]["failsafe_error_steps"] == value
     else:
-        with pytest.raises(ParamError, match="control.failsafe_error_steps"):
+        with pytest.raises(ParamError, match="control.failsafe_error_steps: must be "
+                           + ("> 0" if value <= 0 else "a whole number in 1..65535")):
             G.load(f)
 
 
@@ -106,3 +107,14 @@ def test_replace_fills_a_section_missing_from_the_gains_with_its_defaults(sectio
     assert h.data[section] == {**own, key: new}
     with pytest.raises(KeyError, match=f"{section}.no_such_gain"):
         bare.replace(section, no_such_gain=1.0)
+
+
+@pytest.mark.parametrize("value,want", [("0.4", 0.4), ("[0.4]", 0.4), ("2", 2.0)])
+def test_the_bias_bound_is_a_positive_number_or_a_list_of_one(tmp_path, value, want):
+    assert G.load(_with(tmp_path, "estimation", "bias_max", value)).estimation["bias_max"] == want
+
+
+@pytest.mark.parametrize("value", ["0", "-0.1", "[0.4, 0.5]", "[]", '"0.4"'])
+def test_the_bias_bound_refuses_anything_else(tmp_path, value):
+    with pytest.raises(ParamError, match="estimation.bias_max"):
+        G.load(_with(tmp_path, "estimation", "bias_max", value))

@@ -61,6 +61,13 @@ def test_python_operators_on_a_known_module(tmp_path):
     assert mu._sampled("x", 1) and sum(mu._sampled(f"id{i}", 10) for i in range(1000)) in range(70, 130)
 
 
+def test_no_swap_where_the_order_cannot_matter(tmp_path):
+    """The types of isinstance/issubclass and of an except clause are sets: no swap mutant."""
+    src = ("def f(x):\n    try:\n        return isinstance(x, (int, float)) or issubclass(x, (A, B))\n"
+           "    except (TypeError, ValueError):\n        return (x, 2)\n")
+    assert [m.id for m in _muts(tmp_path, src) if "swap" in m.id] == ["symquad/m.py::f::swap0"]
+
+
 def test_ids_survive_unrelated_edits(tmp_path):
     before = {m.id: m.replacement for m in _muts(tmp_path)}
     edited = SRC.replace("LIMIT = 3\n", "LIMIT = 3\nOTHER = 'text'\n\n\ndef g(a):\n    return a\n")

@@ -314,10 +314,17 @@ class _Collector(ast.NodeVisitor):
             self.add("num", a, b, str(node.value + 1).encode(), node.lineno,
                      f"{node.value} -> {node.value + 1}")
 
+    def visit_ExceptHandler(self, node):
+        if isinstance(node.type, ast.Tuple):
+            self.noswap.add(id(node.type))         # except (A, B): the order never matters
+        self.generic_visit(node)
+
     def visit_Call(self, node):
         if id(node) not in self.skip:
             f = node.func
             name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
+            if name in ("isinstance", "issubclass") and len(node.args) == 2 and isinstance(node.args[1], ast.Tuple):
+                self.noswap.add(id(node.args[1]))  # a tuple of types: the order never matters
             if (name in _BOUND_CALLS and len(node.args) >= 2 and not node.keywords
                     and not isinstance(node.args[0], ast.Starred)):
                 a, b = self.seg(node)
@@ -669,6 +676,12 @@ class CoverMap:
         return sum(dur.get(n, whole.get(n.split("::")[0], 0.0)) for n in nodes)
 
 
+def _at(m: Mutant) -> str:
+    """Where a mutant is and what it writes: an id whose operator numbering shifted (an operator
+    that no longer applies to an earlier node) names another mutant, and its result is stale."""
+    return f"{m.start}:{m.end}:{_sha(m.replacement)[:8]}"
+
+
 class Store:
     """The full run's results, one JSON line per finished mutant (appended at once, the last line
     of an id wins): ``{"id", "key", "tests", "status", ...}``, ``key`` = hash of the mutated
@@ -683,16 +696,18 @@ class Store:
                     r = json.loads(ln)
                     self.rows[r["id"]] = r
 
-    def get(self, mid: str, key: str, tests: str) -> dict | None:
+    def get(self, mid: str, key: str, tests: str, at: str | None = None) -> dict | None:
         r = self.rows.get(mid)
         if r is None or r["key"] != key or r["status"] in ("error", "equivalent"):
             return None
+        if at is not None and r.get("at", at) != at:
+            return None                            # the id now names another mutant of the file
         if r["status"] == "survived" and r["tests"] != tests:
             return None
-        return {k: v for k, v in r.items() if k not in ("id", "key", "tests")}
+        return {k: v for k, v in r.items() if k not in ("id", "key", "tests", "at")}
 
-    def put(self, mid: str, key: str, tests: str, result: dict):
-        row = {"id": mid, "key": key, "tests": tests, **result}
+    def put(self, mid: str, key: str, tests: str, result: dict, at: str | None = None):
+        row = {"id": mid, "key": key, "tests": tests, **({"at": at} if at else {}), **result}
         with self.lock:
             self.rows[mid] = row
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -772,7 +787,7 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
     for m in muts:
         if m.id in equivalent:
             continue
-        r = st_obj.get(m.id, keys[m.file], tests_key) if st_obj else None
+        r = st_obj.get(m.id, keys[m.file], tests_key, _at(m)) if st_obj else None
         if r is not None:
             results[m.id] = {**r, "stored": True}
         else:
@@ -848,7 +863,7 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
                 with lock:
                     free.append(sc)
             if st_obj is not None and r["status"] != "error":
-                st_obj.put(m.id, keys[m.file], tests_key, r)
+                st_obj.put(m.id, keys[m.file], tests_key, r, _at(m))
             if progress:
                 if r["status"] == "error":
                     progress(f"error {m.id}: {r.get('detail', '')[-400:]}")
