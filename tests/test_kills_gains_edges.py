@@ -118,3 +118,22 @@ def test_the_bias_bound_is_a_positive_number_or_a_list_of_one(tmp_path, value, w
 def test_the_bias_bound_refuses_anything_else(tmp_path, value):
     with pytest.raises(ParamError, match="estimation.bias_max"):
         G.load(_with(tmp_path, "estimation", "bias_max", value))
+
+
+@pytest.mark.parametrize("sets,ok", [
+    # N.b == Z.b and Z.c == P.c: the order holds with equality
+    ({"N": [-2.0, 0.0, 0.5, 1.0], "Z": [-1.5, 0.0, 0.0, 1.5], "P": [-1.0, -0.5, 0.0, 2.0]}, True),
+    # Z.c <= P.c although Z's falling edge ends beyond P.c: only the cores are ordered
+    ({"Z": [-1.5, 0.0, 0.0, 1.5], "P": [0.0, 0.5, 1.0, 2.0]}, True),
+    ({"N": [-2.0, 0.25, 0.5, 1.0]}, False),                      # N.b > Z.b
+    ({"P": [-1.0, -0.5, -0.25, 2.0]}, False),                     # Z.c > P.c
+])
+def test_the_fuzzy_sets_are_ordered_by_their_cores(sets, ok):
+    """check_fuzzy: N.b <= Z.b and Z.c <= P.c, equality included, nothing else between them."""
+    g = G.load()
+    if ok:
+        h = g.replace("fuzzy", **sets)
+        assert all(h.fuzzy[k] == tuple(v) for k, v in sets.items())
+    else:
+        with pytest.raises(ParamError, match="fuzzy sets out of order"):
+            g.replace("fuzzy", **sets)
