@@ -483,7 +483,7 @@ def all_mutants(root: Path, cfg: dict, changed=()) -> tuple[list[Mutant], list[s
 # ---------------------------------------------------------------- running
 
 _SITE = '''\
-# written by symquad.mutation: import symquad and symquad.codegen from this scratch copy
+# written by dev.mutation: import symquad and symquad.codegen from this scratch copy
 import importlib.util, sys
 _MAP = {{"symquad": {sq!r}, "symquad.codegen": {cg!r}}}
 class _ScratchFinder:
