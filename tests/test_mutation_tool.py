@@ -357,6 +357,21 @@ def test_each_mutant_runs_only_the_tests_that_execute_its_lines(tmp_path):
     assert s["survived"] == 0 and s["killed"] == s["mutants"]
 
 
+def test_a_mutant_inside_a_multi_line_literal_is_covered_by_its_statement(tmp_path):
+    """A literal of constants spread over lines gives the tracer one event, on the statement's
+    first line: the mutant of a later line is selected by that line (here: import time)."""
+    root, mark = _selection_repo(tmp_path)
+    (root / "symquad" / "more.py").write_text((root / "symquad" / "more.py").read_text().replace(
+        "LIMIT = 3\n", 'TABLE = {\n    "a": (1, 2),\n    "b": (3, 4),\n}\nLIMIT = TABLE["b"][0]\n'))
+    muts = {m.id: m for m in mu.python_mutants(root, "symquad/more.py")}
+    m = muts["symquad/more.py::<module>::swap1"]
+    assert (m.first, m.last) == (1, 3)
+    cfg = mu.load_config(root)
+    s = mu.run(root, cfg, jobs=1, only=["symquad/more.py::<module>::swap1"], out_dir=tmp_path / "out")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())["mutants"][0]
+    assert res["selection"] == "import" and s["killed"] == 1
+
+
 def test_a_line_no_test_executes_survives_without_a_run(tmp_path):
     root, mark = _selection_repo(tmp_path)
     (root / "symquad" / "more.py").write_text((root / "symquad" / "more.py").read_text()

@@ -179,6 +179,7 @@ class _Collector(ast.NodeVisitor):
         self.found: list[tuple[str, str, int, int, bytes, int, str]] = []
         self.skip: set[int] = set()          # ids of nodes not to mutate (annotations, defaults)
         self.noswap: set[int] = set()        # tuples whose order cannot matter
+        self.stmts: list[int] = []
 
     def off(self, lineno: int, col: int) -> int:
         return self.lines[lineno - 1] + col
@@ -191,7 +192,19 @@ class _Collector(ast.NodeVisitor):
         return self.src[a:b]
 
     def add(self, op: str, a: int, b: int, repl: bytes, line: int, what: str):
-        self.found.append((".".join(self.scope) or "<module>", op, a, b, repl, line, what))
+        self.found.append((".".join(self.scope) or "<module>", op, a, b, repl, line, what,
+                           self.stmts[-1] if self.stmts else line))
+
+    def visit(self, node):
+        # the innermost statement's first line: the line a tracer sees when the mutated code
+        # runs (a multi-line literal of constants produces no event on its other lines)
+        if isinstance(node, ast.stmt):
+            self.stmts.append(node.lineno)
+            try:
+                return super().visit(node)
+            finally:
+                self.stmts.pop()
+        return super().visit(node)
 
     def _mark(self, node):
         if node is not None:
@@ -367,13 +380,14 @@ def python_mutants(root: Path, file: str, operators=None) -> list[Mutant]:
     seen: dict[tuple[str, str], int] = {}
     out = []
     pkg = file.split("/", 1)[0]
-    for func, op, a, b, repl, line, what in col.found:
+    for func, op, a, b, repl, line, what, stmt in col.found:
         if operators and op not in operators:
             continue
         k = seen.get((func, op), 0)
         seen[(func, op)] = k + 1
         out.append(Mutant(f"{file}::{func}::{op}{k}", pkg, file, a, b, repl, line, what,
-                          first=src.count(b"\n", 0, a) + 1, last=src.count(b"\n", 0, max(a, b - 1)) + 1))
+                          first=min(stmt, src.count(b"\n", 0, a) + 1),
+                          last=src.count(b"\n", 0, max(a, b - 1)) + 1))
     return out
 
 
@@ -700,6 +714,8 @@ class Store:
         r = self.rows.get(mid)
         if r is None or r["key"] != key or r["status"] in ("error", "equivalent"):
             return None
+        if r.get("selection") == "none":
+            return None                            # not covered: the map decides again (no run)
         if at is not None and r.get("at", at) != at:
             return None                            # the id now names another mutant of the file
         if r["status"] == "survived" and r["tests"] != tests:
