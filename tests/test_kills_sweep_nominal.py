@@ -43,3 +43,24 @@ def test_without_a_file_every_error_term_is_zero_and_the_scales_one():
     for name in sweep.PLANT_SCALES:
         assert sweep.nominal(name, 400.0) == 1.0, name
     assert sweep.nominal("rate", 250.0) == 250.0
+
+
+@pytest.mark.parametrize("text,ok", [("normal:1,0.05", True), ("normal:1,1e-9", True),
+                                     ("normal:1,0", False), ("normal:1,-0.05", False)])
+def test_a_normal_spec_needs_a_positive_standard_deviation(text, ok):
+    if ok:
+        assert sweep.parse_spec("mass", text).values == (1.0, float(text.split(",")[1]))
+    else:
+        with pytest.raises(sweep.SpecError, match="normal needs STD > 0"):
+            sweep.parse_spec("mass", text)
+
+
+def test_one_compiled_run_flies_the_parameters_it_is_given(tmp_path):
+    """simulate_compiled(params=P) flies P, not the default file: a vehicle 20 % heavier (the
+    same gains) gives another trajectory; params=None is the default file."""
+    default = params.load()
+    heavy = params.load(_write(tmp_path, "vehicle", "mass", 1.2 * default.get("vehicle", "mass"), "kg"))
+    runs = {k: sweep.simulate_compiled("bs_quat", {}, 0, duration=0.3, params=p)
+            for k, p in (("none", None), ("default", default), ("heavy", heavy))}
+    assert runs["none"][0] == runs["default"][0]
+    assert runs["heavy"][0] != runs["default"][0]
