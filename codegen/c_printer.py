@@ -92,10 +92,11 @@ static inline float symquad_mul_2k(float x, float c, int8_t k)
   if (symquad_bits(c) < 0) b.u ^= 0x80000000UL;
   return b.f;
 }
-/* *x = *x * 0.5f in place, the same value as the float multiply: on the float's two top bytes
- * (little-endian: p[3] = sign and exponent bits 7..1, bit 7 of p[2] = exponent bit 0) where x
- * is normal and its half too (biased exponent 2..254: 1 taken from the exponent field), a zero
- * kept, anything else (subnormal, a subnormal half, inf, NaN) multiplied */
+/* *x = symquad_ftz(*x) * 0.5f in place, the same value as the float multiply: on the float's two
+ * top bytes (little-endian: p[3] = sign and exponent bits 7..1, bit 7 of p[2] = exponent bit 0)
+ * where x is normal and its half too (biased exponent 2..254: 1 taken from the exponent field),
+ * a zero kept, a subnormal flushed to the zero of its sign, anything else (a subnormal half,
+ * inf, NaN) multiplied */
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
 #error "symquad: symquad_halve and symquad_nonfinite read a float's bytes little-endian (the AVR's and the hosts' order)"
 #endif
@@ -112,10 +113,40 @@ static inline void symquad_halve(float *x)
     p[2] = (uint8_t)(lo | 0x80u);
     p[3] = (uint8_t)(p[3] - 1u);
     return;
-  } else if ((uint8_t)(lo | p[1] | p[0]) == 0u) {
-    return;                            /* +-0 */
+  } else {                             /* exponent 0: +-0 stays, a subnormal becomes the zero */
+    p[2] = 0u;                         /* of its sign (symquad_ftz's value, halved: no */
+    p[1] = 0u;                         /* subnormal operand in the multiply) */
+    p[0] = 0u;
+    return;
   }
   *x = *x * 0.5f;
+}
+/* x, or a zero of x's sign where x is subnormal (exponent field 0): how a law's kernel reads
+ * each input, so that no subnormal operand reaches avr-libc's soft-float routines (their slow
+ * normalisation paths, up to 3x a multiply's usual cycles); identical on the host build.  The
+ * exponent's top bits first (one byte test, the common path), bit 0 only where those are 0. */
+static inline float symquad_ftz(float x)
+{
+#if defined(__AVR__) && defined(__GNUC__)
+  /* on the float's registers (%D0 = sign and exponent bits 7..1, bit 7 of %C0 = exponent bit
+   * 0): a C union here would make avr-gcc spill every input byte by byte */
+  __asm__("mov __tmp_reg__, %D0\\n\\t"
+          "lsl __tmp_reg__\\n\\t"
+          "brne 1f\\n\\t"
+          "sbrc %C0, 7\\n\\t"
+          "rjmp 1f\\n\\t"
+          "clr %A0\\n\\t"
+          "clr %B0\\n\\t"
+          "clr %C0\\n"
+          "1:" : "+r"(x));
+  return x;
+#else
+  union { float f; uint32_t u; } b;
+  b.f = x;
+  if ((uint8_t)((uint8_t)(b.u >> 24) & 0x7Fu) == 0u && !((uint8_t)(b.u >> 16) & 0x80u))
+    b.u &= 0x80000000UL;
+  return b.f;
+#endif
 }
 /* 1 when *x is infinite or NaN (exponent bits all ones), read from its two top bytes only
  * (little-endian: p[3] holds exponent bits 7..1, bit 7 of p[2] bit 0) */
@@ -187,11 +218,15 @@ def condition(ins: Instr) -> str | None:
     return None
 
 
-def statement(ins: Instr, kernel: Kernel, ints: frozenset = frozenset(), out_map=None) -> str:
+def statement(ins: Instr, kernel: Kernel, ints: frozenset = frozenset(), out_map=None,
+              flush: bool = False) -> str:
+    """One IR instruction as C; ``flush``: inputs read through ``symquad_ftz`` (subnormals as
+    zeros of their sign)."""
     op, a = ins.op, ins.args
     if op == "input":
         i, nz = a
-        return f"w{ins.out} = {kernel.inputs[i][0]}[{nz}];"
+        read = f"{kernel.inputs[i][0]}[{nz}]"
+        return f"w{ins.out} = {f'symquad_ftz({read})' if flush else read};"
     if op == "output":
         i, nz = ins.out
         name = kernel.outputs[i][0]
@@ -292,7 +327,7 @@ def _inline(stmt: str, reads: dict) -> str:
 def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
                     local_arrays: dict | None = None, out_map: dict | None = None,
                     out_types: dict | None = None, declare: list[str] = (), opt=None,
-                    inline_inputs: bool = False) -> str:
+                    inline_inputs: bool = False, flush_inputs: bool = False) -> str:
     """``void name(const float *in..., float *out...)`` computing the kernel.
 
     ``sections``: the body as a list of IR instruction lists and C text blocks (default: the
@@ -300,7 +335,11 @@ def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
     function instead of parameters (name -> length), read and written by the C blocks;
     ``out_map``: output name -> element index for each nonzero (an output written sparsely);
     ``out_types``: parameter type of an output other than float (its values are integer flags,
-    graph.int_slots); ``declare``: extra declarations the C blocks need."""
+    graph.int_slots); ``declare``: extra declarations the C blocks need; ``flush_inputs``: every
+    input read as ``symquad_ftz(input[i])`` (a law's kernel: no subnormal operand in its float
+    operations; not with ``inline_inputs``)."""
+    if flush_inputs and inline_inputs:
+        raise ValueError(f"{kernel.name}: flush_inputs reads each input once into a local")
     local_arrays = local_arrays or {}
     out_types = out_types or {}
     sections = sections if sections is not None else [kernel.body]
@@ -343,7 +382,8 @@ def kernel_function(kernel: Kernel, storage: str = "static", *, sections=None,
         if isinstance(sec, str):
             lines += [("  " + ln) if ln else "" for ln in sec.rstrip("\n").split("\n")]
         else:
-            lines += ["  " + _inline(statement(ins, kernel, ints, out_map), reads) for ins in sec
+            lines += ["  " + _inline(statement(ins, kernel, ints, out_map, flush_inputs), reads)
+                      for ins in sec
                       if ins.out not in reads or ins.op != "input"]
     lines.append("}")
     return "\n".join(lines) + "\n"

@@ -18,6 +18,7 @@ import json
 import math
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import casadi as ca
@@ -37,7 +38,7 @@ from symquad.laws import registry
 
 from symquad import estimators as est_mod
 
-from . import c_printer, estimator_c, fuzzy_rules, graph, mathlib
+from . import c_printer, estimator_c, fixedpoint, fuzzy_rules, graph, mathlib
 from . import targets as targets_mod
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -190,6 +191,7 @@ SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/abi.py", "symquad/a
            "symquad/models.py", "symquad/params.py", "symquad/laws/*.py", "symquad/estimators/*.py",
            "codegen/estimator_c.py", "codegen/generate.py",
            "codegen/graph.py", "codegen/c_printer.py", "codegen/fuzzy_rules.py", "codegen/mathlib.py",
+           "codegen/fixedpoint.py", "codegen/intervals.py",
            "codegen/templates/*.j2", "codegen/targets/__init__.py", "codegen/targets/*/target.toml",
            "codegen/targets/*/templates/*.j2")
 PACKAGE_ROOTS = {"symquad": Path(symquad.__file__).resolve().parent,
@@ -236,12 +238,21 @@ def describe(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         "params_file": Path(P.path).name,
         "gains_file": Path(G.path).name,
         "params": pj,
-        "gains": {s: v for s, v in G.as_json().items() if s in gains_mod.COMMON or s in laws},
+        "gains": _described_gains(G, laws),
         "limits": LIMITS,
         "abi": abi.describe([registry.get(law) for law in laws], list(est_mod.ESTIMATORS.values())),
         "estimators": {"names": list(est_mod.names()), "estimation": G.as_json()["estimation"],
                        "gains": {e: G.as_json()[e] for e in est_mod.names()}},
     }
+
+
+def _described_gains(G, laws) -> dict:
+    """The gains of the build description; [control] backend only when it is not the default
+    float (a float tree's description, and so every file's hash, is the one it always was)."""
+    out = {s: v for s, v in G.as_json().items() if s in gains_mod.COMMON or s in laws}
+    if out["control"].get("backend", "float") == "float":
+        out["control"] = {k: v for k, v in out["control"].items() if k != "backend"}
+    return out
 
 
 def description_hash(desc: dict) -> str:
@@ -351,9 +362,13 @@ def norm_exact_bounds() -> tuple[int, int]:
 
 
 def esc_kernel(P) -> graph.Kernel:
+    """omega → the pulse widths of allocation.esc_pulse_us plus 1/2 (symquad_esc_pulses
+    truncates: the nearest microsecond), the half folded into pulse_min: one multiplication and
+    one addition a motor."""
     omega = ca.SX.sym("omega", 4)
     lo, hi = P.get("esc", "pulse_min"), P.get("esc", "pulse_max")
-    us = ca.vertcat(*[allocation.esc_pulse_us(omega[i], P.model_dict(), lo, hi) for i in range(4)])
+    us = ca.vertcat(*[allocation.esc_pulse_us(omega[i], P.model_dict(), lo + 0.5, hi + 0.5)
+                      for i in range(4)])
     return graph.optimise(ca.Function("symquad_esc_kernel", [omega], [us], ["omega"], ["us"]))
 
 
@@ -365,16 +380,39 @@ def thrust_kernel(P) -> graph.Kernel:
 
 
 def rc_kernel(P) -> graph.Kernel:
-    """PPM (throttle, roll, pitch, yaw) → [φd, θd, ψd, Qd (2.27), U1]."""
-    ppm = ca.SX.sym("ppm", 4)
+    """[cos, sin of φd/2, θd/2, ψd/2 (rc_tables), throttle PPM] → [Qd (2.27), U1]."""
+    rc = ca.SX.sym("rc", 7)
     lo, hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
-    a, ay = P.get("rc", "max_angle"), P.get("rc", "max_yaw_angle")
-    thr = allocation.rc_throttle(ppm[0], lo, hi)
-    eta = [a * allocation.rc_stick(ppm[1], lo, hi), a * allocation.rc_stick(ppm[2], lo, hi),
-           ay * allocation.rc_stick(ppm[3], lo, hi)]
-    q = att.euler_to_quaternion(eta[0], eta[1], eta[2], CASADI)
-    out = ca.vertcat(*eta, q, thr * P.thrust_total)
-    return graph.optimise(ca.Function("symquad_rc_kernel", [ppm], [out], ["ppm"], ["ref"]))
+    q = att.quaternion_from_half_angles(*[rc[i] for i in range(6)], CASADI)
+    out = ca.vertcat(q, allocation.rc_throttle(rc[6], lo, hi, CASADI, P.thrust_total))
+    return graph.optimise(ca.Function("symquad_rc_kernel", [rc], [out], ["rc"], ["ref"]))
+
+
+RC_TABLES = (("tilt", "max_angle"), ("yaw", "max_yaw_angle"))
+"""The RC reference's tables: roll and pitch share max_angle's, yaw has its own."""
+
+
+def rc_tables(P) -> dict:
+    """The stick angles of every integer PPM width and the cosines and sines of their halves,
+    each correctly rounded to float32 from the exact value (float64 of the rational stick
+    allocation.rc_stick): the reference the step gets from a receiver, without a sine or cosine
+    on the target.  A width p (clamped to [ppm_min, ppm_max]) is d = 2 p − (ppm_min + ppm_max)
+    half-microseconds from the centre; entry i holds |d| = 2 i + parity, the sign of d that of
+    the angle and the sine."""
+    from symquad.ops import NUMPY
+    lo, hi = int(P.get("rc", "ppm_min")), int(P.get("rc", "ppm_max"))
+    if lo != P.get("rc", "ppm_min") or hi != P.get("rc", "ppm_max") or not 0 < lo < hi <= 16383:
+        raise GenerateError(f"rc.ppm_min, rc.ppm_max = {lo}, {hi}: the RC tables need integer "
+                            "widths 0 < ppm_min < ppm_max <= 16383 us")
+    parity = (hi - lo) % 2
+    d = np.arange(parity, hi - lo + 1, 2)
+    p = 0.5 * (lo + hi + d)
+    out = {"lo": lo, "hi": hi, "n": len(d), "parity": parity, "tables": []}
+    for name, key in RC_TABLES:
+        ang = P.get("rc", key) * np.asarray(allocation.rc_stick(p, lo, hi, NUMPY), float)
+        rows = np.stack([ang, np.cos(0.5 * ang), np.sin(0.5 * ang)], axis=1).astype(np.float32)
+        out["tables"].append({"name": name, "key": key, "rows": rows})
+    return out
 
 
 FLT_MAX_BITS = 0x7F7FFFFF
@@ -546,16 +584,24 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         pitch_code=c_printer.kernel_function(pitch_kernel(), out_types={"bad": "uint8_t"}),
         safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
+        rc=rc_tables(P),
         thrust_code=c_printer.kernel_function(tk), math_code=mathlib.source_for(math_ops, shared=True))
     law_t = env.get_template("law.c.j2")
     for meta in metas:
         k = kernels[meta["name"]]
         meta = dict(meta, **scale_meta(k, meta))
+        code, extra = fuzzy_rules.kernel_c(k, with_library=False), []
+        if G.backend == "fixed" and fixedpoint.supports(k):
+            try:
+                code, extra = fixedpoint.law_code(meta["name"], k, P, G, LIMITS, meta["ref_kind"])
+            except fixedpoint.FixedError as exc:
+                raise GenerateError(f"{G.path}: control.backend = fixed: {meta['name']}: {exc}") from None
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
-            **common_ctx, law=meta, kernel_name=k.name, kernel_code=fuzzy_rules.kernel_c(k, with_library=False),
+            **common_ctx, law=meta, kernel_name=k.name, kernel_code=code,
             state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),
             law_header=[f"{meta['name']}: {meta['title']}, thesis {meta['equations']}."]
-            + ops_lines(k, tgt) + [wrapper_ops_line(meta)])
+            + ops_lines(k, tgt) + [wrapper_ops_line(meta)] + extra
+            + ([f"symquad_{meta['name']}_step: {WCET_MARK}"] if tgt.family == "avr" else []))
     est_t = env.get_template("estimator.c.j2")
     for em in est_metas:
         k = estimator_c.kernel(em["name"], P, G)
@@ -588,7 +634,92 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
                                 "whole number of microseconds per period")
         files[SKETCH] = env.get_template("sketch.ino.j2").render(
             **common_ctx, sketch=SKETCH_NAME, b=board, estimator=G.estimation["default"])
+    if tgt.family == "avr":
+        lines = wcet_lines(files, P, G, laws, tgt)
+        for law in laws:
+            name = f"{SRC_DIR}/symquad_{law}.c"
+            files[name] = files[name].replace(WCET_MARK, lines[law])
     return dict(sorted(files.items()))
+
+
+WCET_MARK = "@wcet_cycles@"        # where the bound goes in a law file's header (a comment)
+_WCET: dict[str, dict] = {}
+
+
+def wcet_lines(files: dict[str, str], P, G, laws, tgt) -> dict[str, str]:
+    """Per law, the header line of its computed timing guarantee: ``wcet_cycles`` of the public
+    step (:mod:`symquad.codegen.wcet`) on the law's object as this tree's Makefile compiles it,
+    linked as the firmware links it; what it means at the target's clock.  The tree's files are
+    compiled with the placeholder in the comment (the same machine code).  Cached per tree, cost
+    table and analysis source, in the process and on disk (the user's cache folder); without
+    the AVR toolchain or the target's cost table, or where the analysis finds no bound, the line
+    says why there is no figure (generation does not fail for it)."""
+    from . import avr, costtable, wcet
+    if not costtable.path(tgt).is_file():
+        return {law: f"wcet_cycles not computed (no cost table for the {tgt.name})" for law in laws}
+    try:
+        for tool in (tgt.cc, "avr-objdump", "avr-nm", "make"):
+            avr.require(tool)
+        cc = avr.run([tgt.cc, "--version"]).stdout.splitlines()[0]
+    except avr.ToolchainError:
+        return {law: "wcet_cycles not computed (the AVR toolchain is not installed: "
+                     "`symquad bench --target avr --json` gives it)" for law in laws}
+    h = hashlib.sha256()
+    for part in (json.dumps(sorted(files.items())), costtable.path(tgt).read_text(encoding="utf-8"),
+                 Path(wcet.__file__).read_text(encoding="utf-8"), cc, json.dumps(list(laws))):
+        h.update(part.encode())
+        h.update(b"\0")
+    key = h.hexdigest()[:24]
+    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "symquad" / "wcet"
+    got = _WCET.get(key)
+    if got is None and (cache / f"{key}.json").is_file():
+        got = json.loads((cache / f"{key}.json").read_text(encoding="utf-8"))
+    if got is None:
+        try:
+            got = _compute_bounds(files, P, G, laws, tgt)
+        except avr.ToolchainError:
+            return {law: "wcet_cycles not computed (the AVR build of this tree failed)" for law in laws}
+        except wcet.WcetError as exc:       # no static bound for this code: said, not guessed
+            why = str(exc).split(": ", 1)[-1].splitlines()[0]
+            return {law: f"wcet_cycles not computed (no static bound: {why})" for law in laws}
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+            tmpf = cache / f"{key}.json.tmp{os.getpid()}"
+            tmpf.write_text(json.dumps(got), encoding="utf-8")
+            tmpf.replace(cache / f"{key}.json")
+        except OSError:
+            pass                        # a read-only cache folder: computed again next time
+    _WCET[key] = got
+    out = {}
+    for law in laws:
+        c = got[law]
+        us = c / tgt.f_cpu * 1e6
+        out[law] = (f"wcet_cycles {c} (the static bound over every input: symquad.codegen.wcet on this "
+                    f"object, the {tgt.name}'s cost table of its soft-float routines; {us:,.0f} us at "
+                    f"{tgt.f_cpu / 1e6:g} MHz, {100 * c * float(G.rate_hz) / tgt.f_cpu:.0f} % of the "
+                    f"{G.rate_hz:g} Hz period, the step alone allows {int(tgt.f_cpu // c)} Hz)")
+    return out
+
+
+def _compute_bounds(files: dict[str, str], P, G, laws, tgt) -> dict[str, int]:
+    """wcet_cycles of each law's step: the tree written to a scratch folder, its objects built by
+    its Makefile, each law linked into the bench harness (one vector) and analysed."""
+    from . import bench
+    got = {}
+    with tempfile.TemporaryDirectory(prefix="symquad-wcet-") as tmp:
+        work = Path(tmp)
+        fw = work / "fw"
+        for name, text in files.items():
+            (fw / name).parent.mkdir(parents=True, exist_ok=True)
+            (fw / name).write_text(text, encoding="utf-8", newline="\n")
+        objs = bench.firmware_objects(fw, work, laws, tgt)
+        for law in laws:
+            sub = work / law
+            sub.mkdir()
+            elf = bench.build_law_bench(law, fw, sub, bench.input_vectors(law, P, G, 1), G,
+                                        target=tgt, objects=objs)
+            got[law] = bench.wcet_bound(elf, f"symquad_{law}_step", tgt).cycles
+    return got
 
 
 def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:
@@ -930,14 +1061,14 @@ def generate(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=Non
 
 def stale_files(out_dir: str | Path = DEFAULT_OUT, params_path=None, gains_path=None,
                 laws=None, example_law: str = EXAMPLE_LAW,
-                target: str = targets_mod.DEFAULT) -> list[str]:
+                target: str = targets_mod.DEFAULT, gains: gains_mod.Gains | None = None) -> list[str]:
     """Files of the tree that differ from a fresh rendering (missing or changed).  Files
     symquad does not write (:func:`user_files`) are not part of the tree and are not stale.
     A folder that is not a symquad tree (missing, or without a symquad ``build.json``) raises
     GenerateError: it is not stale, it is something else."""
     out = Path(out_dir)
-    files = render(params_mod.load(params_path), gains_mod.load(gains_path), laws, example_law,
-                   target)
+    files = render(params_mod.load(params_path), gains if gains is not None else gains_mod.load(gains_path),
+                   laws, example_law, target)
     if not out.is_dir():
         raise GenerateError(f"{out}: {'is not a folder' if out.exists() else 'does not exist'}; "
                             "nothing to check (run `symquad generate`)")

@@ -123,7 +123,7 @@ def _cmd_gains(args) -> int:
     return 0
 
 
-# Limits of the resource-bounded options (README "Command line")
+# Limits of the resource-bounded options (docs/guides/safety.md)
 SIM_MAX_DURATION_S = options.MAX_DURATION_S
 SIM_RATE_HZ = (1.0, 10000.0)
 SIM_MAX_STEPS = options.MAX_STEPS  # duration x rate (memory of the recorded trajectory)
@@ -351,6 +351,17 @@ def _cmd_pil(args) -> int:
             args.firmware = str(pil.image_tree(args.controller, None, args.params, args.gains))
         pil.check_inputs(args.controller, args.scenario, args.duration, args.seed, args.firmware,
                          args.estimator)
+    if args.search_io:
+        with _progress(f"{args.controller}: the board's I/O over {args.search_io + 5} flights"):
+            res = pil.search_board_io(args.controller, args.search_io, args.seed, args.firmware,
+                                      params=P, gains=G)
+        if args.json:
+            print(json.dumps(res))
+        else:
+            print(f"{args.controller}: board I/O of a step that ran the law, worst of {res['flights']} "
+                  f"flights: {res['board_io_max']} cycles ({res['worst_scenario']}); worst loop "
+                  f"{res['busy_max']} cycles")
+        return 0
     sc = pil.builtin_scenario(args.scenario, args.duration, P, None) if args.scenario in pil.cl.SCENARIOS \
         else pil.load_scenario(args.scenario)
     with _progress(f"{args.controller}/{sc.name}: flying the image in simavr"):
@@ -481,19 +492,31 @@ def _finite(obj):
     return obj
 
 
+def _backend(parser) -> None:
+    from symquad.laws.gains import BACKENDS
+    parser.add_argument("--backend", choices=BACKENDS, default=None,
+                        help="the laws' arithmetic: float (float32) or fixed (the fixed-point backend "
+                             "with its computed error bound, codegen/fixedpoint.py); default: the gains "
+                             "file's [control] backend (float)")
+
+
 def _cmd_generate(args) -> int:
     from symquad.codegen import generate
     out = str(generate.DEFAULT_OUT) if args.out is None else args.out
     options.out_dir("--out", out)
+    gains = None
+    if args.backend is not None:      # --backend: the gains file's [control] backend overridden
+        from symquad.laws import gains as gains_mod
+        gains = gains_mod.load(args.gains).with_backend(args.backend)
     if args.check:
-        stale = generate.stale_files(out, args.params, args.gains, target=args.target)
+        stale = generate.stale_files(out, args.params, args.gains, target=args.target, gains=gains)
         if stale:
             print(f"symquad: {out} is stale: {', '.join(stale)} differ from a fresh generation "
                   "(run `symquad generate`)", file=sys.stderr)
             return 1
         print(f"{out}: up to date")
         return 0
-    files = generate.generate(out, args.params, args.gains, target=args.target)
+    files = generate.generate(out, args.params, args.gains, target=args.target, gains=gains)
     desc = json.loads(files["build.json"])
     print(f"generated {len(files)} files for {desc['target']['name']} into {out} "
           f"(build description {desc['description_hash']})")
@@ -510,6 +533,11 @@ def _cmd_bench(args) -> int:
         tgt = targets.get(args.target)
         if tgt.family != "avr":
             raise ValueError(f"--target {args.target}: no simulator bench for this target")
+        if args.measure_costs:
+            from symquad.codegen import costtable
+            with _progress(f"bench: measuring the runtime routines' cost table in simavr ({tgt.name})"):
+                p = costtable.write(tgt)
+            print(f"bench: cost table written to {p}", file=sys.stderr)
         if args.search:
             from symquad.codegen import search
             with _progress(f"bench: searching the slowest valid inputs ({args.generations} "
@@ -518,7 +546,8 @@ def _cmd_bench(args) -> int:
                            log=lambda m: print(m, file=sys.stderr))
             print(f"bench: winners written to {search.path(tgt)}", file=sys.stderr)
         with _progress(f"bench: building and running the laws in simavr ({tgt.name})"):
-            res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors, target=tgt.name)
+            res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors, target=tgt.name,
+                                      backend=args.backend)
         from symquad.codegen import est_bench
         with _progress(f"bench: the estimators in simavr with a worst-case search ({tgt.name})"):
             res["estimators"] = est_bench.run(args.params, args.gains, target=tgt.name)["estimators"]
@@ -542,6 +571,12 @@ def _cmd_bench(args) -> int:
               "bound over all inputs (symquad.codegen.wcet), ratio = wcet / measured max; kern max: "
               "law + allocation inside the step, the slowest vector, comparable with base max: the "
               "CasADi-codegen baseline's slowest)")
+        for law, e in res["laws"].items():
+            if e.get("error_bound"):
+                eb = e["error_bound"]
+                print(f"  {law}: fixed-point backend, computed bound |Omega_fixed - Omega_exact| <= "
+                      f"{eb['max_rad_s']:.3f} rad/s per rotor (must {eb['must_rad_s']}); formats "
+                      f"{eb['formats']['narrowest']} .. {eb['formats']['widest']}")
         fw = res["firmware"]
         print(f"  example firmware ({fw['example_law']}): {fw['flash_bytes']} B flash, "
               f"{fw['sram_bytes']} B static SRAM")
@@ -677,20 +712,23 @@ def _cmd_report(args) -> int:
         for s in report.SECTIONS.values():
             kind = ("cheap" if s.cheap else "slow") + (", deterministic" if s.deterministic
                                                         else ", machine-dependent (not compared)")
-            print(f"{s.name:<11} {s.title} ({kind})")
+            print(f"{s.name:<14} {s.page or '(no page)':<30} {s.title} ({kind})")
         return 0
-    with _progress("report: measuring the README's figures"):
+    with _progress("report: measuring the documentation's figures"):
         if args.check:
-            stale = report.check(args.readme, only=args.only, cheap=args.cheap)
+            stale = report.check(args.root, only=args.only, cheap=args.cheap)
             if stale:
                 for name, (old, new) in stale.items():
-                    print(f"symquad: README section {name!r} differs from a fresh run:\n"
+                    print(f"symquad: {report.SECTIONS[name].page} section {name!r} differs from a fresh run:\n"
                           f"--- committed\n{old}\n--- measured\n{new}", file=sys.stderr)
                 return 1
-            print(f"{args.readme}: every checked section matches a fresh run")
+            pages = sorted({report.SECTIONS[n].page for n in report.SECTIONS
+                            if not args.only or n in args.only})
+            print(f"every checked section matches a fresh run ({', '.join(pages)})")
             return 0
-        names = report.update(args.readme, only=args.only, cheap=args.cheap)
-    print(f"{args.readme}: regenerated {', '.join(names)}")
+        names = report.update(args.root, only=args.only, cheap=args.cheap)
+    for page in dict.fromkeys(report.SECTIONS[n].page for n in names):
+        print(f"{page}: regenerated {', '.join(n for n in names if report.SECTIONS[n].page == page)}")
     return 0
 
 
@@ -897,6 +935,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the firmware tree to build and fly (default: firmware_out when it flies "
                          "the law from the default files, else a tree `symquad generate` makes for "
                          "the law, --params and --gains in the cache)")
+    sl.add_argument("--search-io", type=int, choices=range(0, 101), default=0, metavar="N",
+                    help="instead of one flight: the board's I/O cycles of a step that ran the law, "
+                         "the worst over regulate, sine, the status paths and N random-stick flights "
+                         "(target.toml [timing] board_io_max), [0, 100]")
     sl.add_argument("--json", action="store_true", help="print the report as one JSON object")
     sl.add_argument("--plot", metavar="FILE.png", help="write the simulate figure of the flight")
     _files(sl)
@@ -904,7 +946,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = _command(sub, "sweep", "Monte Carlo robustness sweep of a compiled controller (Dask)",
                   "Run N vehicles of the compiled controller around the C plant, with the "
-                  "parameters drawn from the uncertainty specs (README 'Monte Carlo sweeps'), "
+                  "parameters drawn from the uncertainty specs (docs/guides/simulation.md 'Monte Carlo sweeps'), "
                   "split into chunks on a Dask LocalCluster or an existing scheduler, and "
                   "print the success rate, settle-time percentiles and the worst runs, each "
                   "with the simulate command that reproduces it.",
@@ -917,7 +959,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="regulate (default) or sine, as in simulate")
     sw.add_argument("--uncertainty", action="append", metavar="NAME=SPEC",
                     help="e.g. mass=uniform:0.9,1.1, motor_tau=fixed:0.03, rate=choice:200,400, "
-                         "gyro_noise=normal:0.005,0.001 (README 'Monte Carlo sweeps')")
+                         "gyro_noise=normal:0.005,0.001 (docs/guides/simulation.md 'Monte Carlo sweeps')")
     sw.add_argument("--seed", type=_seed, default=0,
                     help=f"master seed of parameters and run seeds, {SEED_HELP}")
     sw.add_argument("--estimator", default=None, metavar="NAME",
@@ -944,7 +986,7 @@ def build_parser() -> argparse.ArgumentParser:
                   "constraints (ranges, bounded adaptation, discrete-time stability of the "
                   "linearised loop at the control rate) and then scored by a sweep of the "
                   "compiled firmware; validate the best on a held-out sweep and write a gains "
-                  "file with its provenance (README 'Tuning').",
+                  "file with its provenance (docs/guides/simulation.md 'Tuning').",
                   ["symquad tune --controller bs_quat --trials 24 --runs-per-trial 300 --out bs_quat.toml",
                    "symquad tune --controller afibs_euler --trials 16 --runs-per-trial 200 --space space.toml --json",
                    "symquad tune --controller bs_euler --trials 8 --runs-per-trial 100 --plot tune.png"])
@@ -990,6 +1032,7 @@ def build_parser() -> argparse.ArgumentParser:
                     + " (default atmega2560)")
     sg.add_argument("--check", action="store_true",
                     help="exit 1 when the folder differs from a fresh generation (stale)")
+    _backend(sg)
     sg.set_defaults(func=_cmd_generate)
 
     sa = _command(sub, "arduino-build", "compile the example sketch with the Arduino AVR core",
@@ -1023,8 +1066,13 @@ def build_parser() -> argparse.ArgumentParser:
     sb.add_argument("--search", action="store_true",
                     help="first re-run the seeded search for the slowest valid inputs (avr) and "
                          "write its winners, the bench's `searched` class, to the target folder")
+    _backend(sb)
     sb.add_argument("--generations", type=_count(1, 200), default=12,
                     help="hill-climbing generations per law of --search, 1..200 (96 inputs each)")
+    sb.add_argument("--measure-costs", action="store_true",
+                    help="first re-measure the target's cost table of soft-float routines (avr; "
+                         "the leaves of the static bound wcet_cycles) over their operand classes "
+                         "and write it to the target folder (a few minutes)")
     sb.set_defaults(func=_cmd_bench)
 
     sv = _command(sub, "verify-firmware", "CasADi vs host C vs AVR (simavr), per output",
@@ -1075,14 +1123,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "(repeatable)")
     sc.set_defaults(func=_cmd_check)
 
-    sr = _command(sub, "report", "regenerate the README's measured tables from a run",
-                  "Measure every figure of the README's marked sections (<!-- symquad-report:NAME "
-                  "--> ... <!-- /symquad-report:NAME -->) and write them in place, or with --check "
+    sr = _command(sub, "report", "regenerate the documentation's measured tables from a run",
+                  "Measure every figure of the marked sections (<!-- symquad-report:NAME --> ... "
+                  "<!-- /symquad-report:NAME -->) of the README and the guides in docs/ (each "
+                  "section's page: `--list`) and write them in place, or with --check "
                   "compare them with a fresh run (exit 1 on a difference).  Machine-dependent "
                   "throughputs are written as ratios, with the law and the machine named.",
                   ["symquad report", "symquad report --check",
                    "symquad report --only settle --only audit"])
-    sr.add_argument("--readme", metavar="FILE", default="README.md", help="the README to update")
+    sr.add_argument("--root", metavar="DIR", default=".",
+                    help="the repository whose README.md and docs/ pages to update (default: .)")
     sr.add_argument("--only", action="append", metavar="NAME",
                     help="only this section (repeatable); names: see `symquad report --list`")
     sr.add_argument("--cheap", action="store_true",
