@@ -649,20 +649,29 @@ def estimator_figures() -> str:
     return "\n".join(lines)
 
 
-def mutation() -> str:
-    """The recorded full mutation run (``symquad mutate`` writes ``[score] record``)."""
-    from . import mutation as mut
-    root = Path(__file__).resolve().parent.parent
-    if not (root / mut.CONFIG_NAME).is_file():
-        raise ReportError(f"mutation: no {mut.CONFIG_NAME} beside the package (an installed "
+MUTATION_CONFIG = "dev/mutation/mutation.toml"
+
+
+def mutation(root: Path | None = None) -> str:
+    """The recorded full mutation run (``python -m dev.mutation``, a development tool of the
+    repository, writes ``[score] record`` of its configuration; ``root``: the repository)."""
+    import tomllib
+    root = root or Path(__file__).resolve().parent.parent
+    conf = root / MUTATION_CONFIG
+    if not conf.is_file():
+        raise ReportError(f"mutation: no {MUTATION_CONFIG} beside the package (an installed "
                           "symquad: run `symquad report` in the repository)")
-    cfg = mut.load_config(root)
+    cfg = tomllib.loads(conf.read_text(encoding="utf-8"))
     rec = json.loads((root / cfg["score"]["record"]).read_text(encoding="utf-8"))
-    lines = ["| package | mutants | killed | timeout | survived | equivalent | score |",
-             "|---|---|---|---|---|---|---|"]
+
+    def row(name, c):
+        return (f"| {name} | {c['mutants']} | {c['killed']} | {c['timeout']} | {c['survived']} | "
+                f"{c['equivalent']} | {c.get('pending', 0)} | {100 * c['score']:.1f} % |")
+    head = ["| {} | mutants | killed | timeout | survived | equivalent | pending | score |",
+            "|---|---|---|---|---|---|---|---|"]
+    lines = [head[0].format("package"), head[1]]
     for name, c in list(rec["packages"].items()) + [("all", rec)]:
-        lines.append(f"| {name} | {c['mutants']} | {c['killed']} | {c['timeout']} | {c['survived']} | "
-                     f"{c['equivalent']} | {100 * c['score']:.1f} % |")
+        lines.append(row(name, c))
     surv = ", ".join(f"`{s}`" for s in rec["survivors"]) or "none"
     sample = f"Python mutants 1 in {rec['sample_every']}"
     if "enumerated" in rec:
@@ -675,16 +684,25 @@ def mutation() -> str:
         sample += f" plus every mutant of the {n} changed file{'s' if n != 1 else ''}"
     files = ""
     if "files" in rec:
-        rows = ["| file | mutants | killed | timeout | survived | equivalent | score |",
-                "|---|---|---|---|---|---|---|"]
+        rows = [head[0].format("file"), head[1]]
         for name, c in rec["files"].items():
-            rows.append(f"| `{name}` | {c['mutants']} | {c['killed']} | {c['timeout']} | "
-                        f"{c['survived']} | {c['equivalent']} | {100 * c['score']:.1f} % |")
-        files = "Per file:\n\n" + "\n".join(rows) + "\n\n"
-    return ("\n".join(lines) + "\n\n" + files +
+            if c["killed"] + c["timeout"] + c["survived"] + c["errors"]:
+                rows.append(row(f"`{name}`", c))
+        files = "Per file (the files with a finished mutant):\n\n" + "\n".join(rows) + "\n\n"
+    pending = rec.get("pending", 0)
+    live = rec["mutants"] - rec["equivalent"]
+    state = (f"**partial: {_int(live - pending)} of the {_int(live)} non-equivalent mutants run, "
+             f"{_int(pending)} pending** (the score is that of the finished ones; "
+             "`python -m dev.mutation` continues from `[run] store`).  " if pending else "")
+    took = (f"{_int(round(rec['seconds_stored']))} s of mutant runs (stored)" if "seconds_stored" in rec
+            else f"{_int(round(rec['seconds']))} s")
+    how = (" with test selection (coverage map)" if rec.get("selection") else
+           f"{'' if rec['baseline'] else ' --no-baseline'}")
+    nc = rec.get("not_covered")
+    return ("\n".join(lines) + "\n\n" + files + state +
             f"Full run ({sample}, every template operator): "
-            f"{_int(round(rec['seconds']))} s with `--jobs {rec['jobs']}"
-            f"{'' if rec['baseline'] else ' --no-baseline'}`; {rec['errors']} errors; survivors: {surv}.  "
+            f"{took} with `--jobs {rec['jobs']}`{how}; {rec['errors']} errors; survivors: {surv}"
+            + (f" (of which not executed by any mapped test: {len(nc)})" if nc else "") + ".  "
             f"Threshold `[score] full` = {cfg['score']['full']}, quick set `[quick] score` = "
             f"{cfg['quick']['score']} ({len(cfg['quick']['ids'])} mutants).")
 
@@ -809,7 +827,7 @@ SECTIONS = {s.name: s for s in (
             page=ESTIMATION),
     Section("estimator_figures", "issue 21's closing-note figures per estimator and per law",
             estimator_figures, cheap=False, page=ESTIMATION),
-    Section("mutation", "the recorded full mutation run (symquad mutate)", mutation, page=DEVELOPMENT),
+    Section("mutation", "the recorded full mutation run (python -m dev.mutation)", mutation, page=DEVELOPMENT),
     Section("host_bench", "host throughput ratios", host_bench, cheap=False, deterministic=False,
             page=PYTHON_API),
     Section("pil", "the firmware image flown in simavr (symquad pil)", pil_section, cheap=False,
