@@ -149,7 +149,7 @@ def run_avr_bench(params_path=None, gains_path=None, laws=None, work_dir=None,
     laws = tuple(laws) if laws is not None else tuple(laws_mod.LAWS)
     example = generate.EXAMPLE_LAW if generate.EXAMPLE_LAW in laws else laws[0]
     # simavr is cycle-exact: the same rendered tree and vectors give the same figures, so one
-    # process (the test suite, `symquad report`) runs each bench once
+    # process (the test suite, `python -m dev.report`) runs each bench once
     found = search_mod.path(tgt).read_text() if searched and search_mod.path(tgt).is_file() else ""
     key = _key(generate.render(P, G, laws, example, tgt.name, budget=False), laws, n_vectors, baseline,
                n_hover, tgt.name, found)

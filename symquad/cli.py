@@ -706,32 +706,6 @@ def _cmd_arduino_build(args) -> int:
     return 1 if res["symquad_warnings"] else 0
 
 
-def _cmd_report(args) -> int:
-    from . import report
-    if args.list:
-        for s in report.SECTIONS.values():
-            kind = ("cheap" if s.cheap else "slow") + (", deterministic" if s.deterministic
-                                                        else ", machine-dependent (not compared)")
-            print(f"{s.name:<14} {s.page or '(no page)':<30} {s.title} ({kind})")
-        return 0
-    with _progress("report: measuring the documentation's figures"):
-        if args.check:
-            stale = report.check(args.root, only=args.only, cheap=args.cheap)
-            if stale:
-                for name, (old, new) in stale.items():
-                    print(f"symquad: {report.SECTIONS[name].page} section {name!r} differs from a fresh run:\n"
-                          f"--- committed\n{old}\n--- measured\n{new}", file=sys.stderr)
-                return 1
-            pages = sorted({report.SECTIONS[n].page for n in report.SECTIONS
-                            if not args.only or n in args.only})
-            print(f"every checked section matches a fresh run ({', '.join(pages)})")
-            return 0
-        names = report.update(args.root, only=args.only, cheap=args.cheap)
-    for page in dict.fromkeys(report.SECTIONS[n].page for n in names):
-        print(f"{page}: regenerated {', '.join(n for n in names if report.SECTIONS[n].page == page)}")
-    return 0
-
-
 class _Formatter(argparse.RawDescriptionHelpFormatter):
     """Descriptions and examples as written; an option's default after its help, unless the
     help names it already or there is none to show."""
@@ -1123,24 +1097,6 @@ def build_parser() -> argparse.ArgumentParser:
                     "(repeatable)")
     sc.set_defaults(func=_cmd_check)
 
-    sr = _command(sub, "report", "regenerate the documentation's measured tables from a run",
-                  "Measure every figure of the marked sections (<!-- symquad-report:NAME --> ... "
-                  "<!-- /symquad-report:NAME -->) of the README and the guides in docs/ (each "
-                  "section's page: `--list`) and write them in place, or with --check "
-                  "compare them with a fresh run (exit 1 on a difference).  Machine-dependent "
-                  "throughputs are written as ratios, with the law and the machine named.",
-                  ["symquad report", "symquad report --check",
-                   "symquad report --only settle --only audit"])
-    sr.add_argument("--root", metavar="DIR", default=".",
-                    help="the repository whose README.md and docs/ pages to update (default: .)")
-    sr.add_argument("--only", action="append", metavar="NAME",
-                    help="only this section (repeatable); names: see `symquad report --list`")
-    sr.add_argument("--cheap", action="store_true",
-                    help="only the sections that take seconds (what the test suite checks)")
-    sr.add_argument("--check", action="store_true",
-                    help="compare instead of writing: exit 1 when a section differs")
-    sr.add_argument("--list", action="store_true", help="list the sections and exit")
-    sr.set_defaults(func=_cmd_report)
 
     return ap
 

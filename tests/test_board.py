@@ -572,10 +572,10 @@ def test_the_estimator_starts_at_the_tilt_of_the_mean_accelerometer(lib, rng):
 
 def test_the_timing_table_is_the_benchmarks_maxima():
     """target.toml [timing]: each law's step maximum is the one of the README's bench_avr section
-    (`symquad bench --target avr`, kept current by `symquad report --check`), each estimator's the
+    (`symquad bench --target avr`, kept current by `python -m dev.report --check`), each estimator's the
     worst codegen/est_bench.py finds now (its vectors and its search: the README's estimators)."""
     from symquad.codegen import est_bench
-    from symquad import report
+    from dev import report
     page = Path(__file__).resolve().parent.parent / report.SECTIONS["bench_avr"].page
     sec = report.read_sections(page.read_text(encoding="utf-8"))["bench_avr"]
     rows = {m[1]: int(m[2].replace(",", ""))

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import docblocks
-from symquad import report
+from dev import report
 
 ROOT = docblocks.ROOT
 README_MAX_LINES = 250

@@ -1,5 +1,5 @@
-"""The README report's saturation column (symquad/report.py) on known metrics."""
-from symquad import report
+"""The README report's saturation column (dev/report/__init__.py) on known metrics."""
+from dev import report
 
 
 def test_saturation_text():

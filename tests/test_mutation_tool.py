@@ -276,8 +276,8 @@ def test_per_file_scores_and_the_changed_files(tmp_path):
 
 
 def test_the_readme_section_shows_the_per_file_scores(tmp_path):
-    """`symquad report --only mutation` renders the record's per-file counts and its sample."""
-    from symquad import report
+    """`python -m dev.report --only mutation` renders the record's per-file counts and its sample."""
+    from dev import report
     real = mu.load_config(ROOT)
     c = {"mutants": 4, "killed": 2, "survived": 1, "equivalent": 1, "timeout": 0, "errors": 0,
          "score": 0.6667}
@@ -411,7 +411,7 @@ def test_a_run_resumes_from_its_stored_results(tmp_path):
 def test_the_readme_section_says_when_the_run_is_partial(tmp_path):
     """A record of an unfinished run (pending mutants) says how many ran; its score is that of
     the finished ones; a file with no finished mutant has no row."""
-    from symquad import report
+    from dev import report
     done = {"mutants": 3, "killed": 2, "survived": 0, "equivalent": 1, "timeout": 0, "errors": 0,
             "pending": 0, "score": 1.0}
     todo = {"mutants": 5, "killed": 0, "survived": 0, "equivalent": 0, "timeout": 0, "errors": 0,

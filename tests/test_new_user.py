@@ -504,13 +504,13 @@ def test_the_edge_record_is_derived_from_the_abi(monkeypatch):
 # -------------------------------------------------------------- 10. every README figure in CI
 def test_ci_checks_every_report_section():
     """Was: the suite compared only the cheap sections, and bench_328p and verify went stale.
-    .ci/run now runs `symquad report --check` on all of them (no --cheap, no --only)."""
+    .ci/run now runs `python -m dev.report --check` on all of them (no --cheap, no --only)."""
     lines = [l.strip() for l in (ROOT / ".ci" / "run").read_text().splitlines()
              if l.strip() and not l.strip().startswith("#")]
-    checks = [l for l in lines if "symquad report" in l]
-    assert checks == [".venv/bin/symquad report --check"], checks
+    checks = [l for l in lines if "python -m dev.report" in l]
+    assert checks == [".venv/bin/python -m dev.report --check"], checks
     assert "set -euo pipefail" in lines    # a stale section fails the run
-    from symquad import report
+    from dev import report
     assert {s.name for s in report.SECTIONS.values() if not s.cheap} >= {"bench_328p", "verify", "min_rate"}
 
 

@@ -53,3 +53,15 @@ def test_the_development_tools_are_not_in_the_package():
     from symquad import cli
     sub = next(a for a in cli.build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
     assert "mutate" not in sub.choices
+
+
+def test_the_report_generator_is_a_development_tool():
+    """Issue 26: the generator of the README's and the guides' figures rewrites the repository's
+    pages, so it lives in dev/report/ (`python -m dev.report`), not in the package or its CLI."""
+    assert not (ROOT / "symquad" / "report.py").exists()
+    assert (ROOT / "dev" / "report" / "__init__.py").is_file()
+    assert (ROOT / "dev" / "report" / "__main__.py").is_file()
+    from symquad import cli
+    sub = next(a for a in cli.build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    assert "report" not in sub.choices
+    assert r"^symquad/report\.py$" in (ROOT / ".ci" / "wheel-check").read_text()   # refused in the wheel

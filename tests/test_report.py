@@ -1,6 +1,6 @@
-"""``symquad report``: the measured figures of the README and the guides (docs/) are
+"""``python -m dev.report``: the measured figures of the README and the guides (docs/) are
 regenerated from a run, each in the page report.SECTIONS names, and the committed ones equal a
-fresh run for the cheap deterministic sections (the rest: ``symquad report --check``)."""
+fresh run for the cheap deterministic sections (the rest: ``python -m dev.report --check``)."""
 import re
 import subprocess
 import sys
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from symquad import report
+from dev import report
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -29,7 +29,7 @@ def test_committed_figures_equal_a_fresh_run(name):
     s = report.SECTIONS[name]
     committed = report.read_sections((ROOT / s.page).read_text(encoding="utf-8"))[name]
     assert committed == s.render().rstrip("\n"), \
-        f"{s.page} section {name!r} is stale: run `symquad report --only {name}`"
+        f"{s.page} section {name!r} is stale: run `python -m dev.report --only {name}`"
 
 
 def _pages(tmp_path, **texts):
@@ -83,11 +83,13 @@ def test_machine_dependent_sections_are_not_compared(tmp_path, monkeypatch):
 
 
 def test_cli_report_check_exit_codes(tmp_path):
+    """`python -m dev.report` (the repository's tool, run from its root): exit 1 on a stale
+    section, 0 once rewritten, 2 with one line on bad input."""
     page = tmp_path / report.SECTIONS["sine"].page
     page.parent.mkdir(parents=True)
     page.write_text("<!-- symquad-report:sine -->\nstale\n<!-- /symquad-report:sine -->\n")
-    run = lambda *a: subprocess.run([sys.executable, "-m", "symquad.cli", "report", "--root", str(tmp_path), *a],
-                                    capture_output=True, text=True)
+    run = lambda *a: subprocess.run([sys.executable, "-m", "dev.report", "--root", str(tmp_path), *a],
+                                    capture_output=True, text=True, cwd=ROOT)
     r = run("--check", "--only", "sine")
     assert r.returncode == 1 and "simulation.md section 'sine' differs" in r.stderr and "stale" in r.stderr
     r = run("--only", "sine")

@@ -929,7 +929,7 @@ RECORD_KEYS = ("mutants", "killed", "survived", "equivalent", "timeout", "errors
 
 def write_record(path: Path, summary: dict, cfg: dict) -> None:
     """The full run's summary as the repository records it (``[score] record``): the README's
-    mutation section is rendered from it (``symquad report --only mutation``) and the tests
+    mutation section is rendered from it (``python -m dev.report --only mutation``) and the tests
     check that ``[score] full`` does not exceed its score."""
     rec = {k: summary[k] for k in RECORD_KEYS if k in summary}
     rec["sample_every"] = cfg.get("python", {}).get("sample_every")

@@ -11,7 +11,7 @@ edits onto the guides instead::
 Each hunk (difflib, README at the merge base -> README on BRANCH) is placed where its old lines,
 with as much unchanged context as needed to be unique, appear in exactly one guide page;
 hunks it cannot place are printed (exit 1) for a hand edit.  A new report section arrives with
-its markers; give it ``page=`` in symquad/report.py SECTIONS (``symquad report`` says which).
+its markers; give it ``page=`` in dev/report/__init__.py SECTIONS (``python -m dev.report`` says which).
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@ Madgwick filters (Garcia, ahrs 0.4: scalar-first quaternions, R(q) = q.to_DCM() 
 symquad's R(Q) of (2.20), gravity reference (0, 0, 1), the accelerometer (0, 0, +g) at rest —
 symquad's frames, no conversion needed) on 10,000-step IMU sequences recorded from symquad's
 plant, and the generated float32 C against the double update on the same sequences
-(tests/test_estimators_oracle.py asserts on these figures; ``symquad report --only
+(tests/test_estimators_oracle.py asserts on these figures; ``python -m dev.report --only
 estimator_figures`` prints them).
 
 Where the discretisations differ, and the bound that follows:

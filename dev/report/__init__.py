@@ -1,4 +1,8 @@
-"""``symquad report``: the documentation's measured figures, regenerated from a run.
+"""``python -m dev.report``: the documentation's measured figures, regenerated from a run.
+
+A development tool of the repository, not shipped in the wheel (it rewrites the repository's
+README and docs/ pages): ``python -m dev.report [--only NAME] [--check] [--cheap] [--list]
+[--root DIR]`` from the repository root.
 
 Each figure of the README and of the guides in ``docs/`` lives in a marked section::
 
@@ -14,8 +18,8 @@ a fresh run.  Sections are *deterministic* (fixed-step simulations, simavr cycle
 audit's counts, the Arduino-core build's sizes: the same on every run of the same tree) or
 *machine-dependent* (host throughputs, written as ratios measured in one run, with the law and
 the machine named); only the deterministic ones are compared.  The *cheap* ones (seconds) are
-compared by the test suite (``tests/test_report.py``); ``symquad report --check`` compares
-them all.
+compared by the test suite (``tests/test_report.py``); ``python -m dev.report --check``
+compares them all.
 """
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ import re
 from pathlib import Path
 from typing import Callable
 
-from .closedloop import NEVER   # a settle time (or a minimum rate) that never comes
+from symquad.closedloop import NEVER   # a settle time (or a minimum rate) that never comes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,7 +68,7 @@ def _int(n: int) -> str:
 # -- the configurations the README's closed-loop tables are about -----------------------------
 
 def _configs():
-    from .laws import gains as gains_mod
+    from symquad.laws import gains as gains_mod
     G = gains_mod.load()
     lam = G["afibs_euler"]["lambda"]
     return [("bs_euler", "thesis", G), ("bs_quat", "symquad", G), ("afbs_quat", "symquad", G),
@@ -75,8 +79,8 @@ def _configs():
 
 
 def _metrics(law, G, scenario, duration=5.0):
-    from . import closedloop as cl
-    from . import params as params_mod
+    from symquad import closedloop as cl
+    from symquad import params as params_mod
     return cl.run(law, scenario, duration=duration, params=params_mod.load(), gains=G).metrics()
 
 
@@ -90,7 +94,7 @@ def _saturation(m) -> str:
 
 
 def settle() -> str:
-    from . import closedloop as cl
+    from symquad import closedloop as cl
     lines = ["| law | gains | regulate settle (s) roll / pitch / yaw | overshoot (rad) max | saturated |",
              "|---|---|---|---|---|"]
     for law, label, G in _configs():
@@ -107,7 +111,7 @@ def settle() -> str:
 
 
 def sine() -> str:
-    from . import closedloop as cl
+    from symquad import closedloop as cl
     law, label, G = _configs()[3]
     m = _metrics(law, G, "sine")
     st = [a["settle_s"] for a in m["axes"].values()]
@@ -117,8 +121,8 @@ def sine() -> str:
 
 
 def min_rate() -> str:
-    from . import closedloop as cl
-    from . import params as params_mod
+    from symquad import closedloop as cl
+    from symquad import params as params_mod
     lines = ["| law | gains | min rate (Hz) |", "|---|---|---|"]
     for law, label, G in _configs():
         r = cl.find_min_rate(law, params=params_mod.load(), gains=G)
@@ -133,7 +137,7 @@ def min_rate() -> str:
 
 
 def bench_avr() -> str:
-    from .codegen import bench
+    from symquad.codegen import bench
     res = bench.run_avr_bench()
     lines = ["| law | step cycles min / median / max | hover max | envelope max | edge max | searched max "
              "| max rate (Hz) | kernel max | baseline max | kernel / baseline | flash (B) | SRAM (B) | stack (B) |",
@@ -197,9 +201,9 @@ def fixed_backend() -> str:
     bench's step cycles (simavr, all vectors), flash, the computed bounds on |Ω − Ω_exact| and
     the errors measured on 1e6 valid vectors (codegen/fixed_check.py), the formats."""
     import tempfile
-    from . import sweep
-    from .codegen import bench, fixed_check
-    from .laws import gains as gains_mod
+    from symquad import sweep
+    from symquad.codegen import bench, fixed_check
+    from symquad.laws import gains as gains_mod
     fl = bench.run_avr_bench()
     fx = bench.run_avr_bench(laws=FIXED_LAWS, backend="fixed")
     lines = ["| law | float32 step max | fixed step max | fixed / float | float32 flash (B) | fixed flash (B) "
@@ -241,8 +245,8 @@ def sweeps() -> str:
     deterministic), in this process."""
     import tempfile
     import numpy as np
-    from . import sweep
-    from .laws import gains as gains_mod
+    from symquad import sweep
+    from symquad.laws import gains as gains_mod
     lines = ["| law | gains | success | diverged | settle p50 (s) | final error p95 / max, not "
              "diverged (rad) | runs not settled in 3 s, roll / pitch / yaw |",
              "|---|---|---|---|---|---|---|"]
@@ -277,10 +281,10 @@ def tuning() -> str:
     tune``): shipped vs tuned gains (the searched entries), the held-out sweep figures that
     ``symquad tune`` recorded in the file's provenance (both gains on the same fresh sweep),
     and the thesis' nominal claims recomputed here with the tuned gains."""
-    from . import params as params_mod
-    from . import tune
-    from .laws import gains as gains_mod
-    from .laws import registry
+    from symquad import params as params_mod
+    from symquad import tune
+    from symquad.laws import gains as gains_mod
+    from symquad.laws import registry
     P = params_mod.load()
     shipped = gains_mod.load()
     lines = ["| law | trials × runs | gains: shipped → tuned | held-out success: shipped → tuned | "
@@ -335,7 +339,7 @@ ESTIMATOR_QUIET = ("gyro_noise_density=fixed:8.73e-5", "accel_noise_density=fixe
 def _est_bench() -> dict:
     """``symquad bench --target avr``'s estimator figures (est_bench.run), once per report run
     (the sections estimators and estimator_figures share it)."""
-    from .codegen import est_bench
+    from symquad.codegen import est_bench
     return est_bench.run()
 
 
@@ -344,9 +348,9 @@ def _loop_figures(law: str, est, unc: tuple = ()) -> tuple[dict, dict | None]:
     """(simulate --compiled's metrics, seed 0, regulate 5 s; the sweep's summary of
     ESTIMATOR_SWEEP_N runs with ``unc``, None when ``unc`` is None) of ``law`` with the shipped
     parameters and gains, through ``est`` (None: the attitude-noise model); once per report run."""
-    from . import compiled, sweep
-    from . import laws as laws_mod
-    from . import params as params_mod
+    from symquad import compiled, sweep
+    from symquad import laws as laws_mod
+    from symquad import params as params_mod
     P = params_mod.load()
     G = laws_mod.load_gains()
     ctl = compiled.load(law, params=P, gains=G)
@@ -366,9 +370,9 @@ def estimator_loop() -> str:
     ``symquad sweep``; seeded: deterministic), and what limits the sweep with an estimator:
     the same sweep with the accelerometer's errors, then the gyro's scale errors, then the
     flight vibration taken out."""
-    from . import compiled, sweep
-    from . import laws as laws_mod
-    from . import params as params_mod
+    from symquad import compiled, sweep
+    from symquad import laws as laws_mod
+    from symquad import params as params_mod
     P = params_mod.load()
     G = laws_mod.load_gains()
     ests = compiled.estimator_names()
@@ -438,14 +442,14 @@ def estimator_loop() -> str:
 
 def law_table() -> str:
     """The law table, from the law registry."""
-    from .laws import registry
+    from symquad.laws import registry
     return registry.markdown_table()
 
 
 def wcet_costs() -> str:
     """The ATmega2560's cost table of runtime routines (codegen/costtable.py), as stored."""
     import json
-    from .codegen import costtable
+    from symquad.codegen import costtable
     t = json.loads(costtable.path().read_text(encoding="utf-8"))
     lines = ["| routine | worst case (cycles) | best (cycles) | operand vectors | worst operands (bits) "
              "| no operand subnormal: worst (vectors) |",
@@ -476,7 +480,7 @@ def wcet_costs() -> str:
 
 def bench_328p() -> str:
     """The ATmega328P target (Arduino Uno/Nano): which laws fit its 2 KB SRAM with their stack."""
-    from .codegen import bench
+    from symquad.codegen import bench
     res = bench.run_avr_bench(target="atmega328p", baseline=False)
     lines = ["| law | step cycles max | flash (B) | state (B) | stack (B) | fits 2 KB |",
              "|---|---|---|---|---|---|"]
@@ -492,7 +496,7 @@ def bench_328p() -> str:
 
 def arduino() -> str:
     import tempfile
-    from .codegen import arduino as ard, generate
+    from symquad.codegen import arduino as ard, generate
     with tempfile.TemporaryDirectory(prefix="symquad-report-") as d:
         generate.generate(Path(d) / "symquad")       # the shipped defaults = firmware_out/
         r = ard.build(Path(d) / "symquad")
@@ -507,9 +511,9 @@ def arduino() -> str:
 def loop_budget() -> str:
     """The example firmware's loop on the ATmega2560 per law (generate.loop_cycles: target.toml
     [timing])."""
-    from . import params as params_mod
-    from .codegen import generate, targets
-    from .laws import gains as gains_mod
+    from symquad import params as params_mod
+    from symquad.codegen import generate, targets
+    from symquad.laws import gains as gains_mod
     P, G = params_mod.load(), gains_mod.load()
     tgt = targets.get("atmega2560")
     rate = G.rate_hz
@@ -526,7 +530,7 @@ def loop_budget() -> str:
 
 
 def verify() -> str:
-    from . import verify as verify_mod
+    from symquad import verify as verify_mod
     res = verify_mod.run()
     lines = ["| law | host vs CasADi max_rel (output) | AVR vs host max_ulp (output) | within 4 ulp |",
              "|---|---|---|---|"]
@@ -542,7 +546,7 @@ def verify() -> str:
 
 
 def audit() -> str:
-    from . import audit as audit_mod
+    from symquad import audit as audit_mod
     a = audit_mod.Audit()
     out = audit_mod.as_json(a, a.run())
     s, ids = out["summary"], list(out["equations"])
@@ -558,8 +562,8 @@ def audit() -> str:
 
 def estimators() -> str:
     """The estimator registry, its audit figures and its AVR cost (symquad/estimators/)."""
-    from .audit import estimators as audit_est
-    from .estimators import registry as est_registry
+    from symquad.audit import estimators as audit_est
+    from symquad.estimators import registry as est_registry
     checks = audit_est.run()
     bench = _est_bench()
     lines = [est_registry.markdown_table(), "",
@@ -589,13 +593,13 @@ def estimator_figures() -> str:
     (symquad.audit.estimator_oracle), the audit's verdicts (``symquad check``); per law the
     closed loop's regulate settle and sweep success with each estimator against the
     attitude-noise model (the runs of the estimator_loop section)."""
-    from . import compiled
-    from . import laws as laws_mod
-    from . import params as params_mod
-    from . import verify as verify_mod
-    from .audit import estimators as audit_est
+    from symquad import compiled
+    from symquad import laws as laws_mod
+    from symquad import params as params_mod
+    from symquad import verify as verify_mod
+    from symquad.audit import estimators as audit_est
     try:
-        from .audit import estimator_oracle as oracle
+        from symquad.audit import estimator_oracle as oracle
         import ahrs  # noqa: F401
     except ImportError:
         raise ReportError("estimator_figures: the oracle needs the ahrs package "
@@ -656,11 +660,11 @@ def mutation(root: Path | None = None) -> str:
     """The recorded full mutation run (``python -m dev.mutation``, a development tool of the
     repository, writes ``[score] record`` of its configuration; ``root``: the repository)."""
     import tomllib
-    root = root or Path(__file__).resolve().parent.parent
+    root = root or Path(__file__).resolve().parents[2]
     conf = root / MUTATION_CONFIG
     if not conf.is_file():
-        raise ReportError(f"mutation: no {MUTATION_CONFIG} beside the package (an installed "
-                          "symquad: run `symquad report` in the repository)")
+        raise ReportError(f"mutation: no {MUTATION_CONFIG} in {root} (run `python -m dev.report` "
+                          "in the repository)")
     cfg = tomllib.loads(conf.read_text(encoding="utf-8"))
     rec = json.loads((root / cfg["score"]["record"]).read_text(encoding="utf-8"))
 
@@ -721,7 +725,7 @@ def machine() -> str:
 
 
 def host_bench() -> str:
-    from . import hostbench
+    from symquad import hostbench
     r = hostbench.run()
     base = r["python_casadi_steps_per_s"]
     return (f"Measured in one run of `symquad bench --target host` with {r['law']} on {machine()}: "
@@ -732,7 +736,7 @@ def host_bench() -> str:
 
 
 def _pil_figures():
-    from . import pil
+    from symquad import pil
     law = pil.firmware_law("firmware_out")
     if law is None:
         raise ReportError("firmware_out: no example firmware law found (run symquad generate)")
@@ -772,8 +776,8 @@ def pil_section() -> str:
 def pil_laws() -> str:
     """Every law's image (the tree `symquad generate` makes for it at pil.LAW_RATE_HZ) flown
     3 s in the regulate scenario."""
-    from . import pil
-    from .laws import LAWS
+    from symquad import pil
+    from symquad.laws import LAWS
     rows = ["| law | rate | flash / SRAM | loop max (cycles) | CPU load | jitter | "
             "settle roll / pitch / yaw | final error roll / pitch / yaw (rad) |",
             "|---|---|---|---|---|---|---|---|"]
@@ -790,7 +794,7 @@ def pil_laws() -> str:
 
 
 def pil_wall() -> str:
-    from . import pil
+    from symquad import pil
     law = pil.firmware_law("firmware_out")
     rep, _ = pil.run(law, "regulate", 5.0, 0, "firmware_out")
     return (f"Measured in one run of `symquad pil --controller {law}` (5 s of flight, "
@@ -871,7 +875,7 @@ def page_of(section: Section, root: str | Path = ".") -> Path:
                  if f"<!-- symquad-report:{section.name} -->" in p.read_text(encoding="utf-8")]
         hint = f"page={where[0]!r}" if len(where) == 1 else "page=\"docs/guides/PAGE.md\""
         raise ReportError(f"section {section.name!r} names no page: add {hint} to its line in "
-                          f"symquad/report.py SECTIONS (markers found in: {', '.join(where) or 'no page'})")
+                          f"dev/report/__init__.py SECTIONS (markers found in: {', '.join(where) or 'no page'})")
     return Path(root) / section.page
 
 
@@ -938,3 +942,76 @@ def check(root: str | Path = ".", only=None, cheap: bool = False) -> dict[str, t
         if old != fresh:
             stale[s.name] = (old, fresh)
     return stale
+
+
+def main(argv=None) -> int:
+    """The command line: write the sections in place, or with ``--check`` compare them with a
+    fresh run (exit 1 on a difference); bad input (an unknown section, a page without its
+    markers) is one line on stderr and exit 2."""
+    import argparse
+    import sys
+    ap = argparse.ArgumentParser(
+        prog="python -m dev.report",
+        description="Measure every figure of the marked sections (<!-- symquad-report:NAME --> ... "
+                    "<!-- /symquad-report:NAME -->) of the README and the guides in docs/ (each "
+                    "section's page: --list) and write them in place, or with --check compare them "
+                    "with a fresh run (exit 1 on a difference).  Machine-dependent throughputs are "
+                    "written as ratios, with the law and the machine named.",
+        epilog="examples:\n  python -m dev.report\n  python -m dev.report --check\n"
+               "  python -m dev.report --only settle --only audit",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--root", metavar="DIR", default=".",
+                    help="the repository whose README.md and docs/ pages to update (default: .)")
+    ap.add_argument("--only", action="append", metavar="NAME",
+                    help="only this section (repeatable); names: see --list")
+    ap.add_argument("--cheap", action="store_true",
+                    help="only the sections that take seconds (what the test suite checks)")
+    ap.add_argument("--check", action="store_true",
+                    help="compare instead of writing: exit 1 when a section differs")
+    ap.add_argument("--list", action="store_true", help="list the sections and exit")
+    args = ap.parse_args(argv)
+    try:
+        return _command(args)
+    except BrokenPipeError:
+        # the reader went away (`python -m dev.report --list | head`): end quietly
+        import os
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+
+
+def _command(args) -> int:
+    import sys
+    from symquad.cli import _progress
+    if args.list:
+        for s in SECTIONS.values():
+            kind = ("cheap" if s.cheap else "slow") + (", deterministic" if s.deterministic
+                                                        else ", machine-dependent (not compared)")
+            print(f"{s.name:<14} {s.page or '(no page)':<30} {s.title} ({kind})")
+        return 0
+    try:
+        with _progress("report: measuring the documentation's figures"):
+            if args.check:
+                stale = check(args.root, only=args.only, cheap=args.cheap)
+                if stale:
+                    for name, (old, new) in stale.items():
+                        print(f"dev.report: {SECTIONS[name].page} section {name!r} differs from a "
+                              f"fresh run:\n--- committed\n{old}\n--- measured\n{new}", file=sys.stderr)
+                    return 1
+                checked = sorted({SECTIONS[n].page for n in SECTIONS if not args.only or n in args.only})
+                print(f"every checked section matches a fresh run ({', '.join(checked)})")
+                return 0
+            names = update(args.root, only=args.only, cheap=args.cheap)
+    except KeyboardInterrupt:
+        print("dev.report: interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"dev.report: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except (ValueError, RuntimeError) as exc:
+        print(f"dev.report: error: {exc}", file=sys.stderr)
+        return 2
+    for page in dict.fromkeys(SECTIONS[n].page for n in names):
+        print(f"{page}: regenerated {', '.join(n for n in names if SECTIONS[n].page == page)}")
+    return 0
