@@ -137,3 +137,17 @@ def test_the_fuzzy_sets_are_ordered_by_their_cores(sets, ok):
     else:
         with pytest.raises(ParamError, match="fuzzy sets out of order"):
             g.replace("fuzzy", **sets)
+
+
+def test_control_backend_entry():
+    """[control] backend: 'float' or 'fixed', also as a one-element list (the --gain form);
+    anything else — another word, a number, a list of two — is refused naming the entry."""
+    from symquad.laws import gains as gains_mod
+    from symquad.params import ParamError
+    where = "g.toml: control.backend"
+    for val in ("fixed", ["fixed"], ("float",)):
+        assert gains_mod.check_entry(where, "control", "backend", val) == (
+            val if isinstance(val, str) else val[0])
+    for bad in ("int", 1, ["fixed", "float"], [], None):
+        with pytest.raises(ParamError, match="control.backend"):
+            gains_mod.check_entry(where, "control", "backend", bad)

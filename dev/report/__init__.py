@@ -669,8 +669,11 @@ def mutation(root: Path | None = None) -> str:
     rec = json.loads((root / cfg["score"]["record"]).read_text(encoding="utf-8"))
 
     def row(name, c):
+        # a score only where a mutant has run: nothing run is no evidence, not 100 %
+        ran = c["killed"] + c["timeout"] + c["survived"] + c.get("errors", 0)
+        score = f"{100 * c['score']:.1f} %" if ran else "— (none run)"
         return (f"| {name} | {c['mutants']} | {c['killed']} | {c['timeout']} | {c['survived']} | "
-                f"{c['equivalent']} | {c.get('pending', 0)} | {100 * c['score']:.1f} % |")
+                f"{c['equivalent']} | {c.get('pending', 0)} | {score} |")
     head = ["| {} | mutants | killed | timeout | survived | equivalent | pending | score |",
             "|---|---|---|---|---|---|---|---|"]
     lines = [head[0].format("package"), head[1]]
