@@ -248,22 +248,16 @@ def test_law_header_states_the_bound(fw, benches, law):
     assert generate.WCET_MARK not in head
 
 
-# symquad_ftz as the flushing law kernels read each input on the AVR (codegen/c_printer.py)
-FTZ = r"""
-static inline float ftz(float x)
-{
-  __asm__("mov __tmp_reg__, %D0\n\t"
-          "lsl __tmp_reg__\n\t"
-          "brne 1f\n\t"
-          "sbrc %C0, 7\n\t"
-          "rjmp 1f\n\t"
-          "clr %A0\n\t"
-          "clr %B0\n\t"
-          "clr %C0\n"
-          "1:" : "+r"(x));
-  return x;
-}
-"""
+def _ftz_source() -> str:
+    """symquad_ftz exactly as the flushing law kernels get it (codegen/c_printer.PRELUDE), renamed
+    ftz: the instruction sequence the analysis must recognise is the one the generator emits."""
+    from symquad.codegen import c_printer
+    m = re.search(r"static inline float symquad_ftz\(float x\)\n\{\n.*?\n\}\n", c_printer.PRELUDE, re.S)
+    assert m, "symquad_ftz not found in c_printer.PRELUDE"
+    return "\n" + m.group(0).replace("symquad_ftz", "ftz")
+
+
+FTZ = _ftz_source()
 
 
 def test_flushed_operands_take_the_not_subnormal_figures(tmp_path):
