@@ -162,6 +162,18 @@ int main(void)
 """ + "%(timed)s"
 
 
+def runtime(tgt, d: Path) -> list[Path]:
+    """The target's own runtime routines (:func:`generate.runtime_source`, what symquad_io.c
+    carries) as a source to link into a cost harness: the table times the routines the
+    firmware calls, avr-libc's only where the target has none of its own."""
+    code = generate.runtime_source(tgt)
+    if not code:
+        return []
+    f = d / "symquad_runtime.c"
+    f.write_text(code)
+    return [f]
+
+
 def measure(routine: str, target=None, work: Path | None = None) -> dict:
     """The routine's cycles over its operand classes: max, the worst operands, the count."""
     tgt = _target(target)
@@ -177,7 +189,8 @@ def measure(routine: str, target=None, work: Path | None = None) -> dict:
             rows = ",".join(f"{{{a:#x}UL,{b:#x}UL}}" for a, b in chunk)
             src.write_text(HARNESS % {"n": len(chunk), "rows": rows, "timed": TIMED % {"expr": expr}})
             elf = d / f"{routine}-{c}.elf"
-            avr.compile_elf([src], elf, werror=False, target=tgt, extra=["-fno-builtin"])
+            avr.compile_elf([src, *runtime(tgt, d)], elf, werror=False, target=tgt,
+                            extra=["-fno-builtin"])
             steps, _ = avr.simulate(elf, target=tgt, timed=routine)
             for (a, b), s in zip(chunk, steps):
                 cyc.append(s["kernel_cycles"])
@@ -247,7 +260,7 @@ def _nested(routine: str, expr: str, cs: list[int], xs: list[int], tgt, d: Path,
         "nc": len(cs), "nx": len(xs), "timed": TIMED % {"expr": expr},
         "cs": ",".join(f"{c:#x}UL" for c in cs), "xs": ",".join(f"{x:#x}UL" for x in xs)})
     elf = src.with_suffix(".elf")
-    avr.compile_elf([src], elf, werror=False, target=tgt, extra=["-fno-builtin"])
+    avr.compile_elf([src, *runtime(tgt, d)], elf, werror=False, target=tgt, extra=["-fno-builtin"])
     steps, _ = avr.simulate(elf, target=tgt, timed=routine)
     if len(steps) != len(cs) * len(xs):
         raise RuntimeError(f"{elf.name}: {len(steps)} steps, expected {len(cs) * len(xs)}")
@@ -324,7 +337,10 @@ def toolchain(target=None) -> dict:
     tgt = _target(target)
     cc = avr.run([tgt.cc, "--version"]).stdout.splitlines()[0]
     libm = avr.run([tgt.cc, *tgt.mcu_flags()[:1], "-print-file-name=libm.a"]).stdout.strip()
-    return {"cc": cc, "libm_sha256": hashlib.sha256(Path(libm).read_bytes()).hexdigest()[:16]}
+    out = {"cc": cc, "libm_sha256": hashlib.sha256(Path(libm).read_bytes()).hexdigest()[:16]}
+    if generate.runtime_source(tgt):
+        out["runtime_sha256"] = hashlib.sha256(generate.runtime_source(tgt).encode()).hexdigest()[:16]
+    return out
 
 
 def path(target=None) -> Path:

@@ -14,7 +14,7 @@ from symquad import estimators as est_mod
 from symquad import params as params_mod
 from symquad.laws import gains as gains_mod
 
-from . import avr, c_printer, estimator_c, generate
+from . import avr, c_printer, costtable, estimator_c, generate
 from . import targets as targets_mod
 
 SEED = 2021
@@ -144,7 +144,9 @@ def build_bench(name: str, fw: Path, work: Path, vecs, P, G, target=None) -> Pat
         n_state=est_mod.get(name).n_state, kernel_name=k.name,
         vlit=lambda x: "NAN" if math.isnan(x) else c_printer.float_literal(x)))
     elf = work / f"bench_{name}.elf"
-    avr.compile_elf([src], elf, include=[generate.src(fw)], target=target)
+    # the firmware's soft-float add/subtract (symquad_io.c carries them) linked in, as in the image
+    avr.compile_elf([src, *costtable.runtime(avr._target(target), work)], elf,
+                    include=[generate.src(fw)], target=target)
     return elf
 
 

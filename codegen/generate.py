@@ -585,7 +585,8 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         safe_k=0.25 / P.b, omega_max2=P.omega_max ** 2,
         esc_code=c_printer.kernel_function(ek), rc_code=c_printer.kernel_function(rk),
         rc=rc_tables(P),
-        thrust_code=c_printer.kernel_function(tk), math_code=mathlib.source_for(math_ops, shared=True))
+        thrust_code=c_printer.kernel_function(tk), math_code=mathlib.source_for(math_ops, shared=True),
+        runtime_code=runtime_source(tgt))
     law_t = env.get_template("law.c.j2")
     for meta in metas:
         k = kernels[meta["name"]]
@@ -720,6 +721,29 @@ def _compute_bounds(files: dict[str, str], P, G, laws, tgt) -> dict[str, int]:
                                         target=tgt, objects=objs)
             got[law] = bench.wcet_bound(elf, f"symquad_{law}_step", tgt).cycles
     return got
+
+
+RUNTIME_ASM = "fplib.S"      # a target's own soft-float routines (templates/), replacing avr-libc's
+
+
+def runtime_source(tgt: targets_mod.Target) -> str:
+    """The target's runtime routines (``templates/fplib.S``: IEEE-754 binary32 add and
+    subtract bit-exact with the host's, worst case near the typical one) as C, a top-level
+    ``__asm__`` block for the AVR compiler only: the block is emitted into symquad_io.c, so every
+    image that links the library calls these routines instead of avr-libc's (the linker takes
+    a symbol from an object before it searches libm); empty for a target without the file."""
+    f = tgt.templates / RUNTIME_ASM
+    if not f.is_file():
+        return ""
+    lines = f.read_text().splitlines()
+    doc = [ln[1:].strip() for ln in lines if ln.startswith(";")]
+    code = [ln for ln in lines if ln.strip() and not ln.startswith(";")]
+
+    def lit(ln: str) -> str:
+        return '"' + ln.replace("\\", "\\\\").replace('"', '\\"').replace("\t", "\\t") + '\\n"'
+    return ("/* " + "\n * ".join(doc) + "\n * (codegen/targets/" + tgt.name + "/templates/" + RUNTIME_ASM
+            + ") */\n#if defined(__AVR__)\n__asm__(\n" + "\n".join(lit(ln) for ln in code)
+            + "\n);\n#endif\n")
 
 
 def template_env(tgt: targets_mod.Target | None = None) -> jinja2.Environment:
