@@ -173,8 +173,9 @@ def bench_avr() -> str:
               "call at its cost-table worst case — a product by a constant the code loads at its "
               "exponent's figure; `wcet_cycles` is also in each law file's header.  The gap to the "
               "measured maximum is the routines' slow classes summed along the path: subnormal "
-              "operands and underflow in mul/div/sqrt, cancellation in add/sub (up to 24 one-bit "
-              "normalisation turns), which no input need reach all at once.)"]
+              "operands and underflow in avr-libc's mul/div/sqrt, which no input need reach all at "
+              "once; add and subtract are the target's own routines (`fplib.S`, emitted into "
+              "`symquad_io.c`: whole-byte alignment and normalisation, at most 7 single-bit shifts).)"]
     fw = res["firmware"]
     n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
@@ -474,7 +475,10 @@ def wcet_costs() -> str:
                          f"{min(cyc)}–{max(cyc)} | {cyc[127 - lo]} | {cyc[141 - lo]} | "
                          f"{nsc[127 - lo]} / {nsc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
-              f"{t['method']}; cycles: {t['cycles']}.  Re-measured by tests/test_wcet.py.)"]
+              f"{t['method']}; cycles: {t['cycles']}"
+              + (f"; `__addsf3`/`__subsf3` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']})"
+                 if "runtime_sha256" in t["toolchain"] else "")
+              + ".  Re-measured by tests/test_wcet.py.)"]
     return "\n".join(lines)
 
 
@@ -814,7 +818,7 @@ SECTIONS = {s.name: s for s in (
     Section("min_rate", "lowest control rates meeting the regulate claim", min_rate, cheap=False,
             page=SIMULATION),
     Section("bench_avr", "AVR step cycles, flash, SRAM, stack (simavr)", bench_avr, page=PERFORMANCE),
-    Section("wcet_costs", "worst-case cycles of the avr-libc routines (cost table)", wcet_costs,
+    Section("wcet_costs", "worst-case cycles of the soft-float routines (cost table)", wcet_costs,
             page=PERFORMANCE),
     Section("fixed_backend", "the fixed-point backend against float32: cycles, flash, error bounds",
             fixed_backend, cheap=False, page=PERFORMANCE),

@@ -1,0 +1,198 @@
+"""The target's own soft-float add/subtract (codegen/targets/atmega2560/templates/fplib.S,
+emitted into symquad_io.c): bit-exact with the host's IEEE-754 binary32 arithmetic (round to
+nearest even, gradual underflow) exhaustively over every pair of exponents with patterned
+significands and both signs, over every cancellation depth at every exponent, and over 2·10^5
+(10^6 with --slow) seeded random pairs (with near exponents, cancellations, subnormals and special values); NaN
+results are the one pattern 0xffc00000.  And it is what the firmware calls."""
+from __future__ import annotations
+
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from symquad.codegen import avr, costtable, generate, targets
+
+pytestmark = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc missing")
+
+# pair number k -> operands and the operation, the same C on the host and on the AVR
+GEN = r"""
+#include <stdint.h>
+#define N_EXP (256ul * 256ul * 8ul)       /* every (ea, eb): 8 significand pairs, signs, +/- */
+#define N_CAN (256ul * 32ul * 16ul)       /* every exponent, cancellation depth 0..31, 16 variants */
+static const uint32_t mant[8][2] = {{0x7fffffu, 0x7fffffu}, {0u, 0x7fffffu}, {0x7fffffu, 1u},
+  {0x400000u, 0x3fffffu}, {0u, 0u}, {1u, 0x7ffffeu}, {0x555555u, 0x2aaaaau}, {0x000001u, 0x000001u}};
+static const uint32_t special[16] = {0, 0x80000000u, 1, 0x807fffffu, 0x00800000u, 0x7f7fffffu,
+  0xff7fffffu, 0x7f800000u, 0xff800000u, 0x7fc00000u, 0x3f800000u, 0xbf7fffffu, 0x00ffffffu,
+  0x80800001u, 0x7f000000u, 0x0b800000u};
+static uint32_t s_key;             /* the pair number: draws depend on it only (any range runs alone) */
+static uint8_t s_draw;
+static uint32_t rnd(void)
+{
+  uint32_t h = s_key * 0x9e3779b1u + (uint32_t)(++s_draw) * 0x85ebca6bu;
+  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+  return h;
+}
+static uint32_t with_exp(uint32_t x, int32_t e)
+{
+  if (e < 0) e = 0;
+  if (e > 255) e = 255;
+  return (x & 0x807fffffu) | ((uint32_t)e << 23);
+}
+/* returns 1 for a - b, 0 for a + b */
+static int gen(uint32_t k, uint32_t *pa, uint32_t *pb)
+{
+  uint32_t a, b, r, x, y;
+  s_key = k;
+  s_draw = 0;
+  if (k < N_EXP) {
+    uint32_t ea = (k >> 11) & 0xffu, eb = (k >> 3) & 0xffu;
+    uint32_t m = (((k >> 2) & 1u) << 2) | ((ea ^ eb) & 3u);
+    a = (ea << 23) | mant[m][0] | ((k & 1u) << 31);
+    b = (eb << 23) | mant[m][1] | ((k & 2u) << 30);
+    *pa = a; *pb = b;
+    return (int)(((k >> 11) ^ (k >> 3)) & 1u);          /* ea + eb odd: a - b */
+  }
+  k -= N_EXP;
+  if (k < N_CAN) {               /* the top depth bits equal, opposite effective signs */
+    uint32_t e = (k >> 9) & 0xffu, depth = (k >> 4) & 31u, v = k & 15u, m;
+    x = rnd();
+    m = x & 0x7fffffu;
+    a = (e << 23) | m;
+    b = depth < 23u ? a ^ (1ul << (22u - depth)) ^ (rnd() & ((1ul << (22u - depth)) - 1u)) : a ^ (depth - 23u);
+    if (v & 1u) b = with_exp(b, (int32_t)e - 1);    /* exponent difference 1 */
+    if (v & 2u) { uint32_t t = a; a = b; b = t; }
+    if (v & 4u) { a ^= 0x80000000u; b ^= 0x80000000u; }
+    *pa = a; *pb = b;
+    if (v & 8u) { *pb = b ^ 0x80000000u; return 0; }
+    return 1;
+  }
+  r = rnd(); x = rnd(); y = rnd();
+  a = x; b = y;
+  switch (r & 7u) {
+  case 0: case 1: break;
+  case 2: case 3: b = with_exp(y, (int32_t)((x >> 23) & 0xffu) + (int32_t)((r >> 8) % 61u) - 30); break;
+  case 4: b = a ^ 0x80000000u ^ (y & ((1ul << ((r >> 8) % 25u)) - 1u)); break;
+  case 5: b = with_exp((a ^ 0x80000000u) ^ (y & ((1ul << ((r >> 8) % 24u)) - 1u)),
+                       (int32_t)((x >> 23) & 0xffu) - 1); break;
+  case 6: a = with_exp(x, (int32_t)((r >> 8) % 4u)); b = with_exp(y, (int32_t)((r >> 12) % 4u)); break;
+  default:
+    if (r & 0x100u) a = special[(r >> 9) & 15u];
+    if (r & 0x2000u) b = special[(r >> 14) & 15u];
+    break;
+  }
+  if (r & 0x40000000u) { uint32_t t = a; a = b; b = t; }
+  *pa = a; *pb = b;
+  return (int)(r >> 31);
+}
+"""
+N_EXP, N_CAN = 256 * 256 * 8, 256 * 32 * 16
+
+AVR_MAIN = r"""
+#include <avr/io.h>
+#include <avr/interrupt.h>
+#include <avr/sleep.h>
+#include <string.h>
+#include "gen.h"
+volatile float bench_out[1];
+int main(void)
+{
+  uint32_t k;
+  for (k = FIRST; k < LAST; ++k) {
+    volatile float va, vb;
+    float a, b, r;
+    uint32_t wa, wb;
+    int sub = gen(k, &wa, &wb);
+    memcpy((void *)&va, &wa, 4);
+    memcpy((void *)&vb, &wb, 4);
+    a = va;
+    b = vb;
+    GPIOR0 = 1;
+    r = sub ? a - b : a + b;
+    GPIOR0 = 2;
+    bench_out[0] = r;
+    GPIOR0 = 3;
+  }
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}
+"""
+HOST_MAIN = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "gen.h"
+int main(int argc, char **argv)
+{
+  uint32_t k, n = (uint32_t)strtoul(argv[1], 0, 10);
+  for (k = 0; k < n; ++k) {
+    volatile float va, vb;
+    float r;
+    uint32_t wa, wb, wr;
+    int sub = gen(k, &wa, &wb);
+    memcpy((void *)&va, &wa, 4);
+    memcpy((void *)&vb, &wb, 4);
+    r = sub ? va - vb : va + vb;
+    memcpy(&wr, &r, 4);
+    fwrite(&wr, 4, 1, stdout);
+  }
+  return 0;
+}
+"""
+TGT = targets.get("atmega2560")
+
+
+def _is_nan(w: int) -> bool:
+    return (w & 0x7FFFFFFF) > 0x7F800000
+
+
+@pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
+def test_bit_exact_with_host(tmp_path, n_random):
+    n = N_EXP + N_CAN + n_random
+    (tmp_path / "gen.h").write_text(GEN)
+    (tmp_path / "host.c").write_text(HOST_MAIN)
+    (tmp_path / "avr.c").write_text(AVR_MAIN)
+    host = tmp_path / "host"
+    subprocess.run(["cc", "-O1", "-ffp-contract=off", "-o", str(host), str(tmp_path / "host.c")], check=True)
+    want = struct.unpack(f"<{n}I", subprocess.run([str(host), str(n)], capture_output=True,
+                                                  check=True).stdout)
+    runtime = costtable.runtime(TGT, tmp_path)
+    assert runtime, "the target has its own add/subtract"
+    got = []
+    # the harness' loop counter on the AVR: one ELF per range (the runner's output per step)
+    edges = list(range(0, n, 1_200_000)) + [n]
+    for lo, hi in zip(edges, edges[1:]):
+        elf = tmp_path / f"fp-{lo}.elf"
+        avr.compile_elf([tmp_path / "avr.c", *runtime], elf, include=[tmp_path], werror=False,
+                        target=TGT, extra=[f"-DFIRST={lo}UL", f"-DLAST={hi}UL", "-fno-builtin"])
+        steps, _ = avr.simulate(elf, target=TGT)
+        assert len(steps) == hi - lo
+        got += [struct.unpack("<I", s["out"][:4])[0] for s in steps]
+    bad = [(k, w, g) for k, (w, g) in enumerate(zip(want, got))
+           if (g != 0xFFC00000 if _is_nan(w) else g != w)]
+    assert not bad, f"{len(bad)} results differ, first (pair, host, avr): {[tuple(map(hex, b)) for b in bad[:5]]}"
+    # the classes were reached: NaN, infinities, subnormal results, exact zeros of both signs
+    for cls in (lambda w: _is_nan(w), lambda w: w & 0x7FFFFFFF == 0x7F800000,
+                lambda w: (w >> 23) & 0xFF == 0 and w & 0x7FFFFF, lambda w: w == 0, lambda w: w == 0x80000000):
+        assert sum(map(cls, want)) > 100
+
+
+def test_firmware_calls_the_runtime(tmp_path):
+    """The image make builds links the runtime's add/subtract, not avr-libc's, and the cost
+    table's figure is that code's (its hash in the table's toolchain)."""
+    from symquad.codegen import bench
+    elf = bench.firmware_elf(Path(generate.DEFAULT_OUT), tmp_path)
+    src = tmp_path / "only.c"
+    src.write_text("int main(void) { volatile float a = 1.0f, b = 2.0f; a = a + b; a = a - b; return 0; }\n")
+    ref = tmp_path / "only.elf"
+    avr.compile_elf([src, *costtable.runtime(TGT, tmp_path)], ref, werror=False, target=TGT)
+    for f in ("__addsf3", "__subsf3"):
+        code = avr.function_code(elf, f)
+        assert code and code == avr.function_code(ref, f)
+    assert "__addsf3x" not in avr.symbols(elf)          # avr-libc's adder is not linked
+    assert costtable.toolchain(TGT)["runtime_sha256"] == \
+        __import__("json").loads(costtable.path(TGT).read_text())["toolchain"]["runtime_sha256"]
