@@ -1,6 +1,7 @@
-"""The target's cost table: the worst-case cycles of each avr-libc runtime routine the
-generated code calls (soft-float add, subtract, multiply, divide, square root, conversions),
-established in simavr over the routine's operand classes, with its provenance.
+"""The target's cost table: the worst-case cycles of each runtime routine the generated code
+calls (soft-float add, subtract, multiply, divide, square root, conversions),
+established in simavr over the routine's operand classes, with its provenance: avr-libc's, or the
+target's own where it has them (templates/fplib.S, linked into every cost harness by :func:`runtime`).
 
 The leaves of the static analysis (:mod:`symquad.codegen.wcet`): the routines' own branches
 depend on the operands' exponents and significands (alignment shift by the exponent

@@ -1,9 +1,11 @@
-"""The target's own soft-float add/subtract (codegen/targets/atmega2560/templates/fplib.S,
-emitted into symquad_io.c): bit-exact with the host's IEEE-754 binary32 arithmetic (round to
-nearest even, gradual underflow) exhaustively over every pair of exponents with patterned
-significands and both signs, over every cancellation depth at every exponent, and over 2·10^5
-(10^6 with --slow) seeded random pairs (with near exponents, cancellations, subnormals and special values); NaN
-results are the one pattern 0xffc00000.  And it is what the firmware calls."""
+"""The target's own soft-float add, subtract and multiply (codegen/targets/atmega2560/
+templates/fplib.S, emitted into symquad_io.c): bit-exact with the host's IEEE-754 binary32
+arithmetic (round to nearest even, gradual underflow).  The sum and difference exhaustively over
+every pair of exponents with patterned significands and both signs, over every cancellation
+depth at every exponent, and over 2·10^5 (10^6 with --slow) seeded random pairs (near exponents,
+cancellations, subnormals, special values); the product over every pair of exponents and as
+many random pairs, most across the underflow and overflow edges.  NaN results are the one
+pattern 0xffc00000.  And the firmware calls these routines."""
 from __future__ import annotations
 
 import shutil
@@ -90,12 +92,62 @@ static int gen(uint32_t k, uint32_t *pa, uint32_t *pb)
 """
 N_EXP, N_CAN = 256 * 256 * 8, 256 * 32 * 16
 
+# the multiplier's pairs: every (ea, eb) with 8 significand pairs (half of them with a random
+# first significand) and mixed signs, then seeded random pairs, most with exponent sums across
+# the underflow and overflow edges, subnormal operands and special values
+MGEN = r"""#include <stdint.h>
+static uint32_t s_key;
+static uint8_t s_draw;
+static uint32_t rnd(void)
+{
+  uint32_t h = s_key * 0x9e3779b1u + (uint32_t)(++s_draw) * 0x85ebca6bu;
+  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+  return h;
+}
+static const uint32_t mant[8][2] = {{0x7fffffu, 0x7fffffu}, {0u, 0x7fffffu}, {0x7fffffu, 1u},
+  {0x400000u, 0x3fffffu}, {0u, 0u}, {1u, 0x7ffffeu}, {0x555555u, 0x2aaaaau}, {0x000001u, 0x000001u}};
+static const uint32_t special[16] = {0, 0x80000000u, 1, 0x807fffffu, 0x00800000u, 0x7f7fffffu,
+  0xff7fffffu, 0x7f800000u, 0xff800000u, 0x7fc00000u, 0x3f800000u, 0xbf7fffffu, 0x00ffffffu,
+  0x80800001u, 0x7f000000u, 0x0b800000u};
+#define NE (256ul * 256ul * 8ul)
+static void mgen(uint32_t k, uint32_t *pa, uint32_t *pb)
+{
+  uint32_t a, b, r, x, y; int32_t e;
+  s_key = k; s_draw = 0;
+  if (k < NE) {
+    uint32_t ea = (k >> 11) & 0xffu, eb = (k >> 3) & 0xffu, m = k & 7u;
+    a = (ea << 23) | mant[m][0] | ((eb & 1u) << 31);
+    b = (eb << 23) | mant[m][1] | ((ea & 1u) << 31);
+    if ((k >> 2) & 1u) { a ^= rnd() & 0x7fffffu; }
+    *pa = a; *pb = b; return;
+  }
+  r = rnd(); x = rnd(); y = rnd(); a = x; b = y;
+  switch (r & 7u) {
+  case 0: case 1: break;
+  case 2: case 3: case 4:   /* exponent sum near the underflow / overflow edges */
+    e = (int32_t)((r >> 8) % 300u) - 20;       /* ea + eb - 127 target */
+    { int32_t ea = (int32_t)((x >> 23) & 0xffu), eb = e + 127 - ea;
+      if (eb < 0) eb = 0; if (eb > 255) eb = 255;
+      b = (y & 0x807fffffu) | ((uint32_t)eb << 23); }
+    break;
+  case 5: a = (x & 0x807fffffu) | (((r >> 8) % 3u) << 23); break;
+  case 6: a = x & 0x80ffffffu; b = (y & 0x807fffffu) | ((uint32_t)(100u + (r >> 8) % 60u) << 23); break;
+  default:
+    if (r & 0x100u) a = special[(r >> 9) & 15u];
+    if (r & 0x2000u) b = special[(r >> 14) & 15u];
+    break;
+  }
+  *pa = a; *pb = b;
+}
+"""
+N_MEXP = 256 * 256 * 8
+
 AVR_MAIN = r"""
 #include <avr/io.h>
 #include <avr/interrupt.h>
 #include <avr/sleep.h>
 #include <string.h>
-#include "gen.h"
+#include "pairs.h"
 volatile float bench_out[1];
 int main(void)
 {
@@ -104,13 +156,13 @@ int main(void)
     volatile float va, vb;
     float a, b, r;
     uint32_t wa, wb;
-    int sub = gen(k, &wa, &wb);
+    int sub = PAIR(k, &wa, &wb);
     memcpy((void *)&va, &wa, 4);
     memcpy((void *)&vb, &wb, 4);
     a = va;
     b = vb;
     GPIOR0 = 1;
-    r = sub ? a - b : a + b;
+    r = OP;
     GPIOR0 = 2;
     bench_out[0] = r;
     GPIOR0 = 3;
@@ -125,7 +177,7 @@ HOST_MAIN = r"""
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "gen.h"
+#include "pairs.h"
 int main(int argc, char **argv)
 {
   uint32_t k, n = (uint32_t)strtoul(argv[1], 0, 10);
@@ -133,10 +185,13 @@ int main(int argc, char **argv)
     volatile float va, vb;
     float r;
     uint32_t wa, wb, wr;
-    int sub = gen(k, &wa, &wb);
+    int sub = PAIR(k, &wa, &wb);
+    float a, b;
     memcpy((void *)&va, &wa, 4);
     memcpy((void *)&vb, &wb, 4);
-    r = sub ? va - vb : va + vb;
+    a = va;
+    b = vb;
+    r = OP;
     memcpy(&wr, &r, 4);
     fwrite(&wr, 4, 1, stdout);
   }
@@ -150,20 +205,20 @@ def _is_nan(w: int) -> bool:
     return (w & 0x7FFFFFFF) > 0x7F800000
 
 
-@pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
-def test_bit_exact_with_host(tmp_path, n_random):
-    n = N_EXP + N_CAN + n_random
-    (tmp_path / "gen.h").write_text(GEN)
+def _compare(tmp_path, gen: str, pair: str, op: str, n: int) -> list[int]:
+    """The host's and the AVR's results of pairs 0..n-1 compared; returns the host's."""
+    (tmp_path / "pairs.h").write_text(gen + f"\n#define PAIR(k, pa, pb) {pair}\n#define OP ({op})\n")
     (tmp_path / "host.c").write_text(HOST_MAIN)
     (tmp_path / "avr.c").write_text(AVR_MAIN)
     host = tmp_path / "host"
-    subprocess.run(["cc", "-O1", "-ffp-contract=off", "-o", str(host), str(tmp_path / "host.c")], check=True)
+    subprocess.run(["cc", "-O1", "-ffp-contract=off", "-Wno-unused-variable", "-o", str(host),
+                    str(tmp_path / "host.c")], check=True)
     want = struct.unpack(f"<{n}I", subprocess.run([str(host), str(n)], capture_output=True,
                                                   check=True).stdout)
     runtime = costtable.runtime(TGT, tmp_path)
-    assert runtime, "the target has its own add/subtract"
+    assert runtime, "the target has its own routines"
     got = []
-    # the harness' loop counter on the AVR: one ELF per range (the runner's output per step)
+    # one ELF per range (the pairs depend on their number only)
     edges = list(range(0, n, 1_200_000)) + [n]
     for lo, hi in zip(edges, edges[1:]):
         elf = tmp_path / f"fp-{lo}.elf"
@@ -175,10 +230,26 @@ def test_bit_exact_with_host(tmp_path, n_random):
     bad = [(k, w, g) for k, (w, g) in enumerate(zip(want, got))
            if (g != 0xFFC00000 if _is_nan(w) else g != w)]
     assert not bad, f"{len(bad)} results differ, first (pair, host, avr): {[tuple(map(hex, b)) for b in bad[:5]]}"
-    # the classes were reached: NaN, infinities, subnormal results, exact zeros of both signs
+    return list(want)
+
+
+def _classes_reached(want):
+    """NaN, infinities, subnormal results, exact zeros of both signs."""
     for cls in (lambda w: _is_nan(w), lambda w: w & 0x7FFFFFFF == 0x7F800000,
                 lambda w: (w >> 23) & 0xFF == 0 and w & 0x7FFFFF, lambda w: w == 0, lambda w: w == 0x80000000):
         assert sum(map(cls, want)) >= 20
+
+
+@pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
+def test_add_subtract_bit_exact_with_host(tmp_path, n_random):
+    want = _compare(tmp_path, GEN, "gen(k, pa, pb)", "sub ? a - b : a + b", N_EXP + N_CAN + n_random)
+    _classes_reached(want)
+
+
+@pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
+def test_multiply_bit_exact_with_host(tmp_path, n_random):
+    want = _compare(tmp_path, MGEN, "(mgen(k, pa, pb), 0)", "(void)sub, a * b", N_MEXP + n_random)
+    _classes_reached(want)
 
 
 def test_firmware_calls_the_runtime(tmp_path):
@@ -187,12 +258,13 @@ def test_firmware_calls_the_runtime(tmp_path):
     from symquad.codegen import bench
     elf = bench.firmware_elf(Path(generate.DEFAULT_OUT), tmp_path)
     src = tmp_path / "only.c"
-    src.write_text("int main(void) { volatile float a = 1.0f, b = 2.0f; a = a + b; a = a - b; return 0; }\n")
+    src.write_text("int main(void) { volatile float a = 1.0f, b = 2.0f; a = a + b; a = a - b; a = a * b; return 0; }\n")
     ref = tmp_path / "only.elf"
     avr.compile_elf([src, *costtable.runtime(TGT, tmp_path)], ref, werror=False, target=TGT)
-    for f in ("__addsf3", "__subsf3"):
+    for f in ("__addsf3", "__subsf3", "__mulsf3"):
         code = avr.function_code(elf, f)
         assert code and code == avr.function_code(ref, f)
-    assert "__addsf3x" not in avr.symbols(elf)          # avr-libc's adder is not linked
+    syms = avr.symbols(elf)
+    assert "__addsf3x" not in syms and "__mulsf3x" not in syms   # avr-libc's are not linked
     assert costtable.toolchain(TGT)["runtime_sha256"] == \
         __import__("json").loads(costtable.path(TGT).read_text())["toolchain"]["runtime_sha256"]

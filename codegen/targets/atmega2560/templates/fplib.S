@@ -1,13 +1,14 @@
-; IEEE-754 binary32 add and subtract, round to nearest even, gradual underflow (subnormal
-; operands and results exact, as the host computes them): symquad's replacement of avr-libc's
-; __addsf3/__subsf3, with alignment and normalisation shifts by whole bytes (a move) and at most
-; 7 single bits, so that the worst case lies close to the typical one.
+; IEEE-754 binary32 add, subtract and multiply, round to nearest even, gradual underflow
+; (subnormal operands and results exact, as the host computes them): symquad's replacement of
+; avr-libc's __addsf3, __subsf3 and __mulsf3, with every shift by whole bytes (a move) and at
+; most 7 single bits (steps of 4, 2 and 1), so that the worst case lies close to the typical one.
 ; avr-gcc ABI: a in r25:r22, b in r21:r18, the result in r25:r22; r18-r27, r30, r31, r0 and T
-; are clobbered, r1 (zero) is kept.
-; Registers: r26 the result's exponent, r27 the exponent difference, r30 the guard byte,
-; r31 sticky (nonzero: bits lost below the guard byte), T the result's sign, r0 bit 7: the
-; operation is an effective subtraction.  NaN results are 0xffc00000.
-	.section .text.symquad_addsf3,"ax",@progbits
+; are clobbered, r1 (zero) is kept (restored to zero after the hardware multiplies).
+; Registers of the adder: r26 the result's exponent, r27 the exponent difference, r30 the guard
+; byte, r31 sticky (nonzero: bits lost below the guard byte), T the result's sign, r0 bit 7: the
+; operation is an effective subtraction; the multiplier ends in the adder's rounding with the
+; same registers.  NaN results are 0xffc00000.
+	.section .text.symquad_fplib,"ax",@progbits
 	.global __subsf3
 	.type __subsf3, @function
 	.global __addsf3
@@ -294,4 +295,320 @@ __addsf3:
 	ret
 	.size __addsf3, . - __addsf3
 	.size __subsf3, . - __subsf3
+
+; __mulsf3: the exact 48-bit product of the significands (nine hardware 8x8 multiplies, column
+; by column), one normalisation bit, then the rounding of the adder (below its guard byte and
+; sticky); subnormal operands are normalised first (whole bytes, then bits), a subnormal result
+; is shifted right by whole bytes and at most 7 bits (4, 2, 1) before that one rounding.
+	.global __mulsf3
+	.type __mulsf3, @function
+__mulsf3:
+	mov r0, r25
+	eor r0, r21
+	bst r0, 7		; T: the product's sign
+	mov r26, r24
+	lsl r26
+	mov r26, r25
+	rol r26			; ea
+	mov r27, r20
+	lsl r27
+	mov r27, r21
+	rol r27			; eb
+	cpi r26, 0xff
+	brne 1f
+	rjmp .Lfm_aspecial
+1:	cpi r27, 0xff
+	brne 2f
+	rjmp .Lfm_bspecial
+2:	; r31:r30 = ea + eb - 126 (a subnormal's exponent 1 less its normalisation shift)
+	ldi r30, lo8(-126)
+	ldi r31, hi8(-126)
+	tst r26
+	breq 3f
+	ori r24, 0x80
+	rjmp 4f
+3:	mov r21, r22
+	or r21, r23
+	or r21, r24
+	breq 30f
+	tst r27
+	brne 31f
+30:	rjmp .Lfm_zero		; a zero, or both subnormal: below the least subnormal's half
+31:	ldi r26, 1
+32:	tst r24
+	brne 33f
+	mov r24, r23
+	mov r23, r22
+	clr r22
+	sbiw r30, 8
+	rjmp 32b
+33:	mov r21, r24		; then the top byte's leading zeros: 4, 2, 1 where they fit
+	andi r21, 0xf0
+	brne 34f
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	sbiw r30, 4
+34:	mov r21, r24
+	andi r21, 0xc0
+	brne 35f
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	sbiw r30, 2
+35:	sbrc r24, 7
+	rjmp 4f
+	lsl r22
+	rol r23
+	rol r24
+	sbiw r30, 1
+4:	add r30, r26
+	adc r31, r1
+	tst r27
+	breq 5f
+	ori r20, 0x80
+	rjmp 6f
+5:	mov r21, r18
+	or r21, r19
+	or r21, r20
+	brne 51f
+	rjmp .Lfm_zero
+51:	ldi r27, 1
+52:	tst r20
+	brne 53f
+	mov r20, r19
+	mov r19, r18
+	clr r18
+	sbiw r30, 8
+	rjmp 52b
+53:	mov r21, r20		; then the top byte's leading zeros: 4, 2, 1 where they fit
+	andi r21, 0xf0
+	brne 54f
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	sbiw r30, 4
+54:	mov r21, r20
+	andi r21, 0xc0
+	brne 55f
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	sbiw r30, 2
+55:	sbrc r20, 7
+	rjmp 6f
+	lsl r18
+	rol r19
+	rol r20
+	sbiw r30, 1
+6:	add r30, r27
+	adc r31, r1
+	; the product p5..p0 of a2:a1:a0 = r24:r23:r22 and b2:b1:b0 = r20:r19:r18
+	push r28
+	push r29
+	clr r28			; zero (r1 holds the products' high bytes)
+	mul r22, r18
+	mov r21, r0		; p0
+	mov r25, r1
+	clr r26
+	clr r27
+	mul r22, r19
+	add r25, r0
+	adc r26, r1
+	adc r27, r28
+	mul r23, r18
+	add r25, r0
+	adc r26, r1
+	adc r27, r28
+	mov r29, r25		; p1
+	clr r25
+	mul r22, r20
+	add r26, r0
+	adc r27, r1
+	adc r25, r28
+	mul r23, r19
+	add r26, r0
+	adc r27, r1
+	adc r25, r28
+	mul r24, r18
+	add r26, r0
+	adc r27, r1
+	adc r25, r28		; r26 = p2
+	clr r22
+	mul r23, r20
+	add r27, r0
+	adc r25, r1
+	adc r22, r28
+	mul r24, r19
+	add r27, r0
+	adc r25, r1
+	adc r22, r28		; r27 = p3
+	mul r24, r20
+	add r25, r0
+	adc r22, r1		; r25 = p4, r22 = p5
+	clr r1
+	movw r18, r30		; the exponent
+	mov r24, r22
+	mov r23, r25
+	mov r22, r27
+	mov r30, r26		; guard byte p2
+	sbrc r24, 7
+	rjmp 7f
+	lsl r21			; the product below 2^47: one bit left
+	rol r29
+	rol r30
+	rol r22
+	rol r23
+	rol r24
+	subi r18, 1
+	sbci r19, 0
+7:	mov r31, r29
+	or r31, r21		; sticky: p1 | p0
+	pop r29
+	pop r28
+	tst r19
+	brmi .Lfm_denorm	; exponent < 0
+	breq 8f
+	rjmp .Lfa_inf		; exponent >= 256
+8:	cpi r18, 0xff
+	brne 9f
+	rjmp .Lfa_inf
+9:	mov r26, r18
+	tst r26
+	breq .Lfm_denorm
+	rjmp .Lfa_round
+.Lfm_denorm:
+	; a subnormal result: right by s = 1 - exponent, then exponent 1 (field 0 unless the
+	; rounding carries into the leading bit); s >= 25 is below half the least subnormal: zero
+	ldi r26, 1
+	clr r27
+	sub r26, r18
+	sbc r27, r19
+	tst r27
+	brne .Lfm_zero
+	cpi r26, 25
+	brsh .Lfm_zero
+	clr r21			; the bits out of the guard byte, then into sticky
+	sbrs r26, 0
+	rjmp 10f
+	lsr r24
+	ror r23
+	ror r22
+	ror r30
+	ror r21
+10:	sbrs r26, 1
+	rjmp 11f
+	lsr r24
+	ror r23
+	ror r22
+	ror r30
+	ror r21
+	lsr r24
+	ror r23
+	ror r22
+	ror r30
+	ror r21
+11:	sbrs r26, 2
+	rjmp 12f
+	lsr r24
+	ror r23
+	ror r22
+	ror r30
+	ror r21
+	lsr r24
+	ror r23
+	ror r22
+	ror r30
+	ror r21
+	lsr r24
+	ror r23
+	ror r22
+	ror r30
+	ror r21
+	lsr r24
+	ror r23
+	ror r22
+	ror r30
+	ror r21
+12:	or r31, r21
+13:	subi r26, 8
+	brcs 14f
+	or r31, r30
+	mov r30, r22
+	mov r22, r23
+	mov r23, r24
+	clr r24
+	rjmp 13b
+14:	ldi r26, 1
+	rjmp .Lfa_round
+.Lfm_zero:
+	clr r25
+	clr r24
+	clr r23
+	clr r22
+	bld r25, 7
+	ret
+.Lfm_aspecial:
+	; a infinite or NaN: NaN for a NaN, b NaN or b zero; else infinity
+	mov r26, r24
+	andi r26, 0x7f
+	or r26, r23
+	or r26, r22
+	brne 20f
+	cpi r27, 0xff
+	brne 15f
+	mov r26, r20
+	andi r26, 0x7f
+	or r26, r19
+	or r26, r18
+	brne 20f		; b NaN
+	rjmp .Lfa_inf
+15:	tst r27
+	brne 16f
+	mov r26, r20
+	andi r26, 0x7f
+	or r26, r19
+	or r26, r18
+	breq 20f		; inf * 0
+16:	rjmp .Lfa_inf
+.Lfm_bspecial:
+	; a finite, b infinite or NaN: NaN for b NaN or a zero, else infinity
+	mov r21, r20
+	andi r21, 0x7f
+	or r21, r19
+	or r21, r18
+	brne 20f		; b NaN
+	tst r26
+	brne 17f		; a normal
+	mov r21, r24
+	or r21, r23
+	or r21, r22
+	breq 20f		; 0 * inf
+17:	rjmp .Lfa_inf
+20:	rjmp .Lfa_nan
+	.size __mulsf3, . - __mulsf3
 	.previous
