@@ -9,7 +9,8 @@ difference, normalisation after cancellation, rounding, zeros, subnormals, infin
 so each is run on a grid over those classes — every exponent difference of add/sub in
 [-40, 40] with both signs and every cancellation depth 0..24 bits, every pair of exponent
 classes of mul/div (normal, near overflow, near underflow, subnormal, zero, inf, NaN) with
-extreme and random significands, sqrt over both exponent parities and every significand
+extreme and random significands and every normalisation depth of a subnormal operand against
+every exponent of the other, sqrt over both exponent parities and every significand
 bit pattern class — plus seeded random operands; for a known constant operand of mul and div, per biased exponent of
 the constant, every exponent class of the other operand (:func:`measure_constant`).  A routine's figure is the maximum over
 its vectors of the cycles from its first instruction to its return (simavr, cycle-exact).
@@ -96,6 +97,11 @@ def operand_classes(routine: str, rng) -> list[tuple[int, int]]:
                     out.append((_bits(ea, ma), _bits(eb, mb, 1)))
                 out.append((_bits(ea, int(rng.integers(0, 1 << 23))),
                              _bits(eb, int(rng.integers(0, 1 << 23)))))
+        for k in range(23):        # every normalisation depth of a subnormal operand, against
+            for eb in range(256):  # every exponent of the other (every depth of a subnormal result)
+                for sub in (1 << k, (2 << k) - 1):
+                    for mb in (0x7FFFFF, 1):
+                        out += [(sub, _bits(eb, mb, 1)), (_bits(eb, mb), sub | 0x80000000)]
         for m in MANT:
             for m2 in MANT:
                 out.append((_bits(127, m), _bits(127, m2)))

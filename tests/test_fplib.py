@@ -1,10 +1,11 @@
-"""The target's own soft-float add, subtract and multiply (codegen/targets/atmega2560/
+"""The target's own soft-float add, subtract, multiply and divide (codegen/targets/atmega2560/
 templates/fplib.S, emitted into symquad_io.c): bit-exact with the host's IEEE-754 binary32
 arithmetic (round to nearest even, gradual underflow).  The sum and difference exhaustively over
 every pair of exponents with patterned significands and both signs, over every cancellation
 depth at every exponent, and over 2·10^5 (10^6 with --slow) seeded random pairs (near exponents,
 cancellations, subnormals, special values); the product over every pair of exponents and as
-many random pairs, most across the underflow and overflow edges.  NaN results are the one
+many random pairs, most across the underflow and overflow edges; the quotient over the same
+pairs.  NaN results are the one
 pattern 0xffc00000.  And the firmware calls these routines."""
 from __future__ import annotations
 
@@ -252,19 +253,27 @@ def test_multiply_bit_exact_with_host(tmp_path, n_random):
     _classes_reached(want)
 
 
+@pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
+def test_divide_bit_exact_with_host(tmp_path, n_random):
+    """The multiplier's pairs divided: quotients across underflow and overflow, subnormal
+    divisors and dividends, zeros and infinities either side."""
+    want = _compare(tmp_path, MGEN, "(mgen(k, pa, pb), 0)", "(void)sub, a / b", N_MEXP + n_random)
+    _classes_reached(want)
+
+
 def test_firmware_calls_the_runtime(tmp_path):
     """The image make builds links the runtime's add/subtract, not avr-libc's, and the cost
     table's figure is that code's (its hash in the table's toolchain)."""
     from symquad.codegen import bench
     elf = bench.firmware_elf(Path(generate.DEFAULT_OUT), tmp_path)
     src = tmp_path / "only.c"
-    src.write_text("int main(void) { volatile float a = 1.0f, b = 2.0f; a = a + b; a = a - b; a = a * b; return 0; }\n")
+    src.write_text("int main(void) { volatile float a = 1.0f, b = 2.0f; a = a + b; a = a - b; a = a * b; a = a / b; return 0; }\n")
     ref = tmp_path / "only.elf"
     avr.compile_elf([src, *costtable.runtime(TGT, tmp_path)], ref, werror=False, target=TGT)
-    for f in ("__addsf3", "__subsf3", "__mulsf3"):
+    for f in ("__addsf3", "__subsf3", "__mulsf3", "__divsf3"):
         code = avr.function_code(elf, f)
         assert code and code == avr.function_code(ref, f)
     syms = avr.symbols(elf)
-    assert "__addsf3x" not in syms and "__mulsf3x" not in syms   # avr-libc's are not linked
+    assert not {"__addsf3x", "__mulsf3x", "__divsf3x"} & set(syms)   # avr-libc's are not linked
     assert costtable.toolchain(TGT)["runtime_sha256"] == \
         __import__("json").loads(costtable.path(TGT).read_text())["toolchain"]["runtime_sha256"]

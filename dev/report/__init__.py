@@ -174,8 +174,8 @@ def bench_avr() -> str:
               "exponent's figure; `wcet_cycles` is also in each law file's header.  The gap to the "
               "measured maximum is the routines' slow classes summed along the path: subnormal "
               "operands and underflow (the normalisation of a subnormal operand, the denormalisation of "
-              "a subnormal product) and avr-libc's div/sqrt, which no input need reach all at once; "
-              "add, subtract and multiply are the target's own routines (`fplib.S`, emitted into "
+              "a subnormal result) and avr-libc's sqrt, which no input need reach all at once; "
+              "add, subtract, multiply and divide are the target's own routines (`fplib.S`, emitted into "
               "`symquad_io.c`: shifts by whole bytes and at most 7 single bits).)"]
     fw = res["firmware"]
     n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
@@ -477,7 +477,7 @@ def wcet_costs() -> str:
                          f"{nsc[127 - lo]} / {nsc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
               f"{t['method']}; cycles: {t['cycles']}"
-              + (f"; `__addsf3`, `__subsf3`, `__mulsf3` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']})"
+              + (f"; `__addsf3`, `__subsf3`, `__mulsf3`, `__divsf3` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']})"
                  if "runtime_sha256" in t["toolchain"] else "")
               + ".  Re-measured by tests/test_wcet.py.)"]
     return "\n".join(lines)

@@ -1,13 +1,14 @@
-; IEEE-754 binary32 add, subtract and multiply, round to nearest even, gradual underflow
+; IEEE-754 binary32 add, subtract, multiply and divide, round to nearest even, gradual underflow
 ; (subnormal operands and results exact, as the host computes them): symquad's replacement of
-; avr-libc's __addsf3, __subsf3 and __mulsf3, with every shift by whole bytes (a move) and at
-; most 7 single bits (steps of 4, 2 and 1), so that the worst case lies close to the typical one.
+; avr-libc's __addsf3, __subsf3, __mulsf3 and __divsf3, with every shift by whole bytes (a move)
+; and at most 7 single bits (steps of 4, 2 and 1), so that the worst case lies close to the
+; typical one.
 ; avr-gcc ABI: a in r25:r22, b in r21:r18, the result in r25:r22; r18-r27, r30, r31, r0 and T
 ; are clobbered, r1 (zero) is kept (restored to zero after the hardware multiplies).
 ; Registers of the adder: r26 the result's exponent, r27 the exponent difference, r30 the guard
 ; byte, r31 sticky (nonzero: bits lost below the guard byte), T the result's sign, r0 bit 7: the
-; operation is an effective subtraction; the multiplier ends in the adder's rounding with the
-; same registers.  NaN results are 0xffc00000.
+; operation is an effective subtraction; the multiplier and the divider end in the adder's
+; rounding with the same registers.  NaN results are 0xffc00000.
 	.section .text.symquad_fplib,"ax",@progbits
 	.global __subsf3
 	.type __subsf3, @function
@@ -490,6 +491,9 @@ __mulsf3:
 	or r31, r21		; sticky: p1 | p0
 	pop r29
 	pop r28
+.Lfm_exp:
+	; r24:r23:r22 the significand (leading one at bit 23), r30 guard, r31 sticky, r19:r18
+	; the biased exponent (16 bits, signed), T the sign
 	tst r19
 	brmi .Lfm_denorm	; exponent < 0
 	breq 8f
@@ -611,4 +615,245 @@ __mulsf3:
 17:	rjmp .Lfa_inf
 20:	rjmp .Lfa_nan
 	.size __mulsf3, . - __mulsf3
+
+; __divsf3: the quotient of the significands bit by bit (restoring division, 24 bits, one more
+; for the rounding bit, the remainder for sticky), then the multiplier's exponent tail and the
+; adder's rounding; subnormal operands normalised first (whole bytes, then 4, 2, 1 bits).
+	.global __divsf3
+	.type __divsf3, @function
+__divsf3:
+	mov r0, r25
+	eor r0, r21
+	bst r0, 7		; T: the quotient's sign
+	mov r26, r24
+	lsl r26
+	mov r26, r25
+	rol r26			; ea
+	mov r27, r20
+	lsl r27
+	mov r27, r21
+	rol r27			; eb
+	cpi r26, 0xff
+	brne 1f
+	mov r21, r24		; a infinite or NaN: NaN for a NaN or b infinite or NaN
+	andi r21, 0x7f
+	or r21, r23
+	or r21, r22
+	brne 90f
+	cpi r27, 0xff
+	breq 90f
+	rjmp .Lfa_inf
+1:	cpi r27, 0xff
+	brne 2f
+	mov r21, r20		; a finite, b infinite (zero) or NaN
+	andi r21, 0x7f
+	or r21, r19
+	or r21, r18
+	brne 90f
+	rjmp .Lfm_zero
+2:	tst r27
+	brne 3f
+	mov r21, r20		; b zero or subnormal
+	or r21, r19
+	or r21, r18
+	brne 3f
+	tst r26			; b zero: NaN for a zero, else infinity
+	brne 21f
+	mov r21, r24
+	or r21, r23
+	or r21, r22
+	breq 90f
+21:	rjmp .Lfa_inf
+90:	rjmp .Lfa_nan
+3:	; r31:r30 = ea - eb + 127 (a subnormal's exponent 1 less its normalisation shift, plus b's)
+	ldi r30, lo8(127)
+	ldi r31, hi8(127)
+	tst r26
+	breq 4f
+	ori r24, 0x80
+	rjmp 5f
+4:	mov r21, r22
+	or r21, r23
+	or r21, r24
+	brne 41f
+	rjmp .Lfm_zero		; a zero
+41:	ldi r26, 1
+42:	tst r24
+	brne 43f
+	mov r24, r23
+	mov r23, r22
+	clr r22
+	sbiw r30, 8
+	rjmp 42b
+43:	mov r21, r24
+	andi r21, 0xf0
+	brne 44f
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	sbiw r30, 4
+44:	mov r21, r24
+	andi r21, 0xc0
+	brne 45f
+	lsl r22
+	rol r23
+	rol r24
+	lsl r22
+	rol r23
+	rol r24
+	sbiw r30, 2
+45:	sbrc r24, 7
+	rjmp 5f
+	lsl r22
+	rol r23
+	rol r24
+	sbiw r30, 1
+5:	add r30, r26
+	adc r31, r1
+	tst r27
+	breq 6f
+	ori r20, 0x80
+	rjmp 7f
+6:	ldi r27, 1
+62:	tst r20
+	brne 63f
+	mov r20, r19
+	mov r19, r18
+	clr r18
+	adiw r30, 8
+	rjmp 62b
+63:	mov r21, r20
+	andi r21, 0xf0
+	brne 64f
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	adiw r30, 4
+64:	mov r21, r20
+	andi r21, 0xc0
+	brne 65f
+	lsl r18
+	rol r19
+	rol r20
+	lsl r18
+	rol r19
+	rol r20
+	adiw r30, 2
+65:	sbrc r20, 7
+	rjmp 7f
+	lsl r18
+	rol r19
+	rol r20
+	adiw r30, 1
+7:	sub r30, r27
+	sbc r31, r1
+	; the remainder r25:r24:r23:r22 in [b, 2b): a, doubled where below b (exponent less one)
+	clr r25
+	cp r22, r18
+	cpc r23, r19
+	cpc r24, r20
+	brsh 8f
+	lsl r22
+	rol r23
+	rol r24
+	rol r25
+	sbiw r30, 1
+8:	ldi r26, 8		; 24 quotient bits, a byte at a time (collected inverted: carry set where r < b)
+	mov r0, r26
+81:	cp r22, r18
+	cpc r23, r19
+	cpc r24, r20
+	cpc r25, r1
+	brcs 810f
+	sub r22, r18
+	sbc r23, r19
+	sbc r24, r20
+	sbc r25, r1
+810:	rol r21
+	lsl r22
+	rol r23
+	rol r24
+	rol r25
+	dec r0
+	brne 81b
+	ldi r26, 8
+	mov r0, r26
+82:	cp r22, r18
+	cpc r23, r19
+	cpc r24, r20
+	cpc r25, r1
+	brcs 820f
+	sub r22, r18
+	sbc r23, r19
+	sbc r24, r20
+	sbc r25, r1
+820:	rol r27
+	lsl r22
+	rol r23
+	rol r24
+	rol r25
+	dec r0
+	brne 82b
+	ldi r26, 8
+	mov r0, r26
+83:	cp r22, r18
+	cpc r23, r19
+	cpc r24, r20
+	cpc r25, r1
+	brcs 830f
+	sub r22, r18
+	sbc r23, r19
+	sbc r24, r20
+	sbc r25, r1
+830:	rol r26
+	lsl r22
+	rol r23
+	rol r24
+	rol r25
+	dec r0
+	brne 83b
+	cp r22, r18		; the rounding bit, the remainder's sticky
+	cpc r23, r19
+	cpc r24, r20
+	cpc r25, r1
+	brcs 11f
+	sub r22, r18
+	sbc r23, r19
+	sbc r24, r20
+	sbc r25, r1
+	inc r0
+11:	or r22, r23
+	or r22, r24
+	or r22, r25
+	movw r18, r30
+	mov r31, r22
+	clr r30
+	sbrc r0, 0
+	ldi r30, 0x80
+	com r26
+	com r27
+	com r21
+	mov r22, r26
+	mov r23, r27
+	mov r24, r21
+	rjmp .Lfm_exp
+	.size __divsf3, . - __divsf3
 	.previous
