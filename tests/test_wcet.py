@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from symquad import laws, params
-from symquad.codegen import avr, bench, costtable, generate, harness, search, wcet
+from symquad.codegen import avr, bench, costtable, generate, harness, search, targets, wcet
 from symquad.laws import gains as gains_mod
 
 
@@ -99,7 +99,13 @@ def test_cost_table_is_current():
     part = costtable.measure_constant("__mulsf3", 1, exponents=(120, 143))
     for key in ("cycles", "cycles_not_subnormal"):
         assert part[key] == stored_c[key][120 - lo:144 - lo], key
-    assert min(stored_c["cycles"]) < 150 < max(stored_c["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
+    # the figures depend on the constant's exponent and stay within the routine's worst case; a
+    # constant near 1 times a not-subnormal operand cannot reach the underflow paths
+    assert min(stored_c["cycles"]) < max(stored_c["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
+    assert stored_c["cycles_not_subnormal"][127 - lo] < 150 < max(stored_c["cycles_not_subnormal"])
+    for routine in ("__mulsf3", "__divsf3"):
+        for c in stored["routines"][routine]["constant_operand"]:
+            assert max(c["cycles"]) <= stored["routines"][routine]["cycles"], routine
     # and over not-subnormal operands
     for routine in ("sqrt", "__mulsf3"):
         assert costtable.measure_not_subnormal(routine) == stored["routines"][routine]["not_subnormal"]
@@ -172,7 +178,9 @@ def _timed(tmp_path, name, code, ctype, rows, nout, fn):
         "code": code, "type": ctype, "n": len(rows), "k": len(rows[0]), "nout": nout, "fn": fn,
         "rows": ",".join("{" + ",".join(rows_k) + "}" for rows_k in rows)})
     elf = tmp_path / f"{name}.elf"
-    avr.compile_elf([src], elf)
+    # linked with the target's own soft-float routines, as every firmware image is (the cost
+    # table's figures are theirs)
+    avr.compile_elf([src, *costtable.runtime(targets.get("atmega2560"), tmp_path)], elf)
     steps, _ = avr.simulate(elf, timed=fn)
     assert len(steps) == len(rows)
     return elf, [s["kernel_cycles"] for s in steps]
@@ -182,7 +190,7 @@ def test_a_known_constant_operand_tightens_the_bound_and_stays_a_bound(tmp_path)
     """x * 17386.848f (the laws' U1 / 4b) and x / 1.5f: the cost table's figure for the
     constant's exponent replaces the routine's worst case (subnormal operands, any constant);
     every operand class of x (each exponent, subnormals, zero, infinity, NaN) stays within it,
-    the old bound was 100+ cycles looser per operation."""
+    the old bound was 30+ cycles looser per operation (the routines' own worst cases, fplib.S)."""
     code = ("__attribute__((noinline)) void f(const uint32_t *in, uint32_t *out)\n{\n"
             "  float x, y;\n  memcpy(&x, in, 4);\n  y = x * 17386.848f;\n  y = y + x / 1.5f;\n"
             "  memcpy(out, &y, 4);\n}\n")
@@ -192,7 +200,7 @@ def test_a_known_constant_operand_tightens_the_bound_and_stays_a_bound(tmp_path)
     old = wcet.Program(elf, costs).bound("f")
     new = wcet.Program(elf, costs, costtable.load_constant()).bound("f")
     assert new.path == {"__mulsf3": 1, "__divsf3": 1, "__addsf3": 1}
-    assert max(cyc) <= new.cycles < old.cycles - 2 * 100
+    assert max(cyc) <= new.cycles < old.cycles - 2 * 30
     const = costtable.load_constant()
     e_mul, e_div = 0x46 * 2 + 1, 0x3F * 2 + 1          # 17386.848 = 0x4687D5B2, 1.5 = 0x3FC00000
     assert new.path_cycles["__mulsf3"] == const["__mulsf3"][1][e_mul] < costs["__mulsf3"]
