@@ -60,6 +60,17 @@ SWEEP_CONFIG = ("T", "h", "n_sub", "n_steps", "motor_lag", "omega_init", "gyro_s
 (s), plant step (s), plant steps per control period, control steps, motor lag factor
 exp(-h/tau) (0: no lag), rotor speed at t = 0 (rad/s), gyro noise std (rad/s), gyro biases
 (rad/s), attitude noise std (rad)."""
+BOARD_CONFIG = ("n_skip", "n_read", "n_armed", "pil_seed", "esc_omega_max", "esc_period",
+                "esc_phase", "esc_latency", "rc")
+"""Per-vehicle settings of the sweep loop's board model (an estimator run only; the PIL's
+timeline, symquad.pil.board_timeline), in this order: MPU-6000 samples before the firmware
+reads its first (drawn, unread), samples the firmware read on the stand before the release (its
+calibration's included), the last of those it ran the law on (armed), the IMU seeded with the
+vehicle's seed itself as the PIL's MPU-6000 (1) or from the sweep's stream (0), the ESC's rotor
+speed at the longest pulse (rad/s; 0: no ESC quantisation, the law's command itself), the ESC
+frame (s; 0: the command reaches the rotors at the sample), the first BOTTOM of a frame at or
+after t = 0 less whole frames (s), the compare-register write after the sample (s), the law's
+reference from the receiver's frames (1; ``board_ppm``) or the exact one (0)."""
 DOUBLE_SOURCES = ("plant.c", "sweep_aux.c", "sim_imu.c")
 """CasADi-generated double code, compiled with its own flags (not -Wdouble-promotion material)."""
 
@@ -215,7 +226,7 @@ def build_library(params_path=None, gains_path=None) -> Path:
         version=symquad.__version__, laws=metas, scenarios=SCENARIOS, n_plant=len(PLANT_PARAMS),
         estimators=[{"name": e} for e in estimator_names()] if "symquad_board.c" in srcs else [],
         cal_max_attempts=CAL_MAX_ATTEMPTS, plant_g=PLANT_PARAMS.index("g"),
-        config=SWEEP_CONFIG, sz_w=max(sz_w, aux_w), sz_iw=max(sz_iw, aux_iw))
+        config=SWEEP_CONFIG, board_config=BOARD_CONFIG, sz_w=max(sz_w, aux_w), sz_iw=max(sz_iw, aux_iw))
     lib = _cache_dir() / f"host-{build_key(gcc, cflags, srcs)}.so"
     if lib.is_file():
         return lib
@@ -434,7 +445,8 @@ class CompiledController:
         return out
 
     def sweep(self, x0, plant, cfg, seeds, scenario: str = "regulate", trajectory: bool = False,
-              estimator: str | None = None, imu_params=None, imu_rest_params=None):
+              estimator: str | None = None, imu_params=None, imu_rest_params=None, board=None,
+              board_ppm=None):
         """Run N vehicles of the sweep loop (host_sweep.c.j2) in C.  ``x0``: (N, 13);
         ``plant``: (N, 11) in PLANT_PARAMS order; ``cfg``: (N, len(SWEEP_CONFIG)); ``seeds``:
         (N,) unsigned 64-bit; ``scenario``: one of closedloop.SCENARIOS.  Returns dict(err
@@ -444,7 +456,10 @@ class CompiledController:
         None = the attitude-noise model of ``cfg``; a name of symquad.estimators closes the loop
         through the IMU model (``imu_params``: (N, imu.N_PARAMS), symquad.imu.param_array) and
         that estimator: the law gets its estimate; ``imu_rest_params`` (default ``imu_params``)
-        the same IMU standing still for the start-up calibration (symquad.imu.at_rest)."""
+        the same IMU standing still for the start-up calibration (symquad.imu.at_rest).
+        ``board`` ((N, len(BOARD_CONFIG)), estimator runs only): the board's timeline and I/O
+        (BOARD_CONFIG); ``board_ppm`` ((N, rows, board_ppm_channels()) whole microseconds) the receiver's frame
+        the firmware holds at each step from the first armed one (symquad.pil.board_frames)."""
         from .closedloop import SCENARIOS
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
@@ -468,6 +483,20 @@ class CompiledController:
                                                        else imu_rest_params), dtype=np.float64)
             if imu_r.shape != imu_p.shape:
                 raise ValueError(f"sweep: imu_rest_params {imu_r.shape}, imu_params {imu_p.shape}")
+        bd = ppm = None
+        rows = 0
+        if board is not None:
+            if est_index < 0:
+                raise ValueError("sweep: a board model needs an estimator")
+            bd = np.ascontiguousarray(np.atleast_2d(board), dtype=np.float64)
+            if bd.shape != (n, len(BOARD_CONFIG)):
+                raise ValueError(f"sweep: board {bd.shape} for {n} vehicles of {len(BOARD_CONFIG)} columns")
+            if board_ppm is not None:
+                ppm_width = board_ppm_channels()
+                ppm = np.ascontiguousarray(board_ppm, dtype=np.uint16)
+                if ppm.ndim != 3 or ppm.shape[0] != n or ppm.shape[2] != ppm_width or ppm.shape[1] < 1:
+                    raise ValueError(f"sweep: board_ppm {ppm.shape}, expected ({n}, rows, {ppm_width})")
+                rows = ppm.shape[1]
         if plant.shape != (n, len(PLANT_PARAMS)) or cfg.shape != (n, len(SWEEP_CONFIG)) \
                 or seeds.shape != (n,):
             raise ValueError(f"sweep: x0 {x0.shape}, plant {plant.shape}, cfg {cfg.shape} and "
@@ -490,7 +519,8 @@ class CompiledController:
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, dp, dp, dp,
                        ctypes.POINTER(ctypes.c_uint64), dp, ip, ip, ip, dp, dp, dp, fp, ip,
-                       dp, dp, ctypes.c_int, ip, ip, ctypes.POINTER(ctypes.c_int16), fp]
+                       dp, dp, ctypes.c_int, ip, ip, ctypes.POINTER(ctypes.c_int16), fp, dp,
+                       ctypes.POINTER(ctypes.c_uint16), ctypes.c_int]
         ptr = lambda a, t: a.ctypes.data_as(t) if a is not None else None  # noqa: E731
         rc = fn(n, SCENARIOS.index(scenario), m_max, ptr(x0, dp), ptr(plant, dp), ptr(cfg, dp),
                 ptr(seeds, ctypes.POINTER(ctypes.c_uint64)), ptr(out["err"], dp),
@@ -498,10 +528,18 @@ class CompiledController:
                 ptr(out["max_omega"], dp), ptr(out["x_final"], dp), ptr(out.get("traj"), dp),
                 ptr(out.get("omega_cmd"), fp), ptr(out.get("status"), ip), ptr(imu_p, dp), ptr(imu_r, dp), est_index,
                 ptr(out["imu_clip"], ip), ptr(out["est_flag"], ip),
-                ptr(out.get("imu_raw"), ctypes.POINTER(ctypes.c_int16)), ptr(out.get("est_q"), fp))
+                ptr(out.get("imu_raw"), ctypes.POINTER(ctypes.c_int16)), ptr(out.get("est_q"), fp),
+                ptr(bd, dp), ptr(ppm, ctypes.POINTER(ctypes.c_uint16)), rows)
         if rc != n:
             raise RuntimeError(f"symquad_sweep_{self.law} returned {rc} for {n} vehicles")
         return out
+
+
+def board_ppm_channels() -> int:
+    """The channels of the firmware's PPM frame (SYMQUAD_PPM_MAX_CHANNELS: target.toml
+    [board.ppm] max_channels), the row width of the sweep's ``board_ppm``."""
+    from .codegen import targets
+    return int(targets.get(targets.DEFAULT).board["ppm"]["max_channels"])
 
 
 def sweep_normals(seed: int, stream: int, n: int) -> np.ndarray:

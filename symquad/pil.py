@@ -393,7 +393,8 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
         elif tag == "serial":
             t, _, txt = rest.partition(" ")
             serial.append((float(t), txt))
-        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write"):
+        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write", "sample0",
+                     "switch_cycle", "release_cycle"):
             events[tag] = float(rest)
         elif tag == "end":
             v = [int(x) for x in rest.split()]

@@ -95,6 +95,7 @@ typedef struct pil {
   /* state */
   double x[13], om[4], cmd[4], t_plant;
   int held, n_rec;
+  unsigned long long n_samples;
   double t_arm, t_switch, t_release, t_gesture_frame, t_arm_write;
   avr_cycle_count_t release_cycle, last_ocr_write, awake, end_cycle;
   double flight_s;
@@ -138,11 +139,15 @@ static void plant_advance(pil *s, double t)
   }
 }
 
+static void release_now(pil *s);
+
 static void imu_sample(void *ctx, double t, int gyro_fs, int accel_fs, uint8_t out[14])
 {
   pil *s = ctx;
   double w_b[3] = {0.0, 0.0, 0.0}, f_b[3] = {0.0, 0.0, 0.0};
   sim_imu_raw raw;
+  if (s->held && s->release_cycle && s->avr->cycle >= s->release_cycle) release_now(s);
+  if (!s->n_samples++) printf("sample0 %llu\n", (unsigned long long)s->avr->cycle);
   plant_advance(s, t);
   {
     const double *arg[3] = {s->x, s->om, s->p};
@@ -195,11 +200,14 @@ static void sticks(void *ctx, double t, double us[PPM_MAX_CH])
   if (s->t_switch < 0 && s->gesture_at >= 0 &&
       (s->t_arm >= 0 || t >= s->gesture_at + s->gesture_max)) {
     s->t_switch = t;
-    s->t_release = t + s->release_after;
-    s->release_cycle = pil_cycles(s->avr, s->t_release);
-    s->t_release = pil_seconds(s->avr, s->release_cycle);
-    printf("switch %.6f\n", t);
-    avr_cycle_timer_register(s->avr, s->release_cycle - s->avr->cycle, release, s);
+    /* the hand lets go release_after_s later, at the MPU-6000's next sample instant (just
+     * before the sample: t = 0 of the flight is a sample instant, as in `simulate`); should no
+     * sample come within a record period, then */
+    s->release_cycle = pil_cycles(s->avr, t + s->release_after);
+    s->t_release = pil_seconds(s->avr, s->release_cycle);   /* until the release itself */
+    printf("switch %.6f\nswitch_cycle %llu\n", t, (unsigned long long)s->avr->cycle);
+    avr_cycle_timer_register(s->avr, s->release_cycle + pil_cycles(s->avr, s->record_T) - s->avr->cycle,
+                             release, s);
   }
   if (s->t_switch < 0 || s->n_flight == 0)
     memcpy(us, seg_at(s->pre, s->n_pre, t)->us, sizeof(double) * PPM_MAX_CH);
@@ -277,18 +285,27 @@ static avr_cycle_count_t record(avr_t *avr, avr_cycle_count_t when, void *param)
 
 static avr_cycle_count_t release(avr_t *avr, avr_cycle_count_t when, void *param)
 {
-  pil *s = param;
+  (void)avr;
   (void)when;
+  if (((pil *)param)->held) release_now(param);
+  return 0;
+}
+
+/* the vehicle let go now: the flight's t = 0 */
+static void release_now(pil *s)
+{
+  avr_t *avr = s->avr;
+  s->release_cycle = avr->cycle;
+  s->t_release = pil_seconds(avr, s->release_cycle);
   plant_advance(s, s->t_release);
   s->held = 0;
-  printf("release %.6f\n", s->t_release);
+  printf("release %.6f\nrelease_cycle %llu\n", s->t_release, (unsigned long long)s->release_cycle);
   /* the run ends flight_s after the release; the faults' times count from it */
   if (s->flight_s > 0) s->end_cycle = s->release_cycle + pil_cycles(avr, s->flight_s) + 1;
   if (s->ppm_stop_at >= 0) s->rc.stop_at = s->release_cycle + pil_cycles(avr, s->ppm_stop_at) + 1;
   if (s->imu_dead_at >= 0) s->mpu.dead_from = s->release_cycle + pil_cycles(avr, s->imu_dead_at) + 1;
   record_now(s);
   avr_cycle_timer_register(avr, pil_cycles(avr, s->record_T), record, s);
-  return 0;
 }
 
 static void no_sleep(avr_t *avr, avr_cycle_count_t how_long)
