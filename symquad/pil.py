@@ -302,16 +302,18 @@ def _esc_pins(tgt) -> tuple[list[str], list[str], list[int]]:
 
 def _ppm_us(P, throttle: float, roll: float, pitch: float, yaw: float, rc_map) -> list[float]:
     """The 8 PPM channels (us) of stick positions (throttle 0..1, the others -1..1 from the
-    shortest to the longest pulse); unmapped channels at the minimum."""
+    shortest to the longest pulse); unmapped channels at the minimum.  Whole microseconds (a
+    receiver's resolution, rounded half up): Timer5 measures each as exactly twice as many
+    0.5 us ticks, and the decoder's frame holds it unchanged (board_frames)."""
     chan, _ = rc_map
     lo, hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     v = {"throttle": lo + throttle * (hi - lo)}
     for name, s in (("roll", roll), ("pitch", pitch), ("yaw", yaw)):
         v[name] = mid + s * half
-    out = [lo] * PPM_CHANNELS
+    out = [float(math.floor(lo + 0.5))] * PPM_CHANNELS
     for name, c in chan.items():
-        out[c] = v[name]
+        out[c] = float(math.floor(v[name] + 0.5))
     return out
 
 
@@ -327,15 +329,14 @@ def config_text(*, elf, scenario: Scenario, duration, rate_hz, seed, P, tgt, mot
     """The board model's configuration file for one run."""
     pd = P.plant_dict()
     plant = plant if plant is not None else [pd[k] for k in compiled.PLANT_PARAMS]
-    rc_map = _rc_map(tgt)
     pins, oc, ocr = _esc_pins(tgt)
     T = 1.0 / rate_hz
     h = T / cl.plant_substeps(rate_hz)
     from . import sim
     x0 = sim.initial_state(scenario.initial_euler)
-    hov = hover_throttle(P)
     t_g = gesture_at(tgt, rate_hz)
-    total = (t_g + GESTURE_MAX_S + RELEASE_AFTER_S + duration) if gesture else duration
+    # the release waits for the next sample instant: at most a period more
+    total = (t_g + GESTURE_MAX_S + RELEASE_AFTER_S + T + duration) if gesture else duration
     lines = [f"elf {elf}", f"mcu {tgt.simulator['mcu']}", f"f_cpu {tgt.f_cpu}",
              f"duration_s {total!r}", f"flight_s {float(duration)!r}", f"plant_h_s {h!r}",
              f"motor_tau_s {float(motor_tau)!r}",
@@ -352,15 +353,125 @@ def config_text(*, elf, scenario: Scenario, duration, rate_hz, seed, P, tgt, mot
              "x0 " + " ".join(repr(float(v)) for v in x0),
              "imu_params " + " ".join(repr(float(v)) for v in imu_mod.param_array(P, rate_hz)),
              f"imu_seed {int(seed)}"]
-    # the gesture: throttle low + yaw right (the longest yaw pulse)
-    low = _ppm_us(P, 0.0, 0.0, 0.0, 0.0, rc_map)
-    arm = _ppm_us(P, 0.0, 0.0, 0.0, 1.0, rc_map)
-    lines.append("pre 0.0 " + " ".join(f"{v:.3f}" for v in low))
-    lines.append(f"pre {t_g!r} " + " ".join(f"{v:.3f}" for v in arm))
-    for t, thr, r, p_, y in scenario.sticks:
-        us = _ppm_us(P, hov if thr is None else thr, r, p_, y, rc_map)
+    pre, flight = stick_segments(scenario, P, tgt, rate_hz)
+    for t, us in pre:
+        lines.append(f"pre {t!r} " + " ".join(f"{v:.3f}" for v in us))
+    for t, us in flight:
         lines.append(f"flight {t!r} " + " ".join(f"{v:.3f}" for v in us))
     return "\n".join(lines) + "\n"
+
+
+def stick_segments(scenario: Scenario, P, tgt, rate_hz: float) -> tuple[list, list]:
+    """The receiver's channels (us) over time: before the switch (absolute t: sticks low and
+    centred, from gesture_at the arming gesture, throttle low + yaw right, the longest yaw
+    pulse) and after it (flight t from the release: the scenario's sticks, "hover" the hover
+    throttle)."""
+    rc_map = _rc_map(tgt)
+    hov = hover_throttle(P)
+    pre = [(0.0, _ppm_us(P, 0.0, 0.0, 0.0, 0.0, rc_map)),
+           (gesture_at(tgt, rate_hz), _ppm_us(P, 0.0, 0.0, 0.0, 1.0, rc_map))]
+    flight = [(t, _ppm_us(P, hov if thr is None else thr, r, p_, y, rc_map))
+              for t, thr, r, p_, y in scenario.sticks]
+    return pre, flight
+
+
+PPM_FIRST_FRAME_S = 1e-3
+"""The receiver's first frame after power-on (codegen/pil/ppm.c)."""
+
+
+def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
+    """The board's timeline of one PIL run, in the sweep loop's board model's terms
+    (compiled.BOARD_CONFIG): the MPU-6000 samples before the firmware's first burst read,
+    the samples it read on the stand before the release and the last of them it ran the law
+    on, the ESC's frame, the phase of its BOTTOMs against the release (the flight's t = 0, a
+    sample instant) and the mean time from a sample to the loop's last compare write; plus
+    the cycles board_frames needs."""
+    f = tr.f_cpu
+    pc = int(round(f / rate_hz))
+    s0 = int(tr.ctl[0, 1])                         # the first sample the firmware read
+    rel = int(tr.events["release_cycle"])
+    idx = lambda c: int(round((c - s0) / pc))      # noqa: E731  (the sample grid from it)
+    if (rel - s0) % pc:
+        raise PilError(f"the release at cycle {rel} is not a sample instant of the grid from {s0}")
+    first = int(tr.events["samples_at_first_burst"]) - 1
+    n_read = idx(rel)
+    armed_at = tr.events.get("arm_write")
+    n_armed = 0 if armed_at is None else idx(rel) - int((armed_at * f - s0) // pc)
+    frame = tgt.firmware["esc_period_us"] * 1e-6
+    fc = int(round(frame * f))
+    p0 = tr.pulses[(tr.pulses[:, 0] == 0) & (tr.pulses[:, 1] >= rel)]
+    phase = float(((int(p0[0, 1]) - rel) % fc) / f) if len(p0) else 0.0
+    c = tr.ctl
+    after = c[:-1, 1] >= rel
+    loop = (c[1:, 3] - c[:-1, 1])[after]
+    return {"n_skip": first, "n_read": n_read, "n_armed": n_armed, "pil_seed": 1,
+            "esc_omega_max": float(P.model_dict()["omega_max"]), "esc_period": frame,
+            "esc_phase": phase, "esc_latency": float(loop.mean() / f) if len(loop) else 0.0,
+            "rc": 1, "f_cpu": f, "rate_hz": rate_hz, "release_cycle": rel,
+            "switch_cycle": int(tr.events["switch_cycle"]),
+            "release_nominal_cycle": int(round((tr.events["switch_cycle"] / f + RELEASE_AFTER_S) * f))}
+
+
+def board_inputs(timeline: dict, scenario, duration: float, P=None, tgt=None, **off) -> dict:
+    """The board model of `simulate --compiled --estimator` (sweep.simulate_compiled's
+    ``board``) that sees what the PIL run of ``timeline`` saw; ``off``: effects left out
+    (stand, esc_quant, esc_timing, rc, pil_seed = True), for the decomposition."""
+    from .codegen import targets
+    P = P if P is not None else params_mod.load()
+    tgt = tgt or targets.get("atmega2560")
+    sc = scenario if isinstance(scenario, Scenario) else builtin_scenario(scenario, duration, P, tgt)
+    cfg = {k: timeline[k] for k in compiled.BOARD_CONFIG}
+    if off.get("stand"):
+        cfg.update(n_skip=0, n_read=0, n_armed=0)
+    if off.get("esc_quant"):
+        cfg["esc_omega_max"] = 0.0
+    if off.get("esc_timing"):
+        cfg["esc_period"] = 0.0
+    if off.get("rc"):
+        cfg["rc"] = 0
+    if off.get("pil_seed"):
+        cfg["pil_seed"] = 0
+    n = int(round(duration * timeline["rate_hz"]))
+    frames = board_frames(dict(timeline, n_armed=cfg["n_armed"]), sc, n, P, tgt) if cfg["rc"] else None
+    return {"config": cfg, "frames": frames}
+
+
+def board_frames(timeline: dict, scenario: Scenario, n_steps: int, P, tgt) -> np.ndarray:
+    """The receiver's frame (us, compiled.board_ppm_channels() wide) the firmware holds at each
+    step from the first armed one (flight steps -n_armed .. n_steps - 1): the frame whose
+    sync (the next frame's first rising edge) came before the step's sample.  A frame's
+    channels are the sticks at its start (codegen/pil/ppm.c): the gesture's before the switch,
+    the scenario's after it at the frame's time from the release (the nominal release until it
+    happened, as the board model)."""
+    from . import compiled
+    f = timeline["f_cpu"]
+    pc = int(round(f / timeline["rate_hz"]))
+    a0 = int(round(PPM_FIRST_FRAME_S * f))
+    fc = int(round(PPM_FRAME_S * f))
+    rel, sw = timeline["release_cycle"], timeline["switch_cycle"]
+    pre, flight = stick_segments(scenario, P, tgt, timeline["rate_hz"])
+    width = compiled.board_ppm_channels()
+
+    def seg_at(seg, t):
+        cur = seg[0][1]
+        for ts, us in seg[1:]:
+            if ts <= t:
+                cur = us
+        return cur
+    rows = []
+    for k in range(-timeline["n_armed"], n_steps):
+        sample = rel + k * pc
+        j = (sample - a0) // fc - 1          # the last frame whose next frame began by the sample
+        start = a0 + j * fc
+        if j < 0:
+            us = [0.0] * PPM_CHANNELS
+        elif start < sw:
+            us = seg_at(pre, start / f)
+        else:
+            r = rel if start >= rel else timeline["release_nominal_cycle"]
+            us = seg_at(flight, (start - r) / f)
+        rows.append([int(v) for v in us] + [0] * (width - PPM_CHANNELS))
+    return np.array(rows, np.uint16)
 
 
 @dataclasses.dataclass
@@ -393,7 +504,7 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
         elif tag == "serial":
             t, _, txt = rest.partition(" ")
             serial.append((float(t), txt))
-        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write", "sample0",
+        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write", "samples_at_first_burst",
                      "switch_cycle", "release_cycle"):
             events[tag] = float(rest)
         elif tag == "end":
@@ -601,6 +712,8 @@ def run(law: str, scenario="regulate", duration: float = 5.0, seed: int = 0, fw=
         "cpu_s": tr.cpu_s,
         "cpu_per_simulated_s": tr.cpu_s / max(tr.end.get("cycles", 1) / tgt.f_cpu, 1e-9),
     }
+    if rel is not None and "samples_at_first_burst" in tr.events and len(tr.ctl):
+        report["board_timeline"] = board_timeline(tr, rate, P, tgt)
     for key, t_f in (("ppm_stop_s", sc.ppm_stop_s), ("imu_dead_s", sc.imu_dead_s)):
         if t_f >= 0 and rel is not None:
             t_abs = rel + t_f

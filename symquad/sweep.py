@@ -396,16 +396,26 @@ def imu_arrays(P, values: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def run_vehicles(controller, P, values, seeds, scenario: str, duration: float,
-                 trajectory: bool = False, estimator: str | None = None):
+                 trajectory: bool = False, estimator: str | None = None, board: dict | None = None):
     """Runs with these parameters and seeds through the sweep loop: (metrics, raw output,
     cfg).  ``estimator``: None = the attitude-noise model; a name = through the IMU model and
-    that estimator."""
+    that estimator.  ``board`` (with an estimator): the board model of the sweep loop for
+    every vehicle, {"config": {compiled.BOARD_CONFIG name: value}, "frames": (rows, channels)
+    or None} (symquad.pil.board_inputs)."""
     x0, plant, cfg = vehicle_arrays(P, values, duration)
     imu_p = imu_arrays(P, values) if estimator is not None else None
     from . import imu
+    bd = frames = None
+    if board is not None:
+        n = len(x0)
+        bd = np.tile([float(board["config"][c]) for c in compiled.BOARD_CONFIG], (n, 1))
+        if board.get("frames") is not None:
+            frames = np.broadcast_to(np.asarray(board["frames"], np.uint16),
+                                     (n, *np.shape(board["frames"])))
     out = controller.sweep(x0, plant, cfg, np.asarray(seeds, np.int64).astype(np.uint64), scenario,
                            trajectory=trajectory, estimator=estimator, imu_params=imu_p,
-                           imu_rest_params=imu.at_rest(imu_p, P) if imu_p is not None else None)
+                           imu_rest_params=imu.at_rest(imu_p, P) if imu_p is not None else None,
+                           board=bd, board_ppm=frames)
     return metrics(out, cfg, scenario), out, cfg
 
 
@@ -422,10 +432,11 @@ def run_values_full(values: dict[str, float], P, G, estimator=None) -> dict[str,
 
 def simulate_compiled(law: str, values: dict[str, float], seed: int, scenario: str = "regulate",
                       duration: float = DEFAULT_DURATION_S, params=None, gains=None,
-                      controller=None, estimator: str | None = None):
+                      controller=None, estimator: str | None = None, board: dict | None = None):
     """One run of the compiled closed loop (``symquad simulate --compiled``): the metrics in
     the form of closedloop.Result.metrics plus the run's row, and a closedloop.Result (the
-    states at the control instants) for plotting."""
+    states at the control instants) for plotting.  ``board``: the sweep loop's board model
+    (run_vehicles; an estimator run)."""
     from . import attitude as att
     from . import laws as laws_mod
     P = params if params is not None else params_mod.load()
@@ -434,7 +445,8 @@ def simulate_compiled(law: str, values: dict[str, float], seed: int, scenario: s
     check_values(full)
     ctl = controller if controller is not None else compiled.load(law, params=P, gains=G)
     row, out, cfg = run_vehicles(ctl, P, {k: np.array([v]) for k, v in full.items()}, [seed],
-                                 scenario, duration, trajectory=True, estimator=estimator)
+                                 scenario, duration, trajectory=True, estimator=estimator,
+                                 board=board)
     row = {k: v[0].item() for k, v in row.items()}
     rate = full["rate"]
     col = {c: i for i, c in enumerate(compiled.SWEEP_CONFIG)}

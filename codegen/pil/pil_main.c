@@ -94,8 +94,7 @@ typedef struct pil {
   segment pre[MAX_SEG], flight[MAX_SEG];  /* before the switch (absolute t) / after (flight t) */
   /* state */
   double x[13], om[4], cmd[4], t_plant;
-  int held, n_rec;
-  unsigned long long n_samples;
+  int held, n_rec, bursts;
   double t_arm, t_switch, t_release, t_gesture_frame, t_arm_write;
   avr_cycle_count_t release_cycle, last_ocr_write, awake, end_cycle;
   double flight_s;
@@ -147,7 +146,6 @@ static void imu_sample(void *ctx, double t, int gyro_fs, int accel_fs, uint8_t o
   double w_b[3] = {0.0, 0.0, 0.0}, f_b[3] = {0.0, 0.0, 0.0};
   sim_imu_raw raw;
   if (s->held && s->release_cycle && s->avr->cycle >= s->release_cycle) release_now(s);
-  if (!s->n_samples++) printf("sample0 %llu\n", (unsigned long long)s->avr->cycle);
   plant_advance(s, t);
   {
     const double *arg[3] = {s->x, s->om, s->p};
@@ -219,6 +217,9 @@ static void sticks(void *ctx, double t, double us[PPM_MAX_CH])
 static void on_burst(void *ctx, avr_cycle_count_t when)
 {
   pil *s = ctx;
+  /* the MPU-6000 samples up to the firmware's first burst read (its start-up's unread ones
+   * included, at the chip's rate before the configuration) */
+  if (!s->bursts++) printf("samples_at_first_burst %llu\n", (unsigned long long)s->mpu.samples);
   printf("ctl %llu %llu %llu %llu\n", (unsigned long long)when,
          (unsigned long long)pil_cycles(s->avr, s->t_plant), (unsigned long long)s->awake,
          (unsigned long long)s->last_ocr_write);
