@@ -61,15 +61,15 @@ SWEEP_CONFIG = ("T", "h", "n_sub", "n_steps", "motor_lag", "omega_init", "gyro_s
 exp(-h/tau) (0: no lag), rotor speed at t = 0 (rad/s), gyro noise std (rad/s), gyro biases
 (rad/s), attitude noise std (rad)."""
 BOARD_CONFIG = ("n_skip", "n_read", "n_armed", "pil_seed", "esc_omega_max", "esc_period",
-                "esc_phase", "esc_latency", "rc")
+                "esc_phase_1", "esc_phase_2", "esc_phase_3", "esc_phase_4", "esc_latency", "rc")
 """Per-vehicle settings of the sweep loop's board model (an estimator run only; the PIL's
 timeline, symquad.pil.board_timeline), in this order: MPU-6000 samples before the firmware
 reads its first (drawn, unread), samples the firmware read on the stand before the release (its
 calibration's included), the last of those it ran the law on (armed), the IMU seeded with the
 vehicle's seed itself as the PIL's MPU-6000 (1) or from the sweep's stream (0), the ESC's rotor
 speed at the longest pulse (rad/s; 0: no ESC quantisation, the law's command itself), the ESC
-frame (s; 0: the command reaches the rotors at the sample), the first BOTTOM of a frame at or
-after t = 0 less whole frames (s), the compare-register write after the sample (s), the law's
+frame (s; 0: the command reaches the rotors at the sample), per motor of the mixing (3.8) the
+first BOTTOM of its timer's frame at or after t = 0 (s), the compare-register write after the sample (s), the law's
 reference from the receiver's frames (1; ``board_ppm``) or the exact one (0)."""
 DOUBLE_SOURCES = ("plant.c", "sweep_aux.c", "sim_imu.c")
 """CasADi-generated double code, compiled with its own flags (not -Wdouble-promotion material)."""

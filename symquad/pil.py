@@ -399,14 +399,16 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
     n_armed = 0 if armed_at is None else idx(rel) - int((armed_at * f - s0) // pc)
     frame = tgt.firmware["esc_period_us"] * 1e-6
     fc = int(round(frame * f))
-    p0 = tr.pulses[(tr.pulses[:, 0] == 0) & (tr.pulses[:, 1] >= rel)]
-    phase = float(((int(p0[0, 1]) - rel) % fc) / f) if len(p0) else 0.0
+    phase = {}
+    for ch in range(4):              # motor ch + 1's timer: its pulses start at its BOTTOMs
+        p0 = tr.pulses[(tr.pulses[:, 0] == ch) & (tr.pulses[:, 1] >= rel)]
+        phase[f"esc_phase_{ch + 1}"] = float(((int(p0[0, 1]) - rel) % fc) / f) if len(p0) else 0.0
     c = tr.ctl
     after = c[:-1, 1] >= rel
     loop = (c[1:, 3] - c[:-1, 1])[after]
     return {"n_skip": first, "n_read": n_read, "n_armed": n_armed, "pil_seed": 1,
             "esc_omega_max": float(P.model_dict()["omega_max"]), "esc_period": frame,
-            "esc_phase": phase, "esc_latency": float(loop.mean() / f) if len(loop) else 0.0,
+            **phase, "esc_latency": float(loop.mean() / f) if len(loop) else 0.0,
             "rc": 1, "f_cpu": f, "rate_hz": rate_hz, "release_cycle": rel,
             "switch_cycle": int(tr.events["switch_cycle"]),
             "release_nominal_cycle": int(round((tr.events["switch_cycle"] / f + RELEASE_AFTER_S) * f))}

@@ -50,11 +50,13 @@ static void esc_edge(struct avr_irq_t *irq, uint32_t value, void *param)
     }
     ocr = e->avr->data[cp->r_ocr] | (cp->r_ocrh ? (uint32_t)e->avr->data[cp->r_ocrh] << 8 : 0u);
     if (in->last_rise) e->period_us[in->ch] = (double)(now - in->last_rise) * 1e6 / e->avr->frequency;
-    in->last_rise = in->rise = now;
+    /* the hardware raises the pin at BOTTOM itself (simavr a few cycles later, between
+     * instructions): the pulse counts from there, to the cycle */
+    in->last_rise = in->rise = t->tov_base;
     in->width = (avr_cycle_count_t)(ocr + 1u) * t->cs_div_value;
     if (in->width > t->tov_cycles) in->width = t->tov_cycles;
     in->counting = 1;
-    avr_cycle_timer_register(e->avr, in->width, esc_fall, in);
+    avr_cycle_timer_register(e->avr, in->rise + in->width - now, esc_fall, in);
   } else if (in->counting) {
     const avr_cycle_count_t w = now - in->rise;
     in->counting = 0;

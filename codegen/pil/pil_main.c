@@ -170,7 +170,9 @@ static void on_pulse(void *ctx, int ch, avr_cycle_count_t rise, avr_cycle_count_
   pil *s = ctx;
   const double us = (double)width * 1e6 / (double)s->avr->frequency;
   const double u = fmin(fmax((us - s->pulse_min) / (s->pulse_max - s->pulse_min), 0.0), 1.0);
-  plant_advance(s, pil_seconds(s->avr, s->avr->cycle));
+  /* the ESC takes the command at the falling edge, rise + width to the cycle (simavr runs the
+   * timer's callback after the instruction that crossed it, a few cycles later) */
+  plant_advance(s, pil_seconds(s->avr, rise + width));
   s->cmd[ch] = u * s->omega_max;
   printf("p %d %llu %llu\n", ch, (unsigned long long)rise, (unsigned long long)width);
   if (s->t_arm < 0 && us > s->pulse_min + ARM_MARGIN_US && s->gesture_at >= 0 &&
