@@ -446,7 +446,7 @@ class CompiledController:
 
     def sweep(self, x0, plant, cfg, seeds, scenario: str = "regulate", trajectory: bool = False,
               estimator: str | None = None, imu_params=None, imu_rest_params=None, board=None,
-              board_ppm=None):
+              board_ppm=None, board_latency=None):
         """Run N vehicles of the sweep loop (host_sweep.c.j2) in C.  ``x0``: (N, 13);
         ``plant``: (N, 11) in PLANT_PARAMS order; ``cfg``: (N, len(SWEEP_CONFIG)); ``seeds``:
         (N,) unsigned 64-bit; ``scenario``: one of closedloop.SCENARIOS.  Returns dict(err
@@ -459,7 +459,9 @@ class CompiledController:
         the same IMU standing still for the start-up calibration (symquad.imu.at_rest).
         ``board`` ((N, len(BOARD_CONFIG)), estimator runs only): the board's timeline and I/O
         (BOARD_CONFIG); ``board_ppm`` ((N, rows, board_ppm_channels()) whole microseconds) the receiver's frame
-        the firmware holds at each step from the first armed one (symquad.pil.board_frames)."""
+        the firmware holds at each step from the first armed one (symquad.pil.board_frames);
+        ``board_latency`` ((N, rows) s) each of those steps' compare write after its sample
+        (default: the board's esc_latency)."""
         from .closedloop import SCENARIOS
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
@@ -483,8 +485,8 @@ class CompiledController:
                                                        else imu_rest_params), dtype=np.float64)
             if imu_r.shape != imu_p.shape:
                 raise ValueError(f"sweep: imu_rest_params {imu_r.shape}, imu_params {imu_p.shape}")
-        bd = ppm = None
-        rows = 0
+        bd = ppm = lat = None
+        rows = lat_rows = 0
         if board is not None:
             if est_index < 0:
                 raise ValueError("sweep: a board model needs an estimator")
@@ -497,6 +499,11 @@ class CompiledController:
                 if ppm.ndim != 3 or ppm.shape[0] != n or ppm.shape[2] != ppm_width or ppm.shape[1] < 1:
                     raise ValueError(f"sweep: board_ppm {ppm.shape}, expected ({n}, rows, {ppm_width})")
                 rows = ppm.shape[1]
+            if board_latency is not None:
+                lat = np.ascontiguousarray(np.atleast_2d(board_latency), dtype=np.float64)
+                if lat.ndim != 2 or lat.shape[0] != n:
+                    raise ValueError(f"sweep: board_latency {lat.shape}, expected ({n}, rows)")
+                lat_rows = lat.shape[1]
         if plant.shape != (n, len(PLANT_PARAMS)) or cfg.shape != (n, len(SWEEP_CONFIG)) \
                 or seeds.shape != (n,):
             raise ValueError(f"sweep: x0 {x0.shape}, plant {plant.shape}, cfg {cfg.shape} and "
@@ -520,7 +527,7 @@ class CompiledController:
         fn.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, dp, dp, dp,
                        ctypes.POINTER(ctypes.c_uint64), dp, ip, ip, ip, dp, dp, dp, fp, ip,
                        dp, dp, ctypes.c_int, ip, ip, ctypes.POINTER(ctypes.c_int16), fp, dp,
-                       ctypes.POINTER(ctypes.c_uint16), ctypes.c_int]
+                       ctypes.POINTER(ctypes.c_uint16), ctypes.c_int, dp, ctypes.c_int]
         ptr = lambda a, t: a.ctypes.data_as(t) if a is not None else None  # noqa: E731
         rc = fn(n, SCENARIOS.index(scenario), m_max, ptr(x0, dp), ptr(plant, dp), ptr(cfg, dp),
                 ptr(seeds, ctypes.POINTER(ctypes.c_uint64)), ptr(out["err"], dp),
@@ -529,7 +536,7 @@ class CompiledController:
                 ptr(out.get("omega_cmd"), fp), ptr(out.get("status"), ip), ptr(imu_p, dp), ptr(imu_r, dp), est_index,
                 ptr(out["imu_clip"], ip), ptr(out["est_flag"], ip),
                 ptr(out.get("imu_raw"), ctypes.POINTER(ctypes.c_int16)), ptr(out.get("est_q"), fp),
-                ptr(bd, dp), ptr(ppm, ctypes.POINTER(ctypes.c_uint16)), rows)
+                ptr(bd, dp), ptr(ppm, ctypes.POINTER(ctypes.c_uint16)), rows, ptr(lat, dp), lat_rows)
         if rc != n:
             raise RuntimeError(f"symquad_sweep_{self.law} returned {rc} for {n} vehicles")
         return out

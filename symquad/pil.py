@@ -395,8 +395,9 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
         raise PilError(f"the release at cycle {rel} is not a sample instant of the grid from {s0}")
     first = int(tr.events["samples_at_first_burst"]) - 1
     n_read = idx(rel)
-    armed_at = tr.events.get("arm_write")
-    n_armed = 0 if armed_at is None else idx(rel) - int((armed_at * f - s0) // pc)
+    # the first step the law ran on: its first compare write off the stop pulse
+    law_at = tr.events.get("law_write_cycle")
+    n_armed = 0 if law_at is None else idx(rel) - int((law_at - s0) // pc)
     frame = tgt.firmware["esc_period_us"] * 1e-6
     fc = int(round(frame * f))
     phase = {}
@@ -406,7 +407,13 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
     c = tr.ctl
     after = c[:-1, 1] >= rel
     loop = (c[1:, 3] - c[:-1, 1])[after]
+    # each step's compare write after its sample, from the first armed step
+    k_of = np.rint((c[:-1, 1] - rel) / pc).astype(np.int64)
+    steps = {int(k): float((w - d) / f) for k, w, d in zip(k_of, c[1:, 3], c[:-1, 1])}
+    latency = [steps.get(k, float(loop.mean() / f) if len(loop) else 0.0)
+               for k in range(-n_armed, int(k_of.max()) + 1)] if len(k_of) else []
     return {"n_skip": first, "n_read": n_read, "n_armed": n_armed, "pil_seed": 1,
+            "step_latency": latency,
             "esc_omega_max": float(P.model_dict()["omega_max"]), "esc_period": frame,
             **phase, "esc_latency": float(loop.mean() / f) if len(loop) else 0.0,
             "rc": 1, "f_cpu": f, "rate_hz": rate_hz, "release_cycle": rel,
@@ -417,7 +424,8 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
 def board_inputs(timeline: dict, scenario, duration: float, P=None, tgt=None, **off) -> dict:
     """The board model of `simulate --compiled --estimator` (sweep.simulate_compiled's
     ``board``) that sees what the PIL run of ``timeline`` saw; ``off``: effects left out
-    (stand, esc_quant, esc_timing, rc, pil_seed = True), for the decomposition."""
+    (stand, esc_quant, esc_timing, rc, pil_seed, step_latency = True), for the
+    decomposition."""
     from .codegen import targets
     P = P if P is not None else params_mod.load()
     tgt = tgt or targets.get("atmega2560")
@@ -435,7 +443,8 @@ def board_inputs(timeline: dict, scenario, duration: float, P=None, tgt=None, **
         cfg["pil_seed"] = 0
     n = int(round(duration * timeline["rate_hz"]))
     frames = board_frames(dict(timeline, n_armed=cfg["n_armed"]), sc, n, P, tgt) if cfg["rc"] else None
-    return {"config": cfg, "frames": frames}
+    lat = None if off.get("step_latency") or off.get("stand") else timeline.get("step_latency")
+    return {"config": cfg, "frames": frames, "latency": lat}
 
 
 def board_frames(timeline: dict, scenario: Scenario, n_steps: int, P, tgt) -> np.ndarray:
@@ -506,7 +515,7 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
         elif tag == "serial":
             t, _, txt = rest.partition(" ")
             serial.append((float(t), txt))
-        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write", "samples_at_first_burst",
+        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write", "samples_at_first_burst", "law_write_cycle",
                      "switch_cycle", "release_cycle"):
             events[tag] = float(rest)
         elif tag == "end":

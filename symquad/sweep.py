@@ -401,21 +401,23 @@ def run_vehicles(controller, P, values, seeds, scenario: str, duration: float,
     cfg).  ``estimator``: None = the attitude-noise model; a name = through the IMU model and
     that estimator.  ``board`` (with an estimator): the board model of the sweep loop for
     every vehicle, {"config": {compiled.BOARD_CONFIG name: value}, "frames": (rows, channels)
-    or None} (symquad.pil.board_inputs)."""
+    or None, "latency": (rows,) or None} (symquad.pil.board_inputs)."""
     x0, plant, cfg = vehicle_arrays(P, values, duration)
     imu_p = imu_arrays(P, values) if estimator is not None else None
     from . import imu
-    bd = frames = None
+    bd = frames = lat = None
     if board is not None:
         n = len(x0)
         bd = np.tile([float(board["config"][c]) for c in compiled.BOARD_CONFIG], (n, 1))
         if board.get("frames") is not None:
             frames = np.broadcast_to(np.asarray(board["frames"], np.uint16),
                                      (n, *np.shape(board["frames"])))
+        if board.get("latency") is not None:
+            lat = np.broadcast_to(np.asarray(board["latency"], float), (n, len(board["latency"])))
     out = controller.sweep(x0, plant, cfg, np.asarray(seeds, np.int64).astype(np.uint64), scenario,
                            trajectory=trajectory, estimator=estimator, imu_params=imu_p,
                            imu_rest_params=imu.at_rest(imu_p, P) if imu_p is not None else None,
-                           board=bd, board_ppm=frames)
+                           board=bd, board_ppm=frames, board_latency=lat)
     return metrics(out, cfg, scenario), out, cfg
 
 

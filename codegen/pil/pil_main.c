@@ -95,6 +95,7 @@ typedef struct pil {
   /* state */
   double x[13], om[4], cmd[4], t_plant;
   int held, n_rec, bursts;
+  avr_cycle_count_t law_write;
   double t_arm, t_switch, t_release, t_gesture_frame, t_arm_write;
   avr_cycle_count_t release_cycle, last_ocr_write, awake, end_cycle;
   double flight_s;
@@ -138,14 +139,15 @@ static void plant_advance(pil *s, double t)
   }
 }
 
-static void release_now(pil *s);
+static void release_now(pil *s, avr_cycle_count_t at);
 
 static void imu_sample(void *ctx, double t, int gyro_fs, int accel_fs, uint8_t out[14])
 {
   pil *s = ctx;
   double w_b[3] = {0.0, 0.0, 0.0}, f_b[3] = {0.0, 0.0, 0.0};
   sim_imu_raw raw;
-  if (s->held && s->release_cycle && s->avr->cycle >= s->release_cycle) release_now(s);
+  if (s->held && s->release_cycle && pil_cycles(s->avr, t) >= s->release_cycle)
+    release_now(s, pil_cycles(s->avr, t));       /* at the sample's instant itself */
   plant_advance(s, t);
   {
     const double *arg[3] = {s->x, s->om, s->p};
@@ -250,6 +252,10 @@ static void ocr_write(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param)
         s->t_arm_write = pil_seconds(avr, avr->cycle);
         printf("arm_write %.6f\n", s->t_arm_write);
       }
+      if (!s->law_write && us != s->pulse_min) {   /* the law's first command (whole us) */
+        s->law_write = avr->cycle;
+        printf("law_write_cycle %llu\n", (unsigned long long)avr->cycle);
+      }
     }
   }
 }
@@ -289,16 +295,15 @@ static avr_cycle_count_t record(avr_t *avr, avr_cycle_count_t when, void *param)
 static avr_cycle_count_t release(avr_t *avr, avr_cycle_count_t when, void *param)
 {
   (void)avr;
-  (void)when;
-  if (((pil *)param)->held) release_now(param);
+  if (((pil *)param)->held) release_now(param, when);
   return 0;
 }
 
 /* the vehicle let go now: the flight's t = 0 */
-static void release_now(pil *s)
+static void release_now(pil *s, avr_cycle_count_t at)
 {
   avr_t *avr = s->avr;
-  s->release_cycle = avr->cycle;
+  s->release_cycle = at;
   s->t_release = pil_seconds(avr, s->release_cycle);
   plant_advance(s, s->t_release);
   s->held = 0;
