@@ -916,3 +916,64 @@ def search_board_io(law: str, n: int = 8, seed: int = 0, fw="firmware_out", **kw
     return {"controller": law, "flights": len(runs), "seed": seed, "board_io_max": worst["io_cycles"],
             "worst_scenario": worst["scenario"],
             "busy_max": max(r["busy_cycles"] for r in runs), "runs": runs}
+
+
+# -- PIL against `simulate --compiled --estimator` ---------------------------------------------
+BOARD_EFFECTS = (("stand", "the stand: start-up samples, calibration, estimator and armed law at rest "
+                  "(off: the vehicle flies from the calibration, rotors at hover)"),
+                 ("pil_seed", "the IMU's noise stream seeded as the PIL's MPU-6000 (off: the sweep's)"),
+                 ("rc", "the reference from the receiver's frames and the firmware's tables "
+                  "(off: the exact one, the tilt-compensated thrust)"),
+                 ("esc_quant", "whole-us ESC pulses, 0.93 rad/s (off: the law's command)"),
+                 ("esc_timing", "the ESC frames: the command at the pulse's falling edge "
+                  "(off: at the sample)"),
+                 ("step_latency", "each step's own compare-write time (off: the mean)"))
+"""The board model's effects (board_inputs' ``off`` keys), each left out alone in the
+decomposition of compare_simulate."""
+
+
+def compare_simulate(law: str, scenario: str = "regulate", duration: float = 3.0, seed: int = 0,
+                     effects: bool = False) -> dict:
+    """One PIL flight of ``law``'s image (law_flight) and `simulate --compiled --estimator`
+    with the same seed, sensor model, initial attitude and control rate: plain (the exact
+    reference, commands at the sample), and with the sweep loop's board model fed the PIL
+    run's timeline (board_inputs); ``effects``: also the board model with each effect of
+    BOARD_EFFECTS left out.  Per variant the axes' settle times and IAE."""
+    from . import sweep
+    from .laws import load_gains
+    rate = LAW_RATE_HZ[law]
+    gains = gains_at(rate, _cache()) if rate != load_gains().rate_hz else None
+    tree = image_tree(law, None, None, gains)
+    P = params_mod.load()
+    G = load_gains(gains)
+    rep, tr = run(law, scenario, duration, seed, tree, gains=G)
+    if "board_timeline" not in rep:
+        raise PilError(f"{law}: the PIL flight was never released (no timeline to compare)")
+    est = image_estimator(tree)
+    sc = builtin_scenario(scenario, duration, P)
+    values = dict(zip(("roll0", "pitch0", "yaw0"), sc.initial_euler))
+
+    def axes(r):
+        return {a: {"settle_s": r["axes"][a]["settle_s"], "iae": r["axes"][a]["iae"]} for a in cl.AXES}
+
+    def simulate(board):
+        r, _ = sweep.simulate_compiled(law, values, seed, scenario, duration, params=P, gains=G,
+                                       estimator=est, board=board)
+        return axes(r)
+    tl = rep["board_timeline"]
+    out = {"law": law, "scenario": scenario, "duration_s": duration, "seed": seed, "rate_hz": rate,
+           "estimator": est, "pil": axes(rep), "simulate": simulate(None),
+           "board": simulate(board_inputs(tl, sc, duration, P)),
+           "timeline": {k: tl[k] for k in ("n_skip", "n_read", "n_armed", "esc_latency")}}
+    if effects:
+        out["without"] = {name: simulate(board_inputs(tl, sc, duration, P, **{name: True}))
+                          for name, _ in BOARD_EFFECTS}
+    return out
+
+
+def settle_agrees(a, b, rel: float = 0.02, floor_s: float = 0.010) -> bool:
+    """The issue's agreement of two settle times: within 2 % or 10 ms; a settle time that never
+    comes (None) agrees only with another that never comes."""
+    if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+        return (a is None or not math.isfinite(a)) == (b is None or not math.isfinite(b))
+    return abs(a - b) <= max(rel * b, floor_s)

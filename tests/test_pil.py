@@ -399,35 +399,34 @@ def test_arming_within_two_seconds_and_disarm(law, tmp):
     assert any(s.startswith("symquad E5") for _, s in tr.serial)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "both loops start their estimators alike now (gyro calibration at rest, the accelerometer's tilt, "
-    "yaw 0; the PIL sticks give the reference relative to the start heading, as simulate's law gets "
-    "it), and every axis settles in both (bs_quat, seed 0: roll 2.116 / 2.096 s, pitch 2.560 / 2.372 s, "
-    "yaw 1.764 / 1.960 s, PIL / simulate), but not within 2 %: the 2 % band of a slow tail turns "
-    "sub-mrad differences into 100+ ms -- the yaw reference's 1 us PPM quantisation (1.5 mrad of its "
-    "5.8 mrad band: yaw 6.27 mrad per us), the IMU noise realisation (the image also samples the "
-    "2.3 s on the stand while it arms), the ESC's 1 us (0.93 rad/s)"))
-def test_pil_settle_matches_the_compiled_closed_loop(law):
+@pytest.mark.parametrize("scenario, duration", [("regulate", 3.0), ("sine", 1.0)])
+@pytest.mark.parametrize("law", list(pil.LAW_RATE_HZ))
+def test_pil_settle_matches_the_compiled_closed_loop(law, scenario, duration):
     """PIL settle times within 2 % (or 10 ms) of `simulate --compiled --estimator` with the
-    same seed and sensor model (a settle time that never comes on both sides agrees); what
-    may remain is the sampling phase (the plant sampled at the MPU's instants), the 1 us ESC
-    quantisation (0.93 rad/s) and the PPM's 0.5 us ticks of the references."""
-    import inspect
-    import math
-
-    from symquad import sweep
-    if "estimator" not in inspect.signature(sweep.simulate_compiled).parameters:
-        pytest.skip("sweep.simulate_compiled has no estimator: `simulate --compiled --estimator` "
-                    "is not in this tree")
-    rep, tr = pil.run(law, "regulate", 3.0, 0, FW)
-    armed_or_skip(rep, tr)
-    sim_rep, _ = sweep.simulate_compiled(law, {}, 0, "regulate", 3.0,
-                                         estimator=pil.image_estimator(FW))
+    same seed and sensor model, its board model fed the PIL run's timeline (the stand, the
+    receiver's frames, whole-us ESC pulses at their frames' falling edges, the MPU-6000's noise
+    stream): every axis of every law, and the IAE within 3 % -- the same flight, not only the
+    same settle times.  Without the board model the settle times are not the PIL's (the
+    decomposition: README pil_vs_simulate)."""
+    r = pil.compare_simulate(law, scenario, duration, 0)
+    settled = 0
     for a in ("roll", "pitch", "yaw"):
-        ts, tp = sim_rep["axes"][a]["settle_s"], rep["axes"][a]["settle_s"]
-        ts = math.inf if ts is None else ts
-        tp = math.inf if tp is None else tp
-        assert (math.isinf(ts) and math.isinf(tp)) or abs(tp - ts) <= max(0.02 * ts, 0.010), (a, tp, ts)
+        tp, ts = r["pil"][a]["settle_s"], r["board"][a]["settle_s"]
+        assert pil.settle_agrees(tp, ts), (a, tp, ts)
+        assert r["pil"][a]["iae"] == pytest.approx(r["board"][a]["iae"], rel=0.03), a
+        settled += tp is not None and np.isfinite(tp)
+    if scenario == "regulate" and law in ("bs_quat", "bs_euler", "afbs_quat"):
+        assert settled == 3          # a comparison of settle times, not of two never-settled runs
+    if scenario == "regulate" and law == "bs_quat":
+        # the plain closed loop does not see the board: its pitch settles 0.15 s earlier
+        tp, ts = r["pil"]["pitch"]["settle_s"], r["simulate"]["pitch"]["settle_s"]
+        assert not pil.settle_agrees(tp, ts)
+
+
+def test_settle_agreement_rule():
+    assert pil.settle_agrees(2.0, 2.039) and not pil.settle_agrees(2.0, 2.045)
+    assert pil.settle_agrees(0.100, 0.109) and not pil.settle_agrees(0.100, 0.111)
+    assert pil.settle_agrees(None, float("inf")) and not pil.settle_agrees(None, 1.0)
 
 
 def test_loop_time_agrees_with_the_images_own_busy_figure(long_flight):
