@@ -796,6 +796,43 @@ def pil_laws() -> str:
     return "\n".join(rows)
 
 
+def pil_vs_simulate() -> str:
+    """Per law and axis, the PIL settle times (regulate, 3 s, seed 0) against `simulate
+    --compiled --estimator` plain and with its board model fed the PIL run's timeline, and
+    the decomposition: the board model with each of its effects left out (pil.BOARD_EFFECTS);
+    the sine flights' IAE (1.5 s)."""
+    from symquad import pil
+    from symquad.laws import LAWS
+    axes = ("roll", "pitch", "yaw")
+
+    def st(v):
+        return f"{v:.3f}" if v is not None and math.isfinite(v) else NEVER
+
+    def trio(d):
+        return " / ".join(st(d[a]["settle_s"]) for a in axes)
+    head = ["PIL", "simulate (plain)", "simulate + board model"] + [f"board model without {n}"
+                                                                     for n, _ in pil.BOARD_EFFECTS]
+    rows = ["Settle roll / pitch / yaw (regulate, 3 s of flight, seed 0, the default estimator; "
+            "a settle time that never comes: " + NEVER + "):", "",
+            "| law | " + " | ".join(head) + " | PIL = board model (2 % or 10 ms) |",
+            "|---|" + "---|" * (len(head) + 1)]
+    sine = ["", "Sine tracking, IAE roll / pitch / yaw (rad s, 1.5 s of flight; the firmware's "
+            "reference comes from the sticks, without the feed-forward of `simulate`'s):", "",
+            "| law | PIL | simulate (plain) | simulate + board model |", "|---|---|---|---|"]
+    for law in LAWS:
+        r = pil.compare_simulate(law, "regulate", 3.0, 0, effects=True)
+        ok = all(pil.settle_agrees(r["pil"][a]["settle_s"], r["board"][a]["settle_s"]) for a in axes)
+        cells = [trio(r["pil"]), trio(r["simulate"]), trio(r["board"])] + \
+            [trio(r["without"][n]) for n, _ in pil.BOARD_EFFECTS]
+        rows.append(f"| {law} ({r['rate_hz']:g} Hz) | " + " | ".join(cells) + f" | {'yes' if ok else 'no'} |")
+        q = pil.compare_simulate(law, "sine", 1.5, 0)
+        sine.append(f"| {law} | " + " | ".join(" / ".join(f"{q[k][a]['iae']:.4f}" for a in axes)
+                                             for k in ("pil", "simulate", "board")) + " |")
+    legend = ["", "The board model's effects (each column above leaves one out):", ""]
+    legend += [f"- `{n}`: {d}" for n, d in pil.BOARD_EFFECTS]
+    return "\n".join(rows + legend + sine)
+
+
 def pil_wall() -> str:
     from symquad import pil
     law = pil.firmware_law("firmware_out")
@@ -840,6 +877,8 @@ SECTIONS = {s.name: s for s in (
     Section("pil", "the firmware image flown in simavr (symquad pil)", pil_section, cheap=False,
             page=ESTIMATION),
     Section("pil_laws", "every law's image flown 3 s (symquad pil)", pil_laws, cheap=False, page=ESTIMATION),
+    Section("pil_vs_simulate", "PIL settle times against simulate --compiled --estimator, and the "
+            "board model's effects", pil_vs_simulate, cheap=False, page=ESTIMATION),
     Section("pil_wall", "PIL wall time per simulated second", pil_wall, cheap=False,
             deterministic=False, page=ESTIMATION),
 )}
