@@ -262,6 +262,12 @@ def _cmd_simulate(args) -> int:
     if not args.find_min_rate:
         options.duration("--duration", args.duration, rate)
     values = _run_values(args)
+    board = None
+    if args.board is not None:
+        from . import pil
+        board, eta0 = pil.board_from_report(args.board, args, rate, P)
+        if "roll0" not in values:       # the PIL flight's initial attitude
+            values.update(zip(("roll0", "pitch0", "yaw0"), eta0))
     sweep.check_values(values)
     sweep.check_estimator(args.estimator)
     plant = sweep.scaled_params(P, values)
@@ -271,7 +277,7 @@ def _cmd_simulate(args) -> int:
         ctl = compiled.load(args.controller, params=P, gains=G)
         m, res = sweep.simulate_compiled(args.controller, values, args.seed, args.scenario,
                                          args.duration, params=P, gains=G, controller=ctl,
-                                         estimator=args.estimator)
+                                         estimator=args.estimator, board=board)
         return _report_simulate(args, m, res, plant.omega_max)
     kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=values.get("gyro_noise", 0.0),
               noise_attitude=values.get("attitude_noise", 0.0), motor_tau=values.get("motor_tau", 0.0),
@@ -878,6 +884,12 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument("--compiled", action="store_true",
                     help="the compiled closed loop: firmware C and plant in C (host build), "
                          "as one run of `symquad sweep`")
+    ss.add_argument("--board", default=None, metavar="PIL_JSON",
+                    help="with --compiled --estimator: the sweep loop's board model fed the timeline "
+                         "of a PIL flight (the JSON of `symquad pil --json`: the stand before the "
+                         "release, the receiver's frames, whole-us ESC pulses at their frames' "
+                         "falling edges, the MPU-6000's noise stream); the initial attitude the "
+                         "flight's unless --eta0")
     ss.set_defaults(func=_cmd_simulate)
 
     sl = _command(sub, "pil", "processor in the loop: the firmware image in simavr on a board model",

@@ -977,3 +977,37 @@ def settle_agrees(a, b, rel: float = 0.02, floor_s: float = 0.010) -> bool:
     if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
         return (a is None or not math.isfinite(a)) == (b is None or not math.isfinite(b))
     return abs(a - b) <= max(rel * b, floor_s)
+
+
+def board_from_report(path, args, rate_hz: float, P) -> tuple[dict, tuple]:
+    """`simulate --board PIL_JSON`: the board model (board_inputs) of the PIL flight whose
+    ``symquad pil --json`` report is the file, and the flight's initial attitude; checked
+    against the simulate run first (one-line errors)."""
+    p = Path(path)
+    try:
+        rep = json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise PilError(f"--board {path}: {e}") from None
+    if not isinstance(rep, dict) or not isinstance(rep.get("board_timeline"), dict):
+        raise PilError(f"--board {path}: no board_timeline (the JSON of a released `symquad pil --json` flight)")
+    tl = rep["board_timeline"]
+    missing = [k for k in (*compiled.BOARD_CONFIG, "f_cpu", "rate_hz", "release_cycle", "switch_cycle",
+                           "release_nominal_cycle") if k not in tl]
+    if missing:
+        raise PilError(f"--board {path}: board_timeline lacks {', '.join(missing)}")
+    if not (args.compiled and args.estimator):
+        raise PilError("--board: needs --compiled and --estimator (the sweep loop's board model)")
+    if args.estimator != rep.get("estimator"):
+        raise PilError(f"--board {path}: the flight ran estimator {rep.get('estimator')}, not "
+                       f"--estimator {args.estimator}")
+    if rep.get("controller") != args.controller:
+        raise PilError(f"--board {path}: the flight flew {rep.get('controller')}, not --controller {args.controller}")
+    if rep.get("scenario") != args.scenario:
+        raise PilError(f"--board {path}: the flight flew scenario {rep.get('scenario')}, not --scenario {args.scenario}")
+    if float(tl["rate_hz"]) != float(rate_hz):
+        raise PilError(f"--board {path}: the flight ran at {tl['rate_hz']:g} Hz, simulate at {rate_hz:g} Hz")
+    if args.duration > float(rep.get("duration_s", 0.0)) + 1e-9:
+        raise PilError(f"--board {path}: --duration {args.duration:g} s is longer than the flight's "
+                       f"{rep.get('duration_s')} s")
+    sc = builtin_scenario(args.scenario, args.duration, P)
+    return board_inputs(tl, sc, args.duration, P), tuple(sc.initial_euler)
