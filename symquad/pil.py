@@ -13,8 +13,10 @@ A run: power on with the vehicle held still on a stand at the scenario's initial
 (the firmware calibrates its gyros and its estimator converges), the sticks at throttle low
 and centred; after the gyro calibration (``gesture_at``) the arming gesture (throttle low +
 yaw right) until the firmware arms (its first ESC pulse above the minimum) or
-``GESTURE_MAX_S`` has passed; then the flight sticks, and ``RELEASE_AFTER_S`` later the
-vehicle is let go: the metrics of ``simulate`` are computed on the plant from that instant,
+``GESTURE_MAX_S`` has passed; then the flight sticks, and at the MPU-6000's first sample
+instant ``RELEASE_AFTER_S`` later the vehicle is let go (just before that sample: the flight's
+t = 0 is a sample instant, as in ``simulate``): the metrics of ``simulate`` are computed on the
+plant from that instant,
 at the control period's grid, for the flight's duration; the faults of a scenario count from
 the release too.
 """

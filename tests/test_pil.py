@@ -452,3 +452,36 @@ def test_loop_time_agrees_with_the_images_own_busy_figure(long_flight):
         assert abs(int(loop[inside].max()) - busy) <= 0.01 * busy, (t, int(loop[inside].max()), busy)
         checked += 1
     assert checked >= 2
+
+
+def test_simulate_board_cli_flies_the_pil_flight(law, tmp, capsys):
+    """`symquad pil --json` then `symquad simulate --compiled --estimator E --board` that file:
+    the same flight, its IAE and final errors equal to 1e-9 (the image's law, seed 0, 1 s)."""
+    est = pil.image_estimator(FW)
+    assert cli.main(["pil", "--controller", law, "--duration", "1.0", "--json"]) == 0
+    path = tmp / "flight.json"
+    path.write_text(capsys.readouterr().out)
+    rep = json.loads(path.read_text())
+    args = ["simulate", "--compiled", "--estimator", est, "--controller", law, "--duration", "1.0",
+            "--json", "--board", str(path)]
+    assert cli.main(args) == 0
+    sim = json.loads(capsys.readouterr().out)
+    for a in ("roll", "pitch", "yaw"):
+        for key in ("iae", "final_error_rad", "max_error_rad"):
+            assert sim["axes"][a][key] == pytest.approx(rep["axes"][a][key], rel=1e-9, abs=1e-12), (a, key)
+    assert cli.main(args[:2] + args[3 + 1:]) == 2          # no --estimator
+    assert "needs --compiled and --estimator" in capsys.readouterr().err
+    assert cli.main([*args[:7], "2.0", *args[8:]]) == 2      # longer than the flight
+    assert "longer than the flight" in capsys.readouterr().err
+    assert cli.main([*args[:-1], str(tmp / "nonesuch.json")]) == 2
+    err = capsys.readouterr().err
+    assert "--board" in err and err.count("\n") == 1
+
+
+def test_sweep_board_model_needs_an_estimator(P):
+    from symquad import compiled, sweep
+    ctl = compiled.load(pil.firmware_law(FW))
+    full = sweep.run_values_full({}, P, load_gains(), None)
+    x0, plant, cfg = sweep.vehicle_arrays(P, {k: np.array([v]) for k, v in full.items()}, 0.1)
+    with pytest.raises(ValueError, match="needs an estimator"):
+        ctl.sweep(x0, plant, cfg, np.array([0], np.uint64), board=np.zeros((1, len(compiled.BOARD_CONFIG))))
