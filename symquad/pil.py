@@ -726,7 +726,10 @@ def run(law: str, scenario="regulate", duration: float = 5.0, seed: int = 0, fw=
         "cpu_per_simulated_s": tr.cpu_s / max(tr.end.get("cycles", 1) / tgt.f_cpu, 1e-9),
     }
     if rel is not None and "samples_at_first_burst" in tr.events and len(tr.ctl):
-        report["board_timeline"] = board_timeline(tr, rate, P, tgt)
+        try:        # the board model's view of the flight (simulate --board)
+            report["board_timeline"] = board_timeline(tr, rate, P, tgt)
+        except PilError:        # released off the firmware's sample grid (a fault scenario)
+            pass
     for key, t_f in (("ppm_stop_s", sc.ppm_stop_s), ("imu_dead_s", sc.imu_dead_s)):
         if t_f >= 0 and rel is not None:
             t_abs = rel + t_f
