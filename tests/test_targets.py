@@ -37,12 +37,16 @@ def test_the_build_description_names_the_target(tmp_path):
     assert "MCU ?= atmega328p" in mk and "PROGRAMMER ?= arduino" in mk
     # no Arduino Mega sketch for the Uno: that example is the APM 2.6's
     assert generate.SKETCH not in files
-    # the same laws, the same C: only the example firmware, the build files and the cost
-    # comments (each target's own cost table) differ
+    # the same laws, the same C: only the example firmware, the build files, the cost
+    # comments (each target's own cost table) and the runtime routines of a target that has its
+    # own (the ATmega2560's fplib.S, in symquad_io.c) differ
     other = generate.render(params.load(), __import__("symquad").laws.load_gains())
+    runtime = generate.runtime_source(targets.get("atmega2560"))
+    assert runtime and runtime in other["src/symquad_io.c"] and not generate.runtime_source(
+        targets.get("atmega328p"))
     same = [n for n in files if n.startswith("src/") and n != "src/symquad_config.h"]
     for n in same:
-        body = lambda t: "\n".join(l for l in t.splitlines()
+        body = lambda t: "\n".join(l for l in t.replace(runtime, "").splitlines()
                                     if "build description" not in l and "cycles" not in l)
         assert body(files[n]) == body(other[n]), n
 
