@@ -65,6 +65,8 @@ class Val:
     err: Interval           # fixed − exact
     c: str                  # C expression (a variable name) of X
     floor: float | None = None   # a lower bound of the fixed value itself (a clamp's constant)
+    local: Interval = Interval(0.0, 0.0)   # the rounding this operation itself adds (its own floor,
+    # its constant's rounding, its operands' alignment shifts): what :func:`contributions` ranks
 
     @property
     def mag(self) -> float:
@@ -137,7 +139,33 @@ class FixedKernel:
                             "narrowest_int_bits": 31 - max(ns),
                             "widest": f"Q{31 - min(ns)}.{min(ns)}", "narrowest": f"Q{31 - max(ns)}.{max(ns)}",
                             "int16": 0},
-                "ops": dict(self.n_ops)}
+                "ops": dict(self.n_ops),
+                "error_budget": self.error_budget()}
+
+    def error_budget(self, rotor: int | None = None, top: int = 5) -> dict:
+        """Where the worst rotor's bound comes from (:func:`contributions`): the √ radicand's error
+        bound E ((rad/s)², the bound being about √E plus the √'s own error), its first-order
+        part, the part of the float → Q input conversions (what no arithmetic after them removes)
+        and the ``top`` largest single contributions (operation, format, half-width of the
+        contribution's interval)."""
+        if rotor is None:
+            b = self.omega_bounds()
+            rotor = b.index(max(b))
+        cs = contributions(self, rotor)
+        z = Interval(0.0, 0.0)
+        tot, inp = z, z
+        for c, nm, _ in cs:
+            tot = tot + c
+            if nm.startswith("input"):
+                inp = inp + c
+        o = self.outputs[(0, rotor)]
+        return {"rotor": rotor, "radicand_error": round(o["sqrt_err_in"], 6),
+                "sqrt_own_rad_s": round(o["sqrt_own"], 6),
+                "first_order": [round(tot.lo, 6), round(tot.hi, 6)],
+                "input_conversions": [round(inp.lo, 6), round(inp.hi, 6)],
+                "input_conversions_rad_s": round(math.sqrt(inp.mag) + o["sqrt_own"], 4),
+                "top": [{"op": nm, "format": f"Q{31 - v.n}.{v.n}", "half_width": round((c.hi - c.lo) / 2, 6)}
+                        for c, nm, v in cs[:top]]}
 
     def formats(self) -> list[tuple[int, int]]:
         """(slot, n) of every int32 value."""
@@ -171,12 +199,13 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
     ints = graph.int_slots(body)
     aligned: dict[str, list[int]] = {}
     ins_n: set[int] = set()
+    trace: list = []          # (op, result, operands) in program order: :func:`contributions`
 
     def var(slot: int) -> str:
         return f"x{slot}"
 
-    def new(slot: int, n: int, rng: Interval, err: Interval, expr: str) -> Val:
-        v = Val(n, rng, err, var(slot))
+    def new(slot: int, n: int, rng: Interval, err: Interval, expr: str, local: Interval | None = None) -> Val:
+        v = Val(n, rng, err, var(slot), local=local if local is not None else Interval(0.0, 0.0))
         if v.mag * 2.0 ** n > 2.0 ** WORD - 1:
             raise FixedError(f"{kernel.name}: slot {slot} overflows its format Q{31 - n}.{n}")
         decls.append(f"int32_t {v.c};")
@@ -212,8 +241,8 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
         tr = nr >= TRUNCATE_FROM
         muls.add((s, tr))
         ops["mul"] += 1
-        err = err_exact + _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0)
-        return new(slot, nr, rng, err, f"{mul_name(s, tr)}({x.c}, {K}L)")
+        fl = _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0)
+        return new(slot, nr, rng, err_exact + fl, f"{mul_name(s, tr)}({x.c}, {K}L)", x.rng.scale(kc - c) + fl)
 
     def add(a: Val, b: Val, sign: int, slot: int) -> Val:
         rng = iv[slot]
@@ -227,8 +256,8 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
         aligned.setdefault(b.c, []).append(n)
         ops["add"] += 1
         ops["shift"] += (a.n != n) + (b.n != n)
-        err = err0 + ra + (rb if sign > 0 else -rb)
-        return new(slot, n, rng, err, f"{ca} {'+' if sign > 0 else '-'} {cb}")
+        loc = ra + (rb if sign > 0 else -rb)
+        return new(slot, n, rng, err0 + loc, f"{ca} {'+' if sign > 0 else '-'} {cb}", loc)
 
     def add_const(a: Val, c: float, sign_a: int, slot: int) -> Val:
         """a + c (sign_a = 1) or c − a (sign_a = −1)."""
@@ -239,7 +268,8 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
         cc, rc = const_val(c, n)
         ops["add"] += 1
         err = (a.err + ra if sign_a > 0 else -(a.err + ra)) + rc
-        return new(slot, n, rng, err, f"{ca} + {cc}" if sign_a > 0 else f"{cc} - {ca}")
+        return new(slot, n, rng, err, f"{ca} + {cc}" if sign_a > 0 else f"{cc} - {ca}",
+                   (ra if sign_a > 0 else -ra) + rc)
 
     def opnd(a) -> Val | float:
         if a.is_const():
@@ -256,7 +286,9 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             src = f"{names[i]}[{j}]"
             ops["in"] += 1
             ins_n.add(n)
-            vals[ins.out] = new(ins.out, n, rng, _e(-(2.0 ** -n), 0.0), f"symquad_fx_in_{n}({src})")
+            vals[ins.out] = new(ins.out, n, rng, _e(-(2.0 ** -n), 0.0), f"symquad_fx_in_{n}({src})",
+                                _e(-(2.0 ** -n), 0.0))
+            trace.append(("input", vals[ins.out], [(i, j)]))
             continue
         if op == "output":
             o, j = ins.out
@@ -326,8 +358,8 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
                 tr = nr >= TRUNCATE_FROM
                 muls.add((s, tr))
                 ops["mul"] += 1
-                vals[ins.out] = new(ins.out, nr, rng, err_exact + _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0),
-                                    f"{mul_name(s, tr)}({a.c}, {b.c})")
+                fl = _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0)
+                vals[ins.out] = new(ins.out, nr, rng, err_exact + fl, f"{mul_name(s, tr)}({a.c}, {b.c})", fl)
         elif op in ("fmax", "fmin"):
             a, b = args
             if isinstance(a, float):
@@ -342,7 +374,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             ops["cmp"] += 1
             kc = int(cc[:-1]) * 2.0 ** -a.n
             fl = kc if op == "fmax" else a.floor if a.floor is not None and a.floor <= kc else None
-            v = Val(a.n, rng, err, var(ins.out), fl)
+            v = Val(a.n, rng, err, var(ins.out), fl, local=rc.hull(Interval(0.0, 0.0)))
             decls.append(f"int32_t {v.c};")
             lines.append(f"{v.c} = {a.c} {cmpop} {cc} ? {cc} : {a.c};")
             vals[ins.out] = v
@@ -367,7 +399,8 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
                 bound = _u(math.sqrt(E) + top * SQRT_TABLE_REL)
                 lines.append(f"f{ins.out} = symquad_fx_sqrt({xa}, {142 - na // 2});")
                 ops["table_sqrt"] = ops.get("table_sqrt", 0) + 1
-                island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E}
+                island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E, "radicand": a,
+                                   "sqrt_own": bound - math.sqrt(E)}
             else:
                 # float island: Ω = sqrtf((float)X_a) · 2^(−n/2) (n even: a pre-shift by one otherwise)
                 shift = a.n % 2
@@ -383,12 +416,16 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
                 k = na // 2
                 lines.append(f"f{ins.out} = symquad_mul_2k_any(sqrtf((float)(uint32_t){xa}), {-k});")
                 ops["island_sqrt"] += 1
-                island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E}
+                island[ins.out] = {"bound": bound, "n_in": na, "sqrt_err_in": E, "radicand": a,
+                                   "sqrt_own": bound - math.sqrt(E)}
         else:
             raise FixedError(f"{kernel.name}: operation {op!r} has no fixed-point form")
+        if op != "sqrt" and ins.out in vals:
+            trace.append((op, vals[ins.out], args))
     sig = ", ".join(f"const float *{nm}" for nm, _ in kernel.inputs)
     fk = FixedKernel(kernel.name, lines, decls, vals, outputs, muls, ops, sig)
     fk.aligned = aligned
+    fk.trace = trace
     fk.in_formats = ins_n
     return fk
 
@@ -448,6 +485,44 @@ def fixed_kernel(lk, domain: dict, target: str = "atmega2560", bilinear=None) ->
         fk = build(lk.kernel, lk.body, domain, iv, kinds, want, sqrt_form=form)
     fk.sqrt_form = form
     return fk
+
+
+def contributions(fk: FixedKernel, rotor: int) -> list[tuple[Interval, str, Val]]:
+    """Which roundings make rotor ``rotor``'s bound: for every operation, ∂Ω²/∂v (first order,
+    over the domain: reverse mode with the operands' intervals) times the rounding the operation
+    adds itself (:attr:`Val.local`), an interval in (rad/s)² of the √'s radicand, largest first,
+    as (contribution, "op slot", value).  Their interval sum is the first-order part of the
+    radicand's error bound (the bound adds the second-order terms; the reverse pass groups the
+    interval products differently from the forward one, so the two differ by a few %); the √'s own error is
+    ``fk.outputs[(0, rotor)]["sqrt_own"]``."""
+    rad = fk.outputs[(0, rotor)]["radicand"]
+    sens: dict[int, Interval] = {id(rad): Interval(1.0, 1.0)}
+    z = Interval(0.0, 0.0)
+    out = []
+    for op, v, args in reversed(fk.trace):
+        s = sens.get(id(v))
+        if s is None or op == "assign":       # an assignment is its operand (the same value)
+            continue
+        if v.local.mag:
+            out.append((s * v.local, f"{op} {v.c}", v))
+
+        def give(a, d: Interval):
+            if isinstance(a, Val):
+                sens[id(a)] = sens.get(id(a), z) + d
+        if op in ("add", "sub"):
+            give(args[0], s)
+            give(args[1], s if op == "add" else -s)
+        elif op in ("mul", "mulpow2"):
+            a, b = args
+            if isinstance(a, float) or isinstance(b, float):
+                c, x = (a, b) if isinstance(a, float) else (b, a)
+                give(x, s.scale(c))
+            else:
+                give(a, s * b.rng)
+                give(b, s * a.rng)
+        elif op in ("fmax", "fmin"):
+            give(args[0] if isinstance(args[0], Val) else args[1], s * Interval(0.0, 1.0))
+    return sorted(out, key=lambda t: -t[0].mag)
 
 
 # ---- C ----------------------------------------------------------------------------------------

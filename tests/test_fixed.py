@@ -298,3 +298,24 @@ def test_project_fuzzer_passes_with_the_fixed_backend(tmp_path):
     e = res["laws"][LAW]
     assert e["accepted"] > 5_000 and e["rejected"] > 5_000
     assert e["non_finite_outputs"] == 0 and e["out_of_range_outputs"] == 0
+
+
+def test_contributions_make_up_the_bound(fk):
+    """The per-operation contributions (reverse-mode sensitivity × the rounding each operation
+    adds) sum to the first-order part of the √ radicand's error bound (within 10 %: the reverse
+    pass groups the interval products differently from the forward one); the largest is the rate-error gain product at the Ω² level."""
+    for rotor in range(4):
+        cs = fixedpoint.contributions(fk, rotor)
+        mags = [c.mag for c, _, _ in cs]
+        assert mags == sorted(mags, reverse=True) and len(cs) > 50
+        tot = intervals.Interval(0.0, 0.0)
+        for c, _, _ in cs:
+            tot = tot + c
+        E = fk.outputs[(0, rotor)]["sqrt_err_in"]
+        assert 0.9 * E < tot.mag <= 1.1 * E
+    eb = fk.error_budget()
+    assert eb["rotor"] == fk.omega_bounds().index(max(fk.omega_bounds()))
+    assert eb["top"][0]["format"] == "Q28.3"          # an Ω²-level product (range ±2e8)
+    # the float -> Q conversions of the inputs alone: more than the must
+    assert eb["input_conversions_rad_s"] > fixedpoint.MUST_BOUND
+    assert eb["input_conversions_rad_s"] < max(fk.omega_bounds())
