@@ -195,12 +195,10 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                                       objects=objs)
                 steps += avr.simulate(elf, target=tgt, timed=kernel_symbol(elf, law))[0]
             osz = avr.section_sizes(objs[f"symquad_{law}"])
-            # the static bound where the target has a cost table of its runtime routines; not for a
-            # fixed-point kernel: its branchy input conversions (19 inlined, ~5 branches each)
-            # exceed the path-enumerating analysis' step limit (codegen/wcet.py MAX_STEPS)
-            fixed_law = G.backend == "fixed" and fixedpoint.supports(generate.law_kernel(law, P, G))
+            # the static bound where the target has a cost table of its runtime routines (the
+            # fixed-point kernels included: their branches' paths meet at their joins)
             bound = (wcet_bound(elf, f"symquad_{law}_step", tgt)
-                     if costtable.path(tgt).is_file() and not fixed_law else None)
+                     if costtable.path(tgt).is_file() else None)
             syms = avr.symbols(elf)
             kernel = generate.law_kernel(law, P, G)
             state_bytes = syms["bench_state"][1]
@@ -241,6 +239,12 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
             if entry["backend"] == "fixed":
                 fk = fixedpoint.law_bound(law, kernel, P, G, generate.LIMITS, registry.get(law).ref_kind)
                 entry["error_bound"] = fk.summary()
+                # the kernel's own static bound (integer code: no cost-table leaf on its paths)
+                ks = kernel_symbol(elf, law)
+                kb = wcet_bound(elf, ks, tgt) if ks and bound else None
+                entry["kernel_wcet_cycles"] = kb.cycles if kb else None
+                entry["kernel_wcet_vs_measured"] = (round(kb.cycles / entry["kernel_cycles"]["max"], 3)
+                                                    if kb else None)
             if "board_io_max" in tgt.timing:     # the example firmware's whole loop with this law (issue 22)
                 lc = generate.loop_cycles(tgt, P, G, law)
                 whole = entry["cycles"]["max"] + lc["estimator"] + lc["io"]

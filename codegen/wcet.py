@@ -37,7 +37,6 @@ exponent differences and cancellation depths, sampled over significands).
 from __future__ import annotations
 
 import dataclasses
-import heapq
 import re
 from pathlib import Path
 
@@ -177,8 +176,73 @@ class Program:
         syms = avr.symbols(elf)
         self.funcs = {n: (a, s) for n, (a, s, t) in syms.items() if t in "tTwW"}
         self.by_addr: dict[int, str] = {}
+        self._order: dict[int, tuple] = {}
         for n, (a, s) in sorted(self.funcs.items(), key=lambda kv: (kv[0] not in costs, kv[0])):
             self.by_addr.setdefault(a, n)
+
+    def order(self, entry: int) -> tuple[dict[int, int], dict[int, set[int]]]:
+        """Reverse post-order of the instructions of the function at ``entry`` (its control flow
+        graph, calls as straight-line instructions): the analysis takes the instruction first in
+        it among those with waiting paths, so the paths of a branch meet at its join before the
+        join goes on, wherever the compiler laid the branch's blocks out (avr-gcc moves the rare
+        side of a branch past the function's end and jumps back; in address order the paths
+        through such blocks would each go on alone: a number of paths exponential in the
+        branches).  A loop's header (the target of a back edge) waits until no path inside its
+        loop does, so the paths of one iteration meet there (as the address order has them where
+        the compiler lays a loop out ahead of its header).  Returns (order, loop bodies by header)."""
+        if entry in self._order:
+            return self._order[entry]
+        code = self.code
+        post: list[int] = []
+        seen = {entry}
+        stack = [(entry, iter(self._succ(entry)))]
+        while stack:
+            pc, it = stack[-1]
+            for nx in it:
+                if nx not in seen and nx in code:
+                    seen.add(nx)
+                    stack.append((nx, iter(self._succ(nx))))
+                    break
+            else:
+                post.append(pc)
+                stack.pop()
+        order = {pc: k for k, pc in enumerate(reversed(post))}
+        # natural loops: a back edge u -> h (h not after u), the body the instructions that reach
+        # u without passing h
+        preds: dict[int, list[int]] = {}
+        for pc in order:
+            for nx in self._succ(pc):
+                preds.setdefault(nx, []).append(pc)
+        bodies: dict[int, set[int]] = {}
+        for u in order:
+            for h in self._succ(u):
+                if h in order and order[h] <= order[u]:
+                    body = bodies.setdefault(h, set())
+                    work = [u]
+                    while work:
+                        x = work.pop()
+                        if x == h or x in body:
+                            continue
+                        body.add(x)
+                        work.extend(preds.get(x, ()))
+        self._order[entry] = (order, bodies)
+        return order, bodies
+
+    def _succ(self, pc: int) -> list[int]:
+        i = self.code.get(pc)
+        if i is None:
+            return []
+        nxt = pc + i.size
+        if i.mnem in BRANCHES:
+            return [nxt, i.target]
+        if i.mnem in SKIPS:
+            j = self.code.get(nxt)
+            return [nxt] + ([nxt + j.size] if j is not None else [])
+        if i.mnem in ("rjmp", "jmp"):
+            return [i.target]
+        if i.mnem in ("ret", "reti", "icall", "eicall", "ijmp", "eijmp"):
+            return []
+        return [nxt]
 
     def name_at(self, addr: int) -> str:
         if addr not in self.by_addr:
@@ -216,6 +280,15 @@ class Result:
     flushes: frozenset = frozenset()    # addresses of the flushed reads (symquad_ftz) recognised
 
 
+ADDRESS_ORDER_STEPS = 200_000  # abstract instructions of one call in address order before reverse post-order
+
+
+class _Reorder(Exception):
+    def __init__(self, entry: int):
+        super().__init__(entry)
+        self.entry = entry
+
+
 class Analysis:
     def __init__(self, prog: Program):
         self.prog = prog
@@ -225,13 +298,37 @@ class Analysis:
 
     def run(self, entry: int, st: State) -> list[State]:
         """Every path of the function at ``entry`` from ``st`` to its return: the states
-        after ``ret`` (their cycles include it)."""
+        after ``ret`` (their cycles include it).  In address order first (paths meet where the
+        code falls through to them: the most path-sensitive, the tightest bound); where that
+        takes more than ADDRESS_ORDER_STEPS (branches whose sides the compiler laid out past the
+        function's end: every path goes on alone), again in reverse post-order
+        (:meth:`Program.order`), where the paths of every branch meet at its join."""
+        start, leaves, ftz = self.steps, dict(self.leaves), set(self.ftz)
+        try:
+            return self._run(entry, st, False, start + ADDRESS_ORDER_STEPS)
+        except _Reorder as r:
+            if r.entry != entry:
+                raise
+        self.steps, self.leaves, self.ftz = start, leaves, ftz
+        return self._run(entry, st, True, None)
+
+    def _run(self, entry: int, st: State, rpo: bool, limit: int | None) -> list[State]:
         pending: dict[int, list[State]] = {entry: [st]}
-        heap = [entry]
+        order, bodies = self.prog.order(entry) if rpo else ({}, {})
         exits: list[State] = []
         visits: dict[int, int] = {}
-        while heap:
-            pc = heapq.heappop(heap)
+
+        def rank(pc):
+            return order.get(pc, pc + (1 << 24))
+
+        while pending:
+            if limit is not None and self.steps > limit:
+                raise _Reorder(entry)
+            # the first waiting instruction in reverse post-order, but a loop's header only once
+            # no path inside its loop waits (they meet at the header first)
+            ready = sorted(pending, key=rank)
+            pc = next((q for q in ready if not (q in bodies and any(o in bodies[q] for o in ready))),
+                      ready[0])
             visits[pc] = visits.get(pc, 0) + 1
             if visits[pc] > MAX_VISITS:
                 raise WcetError(f"{self.prog.elf.name}: {pc:#x} reached {MAX_VISITS} times in one "
@@ -246,7 +343,6 @@ class Analysis:
                         continue
                     if pc2 not in pending:
                         pending[pc2] = []
-                        heapq.heappush(heap, pc2)
                     _add(pending[pc2], s2)
         if not exits:
             raise WcetError(f"function at {entry:#x}: no path returns")
