@@ -50,8 +50,16 @@ integer (the dropped part subtracted).  Coarser products (the Ω² sums' terms, 
 the bound is made of) are exact floors."""
 
 
-def mul_name(s: int, truncated: bool) -> str:
-    return f"symquad_fx_mul{'t' if truncated else ''}_{s}"
+def mul_name(s: int, truncated: bool, zero: int = 0) -> str:
+    """The product routine: window s, truncated or not, ``zero`` the bit mask of b's bytes
+    known to be 0 (a constant's: their byte products are left out, the result is the same)."""
+    return f"symquad_fx_mul{'t' if truncated else ''}_{s}" + (f"_z{zero}" if zero else "")
+
+
+def zero_bytes(K: int) -> int:
+    """Bit j set where byte j of the int32 K (two's complement) is 0."""
+    u = K & 0xFFFFFFFF
+    return sum(1 << j for j in range(4) if (u >> (8 * j)) & 0xFF == 0)
 
 
 class FixedError(ValueError):
@@ -122,7 +130,7 @@ class FixedKernel:
     decls: list[str]
     vals: dict[int, Val]
     outputs: dict[tuple[int, int], dict]   # (output, element) -> {"bound", ...}
-    mul_variants: set[int]
+    mul_variants: set[tuple]
     n_ops: dict[str, int]
     signature: str
 
@@ -220,8 +228,9 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
 
     def mul_const(x: Val, c: float, slot: int) -> Val:
         rng = iv[slot]
-        k = graph.pow2_exponent(c) if c != 0 else None
-        if k is not None and abs(c) == 2.0 ** k:
+        m, k = math.frexp(abs(c)) if c != 0 else (0.0, 0)
+        k -= 1
+        if m == 0.5:
             # ±2^k: the same integer in the format n − k (negated for c < 0)
             err = x.err.scale(c)
             expr = x.c if c > 0 else f"-{x.c}"
@@ -239,10 +248,11 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
         s = min(s, 7)
         nr = e + x.n - 32 + s
         tr = nr >= TRUNCATE_FROM
-        muls.add((s, tr))
+        z = zero_bytes(K)
+        muls.add((s, tr, z))
         ops["mul"] += 1
         fl = _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0)
-        return new(slot, nr, rng, err_exact + fl, f"{mul_name(s, tr)}({x.c}, {K}L)", x.rng.scale(kc - c) + fl)
+        return new(slot, nr, rng, err_exact + fl, f"{mul_name(s, tr, z)}({x.c}, {K}L)", x.rng.scale(kc - c) + fl)
 
     def add(a: Val, b: Val, sign: int, slot: int) -> Val:
         rng = iv[slot]
@@ -356,7 +366,7 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
                 s = min(s, 7)
                 nr = a.n + b.n - 32 + s
                 tr = nr >= TRUNCATE_FROM
-                muls.add((s, tr))
+                muls.add((s, tr, 0))
                 ops["mul"] += 1
                 fl = _e(-((2.0 if tr else 1.0) * 2.0 ** -nr), 0.0)
                 vals[ins.out] = new(ins.out, nr, rng, err_exact + fl, f"{mul_name(s, tr)}({a.c}, {b.c})", fl)
@@ -527,10 +537,11 @@ def contributions(fk: FixedKernel, rotor: int) -> list[tuple[Interval, str, Val]
 
 # ---- C ----------------------------------------------------------------------------------------
 
-def _mul_asm(s: int, truncated: bool = False) -> str:
+def _mul_asm(s: int, truncated: bool = False, zero: int = 0) -> str:
     """AVR assembly of symquad_fx_mul_s: bits [32−s, 64−s) of the signed 64-bit product a·b
-    (floor), column-wise over the 16 byte products (unsigned MUL), then the two's-complement
-    correction of the high word, then the window's s left shifts."""
+    (floor), column-wise over the 16 byte products (unsigned MUL; those of b's bytes in the
+    mask ``zero``, known 0, left out), then the two's-complement correction of the high word,
+    then the window's s left shifts."""
     # operands: %0 the result r (written last: it may share registers with a or b), %1..%4
     # scratch bytes t0..t3, %5 a zero byte z, %6 a scratch byte u, %7 = a, %8 = b (single bytes:
     # the compiler finds them among the call-clobbered registers before it saves others)
@@ -547,7 +558,7 @@ def _mul_asm(s: int, truncated: bool = False) -> str:
     for k in range(8):
         for i in range(4):
             j = k - i
-            if 0 <= j < 4 and not (truncated and k < 2):
+            if 0 <= j < 4 and not (truncated and k < 2) and not (zero >> j) & 1:
                 lines += [f"mul {A[i]}, {B[j]}", f"add {acc[0]}, r0", f"adc {acc[1]}, r1"]
                 if acc[2] is not None:       # from column 5 on the product has no byte above to carry into
                     lines.append(f"adc {acc[2]}, {Z}")
@@ -707,16 +718,17 @@ static inline float symquad_mul_2k_any(float x, int8_t k)
         out.append(f"#define symquad_fx_in_{n}(x) symquad_fx_in((x), {n})")
     if table_sqrt:
         out.append(sqrt_c())
-    for s, tr in sorted(muls):
+    for s, tr, z in sorted(tuple(m) + (0,) * (3 - len(m)) for m in muls):
+        zs = "".join(f" b{j}" for j in range(4) if (z >> j) & 1)
         out.append(f"""\
-/* bits [{32 - s}, {64 - s}) of the signed product a*b{" less its three low byte products (TRUNCATE_FROM)" if tr else ""} (floor) */
-static int32_t {mul_name(s, tr)}(int32_t a, int32_t b)
+/* bits [{32 - s}, {64 - s}) of the signed product a*b{" less its three low byte products (TRUNCATE_FROM)" if tr else ""} (floor){f"; b's bytes{zs} are 0 (a constant's): their products left out" if z else ""} */
+static int32_t {mul_name(s, tr, z)}(int32_t a, int32_t b)
 {{
 #if defined(__AVR__)
   int32_t r;
   uint8_t t0, t1, t2, t3, z, u;
   __asm__ (
-{_mul_asm(s, tr)}
+{_mul_asm(s, tr, z)}
       : "=r" (r), "=&r" (t0), "=&r" (t1), "=&r" (t2), "=&r" (t3), "=&r" (z), "=&r" (u)
       : "r" (a), "r" (b) : "r0");
   return r;

@@ -229,6 +229,22 @@ def fixed_backend() -> str:
                      f"{max(mx['measured_max_rad_s']):.3f} | {max(mx['ratio']):.2f} | "
                      f"{eb['formats']['narrowest']} .. {eb['formats']['widest']} | "
                      f"{100 * success[law][0]:.2f} % / {100 * success[law][1]:.2f} % |")
+    lines += ["", "Static timing bound (`symquad bench --target avr --backend fixed --json`: `wcet_cycles`, "
+              "`kernel_wcet_cycles`) and where the error bound comes from (`error_budget`: the worst rotor's "
+              "√ radicand error E in (rad/s)², the share of the float → Q input conversions, the largest "
+              "single contributions, reverse-mode sensitivity × each operation's own rounding, "
+              "`fixedpoint.contributions`):", "",
+              "| law | step bound (cycles) | step measured max | kernel bound | kernel measured max | "
+              "kernel bound / measured | E ((rad/s)²) | input conversions alone (rad/s) | largest contributions (±(rad/s)²) |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for law in FIXED_LAWS:
+        b = fx["laws"][law]
+        bud = b["error_bound"]["error_budget"]
+        top = ", ".join(f"{t['op'].split()[0]} {t['format']} {t['half_width']:.3f}" for t in bud["top"][:3])
+        lines.append(f"| {law} | {_int(b['wcet_cycles'])} | {_int(b['cycles']['max'])} | "
+                     f"{_int(b['kernel_wcet_cycles'])} | {_int(b['kernel_cycles']['max'])} | "
+                     f"{b['kernel_wcet_vs_measured']:.3f} | {bud['radicand_error']:.3f} | "
+                     f"{bud['input_conversions_rad_s']:.3f} | {top} |")
     lines += ["", f"Bounds: per rotor, the largest of the four, over the whole declared input domain; measured: "
               f"the largest |Ω − Ω_exact| over {FIXED_FUZZ_N:,} valid vectors (seed 23), Ω_exact the kernel "
               f"evaluated in float64; sweep: `symquad sweep --controller LAW --n {SWEEP_N:,}` (default "
