@@ -459,6 +459,13 @@ def out_kinds_of(kernel: graph.Kernel, body: list) -> dict[int, str]:
     return kinds
 
 
+OMEGA_FINITE = True
+"""The kernel's Ω is finite for every input the step passes it: the table √ builds a normal float
+(exponent field e0 − k, e0 = 142 − n/2 for the radicand's format n, k ≤ 15) or returns 0 (the
+float island's sqrtf of a non-negative integer is finite too): the step needs no non-finite
+fallback after it (codegen/templates/law.c.j2), a path the timing bound would otherwise count."""
+
+
 TABLE_SQRT_CYCLES = 222
 """symquad_fx_sqrt (normalisation, two table reads, one 16 x 16 product, the float's bits),
 the call included: simavr, the worst of the radicands 885468416, 12345, 1 and 2^30 (184..222)."""

@@ -591,11 +591,13 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         k = kernels[meta["name"]]
         meta = dict(meta, **scale_meta(k, meta))
         code, extra = fuzzy_rules.kernel_c(k, with_library=False), []
+        meta["omega_finite"] = False
         if G.backend == "fixed" and fixedpoint.supports(k):
             try:
                 code, extra = fixedpoint.law_code(meta["name"], k, P, G, LIMITS, meta["ref_kind"])
             except fixedpoint.FixedError as exc:
                 raise GenerateError(f"{G.path}: control.backend = fixed: {meta['name']}: {exc}") from None
+            meta["omega_finite"] = fixedpoint.OMEGA_FINITE   # Ω from the √ table's bits
         files[f"{SRC_DIR}/symquad_{meta['name']}.c"] = law_t.render(
             **common_ctx, law=meta, kernel_name=k.name, kernel_code=code,
             state_in_place=state_in_place(k), guard=kernel_guard(meta["name"]),
