@@ -38,7 +38,7 @@ from symquad.laws import registry
 
 from symquad import estimators as est_mod
 
-from . import c_printer, estimator_c, fixedpoint, fuzzy_rules, graph, mathlib
+from . import c_printer, estimator_c, fixed_estimator, fixedpoint, fuzzy_rules, graph, mathlib
 from . import targets as targets_mod
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -191,7 +191,7 @@ SOURCES = ("symquad/__init__.py", "symquad/ops.py", "symquad/abi.py", "symquad/a
            "symquad/models.py", "symquad/params.py", "symquad/laws/*.py", "symquad/estimators/*.py",
            "codegen/estimator_c.py", "codegen/generate.py",
            "codegen/graph.py", "codegen/c_printer.py", "codegen/fuzzy_rules.py", "codegen/mathlib.py",
-           "codegen/fixedpoint.py", "codegen/intervals.py",
+           "codegen/fixedpoint.py", "codegen/intervals.py", "codegen/fixed_estimator.py",
            "codegen/templates/*.j2", "codegen/targets/__init__.py", "codegen/targets/*/target.toml",
            "codegen/targets/*/templates/*.j2")
 PACKAGE_ROOTS = {"symquad": Path(symquad.__file__).resolve().parent,
@@ -605,11 +605,18 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
     est_t = env.get_template("estimator.c.j2")
     for em in est_metas:
         k = estimator_c.kernel(em["name"], P, G)
+        kcode, fx_header, fx = estimator_c.kernel_code(k), [], None
+        if G.backend == "fixed" and fixed_estimator.supports(k):
+            try:
+                kcode, fx_header, _ = fixed_estimator.code(em["name"], P, G, LIMITS)
+            except fixedpoint.FixedError as exc:
+                raise GenerateError(f"{G.path}: control.backend = fixed: {em['name']}: {exc}") from None
+            fx = fixed_estimator.template_meta(em["name"], P, G)
         files[f"{SRC_DIR}/symquad_{em['name']}.c"] = est_t.render(
-            **common_ctx, est=em, kernel_name=k.name, kernel_code=estimator_c.kernel_code(k),
+            **common_ctx, est=em, kernel_name=k.name, kernel_code=kcode, fixed=fx,
             in_place=estimator_c.writes_after_reads(k),
             est_header=[f"{em['name']}: {em['title']} ({em['references']}); symquad/estimators/"
-                        f"{em['name']}.py."] + ops_lines(k, tgt)
+                        f"{em['name']}.py."] + ops_lines(k, tgt) + fx_header
             + [f"symquad_{em['name']}_update: the kernel plus input checks on the bit patterns; "
                "|q|^2 in float (4 mul, 3 add) only on the error path"])
     centre_ppm = int(round(0.5 * (ppm_lo + ppm_hi)))
