@@ -282,3 +282,49 @@ def measure(name: str, n: int = 1_000_000, seed: int = 23, params=None, gains=No
     b = {"q": fe.q_bound(), "bias": fe.bias_bound(), "omega": fe.omega_bound(), "norm2": fe.norm2_bound()}
     return {"estimator": name, "vectors": n, "measured": res, "bound": b,
             "ratio": {k: res[k] / b[k] for k in b}}
+
+
+def avr_run(files: dict[str, str], name: str, X: np.ndarray, work: Path) -> tuple[np.ndarray, list[int]]:
+    """The driver of :func:`host_run` on the ATmega2560 (simavr), the vectors as float32 bit
+    patterns (NaN and ±inf included): n × 16 outputs and the cycles of each vector."""
+    from . import avr
+    work = Path(work)
+    c = _write_sources(files, name, work)
+    n = X.shape[0]
+    bits = np.ascontiguousarray(X, np.float32).view(np.uint32)
+    rows = ",\n".join("{" + ", ".join(f"0x{int(a):08x}UL" for a in row) + "}" for row in bits)
+    (work / "fxe_avr.c").write_text(f"""\
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/pgmspace.h>
+#include <avr/sleep.h>
+#include <string.h>
+int symquad_fxe_run(int n, const float *X, float *Y);
+static const uint32_t V[{n}][{N_IN}] PROGMEM = {{
+{rows}
+}};
+volatile float bench_out[{N_OUT}];
+int main(void)
+{{
+  uint16_t v;
+  uint8_t i;
+  for (v = 0; v < {n}U; ++v) {{
+    float x[{N_IN}], y[{N_OUT}];
+    memcpy_P(x, V[v], sizeof x);
+    GPIOR0 = 1;
+    symquad_fxe_run(1, x, y);
+    GPIOR0 = 2;
+    for (i = 0; i < {N_OUT}; ++i) bench_out[i] = y[i];
+    GPIOR0 = 3;
+  }}
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}}
+""")
+    elf = work / "fxe_avr.elf"
+    avr.compile_elf([work / "fxe_avr.c", *c], elf, include=[work])
+    steps, _ = avr.simulate(elf)
+    out = np.frombuffer(b"".join(s["out"] for s in steps), "<f4").reshape(-1, N_OUT)
+    return out.copy(), [s["cycles"] for s in steps]

@@ -216,7 +216,7 @@ def state_box(name: str, P, G, limits: dict, valid: bool) -> dict:
     spec = est_mod.get(name)
     Ge = est_mod.estimator_gains(name, P, G)
     d = {}
-    qm = math.sqrt(1 + 2 * est_mod.common.NORM_TOLERANCE) if valid else q_box()
+    qm = math.sqrt(1 + 2 * est_mod.common.NORM_TOLERANCE) if valid else q_box(name)
     for i in range(4):
         d[(0, i)] = _sym(qm)
     for i in range(4, spec.n_state):
@@ -228,10 +228,13 @@ def state_box(name: str, P, G, limits: dict, valid: bool) -> dict:
     return d
 
 
-def q_box() -> float:
-    """|q_i| above which the stored q has |q|² > n_hi (the float update resets it after its
-    kernel; the fixed one before): √n_hi of the renormalisation's interval (common.VALID_E)."""
-    r = math.sqrt(float(np.float32(1.0 + est_mod.common.VALID_E[1])))
+def q_box(name: str = "mahony") -> float:
+    """|q_i| above which the stored q gives |q̃|² > n_hi (the float update resets it after its
+    kernel; the fixed one before): |q̃| ≥ |q| − s_max (q ⊗ (0, u) ⊥ q adds to the norm, the
+    gradient step s ĝ takes at most s_max), so √n_hi + s_max of the renormalisation's interval
+    (common.VALID_E) is a bound no accepted state exceeds."""
+    s_max = getattr(est_mod.get(name), "S_MAX", 0.0)
+    r = math.sqrt(float(np.float32(1.0 + est_mod.common.VALID_E[1]))) + s_max
     v = np.float32(r)
     while float(v) < r:
         v = np.nextafter(v, np.float32(np.inf))
@@ -604,7 +607,7 @@ def code(name: str, P, G, limits: dict) -> tuple[str, list[str], FixedEstimator]
               f"and {fe.n_ops['out']} Q -> float conversions, {fe.n_ops['rsqrt']} table 1/sqrt; formats "
               f"{f['narrowest']} .. {f['widest']} from the interval analysis of the accepted inputs "
               "(no intermediate can overflow)",
-              f"computed bound per update |q_fixed - q_exact| <= {fe.q_bound():.3g} per component, "
+              f"computed bound per update |q_fixed - q_exact| <= {fe.q_bound():.3g} (Euclidean), "
               f"|b_fixed - b_exact| <= {fe.bias_bound():.3g}, |omega_fixed - omega_exact| <= "
               f"{fe.omega_bound():.3g} rad/s, ||q|^2 - 1| <= {fe.norm2_bound():.3g}"]
     c = FP.helpers_c(fe.muls, False, fe.in_formats) + rsqrt_c() + "\n" + OUT_C + "\n" + kernel_c(fe, k)
@@ -614,7 +617,6 @@ def code(name: str, P, G, limits: dict) -> tuple[str, list[str], FixedEstimator]
 def template_meta(name: str, P, G) -> dict:
     """What estimator.c.j2's fixed path needs: the q box and the accelerometer pre-check on bits."""
     from . import c_printer
-    return {"q_box_bits": c_printer.f32_bits(float(np.float32(q_box()))),
-            "q_box_doc": c_printer.float_literal(float(np.float32(q_box()))),
+    return {"q_box_bits": c_printer.f32_bits(q_box(name)), "q_box_doc": c_printer.float_literal(q_box(name)),
             "accel_hi_bits": c_printer.f32_bits(accel_hi(name, P, G)),
             "accel_hi_doc": c_printer.float_literal(accel_hi(name, P, G))}
