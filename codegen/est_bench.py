@@ -14,7 +14,7 @@ from symquad import estimators as est_mod
 from symquad import params as params_mod
 from symquad.laws import gains as gains_mod
 
-from . import avr, c_printer, estimator_c, generate
+from . import avr, c_printer, estimator_c, fixed_estimator, generate
 from . import targets as targets_mod
 
 SEED = 2021
@@ -173,6 +173,8 @@ def _cycles(c) -> dict:
 
 BUDGET = {"mahony": 12_000, "madgwick": 19_000}
 """Issue 21's worst-case cycle budgets per update on the ATmega2560 (float)."""
+FIXED_BUDGET = {"mahony": 5_000, "madgwick": 8_000}
+"""Issue 23's worst-case cycle targets of the fixed-point backend (codegen/fixed_estimator.py)."""
 
 
 def run(params_path=None, gains_path=None, n: int = 120, target: str = targets_mod.DEFAULT,
@@ -205,9 +207,12 @@ def run(params_path=None, gains_path=None, n: int = 120, target: str = targets_m
                       for c in ("hover", "envelope")} if rounds else {}
             worst = max([max(s["cycles"] for s in valid)] + [v["max"] for v in search.values()])
             hover = max([classes["hover"]["cycles"]["max"]] + ([search["hover"]["max"]] if search else []))
+            fixed = G.backend == "fixed" and fixed_estimator.supports(k)
+            budget = (FIXED_BUDGET if fixed else BUDGET).get(name)
             res["estimators"][name] = {
-                "worst_cycles": worst, "hover_cycles": hover, "budget_cycles": BUDGET.get(name),
-                "within_budget": worst <= BUDGET[name] if name in BUDGET else None,
+                "backend": "fixed" if fixed else "float",
+                "worst_cycles": worst, "hover_cycles": hover, "budget_cycles": budget,
+                "within_budget": worst <= budget if budget else None,
                 "search": {c: {k: v for k, v in e.items() if k != "vector"} for c, e in search.items()},
                 "cycles": _cycles(s["cycles"] for s in valid), "classes": classes,
                 "kernel_cycles": _cycles(s["kernel_cycles"] for s in steps),
@@ -216,4 +221,7 @@ def run(params_path=None, gains_path=None, n: int = 120, target: str = targets_m
                 "sram_bytes": 4 * est_mod.get(name).n_state + sz["data"] + sz["bss"],
                 "stack_bytes": max(s["stack"] for s in steps),
                 "statuses": sorted({decode(s["out"], 7)["status"] for s in steps})}
+            if fixed:
+                res["estimators"][name]["error_bound"] = fixed_estimator.fixed_estimator(
+                    name, P, G, generate.LIMITS, k).summary()
     return res

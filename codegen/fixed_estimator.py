@@ -97,6 +97,54 @@ def rsqrt_choice(costs: dict) -> tuple[str, int, int]:
     return ("table" if RSQRT_CYCLES < island else "island"), RSQRT_CYCLES, island
 
 
+def norm_const16(c: float) -> tuple[int, int]:
+    """c = K·2⁻ᵉ with 2^14 ≤ |K| < 2^15 (K rounded to nearest): (K, e)."""
+    e = 14 - math.floor(math.log2(abs(c)))
+    K = round(c * 2.0 ** e)
+    while abs(K) >= 2 ** 15:
+        e -= 1
+        K = round(c * 2.0 ** e)
+    return K, e
+
+
+MUL16_C = """\
+/* the high word of an int32 (floor(x / 2^16)) and the exact signed 16 x 16 -> 32 product: on the
+ * AVR four hardware multiplies (MULS, MUL, two MULSU; Atmel AVR201), inline */
+#define symquad_fx_hi(x) ((int16_t)((x) >> 16))
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((always_inline))
+#endif
+static inline int32_t symquad_fx_mul16(int16_t a, int16_t b)
+{
+#if defined(__AVR__)
+  int32_t r;
+  uint8_t z;
+  __asm__ (
+      "clr %1\\n\\t"
+      "muls %B2, %B3\\n\\t"
+      "movw %C0, r0\\n\\t"
+      "mul %A2, %A3\\n\\t"
+      "movw %A0, r0\\n\\t"
+      "mulsu %B2, %A3\\n\\t"
+      "sbc %D0, %1\\n\\t"
+      "add %B0, r0\\n\\t"
+      "adc %C0, r1\\n\\t"
+      "adc %D0, %1\\n\\t"
+      "mulsu %B3, %A2\\n\\t"
+      "sbc %D0, %1\\n\\t"
+      "add %B0, r0\\n\\t"
+      "adc %C0, r1\\n\\t"
+      "adc %D0, %1\\n\\t"
+      "clr __zero_reg__\\n\\t"
+      : "=&r" (r), "=&r" (z)
+      : "a" (a), "a" (b) : "r0");
+  return r;
+#else
+  return (int32_t)a * b;
+#endif
+}"""
+
+
 def rsqrt_c() -> str:
     rows = ", ".join(f"{d}U" for d in rsqrt_table())
     return f"""\
@@ -257,7 +305,7 @@ def n_valid(name: str) -> Interval:
 
 
 def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides: dict | None = None,
-          want: dict | None = None, exact_in: dict | None = None) -> FixedEstimator:
+          want: dict | None = None, exact_in: dict | None = None, narrow=frozenset()) -> FixedEstimator:
     """The fixed program of an estimator kernel.  ``formats`` None: each value gets the largest
     format its range (plus error) allows; else the given formats (the bound's pass)."""
     choose = formats is None
@@ -273,7 +321,7 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
     outputs: dict = {}
     muls: set = set()
     in_formats: set = set()
-    ops = {"mul": 0, "add": 0, "shift": 0, "in": 0, "out": 0, "cmp": 0, "rsqrt": 0, "select": 0}
+    ops = {"mul": 0, "mul16": 0, "add": 0, "shift": 0, "in": 0, "out": 0, "cmp": 0, "rsqrt": 0, "select": 0}
     names = [nm for nm, _ in k.inputs]
     _, uses, _ = graph.readers(k.body)
     pending_sqrt: dict[int, FP.Val] = {}
@@ -328,6 +376,10 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
         if x.n != n:
             ops["shift"] += 1
         return FP._shift_to(x, n)
+
+    def hi16(x: FP.Val) -> FP.Val:
+        """The int16 high word of x (format n − 16, floor): a register pair, no instruction."""
+        return FP.Val(x.n - 16, x.rng, x.err + FP._e(-(2.0 ** -(x.n - 16)), 0.0), f"symquad_fx_hi({x.c})")
 
     def opnd(a):
         if a.is_const():
@@ -430,12 +482,28 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
                     formats[slot] = n
                     vals[slot] = new(slot, n, rng, a.err.scale(c), a.c if c > 0 else f"-{a.c}")
                     continue
+                if slot in narrow:
+                    K, e = norm_const16(c)
+                    kc = K * 2.0 ** -e
+                    ah = hi16(a)
+                    err = ah.err.scale(kc) + ah.rng.scale(kc - c)
+                    formats[slot] = ah.n + e
+                    ops["mul16"] += 1
+                    vals[slot] = new(slot, ah.n + e, rng, err, f"symquad_fx_mul16({ah.c}, {K})")
+                    continue
                 K, e = FP.norm_const(c)
                 kc = K * 2.0 ** -e
                 err_exact = a.err.scale(kc) + a.rng.scale(kc - c)
                 vals[slot] = product(a, f"{K}L", e, rng, err_exact, slot)
             else:
                 rng = a.rng.square() if op == "sq" else a.rng * b.rng
+                if slot in narrow:
+                    ah, bh = hi16(a), hi16(b)
+                    formats[slot] = ah.n + bh.n
+                    ops["mul16"] += 1
+                    vals[slot] = new(slot, ah.n + bh.n, rng, FP._mul_err(ah, bh),
+                                     f"symquad_fx_mul16({ah.c}, {bh.c})")
+                    continue
                 vals[slot] = product(a, b.c, b.n, rng, FP._mul_err(a, b), slot)
         elif op == "fmax":
             a, c = args
@@ -518,19 +586,72 @@ def _n_slot(k: graph.Kernel) -> int:
     return next(ins.args[0].value for ins in k.body if ins.op == "output" and ins.out[0] == o)
 
 
-def fixed_estimator(name: str, P, G, limits: dict, k: graph.Kernel | None = None) -> FixedEstimator:
-    """Formats over the accepted box, the bound over the valid domain (module docstring)."""
+NARROW_BUDGET = 4.0
+"""A product runs on 16-bit high words (symquad_fx_mul16: 4 hardware MULs inline, ≈ 20 cycles,
+against ≈ 115 for the 32 × 32 window call) when, with it and every product already narrowed,
+each computed bound (q, bias, rate) stays within this factor of the all-32-bit program's and
+||q|² − 1| within NORM2_MAX: a greedy pass over the products in program order."""
+NORM2_MAX = 0.95e-5
+"""The |q|² − 1 bound every program must keep (the fuzzer's 1e-5, a margin below it)."""
+
+
+def fixed_estimator(name: str, P, G, limits: dict, k: graph.Kernel | None = None,
+                    narrow: frozenset | None = None) -> FixedEstimator:
+    """Formats over the accepted box, the bound over the valid domain (module docstring); the
+    products narrowed to 16 bits chosen by :data:`NARROW_BUDGET` (``narrow``: given instead)."""
     k = k or estimator_c.kernel(name, P, G)
     box = state_box(name, P, G, limits, valid=False)
-    first = build(k, box)
+    valid = state_box(name, P, G, limits, valid=True)
+    if narrow is not None:
+        return _analyse(name, k, box, valid, frozenset(narrow))
+    base = _analyse(name, k, box, valid, frozenset())
+    limit = {key: NARROW_BUDGET * v for key, v in _bounds(base).items()}
+    # each product alone first: the cheapest in bound tried first
+    cost = []
+    for ins in k.body:
+        if ins.op not in ("mul", "sq") or ins.out not in base.vals or "symquad_fx_mul" not in _expr(base, ins.out):
+            continue
+        try:
+            fe = _analyse(name, k, box, valid, frozenset({ins.out}))
+        except FP.FixedError:
+            continue
+        b = _bounds(fe)
+        cost.append((max(b[key] / limit[key] for key in limit), ins.out))
+    chosen: frozenset = frozenset()
+    best = base
+    for c, slot in sorted(cost):
+        if c > 1:
+            break
+        trial = chosen | {slot}
+        try:
+            fe = _analyse(name, k, box, valid, trial)
+        except FP.FixedError:
+            continue
+        b = _bounds(fe)
+        if all(b[key] <= limit[key] for key in limit) and fe.norm2 <= NORM2_MAX:
+            chosen, best = trial, fe
+    best.narrow = chosen
+    best.base_bounds = _bounds(base)
+    return best
+
+
+def _expr(fe: FixedEstimator, slot: int) -> str:
+    return next((ln for ln in fe.lines if ln.startswith(f"x{slot} = ")), "")
+
+
+def _bounds(fe: FixedEstimator) -> dict:
+    return {"q": fe.q_bound(), "bias": fe.bias_bound(), "omega": fe.omega_bound()}
+
+
+def _analyse(name: str, k: graph.Kernel, box: dict, valid: dict, narrow: frozenset) -> FixedEstimator:
+    first = build(k, box, narrow=narrow)
     # a value every reader aligns to one coarser format is produced in it (no shift at each reader)
     want = {s: min(ns) for s, ns in first.aligned.items()
             if len(set(ns)) == 1 and min(ns) < first.vals[s].n and first.vals[s].c == f"x{s}"}
     if want:
-        first = build(k, box, want=want)
-    valid = state_box(name, P, G, limits, valid=True)
+        first = build(k, box, want=want, narrow=narrow)
     nv = n_valid(name)
-    fe = build(k, valid, formats=dict(first.formats_map), overrides={_n_slot(k): nv})
+    fe = build(k, valid, formats=dict(first.formats_map), overrides={_n_slot(k): nv}, narrow=narrow)
     # the renormalisation q⁺ = F(q̃) = q̃ P(|q̃|²) as a whole (module docstring "Renormalisation")
     qt = renorm_inputs(k)
     E = [_emag(fe.vals[s].err) for s in qt]
@@ -538,7 +659,7 @@ def fixed_estimator(name: str, P, G, limits: dict, k: graph.Kernel | None = None
     qt_norm = math.sqrt(nv.hi)
     wide = Interval(max(nv.lo - 2 * qt_norm * e2 - e2 * e2, 0.0), FP._u(nv.hi + 2 * qt_norm * e2 + e2 * e2))
     local = build(k, valid, formats=dict(first.formats_map), overrides={_n_slot(k): wide},
-                  exact_in={s: fe.vals[s].rng + _sym(E[i]) for i, s in enumerate(qt)})
+                  exact_in={s: fe.vals[s].rng + _sym(E[i]) for i, s in enumerate(qt)}, narrow=narrow)
     R = [local.outputs[(0, i)]["bound"] for i in range(4)]
     r2 = math.sqrt(sum(r * r for r in R)) * (1 + 1e-12)
     L = renorm_lipschitz(wide)
@@ -548,6 +669,7 @@ def fixed_estimator(name: str, P, G, limits: dict, k: graph.Kernel | None = None
     fe.exact_norm2 = poly_max(lambda n: est_mod.common.norm_error(n - 1), 5, wide.lo, wide.hi)
     fe.norm2 = FP._u(fe.exact_norm2 + 2 * qn * r2 + r2 * r2)
     fe.box_formats = first
+    fe.narrow = narrow
     return fe
 
 
@@ -610,7 +732,8 @@ def code(name: str, P, G, limits: dict) -> tuple[str, list[str], FixedEstimator]
               f"computed bound per update |q_fixed - q_exact| <= {fe.q_bound():.3g} (Euclidean), "
               f"|b_fixed - b_exact| <= {fe.bias_bound():.3g}, |omega_fixed - omega_exact| <= "
               f"{fe.omega_bound():.3g} rad/s, ||q|^2 - 1| <= {fe.norm2_bound():.3g}"]
-    c = FP.helpers_c(fe.muls, False, fe.in_formats) + rsqrt_c() + "\n" + OUT_C + "\n" + kernel_c(fe, k)
+    c = (FP.helpers_c(fe.muls, False, fe.in_formats) + (MUL16_C + "\n" if fe.n_ops["mul16"] else "")
+         + rsqrt_c() + "\n" + OUT_C + "\n" + kernel_c(fe, k))
     return c, header, fe
 
 

@@ -550,7 +550,12 @@ def _cmd_bench(args) -> int:
                                       backend=args.backend)
         from symquad.codegen import est_bench
         with _progress(f"bench: the estimators in simavr with a worst-case search ({tgt.name})"):
-            res["estimators"] = est_bench.run(args.params, args.gains, target=tgt.name)["estimators"]
+            est_gains = None
+            if args.backend is not None:      # --backend: the estimators follow [control] backend too
+                from symquad.laws import gains as gains_mod
+                est_gains = gains_mod.load(args.gains).with_backend(args.backend)
+            res["estimators"] = est_bench.run(args.params, args.gains, target=tgt.name,
+                                              gains=est_gains)["estimators"]
         if args.json:
             print(json.dumps(res, indent=2))
             return 0
@@ -584,6 +589,7 @@ def _cmd_bench(args) -> int:
               f"{'flash':>6} {'sram':>5} {'stack':>5}")
         for name, e in res["estimators"].items():
             b = e["budget_cycles"]
+            name = name if e.get("backend", "float") == "float" else f"{name} ({e['backend']})"
             print(f"  {name:<12} {e['worst_cycles']:>7} {e['hover_cycles']:>7} {e['cycles']['median']:>7} "
                   f"{e['kernel_cycles']['max']:>7} {b if b else '-':>7} {e['flash_bytes']:>6} "
                   f"{e['sram_bytes']:>5} {e['stack_bytes']:>5}"
@@ -591,6 +597,12 @@ def _cmd_bench(args) -> int:
                                                              else "  OVER BUDGET")))
         print("  (estimators: symquad_<est>_update with its checks; worst and hover: the largest of "
               "the vectors and of a search of mutated inputs within each class)")
+        for name, e in res["estimators"].items():
+            if e.get("error_bound"):
+                eb = e["error_bound"]
+                print(f"  {name}: fixed-point backend, computed bound per update |q_fixed - q_exact| <= "
+                      f"{eb['q_bound']:.3g}, ||q|^2 - 1| <= {eb['q_norm2_bound']:.3g}; formats "
+                      f"{eb['formats']['narrowest']} .. {eb['formats']['widest']}")
         return 0
     from . import hostbench
     with _progress("bench: timing the host loops"):
