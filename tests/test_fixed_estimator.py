@@ -229,3 +229,51 @@ def test_closed_loop_with_the_fixed_estimator_settles_as_with_the_float_one(P, G
     for axis, a in m["float"]["axes"].items():
         f, x = a["settle_s"], m["fixed"]["axes"][axis]["settle_s"]
         assert math.isfinite(f) and abs(x - f) <= 0.01 * f, (axis, f, x)
+
+
+@needs_avr
+def test_avr_mul16_is_the_exact_product(tmp_path):
+    """symquad_fx_mul16 on the AVR (the inline MULS/MUL/MULSU sequence) = a b exactly, and
+    symquad_fx_hi the floor of x / 2^16, for extreme and random operands."""
+    from symquad.codegen import avr
+    rng = np.random.default_rng(14)
+    ext = [0, 1, -1, 32767, -32768, 255, -256, 256, 12345, -12345, 0x7F00, -0x00FF]
+    pairs = [(a, b) for a in ext for b in ext] + [tuple(int(x) for x in rng.integers(-2 ** 15, 2 ** 15, 2))
+                                                  for _ in range(150)]
+    xs = [int(x) for x in rng.integers(-2 ** 31, 2 ** 31, len(pairs))]
+    src = tmp_path / "m16.c"
+    src.write_text(f"""\
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <stdint.h>
+{FE.MUL16_C}
+static const int16_t A[{len(pairs)}] = {{{", ".join(str(p[0]) for p in pairs)}}};
+static const int16_t B[{len(pairs)}] = {{{", ".join(str(p[1]) for p in pairs)}}};
+static const int32_t X[{len(pairs)}] = {{{", ".join(f"({x}L)" if x != -2 ** 31 else "(-2147483647L - 1)" for x in xs)}}};
+volatile int32_t bench_out[2];
+int main(void)
+{{
+  uint16_t i;
+  for (i = 0; i < {len(pairs)}U; ++i) {{
+    int16_t a = A[i], b = B[i];
+    GPIOR0 = 1;
+    bench_out[0] = symquad_fx_mul16(a, b);
+    GPIOR0 = 2;
+    bench_out[1] = symquad_fx_hi(X[i]);
+    GPIOR0 = 3;
+  }}
+  cli();
+  sleep_enable();
+  sleep_cpu();
+  return 0;
+}}
+""")
+    elf = tmp_path / "m16.elf"
+    avr.compile_elf([src], elf, werror=False)
+    steps, _ = avr.simulate(elf)
+    assert len(steps) == len(pairs)
+    for (a, b), x, st in zip(pairs, xs, steps):
+        got = np.frombuffer(st["out"], "<i4").tolist()
+        assert got == [a * b, x >> 16], (a, b, x)
+    assert max(s["cycles"] for s in steps) < 40        # inline: no call
