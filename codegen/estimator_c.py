@@ -68,7 +68,7 @@ def discrete_bias_loop(name: str, P, G, rate_hz: float) -> dict:
     rho = float(max(abs(np.linalg.eigvals(sub))))
     return {"rate_hz": rate_hz, "spectral_radius": rho, "stable": rho < 1.0,
             "yaw_eigenvalues": [float(abs(v)) for v in np.linalg.eigvals(yaw)],
-            "eigenvalues": [complex(v) for v in np.linalg.eigvals(sub)]}
+            "eigenvalues": [complex(v) for v in np.linalg.eigvals(sub)], "jacobian": sub}
 
 
 def check_gains(P, G, rate_hz: float) -> list[tuple[str, str, str]]:

@@ -328,3 +328,34 @@ int main(void)
     steps, _ = avr.simulate(elf)
     out = np.frombuffer(b"".join(s["out"] for s in steps), "<f4").reshape(-1, N_OUT)
     return out.copy(), [s["cycles"] for s in steps]
+
+
+def drift(name: str, steps: int = 100_000, seed: int = 13, params=None, gains=None) -> dict:
+    """The accumulated difference in practice: the same noisy motion (gyro and accelerometer, the
+    gate opening and closing) through the compiled float32 and fixed updates, from the same
+    start: the largest angle between the two estimates (rad), split into tilt (the gravity
+    direction R(q)ᵀ ẑ) and the whole rotation, and the fixed outputs' largest ||q|² − 1|."""
+    import math
+    from symquad import compiled
+    P = params_mod.load(params)
+    G = gains_mod.load(gains)
+    ests = {b: compiled.load_estimator(name, P, G.with_backend(b)) for b in ("float", "fixed")}
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / G.rate_hz
+    worst = {"angle": 0.0, "tilt": 0.0, "norm2": 0.0}
+    for k in range(steps):
+        t = k * dt
+        gyro = np.array([3 * math.sin(0.7 * t), 2 * math.cos(1.3 * t), 5 * math.sin(0.2 * t)]) + rng.normal(0, 0.05, 3)
+        accel = np.array([0, 0, float(P.g)]) * (1 + 0.8 * math.sin(0.05 * t)) + rng.normal(0, 0.5, 3)
+        qa, _, _ = ests["float"].update(gyro, accel, dt)
+        qb, _, _ = ests["fixed"].update(gyro, accel, dt)
+        d = min(1.0, abs(float(np.dot(qa, qb))) / (np.linalg.norm(qa) * np.linalg.norm(qb)))
+        worst["angle"] = max(worst["angle"], 2 * math.acos(d))
+        za = np.array([2 * (qa[1] * qa[3] - qa[0] * qa[2]), 2 * (qa[0] * qa[1] + qa[2] * qa[3]),
+                       1 - 2 * (qa[1] ** 2 + qa[2] ** 2)])
+        zb = np.array([2 * (qb[1] * qb[3] - qb[0] * qb[2]), 2 * (qb[0] * qb[1] + qb[2] * qb[3]),
+                       1 - 2 * (qb[1] ** 2 + qb[2] ** 2)])
+        c = float(np.dot(za, zb) / (np.linalg.norm(za) * np.linalg.norm(zb)))
+        worst["tilt"] = max(worst["tilt"], math.acos(max(-1.0, min(1.0, c))))
+        worst["norm2"] = max(worst["norm2"], abs(float(np.dot(qb, qb)) - 1))
+    return {"steps": steps, "seconds": steps * dt, **worst}

@@ -244,10 +244,12 @@ class FixedEstimator:
     def formats(self) -> dict:
         ns = [v.n for v in self.vals.values()]
         return {"values": len(ns), "widest": f"Q{31 - min(ns)}.{min(ns)}",
-                "narrowest": f"Q{31 - max(ns)}.{max(ns)}", "int16": 0}
+                "narrowest": f"Q{31 - max(ns)}.{max(ns)}", "int16_products": self.n_ops["mul16"]}
 
     def summary(self) -> dict:
         return {"q_bound": self.q_bound(), "bias_bound": self.bias_bound(),
+                "q_bound_at_rate": getattr(self, "q_bound_at_rate", None),
+                "tilt_steady_state": getattr(self, "tilt_steady_state", None),
                 "omega_bound": self.omega_bound(), "q_norm2_bound": self.norm2_bound(),
                 "gate_margin": self.gate_margin, "formats": self.formats(), "ops": dict(self.n_ops)}
 
@@ -635,6 +637,33 @@ def fixed_estimator(name: str, P, G, limits: dict, k: graph.Kernel | None = None
     return best
 
 
+def accumulation(name: str, P, G, limits: dict, fe: FixedEstimator) -> FixedEstimator:
+    """How the per-update error accumulates (module docstring "Over time"): the same program's
+    bound with dt at the control period (``q_bound_at_rate``), and the tilt's steady state of
+    e_{k+1} = J e_k + δ_k, |δ_k| ≤ that bound, with J the update linearised at rest on the
+    observable states (estimator_c.discrete_bias_loop): Σ_k ‖J^k‖₂ times the bound — an
+    estimate of the linearisation, not a proof away from rest.  Yaw (eigenvalue 1, no
+    measurement) has no steady state: its error grows at most by the bound per update."""
+    k = estimator_c.kernel(name, P, G)
+    box = state_box(name, P, G, limits, valid=False)
+    valid = state_box(name, P, G, limits, valid=True)
+    dt0 = float(np.float32(1.0 / G.rate_hz))
+    valid[(3, 0)] = Interval(dt0, dt0)
+    at_rate = _analyse(name, k, box, valid, frozenset(fe.narrow), formats=fe.box_formats.formats_map)
+    J = estimator_c.discrete_bias_loop(name, P, G, G.rate_hz)["jacobian"]
+    total, M = 0.0, np.eye(J.shape[0])
+    for _ in range(200_000):
+        nm = float(np.linalg.norm(M, 2))
+        total += nm
+        if nm < 1e-12:
+            break
+        M = J @ M
+    fe.q_bound_at_rate = at_rate.q_bound()
+    fe.gain_sum = total
+    fe.tilt_steady_state = total * at_rate.q_bound()
+    return fe
+
+
 def _expr(fe: FixedEstimator, slot: int) -> str:
     return next((ln for ln in fe.lines if ln.startswith(f"x{slot} = ")), "")
 
@@ -643,13 +672,15 @@ def _bounds(fe: FixedEstimator) -> dict:
     return {"q": fe.q_bound(), "bias": fe.bias_bound(), "omega": fe.omega_bound()}
 
 
-def _analyse(name: str, k: graph.Kernel, box: dict, valid: dict, narrow: frozenset) -> FixedEstimator:
+def _analyse(name: str, k: graph.Kernel, box: dict, valid: dict, narrow: frozenset,
+             formats: dict | None = None) -> FixedEstimator:
     first = build(k, box, narrow=narrow)
     # a value every reader aligns to one coarser format is produced in it (no shift at each reader)
     want = {s: min(ns) for s, ns in first.aligned.items()
             if len(set(ns)) == 1 and min(ns) < first.vals[s].n and first.vals[s].c == f"x{s}"}
     if want:
         first = build(k, box, want=want, narrow=narrow)
+    assert formats is None or formats == first.formats_map
     nv = n_valid(name)
     fe = build(k, valid, formats=dict(first.formats_map), overrides={_n_slot(k): nv}, narrow=narrow)
     # the renormalisation q⁺ = F(q̃) = q̃ P(|q̃|²) as a whole (module docstring "Renormalisation")

@@ -238,6 +238,56 @@ def fixed_backend() -> str:
 
 
 SWEEP_N = 10_000
+FIXED_EST_FUZZ_N = 1_000_000
+
+
+def fixed_estimators() -> str:
+    """The estimators' fixed-point backend (codegen/fixed_estimator.py) against float32: worst
+    update cycles (simavr, vectors and the bench's search), flash, SRAM, the computed per-update
+    bounds and the errors measured on 1e6 valid vectors (codegen/fixed_est_check.py), formats."""
+    from symquad.codegen import est_bench, fixed_est_check
+    from symquad.laws import gains as gains_mod
+    fl = _est_bench()["estimators"]
+    fx = est_bench.run(gains=gains_mod.load().with_backend("fixed"))["estimators"]
+    from symquad import params as params_mod
+    from symquad.codegen import fixed_estimator, generate
+    P, G = params_mod.load(), gains_mod.load()
+    lines = ["| estimator | float32 worst | fixed worst | fixed / float | target | float32 flash (B) | "
+             "fixed flash (B) | SRAM (B) | bound \\|q − q_exact\\| | measured | measured / bound | "
+             "bound at the control rate | bias bound / measured (rad/s) | \\|q\\|² − 1 bound / measured | "
+             "fixed vs float32 after 200 s: angle / tilt (rad) | products 32-bit / 16-bit "
+             "| formats (narrowest .. widest) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, b in fx.items():
+        if b.get("backend") != "fixed":
+            continue
+        a = fl[name]
+        eb = b["error_bound"]
+        m = fixed_est_check.measure(name, FIXED_EST_FUZZ_N)
+        got, bd = m["measured"], m["bound"]
+        fe = fixed_estimator.accumulation(name, P, G, generate.LIMITS,
+                                          fixed_estimator.fixed_estimator(name, P, G, generate.LIMITS))
+        dr = fixed_est_check.drift(name, int(200 * G.rate_hz))
+        lines.append(f"| {name} | {_int(a['worst_cycles'])} | {_int(b['worst_cycles'])} | "
+                     f"{b['worst_cycles'] / a['worst_cycles']:.2f} | {_int(b['budget_cycles'])} | "
+                     f"{_int(a['flash_bytes'])} | {_int(b['flash_bytes'])} | {b['sram_bytes']} | "
+                     f"{bd['q']:.2e} | {got['q']:.2e} | {m['ratio']['q']:.3f} | {fe.q_bound_at_rate:.2e} | "
+                     f"{bd['bias']:.1e} / {got['bias']:.1e} | {bd['norm2']:.2e} / {got['norm2']:.2e} | "
+                     f"{dr['angle']:.1e} / {dr['tilt']:.1e} | "
+                     f"{eb['ops']['mul']} / {eb['ops']['mul16']} | "
+                     f"{eb['formats']['narrowest']} .. {eb['formats']['widest']} |")
+    others = [n for n, b in fx.items() if b.get("backend") != "fixed"]
+    lines += ["", f"Cycles: `symquad bench --target avr --backend fixed --json` (the whole update with its "
+              f"checks, the largest of the vectors and of the search); bounds: per update, on the states the "
+              f"update writes, every input it accepts; measured: the largest error over "
+              f"{FIXED_EST_FUZZ_N:,} valid vectors (seed 23) against the kernel evaluated in float64, "
+              f"\\|q\\|² of every dequantised output; at the control rate: the same program's bound with dt = "
+              f"1/rate_hz; after 200 s: `fixed_est_check.drift`, the same noisy motion through both compiled "
+              f"updates (the accumulated difference: yaw is unobserved, the tilt's slow modes sum the "
+              f"per-update bound {fe.gain_sum:,.0f} times in the worst case, Σ‖Jᵏ‖ of the update linearised at rest, "
+              f"so no useful worst-case bound over time exists at these gains)." + (f"  Not in this backend yet (float32 under "
+              f"`backend = \"fixed\"`): {', '.join(others)}." if others else "")]
+    return "\n".join(lines)
 
 
 def sweeps() -> str:
@@ -818,6 +868,8 @@ SECTIONS = {s.name: s for s in (
             page=PERFORMANCE),
     Section("fixed_backend", "the fixed-point backend against float32: cycles, flash, error bounds",
             fixed_backend, cheap=False, page=PERFORMANCE),
+    Section("fixed_estimators", "the estimators' fixed-point backend against float32: cycles, flash, "
+            "error bounds", fixed_estimators, cheap=False, page=PERFORMANCE),
     Section("sweeps", "Monte Carlo sweeps, 10,000 runs per law", sweeps, cheap=False, page=SIMULATION),
     Section("tuning", "tuned gains against the shipped ones on a held-out sweep (symquad tune)",
             tuning, cheap=False, page=SIMULATION),
