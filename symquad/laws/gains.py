@@ -28,8 +28,9 @@ COMMON_DEFAULTS: dict[str, dict[str, Any]] = {
     "control": {"failsafe_error_steps": 10.0, "backend": "float"},
 }
 BACKENDS = ("float", "fixed")
-"""[control] backend: the arithmetic of the generated laws' kernels (float32, or the fixed-point
-backend of codegen/fixedpoint.py with its computed error bound)."""
+"""[control] backend: the arithmetic of the generated laws' and estimators' kernels (float32, or
+the fixed-point backend of codegen/fixedpoint.py and codegen/fixed_estimator.py with its computed
+error bound; one key for the whole firmware)."""
 INTEGER_KEYS = {("control", "failsafe_error_steps"): (1, 65535)}
 # [estimation]: what every estimator shares (symquad/estimators/): key -> (kind, default, doc)
 ESTIMATION: dict[str, tuple] = {
