@@ -277,3 +277,16 @@ int main(void)
         got = np.frombuffer(st["out"], "<i4").tolist()
         assert got == [a * b, x >> 16], (a, b, x)
     assert max(s["cycles"] for s in steps) < 40        # inline: no call
+
+
+def test_project_fuzzer_passes_with_the_fixed_estimator(tmp_path):
+    """`symquad fuzz`'s estimator harness (ASan + UBSan, NaN/inf/huge/denormal samples, corrupt
+    states, long noisy runs, 1e6 cases) on the tree with [control] backend = "fixed": 0 non-finite
+    outputs, |q|² within 1 ± 1e-5 after every update, the expected statuses, no sanitizer report."""
+    from symquad import fuzz
+    g = tmp_path / "fixed_gains.toml"
+    g.write_text(gains_mod.DEFAULT_PATH.read_text().replace("[control]\n", '[control]\nbackend = "fixed"\n', 1))
+    assert gains_mod.load(g).backend == "fixed"
+    res = fuzz.run_estimators(1_000_000, gains_path=g)
+    assert fuzz.estimators_passed(res), res
+    assert res[EST]["norm_violations"] == 0 and res[EST]["sanitizer_errors"] == 0
