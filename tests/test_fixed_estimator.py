@@ -216,13 +216,15 @@ def test_long_run_stays_unit_and_is_never_reset(P, G):
     assert worst <= 1e-5
 
 
-@pytest.mark.parametrize("law", ["bs_quat"])
-def test_closed_loop_with_the_fixed_estimator_settles_as_with_the_float_one(P, G, law):
-    """regulate through the IMU model and the compiled estimator of each backend (the law the
-    compiled float32 one): every axis's settle time within 1 % of the float estimator's."""
+@pytest.mark.parametrize("law, law_backend", [("bs_quat", "float"), ("bs_quat", "fixed"), ("bs_euler", "float"),
+                                               ("afbs_quat", "float"), ("afibs_euler", "float")])
+def test_closed_loop_with_the_fixed_estimator_settles_as_with_the_float_one(P, G, law, law_backend):
+    """regulate through the IMU model and the compiled estimator of each backend, every law (its
+    compiled float32 step; bs_quat's fixed step too, the whole firmware in fixed point): every
+    axis's settle time within 1 % of the float estimator's."""
     from symquad import closedloop as cl
-    ctrl = compiled.load(law, P, G)
     m = {}
+    ctrl = compiled.load(law, P, G.with_backend(law_backend))
     for b in ("float", "fixed"):
         est = compiled.load_estimator(EST, P, G.with_backend(b))
         m[b] = cl.run(law, "regulate", 5.0, params=P, gains=G, controller=ctrl, estimator=est).metrics()
