@@ -132,8 +132,8 @@ def test_formats_hold_every_value_of_the_accepted_box(P, G, fe):
 def test_bound_holds_on_a_million_vectors(fe):
     """Measured max errors of the fixed update against the exact one ≤ the computed bounds on 1e6
     valid vectors (hover, envelope, gate edges, long dt); |q|² of every output within 1 ± 1e-5;
-    the bounds are not vacuous where the analysis is tight (observed ratios: q 0.005 — the
-    interval analysis cannot see |v × v̂| ≤ |v| |v̂| —, bias 0.3, rate 0.9, |q|² 0.92)."""
+    the bounds are not vacuous where the analysis is tight (observed ratios: q 0.035 — the
+    interval analysis cannot see |v × v̂| ≤ |v| |v̂| —, bias 0.16, rate 0.9, |q|² 0.9)."""
     m = FC.measure(EST, 1_000_000, seed=23)
     got, b = m["measured"], m["bound"]
     assert got["statuses"] == [0, 1] and got["accel_skipped"] > 50_000
