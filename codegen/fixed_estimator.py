@@ -97,6 +97,14 @@ def rsqrt_choice(costs: dict) -> tuple[str, int, int]:
     return ("table" if RSQRT_CYCLES < island else "island"), RSQRT_CYCLES, island
 
 
+def pow2(c: float) -> int | None:
+    """k when c = ±2^k exactly (a change of format, no instruction), else None."""
+    if c == 0 or not math.isfinite(c):
+        return None
+    m, e = math.frexp(abs(c))
+    return e - 1 if m == 0.5 else None
+
+
 def norm_const16(c: float) -> tuple[int, int]:
     """c = K·2⁻ᵉ with 2^14 ≤ |K| < 2^15 (K rounded to nearest): (K, e)."""
     e = 14 - math.floor(math.log2(abs(c)))
@@ -477,9 +485,9 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
                 a, b = b, a
             if isinstance(b, float):
                 c = b
-                kx = graph.pow2_exponent(c) if c != 0 else None
+                kx = pow2(c)
                 rng = a.rng.scale(c)
-                if kx is not None and abs(c) == 2.0 ** kx:
+                if kx is not None:
                     n = a.n - kx
                     formats[slot] = n
                     vals[slot] = new(slot, n, rng, a.err.scale(c), a.c if c > 0 else f"-{a.c}")
@@ -611,7 +619,8 @@ def fixed_estimator(name: str, P, G, limits: dict, k: graph.Kernel | None = None
     # each product alone first: the cheapest in bound tried first
     cost = []
     for ins in k.body:
-        if ins.op not in ("mul", "sq") or ins.out not in base.vals or "symquad_fx_mul" not in _expr(base, ins.out):
+        if ins.op not in ("mul", "sq", "mulpow2") or ins.out not in base.vals \
+                or "symquad_fx_mul" not in _expr(base, ins.out):
             continue
         try:
             fe = _analyse(name, k, box, valid, frozenset({ins.out}))
