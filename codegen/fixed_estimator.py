@@ -119,6 +119,8 @@ MUL16_C = """\
 /* the high word of an int32 (floor(x / 2^16)) and the exact signed 16 x 16 -> 32 product: on the
  * AVR four hardware multiplies (MULS, MUL, two MULSU; Atmel AVR201), inline */
 #define symquad_fx_hi(x) ((int16_t)((x) >> 16))
+/* rounded to nearest: floor((x + 2^15) / 2^16), for |x| + 2^15 < 2^31 (the analysis checks it) */
+#define symquad_fx_hir(x) ((int16_t)(((x) + 32768L) >> 16))
 #if defined(__GNUC__) && !defined(__clang__)
 __attribute__((always_inline))
 #endif
@@ -335,6 +337,9 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
     names = [nm for nm, _ in k.inputs]
     _, uses, _ = graph.readers(k.body)
     pending_sqrt: dict[int, FP.Val] = {}
+    saturated: dict[int, FP.Val] = {}
+    n_slot = _n_slot(k)
+    n_band = (1.0 + est_mod.common.VALID_E[0], 1.0 + est_mod.common.VALID_E[1])
     gate_margin = 0.0
 
     def fmt(slot: int, mag: float) -> int:
@@ -351,6 +356,18 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
             raise FP.FixedError(f"{k.name}: slot {slot} overflows its format Q{31 - n}.{n}")
         decls.append(f"int32_t {v.c};")
         lines.append(f"{v.c} = {expr};")
+        if slot == n_slot:
+            # n = |q̃|² outside the renormalisation's interval discards the update (estimator.c.j2):
+            # the Taylor factor reads n saturated to it (outward-rounded constants: inactive for
+            # every n the update keeps), so that f and q⁺ get the formats of the kept updates
+            lo, hi = n_band
+            Klo, Khi = math.floor(lo * 2.0 ** n), math.ceil(hi * 2.0 ** n)
+            c = FP.Val(n, Interval(max(rng.lo, Klo * 2.0 ** -n), min(max(rng.hi, Klo * 2.0 ** -n), Khi * 2.0 ** -n)),
+                       err, f"x{slot}s")
+            decls.append(f"int32_t {c.c};")
+            lines.append(f"{c.c} = {v.c} < {Klo}L ? {Klo}L : ({v.c} > {Khi}L ? {Khi}L : {v.c});")
+            ops["cmp"] += 2
+            saturated[slot] = c
         return v
 
     def const_val(c: float, n: int) -> tuple[str, Interval, int]:
@@ -388,14 +405,21 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
         return FP._shift_to(x, n)
 
     def hi16(x: FP.Val) -> FP.Val:
-        """The int16 high word of x (format n − 16, floor): a register pair, no instruction."""
-        return FP.Val(x.n - 16, x.rng, x.err + FP._e(-(2.0 ** -(x.n - 16)), 0.0), f"symquad_fx_hi({x.c})")
+        """The int16 high word of x (format n − 16), rounded to nearest where |X| + 2^15 < 2^31
+        (unbiased: a floor's −½ LSB on average would bias the correction and, through the bias
+        integral, the tilt), else the floor (a register pair, no instruction)."""
+        lsb = 2.0 ** -(x.n - 16)
+        if x.mag * 2.0 ** x.n + 2.0 ** 15 < 2.0 ** 31 - 1:
+            return FP.Val(x.n - 16, x.rng, x.err + FP._e(-0.5 * lsb, 0.5 * lsb), f"symquad_fx_hir({x.c})")
+        return FP.Val(x.n - 16, x.rng, x.err + FP._e(-lsb, 0.0), f"symquad_fx_hi({x.c})")
 
     def opnd(a):
         if a.is_const():
             return float(a.value)
         if a.value in pending_sqrt:
             return pending_sqrt[a.value]
+        if a.value in saturated:
+            return saturated[a.value]
         return flags[a.value] if a.value in flags else vals[a.value]
 
     for ins in k.body:
@@ -455,7 +479,7 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
                 else:
                     x, c, sa = b, a, sgn
                 rng = (x.rng + Interval.point(c)) if sa > 0 else (Interval.point(c) - x.rng)
-                n = fmt(slot, rng.mag + _emag(x.err) + 2.0 ** -x.n)
+                n = fmt(slot, max(rng.mag + _emag(x.err) + 2.0 ** -x.n, abs(c)))
                 n = min(n, x.n) if choose else n
                 formats[slot] = n
                 cx, rx = shift_to(x, n)
@@ -759,14 +783,20 @@ def kernel_c(fe: FixedEstimator, k: graph.Kernel) -> str:
     return "\n".join(head + body + ["}"]) + "\n"
 
 
-def code(name: str, P, G, limits: dict) -> tuple[str, list[str], FixedEstimator]:
-    """(the kernel's C with its helpers, the estimator file's header lines, the program)."""
+def code(name: str, P, G, limits: dict, costs: dict | None = None) -> tuple[str, list[str], FixedEstimator]:
+    """(the kernel's C with its helpers, the estimator file's header lines, the program).
+    ``costs``: the target's cost table, which decides 1/√ (:func:`rsqrt_choice`)."""
     k = estimator_c.kernel(name, P, G)
+    form, table, island = rsqrt_choice(costs or {})
+    if form != "table" and any(ins.op == "inv" for ins in k.body):
+        raise FP.FixedError(f"{k.name}: the cost table prices the float island of 1/sqrt ({island} cycles) "
+                            f"below the integer table ({table}): this backend has only the table")
     fe = fixed_estimator(name, P, G, limits, k)
     f = fe.formats()
     header = [f"fixed-point backend (codegen/fixed_estimator.py): {fe.n_ops['mul']} int32 products "
               f"(32 x 32 -> 64, a 32-bit window), {fe.n_ops['add']} int32 add, {fe.n_ops['in']} float -> Q "
-              f"and {fe.n_ops['out']} Q -> float conversions, {fe.n_ops['rsqrt']} table 1/sqrt; formats "
+              f"and {fe.n_ops['out']} Q -> float conversions, {fe.n_ops['rsqrt']} table 1/sqrt ({table} cycles, the "
+              f"cost table's float island {island}), {fe.n_ops['mul16']} products on 16-bit high words; formats "
               f"{f['narrowest']} .. {f['widest']} from the interval analysis of the accepted inputs "
               "(no intermediate can overflow)",
               f"computed bound per update |q_fixed - q_exact| <= {fe.q_bound():.3g} (Euclidean), "

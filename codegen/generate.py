@@ -608,7 +608,7 @@ def render(P: params_mod.Params, G: gains_mod.Gains, laws=None,
         kcode, fx_header, fx = estimator_c.kernel_code(k), [], None
         if G.backend == "fixed" and fixed_estimator.supports(k):
             try:
-                kcode, fx_header, _ = fixed_estimator.code(em["name"], P, G, LIMITS)
+                kcode, fx_header, _ = fixed_estimator.code(em["name"], P, G, LIMITS, tgt.costs)
             except fixedpoint.FixedError as exc:
                 raise GenerateError(f"{G.path}: control.backend = fixed: {em['name']}: {exc}") from None
             fx = fixed_estimator.template_meta(em["name"], P, G)

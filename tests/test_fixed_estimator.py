@@ -292,3 +292,15 @@ def test_project_fuzzer_passes_with_the_fixed_estimator(tmp_path):
     res = fuzz.run_estimators(1_000_000, gains_path=g)
     assert fuzz.estimators_passed(res), res
     assert res[EST]["norm_violations"] == 0 and res[EST]["sanitizer_errors"] == 0
+
+
+def test_the_cost_table_decides_the_form_of_one_over_sqrt(P, G):
+    """1/√|a|² is the integer table when the target's cost table prices the float island (sqrt +
+    div) higher, as the ATmega2560's does; a table pricing it lower is refused by name."""
+    from symquad.codegen import fixedpoint, targets
+    form, table, island = FE.rsqrt_choice(targets.get("atmega2560").costs)
+    assert form == "table" and island > 3 * table
+    _, header, _ = FE.code(EST, P, G, generate.LIMITS, targets.get("atmega2560").costs)
+    assert f"1 table 1/sqrt ({table} cycles, the cost table's float island {island})" in header[0]
+    with pytest.raises(fixedpoint.FixedError, match="float island of 1/sqrt"):
+        FE.code(EST, P, G, generate.LIMITS, {"sqrt": 50, "div": 50, "add": 10})
