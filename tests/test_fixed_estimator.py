@@ -107,6 +107,8 @@ def test_formats_hold_every_value_of_the_accepted_box(P, G, fe):
     w = {}
     v = lambda a: np.float64(a.value) if a.is_const() else w[a.value]    # noqa: E731
     checked = 0
+    n_slot = FE._n_slot(k)
+    band = (1 + FE.est_mod.common.VALID_E[0], 1 + FE.est_mod.common.VALID_E[1])
     for ins in k.body:
         if ins.op == "output":
             continue
@@ -126,6 +128,8 @@ def test_formats_hold_every_value_of_the_accepted_box(P, G, fe):
             assert f.rng.lo <= w[ins.out].min() and w[ins.out].max() <= f.rng.hi, (ins, f.rng)
             assert f.mag * 2.0 ** f.n < 2.0 ** 31
             checked += 1
+        if ins.out == n_slot:       # the Taylor factor reads n saturated to the kept interval
+            w[ins.out] = np.clip(w[ins.out], *band)
     assert checked > 100
 
 
