@@ -262,6 +262,12 @@ def _cmd_simulate(args) -> int:
     if not args.find_min_rate:
         options.duration("--duration", args.duration, rate)
     values = _run_values(args)
+    board = None
+    if args.board is not None:
+        from . import pil
+        board, eta0 = pil.board_from_report(args.board, args, rate, P)
+        if "roll0" not in values:       # the PIL flight's initial attitude
+            values.update(zip(("roll0", "pitch0", "yaw0"), eta0))
     sweep.check_values(values)
     sweep.check_estimator(args.estimator)
     plant = sweep.scaled_params(P, values)
@@ -271,7 +277,7 @@ def _cmd_simulate(args) -> int:
         ctl = compiled.load(args.controller, params=P, gains=G)
         m, res = sweep.simulate_compiled(args.controller, values, args.seed, args.scenario,
                                          args.duration, params=P, gains=G, controller=ctl,
-                                         estimator=args.estimator)
+                                         estimator=args.estimator, board=board)
         return _report_simulate(args, m, res, plant.omega_max)
     kw = dict(params=P, plant_params=plant, gains=G, noise_gyro=values.get("gyro_noise", 0.0),
               noise_attitude=values.get("attitude_noise", 0.0), motor_tau=values.get("motor_tau", 0.0),
@@ -550,7 +556,12 @@ def _cmd_bench(args) -> int:
                                       backend=args.backend)
         from symquad.codegen import est_bench
         with _progress(f"bench: the estimators in simavr with a worst-case search ({tgt.name})"):
-            res["estimators"] = est_bench.run(args.params, args.gains, target=tgt.name)["estimators"]
+            est_gains = None
+            if args.backend is not None:      # --backend: the estimators follow [control] backend too
+                from symquad.laws import gains as gains_mod
+                est_gains = gains_mod.load(args.gains).with_backend(args.backend)
+            res["estimators"] = est_bench.run(args.params, args.gains, target=tgt.name,
+                                              gains=est_gains)["estimators"]
         if args.json:
             print(json.dumps(res, indent=2))
             return 0
@@ -584,6 +595,7 @@ def _cmd_bench(args) -> int:
               f"{'flash':>6} {'sram':>5} {'stack':>5}")
         for name, e in res["estimators"].items():
             b = e["budget_cycles"]
+            name = name if e.get("backend", "float") == "float" else f"{name} ({e['backend']})"
             print(f"  {name:<12} {e['worst_cycles']:>7} {e['hover_cycles']:>7} {e['cycles']['median']:>7} "
                   f"{e['kernel_cycles']['max']:>7} {b if b else '-':>7} {e['flash_bytes']:>6} "
                   f"{e['sram_bytes']:>5} {e['stack_bytes']:>5}"
@@ -591,6 +603,12 @@ def _cmd_bench(args) -> int:
                                                              else "  OVER BUDGET")))
         print("  (estimators: symquad_<est>_update with its checks; worst and hover: the largest of "
               "the vectors and of a search of mutated inputs within each class)")
+        for name, e in res["estimators"].items():
+            if e.get("error_bound"):
+                eb = e["error_bound"]
+                print(f"  {name}: fixed-point backend, computed bound per update |q_fixed - q_exact| <= "
+                      f"{eb['q_bound']:.3g}, ||q|^2 - 1| <= {eb['q_norm2_bound']:.3g}; formats "
+                      f"{eb['formats']['narrowest']} .. {eb['formats']['widest']}")
         return 0
     from . import hostbench
     with _progress("bench: timing the host loops"):
@@ -878,6 +896,12 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument("--compiled", action="store_true",
                     help="the compiled closed loop: firmware C and plant in C (host build), "
                          "as one run of `symquad sweep`")
+    ss.add_argument("--board", default=None, metavar="PIL_JSON",
+                    help="with --compiled --estimator: the sweep loop's board model fed the timeline "
+                         "of a PIL flight (the JSON of `symquad pil --json`: the stand before the "
+                         "release, the receiver's frames, whole-us ESC pulses at their frames' "
+                         "falling edges, the MPU-6000's noise stream); the initial attitude the "
+                         "flight's unless --eta0")
     ss.set_defaults(func=_cmd_simulate)
 
     sl = _command(sub, "pil", "processor in the loop: the firmware image in simavr on a board model",
