@@ -302,6 +302,21 @@ def test_a_trapezoid_must_keep_both_edges_in_float32(trap, why):
     assert G.fuzzy == fz
 
 
+@pytest.mark.parametrize("trap,edge,width", [
+    ((1.0, 1.0 + 1e-12, 2.0, 3.0), "rising edge b - a", 0.0),
+    ((-1.5, 0.0, 0.0, 1e-39), "falling edge d - c", float(np.float32(1e-39))),
+    ((-3e38, 3e38, 3.1e38, 3.2e38), "rising edge b - a", math.inf),
+    # both edges collapse in float32: the first in reading order (a, b before c, d) is named
+    ((1.0, 1.0 + 1e-12, 2.0, 2.0 + 1e-12), "rising edge b - a", 0.0),
+    ((0.0, 2.0**-127, 1.0, 1.0 + 1e-12), "rising edge b - a", 2.0**-127),
+])
+def test_a_collapsed_trapezoid_edge_is_named_with_its_float32_width(trap, edge, width):
+    with pytest.raises(params.ParamError) as exc:
+        gains_mod.load().replace("fuzzy", Z=trap)
+    assert f": fuzzy.Z: trapezoid {list(trap)}: its {edge} = {width!r} in float32, " in str(exc.value)
+    assert ("rising" in str(exc.value)) != ("falling" in str(exc.value))
+
+
 def test_the_fuzzy_sets_must_be_in_order():
     G = gains_mod.load()
     with pytest.raises(params.ParamError, match="fuzzy sets out of order"):
