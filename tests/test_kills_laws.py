@@ -113,3 +113,54 @@ def test_each_rule_base_pairs_the_thesis_inputs(law, P):
                 moved.append(j)
                 assert np.abs(np.delete(d, axis)).max() < 1e-12       # only its own axis
         assert moved == [rule], (law, axis, moved)
+
+
+# -- issue 29: survivors of the recorded run in the adaptive laws and the laws' entry points --
+
+def _by_name(law):
+    """Indices of the rule centres (eta{axis}{k}) and inertia estimates (xi{axis}) of a law's
+    state, from its STATE names: per axis 0..2, (centres, xi)."""
+    names = laws.MODULES[law].STATE
+    return [([j for j, nm in enumerate(names) if nm.startswith(f"eta{i + 1}")],
+             names.index(f"xi{i + 1}")) for i in range(3)]
+
+
+@pytest.mark.parametrize("law", ["afibs_euler", "afbs_quat"])
+def test_at_zero_tracking_error_the_adaptive_state_only_leaks(law, P, GA, rng):
+    """With the vehicle on its reference (attitude = reference, rates 0, integrals 0) every
+    gradient term of the adaptation vanishes (it is proportional to the tracking error), and
+    what is left is the sigma-modification: η̂̇ᵢ = −σᵢ η̂ᵢ ((5.60), (5.131)) and the inertia
+    leakage ξ̂̇ᵢ = −ϱᵢ ξ̂ᵢ ((5.61), (5.132)), with the axis' own σᵢ, ϱᵢ (GA: a different one on
+    each axis).  Rule centres of both signs: a leak of the wrong sign grows them."""
+    ctl = laws.build_control(law, P, GA)
+    g = laws.law_gains(law, GA)
+    s = np.array(laws.initial_state(law, P, GA))
+    idx = _by_name(law)
+    for centres, xi in idx:
+        assert len(centres) == 9
+        s[centres] = rng.uniform(-2.0, 2.0, 9)
+        s[xi] *= rng.uniform(0.7, 1.3)
+    eta = (0.3, -0.2, 0.5)
+    meas = np.r_[att.euler_to_quaternion(*eta), 0.0, 0.0, 0.0]
+    _, sd = ctl(s, meas, laws.reference(law, eta), 123.0)
+    sd = np.array(sd).ravel()
+    want = np.zeros_like(s)
+    for i, (centres, xi) in enumerate(idx):
+        want[centres] = -g["sigma"][i] * s[centres]
+        want[xi] = -g["rho"][i] * s[xi]
+    assert np.all(want[[c for cs, _ in idx for c in cs]] != 0)
+    assert np.allclose(sd, want, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_initial_state_needs_no_gains_file(law, P, GA):
+    """laws.initial_state(law, P): the default gains when none are given; no law's start
+    depends on its gains, and the inertia estimates start at the given vehicle's inertias."""
+    s = laws.initial_state(law, P)
+    assert s == laws.initial_state(law, P, laws.load_gains()) == laws.initial_state(law, P, GA)
+    names = laws.MODULES[law].STATE
+    assert len(s) == len(names)
+    for i, I in enumerate((P.Ixx, P.Iyy, P.Izz)):
+        if f"xi{i + 1}" in names:
+            assert s[names.index(f"xi{i + 1}")] == I
+    assert all(v == 0.0 for nm, v in zip(names, s) if not nm.startswith("xi"))
