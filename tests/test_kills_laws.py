@@ -164,3 +164,90 @@ def test_initial_state_needs_no_gains_file(law, P, GA):
         if f"xi{i + 1}" in names:
             assert s[names.index(f"xi{i + 1}")] == I
     assert all(v == 0.0 for nm, v in zip(names, s) if not nm.startswith("xi"))
+
+
+ETA_D = (0.3, -0.2, 0.5)         # three different angles: an index mix-up changes the reference
+
+
+@pytest.mark.parametrize("law", laws.LAWS)
+def test_on_its_reference_at_rest_every_law_commands_no_torque(law, P, GA):
+    """The vehicle exactly at a non-zero reference attitude (built from the Euler angles by
+    attitude.euler_to_quaternion, independently of laws.reference), at rest, with the law's
+    initial state (integrals and rule centres 0, inertia estimates nominal): every error term of
+    (5.1), (5.86)-(5.97) and of the adaptive laws is zero, and so is the commanded torque
+    (there is no gyroscopic or coupling torque at zero rates) -- while 0.05 rad off the
+    reference on each axis in turn it is not."""
+    ctl = laws.build_control(law, P, GA)
+    s0 = laws.initial_state(law, P, GA)
+    ref = laws.reference(law, ETA_D)
+    meas = np.r_[att.euler_to_quaternion(*ETA_D), 0.0, 0.0, 0.0]
+    tau, _ = ctl(s0, meas, ref, 150.0)
+    assert np.allclose(np.array(tau).ravel(), 0.0, atol=1e-12), law
+    for i in range(3):
+        off = list(ETA_D)
+        off[i] += 0.05
+        tau, _ = ctl(s0, np.r_[att.euler_to_quaternion(*off), 0.0, 0.0, 0.0], ref, 150.0)
+        tau = np.array(tau).ravel()
+        assert abs(tau[i]) > 1e-4, (law, i)
+        # a positive attitude error is pushed back: the torque on that axis is negative
+        assert tau[i] < 0, (law, i)
+
+
+@pytest.mark.parametrize("law", ["afibs_euler", "afbs_quat"])
+def test_the_bounded_step_brings_each_entry_back_into_its_box(law, P):
+    """Bounded adaptation (projection on, the default): a state with every bounded entry 50 %
+    beyond its box -- above and below, alternately, rule centres, integrals, inertia
+    estimates -- is back on the box edge it crossed after one step (the centres by their
+    rule base's update, the rest by the projection), from either side."""
+    G = laws.load_gains()
+    g = laws.law_gains(law, G)
+    assert g["projection"]
+    step = laws.build_step(law, P, G)
+    names = laws.MODULES[law].STATE
+    inertia = {"xi1": P.Ixx, "xi2": P.Iyy, "xi3": P.Izz}
+    s = np.array(laws.initial_state(law, P, G), float)
+    want = {}
+    for j, nm in enumerate(names):
+        if nm.startswith("eta"):
+            lo, hi = -g["eta_max"][int(nm[3]) - 1], g["eta_max"][int(nm[3]) - 1]
+        elif nm.startswith("xi"):
+            lo, hi = g["xi_bounds"][0] * inertia[nm], g["xi_bounds"][1] * inertia[nm]
+        else:                                           # ea, eb, ec
+            b = g["integral_max"]["abc".index(nm[1])]
+            lo, hi = -b, b
+        above = j % 2 == 0
+        s[j] = hi * 1.5 if above else (lo * 1.5 if lo < 0 else lo * 0.5)
+        want[j] = hi if above else lo
+    ref = laws.reference(law, (0.0, 0.0, 0.0))
+    meas = np.r_[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    nxt = np.array(step(s, meas, ref, P.mass * P.g, np.zeros(4), 0.0025)[1]).ravel()
+    for j, nm in enumerate(names):
+        assert nxt[j] == pytest.approx(want[j], rel=1e-12), (nm, s[j], nxt[j])
+
+
+@pytest.mark.parametrize("sets,unity", [
+    ({}, True),                                                        # the shipped sets
+    ({"P": "edge"}, True),        # P's core ends exactly at the domain: still 1 up to it
+    ({"N": "edge"}, True),
+    ({"P": "short"}, False),      # P's core ends inside the domain (its fall beyond it)
+    ({"N": "short"}, False),
+    ({"Z": "gap"}, False),        # Z falls before P rises: a dip in the middle
+])
+def test_partition_of_unity_is_what_the_memberships_sum_to(sets, unity):
+    """fuzzy.partition_of_unity's verdict (which picks the basis without the division by D)
+    against the sum of the three trapezoids (5.18) on a fine grid of [−domain, domain], the
+    domain's ends included: 1 everywhere exactly when it says so."""
+    d = fuzzy.RATE_DOMAIN
+    fz = {k: list(v) for k, v in laws.load_gains().fuzzy.items()}
+    z = fz["Z"]
+    for name, kind in sets.items():
+        if name == "P":
+            fz["P"] = [z[2], z[3], d, d + 1.0] if kind == "edge" else [z[2], z[3], d - 1.0, d + 1.0]
+        elif name == "N":
+            fz["N"] = [-d - 1.0, -d, z[0], z[1]] if kind == "edge" else [-d - 1.0, -d + 1.0, z[0], z[1]]
+        else:
+            fz["P"] = [z[3] + 0.1, z[3] + 0.2, fz["P"][2], fz["P"][3]]
+    x = np.r_[np.linspace(-d, d, 20001), -d, d]
+    total = sum(np.array([float(fuzzy.trapezoid(v, fz[k], NUMPY)) for v in x]) for k in fuzzy.SETS)
+    assert bool(np.allclose(total, 1.0, rtol=0, atol=1e-12)) is unity
+    assert fuzzy.partition_of_unity(fz) is unity
