@@ -443,3 +443,27 @@ def test_a_test_file_without_a_coverage_map_runs_whole(tmp_path):
     s = mu.run(root, cfg, jobs=1, only=["symquad/clamp.py::clamp::*"], out_dir=tmp_path / "out")
     res = json.loads((tmp_path / "out" / "results.json").read_text())["mutants"]
     assert s["killed"] == 2 and {m["selection"] for m in res} == {"import"}
+
+
+def test_the_quick_set_runs_a_mutants_own_tests(tmp_path):
+    """[quick] tests: a quick mutant with its own tests runs those instead of its file's mapped
+    tests (CI's time): the template flip is killed by test_template, and survives a list that
+    only has test_clamp (which never reads the template); an entry for an id outside the quick
+    set, or naming a test file that does not exist, is a configuration error."""
+    root = _tiny_repo(tmp_path)
+    cfg = mu.load_config(root)
+    cfg["quick"]["tests"] = {"templates::flip": ["tests/test_clamp.py::test_template"]}
+    s = mu.run(root, cfg, quick=True, out_dir=tmp_path / "o1", baseline_runs=False)
+    assert (s["mutants"], s["killed"]) == (1, 1)
+    cfg["quick"]["tests"] = {"templates::flip": ["tests/test_clamp.py::test_clamp"]}
+    s = mu.run(root, cfg, quick=True, out_dir=tmp_path / "o2", baseline_runs=False)
+    assert s["survivors"] == ["templates::flip"]
+    # the full run ignores it: every mapped test
+    s = mu.run(root, cfg, only=["templates::flip"], out_dir=tmp_path / "o3", select=False)
+    assert s["killed"] == 1
+    for bad, msg in (({"symquad/clamp.py::clamp::bound0": ["tests/test_clamp.py"]}, "is not in [quick] ids"),
+                     ({"templates::flip": ["tests/test_gone.py"]}, "no such test file tests/test_gone.py"),
+                     ({"templates::flip": []}, "needs a non-empty list")):
+        cfg["quick"]["tests"] = bad
+        _, errors = mu.all_mutants(root, cfg)
+        assert len(errors) == 1 and msg in errors[0], errors

@@ -486,6 +486,15 @@ def all_mutants(root: Path, cfg: dict, changed=()) -> tuple[list[Mutant], list[s
             by_id[q].quick = True
         else:
             errors.append(f"[quick] id {q!r} is not a mutant (re-anchor it)")
+    for q, tests in cfg["quick"].get("tests", {}).items():
+        if q not in quick:
+            errors.append(f"[quick] tests: {q!r} is not in [quick] ids")
+        elif not isinstance(tests, list) or not tests or not all(isinstance(t, str) for t in tests):
+            errors.append(f"[quick] tests: {q!r} needs a non-empty list of test ids")
+        else:
+            missing = [t for t in tests if not (root / t.split("::")[0]).exists()]
+            if missing:
+                errors.append(f"[quick] tests: {q!r}: no such test file {', '.join(missing)}")
     for e in cfg.get("equivalent", []):
         if e.get("id") not in by_id:
             errors.append(f"[[equivalent]] id {e.get('id')!r} is not a mutant (re-anchor or remove it)")
@@ -832,6 +841,7 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
         sets = sorted({tuple(tests_for(cfg, m.file)) for m in todo})
         cover_timeout = float(rcfg.get("cover_timeout", 3600))
         fixed = float(rcfg.get("no_baseline_timeout", 300))
+        quick_tests = {k: list(v) for k, v in cfg["quick"].get("tests", {}).items()}
 
         def baseline(tests: tuple):
             with lock:
@@ -860,7 +870,8 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
             try:
                 entries = tests_for(cfg, m.file)
                 if cover is None:
-                    r = run_one(m, sc, cfg, timeouts[tuple(entries)])
+                    # the quick set: a mutant's own tests ([quick] tests) when it has them
+                    r = run_one(m, sc, cfg, timeouts[tuple(entries)], quick_tests.get(m.id) if quick else None)
                 else:
                     cover.ensure(sorted({f for e in entries for f in _entry_files(root, e)}), sc, cover_timeout)
                     if m.package == "templates":
