@@ -740,11 +740,14 @@ class Store:
                 fh.write(json.dumps(row, sort_keys=True) + "\n")
 
 
-def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float, tests: list[str] | None = None) -> dict:
+def run_one(m: Mutant, sc: Scratch, cfg: dict, timeout: float, tests: list[str] | None = None,
+            regenerate: bool | None = None) -> dict:
+    """``regenerate``: None = as [run] regenerate says for the file; False: the tests render the
+    templates themselves (the quick set's own tests, [quick] regenerate = false)."""
     target = sc.dir / m.file
     original = target.read_bytes()
     target.write_bytes(m.apply(original))
-    regen = regenerates(cfg, m.file)
+    regen = regenerates(cfg, m.file) and regenerate is not False
     try:
         if regen:
             st, rc, out, _ = _run([sys.executable, "-m", "symquad.cli", "generate"], sc.dir, sc.env, timeout)
@@ -871,7 +874,9 @@ def run(root: Path, cfg: dict, quick: bool = False, only=None, jobs: int = 1, ou
                 entries = tests_for(cfg, m.file)
                 if cover is None:
                     # the quick set: a mutant's own tests ([quick] tests) when it has them
-                    r = run_one(m, sc, cfg, timeouts[tuple(entries)], quick_tests.get(m.id) if quick else None)
+                    own = quick_tests.get(m.id) if quick else None
+                    r = run_one(m, sc, cfg, timeouts[tuple(entries)], own,
+                                False if own and not cfg["quick"].get("regenerate", True) else None)
                 else:
                     cover.ensure(sorted({f for e in entries for f in _entry_files(root, e)}), sc, cover_timeout)
                     if m.package == "templates":
