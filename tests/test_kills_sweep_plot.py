@@ -36,21 +36,19 @@ def _table():
     return table, summary
 
 
-@pytest.fixture(scope="module")
-def drawn(tmp_path_factory):
+@pytest.fixture
+def drawn(tmp_path, monkeypatch):
+    """Drawn again for each test (not once per module): the mutation tool's coverage map gives
+    a fixture's lines to the first test that ran it only."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     figs = []
     real_close = plt.close
-    mp = pytest.MonkeyPatch()
-    mp.setattr(plt, "close", lambda fig=None: (figs.append(fig), real_close(fig)))
+    monkeypatch.setattr(plt, "close", lambda fig=None: (figs.append(fig), real_close(fig)))
     table, summary = _table()
-    path = tmp_path_factory.mktemp("plot") / "sweep.png"
-    try:
-        sweep.plot(table, summary, str(path))
-    finally:
-        mp.undo()
+    path = tmp_path / "sweep.png"
+    sweep.plot(table, summary, str(path))
     (fig,) = figs
     return fig, table, summary, path
 

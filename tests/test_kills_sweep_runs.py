@@ -23,8 +23,10 @@ from symquad import sweep
 START = {"roll0": 0.4, "pitch0": -0.3, "yaw0": 0.2, "rate": 250.0}
 
 
-@pytest.fixture(scope="module", params=[("bs_quat", "regulate"), ("bs_euler", "sine")])
+@pytest.fixture(params=[("bs_quat", "regulate"), ("bs_euler", "sine")])
 def one_run(request):
+    """Run again for each test (not once per module): the mutation tool's coverage map gives a
+    fixture's lines to the first test that ran it only."""
     law, scenario = request.param
     rep, res = sweep.simulate_compiled(law, START, 3, scenario, 2.5)
     return rep, res
