@@ -246,3 +246,19 @@ def test_a_wrong_madgwick_decomposition_fails_the_audit(monkeypatch):
     monkeypatch.setattr(madgwick, "decomposition", wrong)
     ok, detail, _ = audit_est.check_madgwick_gradient()
     assert not ok and "on the sphere" in detail
+
+
+def test_half_gravity_direction_is_half_the_third_row_of_r_bit_for_bit():
+    """The updates' v̂/2 (the 2 of v̂ carried by their gains) is R(q)ᵀ ẑ halved, exactly in
+    float32: 2 · half = the third row of (2.20) evaluated in float32, on random quaternions."""
+    import numpy as np
+    from symquad import attitude as att
+    from symquad.estimators import common
+    rng = np.random.default_rng(4)
+    for _ in range(2000):
+        q = [np.float32(x) for x in rng.normal(size=4)]
+        R = att.quaternion_to_rotation(q)
+        half = common.half_gravity_direction(q, None)
+        for i in range(3):
+            assert np.float32(half[i]).dtype == np.float32
+            assert np.float32(2) * half[i] == np.float32(R[2, i])

@@ -93,6 +93,17 @@ def gravity_direction(q, ops):
     return [R[2, 0], R[2, 1], R[2, 2]]
 
 
+def half_gravity_direction(q, ops):
+    """v̂/2, the gravity direction halved: (q1q3 − q0q2, q0q1 + q2q3, ½ − (q1² + q2²)), the
+    third row of R(Q) (2.20) without its factors 2 (tests/test_estimators.py compares it with
+    :func:`gravity_direction`).  Mahony's update uses it with the 2 folded into its gains: a
+    scaling by an exact power of two, so every product and sum it forms from it is exactly
+    half of the one formed from v̂ (bit for bit in float32 away from overflow and subnormals),
+    and the three multiplications by 2 of v̂ are gone."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    return [q1 * q3 - q0 * q2, q0 * q1 + q2 * q3, 0.5 - (q1 * q1 + q2 * q2)]
+
+
 def accel_gate(accel, G, ops):
     """(|a|², gate): gate = 1 when |a| lies within ``[estimation] accel_gate`` × g, else 0
     (free fall, 0, or beyond the range: the correction is skipped)."""

@@ -36,15 +36,16 @@ common.check_increment_bounds("mahony", U_MAX)
 def update(state, gyro, accel, dt, G, ops):
     q = [state[0], state[1], state[2], state[3]]
     b = [state[4], state[5], state[6]]
-    vh = common.gravity_direction(q, ops)
+    vh = common.half_gravity_direction(q, ops)          # v̂/2
     a2, gate = common.accel_gate(accel, G, ops)
     inv = common.inverse_norm(a2, gate, G, ops)
-    # v × v̂ with v = a/|a|: the cross product of the raw accelerometer, scaled once by 1/|a|
+    # v × v̂ with v = a/|a|: the cross product of the raw accelerometer with v̂/2, scaled once by
+    # 2/|a| (the 2 of v̂ in the gains: 2 k_P, 2 k_I, exact)
     cr = [accel[1] * vh[2] - accel[2] * vh[1],
           accel[2] * vh[0] - accel[0] * vh[2],
           accel[0] * vh[1] - accel[1] * vh[0]]
-    kp = G["k_P"] * inv
-    ki = (dt * G["k_I"]) * inv
+    kp = (2 * G["k_P"]) * inv
+    ki = (dt * (2 * G["k_I"])) * inv
     bn = [common.clamp(b[i] - ki * cr[i], G["bias_max"], ops) for i in range(3)]
     omega = [gyro[i] - bn[i] for i in range(3)]
     qn, n = common.attitude_step(q, [omega[i] + kp * cr[i] for i in range(3)], dt, U_MAX, ops)
