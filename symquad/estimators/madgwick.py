@@ -69,14 +69,17 @@ def decomposition(q, a, ops, a_norm=1):
     v̂ = R(q)ᵀ ẑ (the first term of f_g, common.gravity_direction): w = v̂ × â
     (J_g (q ⊗ e_i) = 2 v̂ × e_i, the derivative of v̂ along a body rotation), and
     α = q · J_gᵀ f_g / 2 = (J_g q) · f_g / 2 = 2 (q1² + q2²) + â_z − v̂ · â (J_g q = 2 v̂ − 2 ẑ: rows
-    1, 2 of degree 2, row 3 = 1 − 2 (q1² + q2²); |v̂| = 1).  ``symquad check`` derives it from (25)
+    1, 2 of degree 2, row 3 = 1 − 2 (q1² + q2²); |v̂| = 1), computed as
+    2 (q1² + q2²)(1 + â_z) − v̂_x â_x − v̂_y â_y (v̂_z = 1 − 2 (q1² + q2²) identically: one
+    multiplication and one addition fewer, and no cancellation of â_z − v̂_z â_z near level).
+    ``symquad check`` derives it from (25)
     with sympy (madgwick_gradient).  ``a_norm``: |a| when ``a`` is the raw sample (α and w are
     then |a| times those of â).  Then ∇f/|∇f| = (α q + q ⊗ (0, w))/√(α² + |w|²) and
     ω_ε = 2 vec(q* ⊗ ∇f)/|∇f| = 2 w/√(α² + |w|²): fewer operations than J_gᵀ f_g and q* ⊗ ∇f
     (the README gives the counts)."""
     vh = common.gravity_direction(q, ops)
     w = [vh[1] * a[2] - vh[2] * a[1], vh[2] * a[0] - vh[0] * a[2], vh[0] * a[1] - vh[1] * a[0]]
-    alpha = (2 * (q[1] * q[1] + q[2] * q[2])) * a_norm + a[2] - (vh[0] * a[0] + vh[1] * a[1] + vh[2] * a[2])
+    alpha = (2 * (q[1] * q[1] + q[2] * q[2])) * (a_norm + a[2]) - (vh[0] * a[0] + vh[1] * a[1])
     return alpha, w
 
 
@@ -92,14 +95,15 @@ def update(state, gyro, accel, dt, G, ops):
     g2 = alpha * alpha + (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])     # (|a| |∇f| / 2)²
     lo = G["accel_gate"][0] * G["g"]
     ginv = ops.if_else_zero(gate, 1 / ops.sqrt(ops.fmax(g2, (lo * GRAD_FLOOR / 2) ** 2)))
-    # ω_ε = 2 w / √g2 (47), times ζ dt for the Σ of (48)
-    kb = ((2 * G["zeta"]) * dt) * ginv
-    bn = [common.clamp(b[i] + kb * w[i], G["bias_max"], ops) for i in range(3)]
-    omega = [gyro[i] - bn[i] for i in range(3)]
     # q + dt (½ q ⊗ (0, ω_c) − β ∇f/|∇f|) = (1 − ks α) q + q ⊗ (0, dt ω_c/2 − ks w), ks = β dt/√g2
     ks = ops.fmin(G["beta"] * dt, S_MAX) * ginv
-    qn, n = common.attitude_step(q, omega, dt, U_MAX, ops, [ks * w[i] for i in range(3)],
-                                 1 - ks * alpha)
+    kw = [ks * w[i] for i in range(3)]
+    # ω_ε = 2 w / √g2 (47), times ζ dt for the Σ of (48): r · ks w with r = 2 ζ dt / min(β dt,
+    # S_MAX) = max(2 ζ/β, 2 ζ dt/S_MAX) (β > 0), one multiplication instead of ζ dt/√g2's two
+    r = ops.fmax(2 * G["zeta"] / G["beta"], (2 * G["zeta"] / S_MAX) * dt)
+    bn = [common.clamp(b[i] + r * kw[i], G["bias_max"], ops) for i in range(3)]
+    omega = [gyro[i] - bn[i] for i in range(3)]
+    qn, n = common.attitude_step(q, omega, dt, U_MAX, ops, kw, 1 - ks * alpha)
     return qn, omega, qn + bn, n, gate
 
 
