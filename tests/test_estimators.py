@@ -262,3 +262,21 @@ def test_half_gravity_direction_is_half_the_third_row_of_r_bit_for_bit():
         for i in range(3):
             assert np.float32(half[i]).dtype == np.float32
             assert np.float32(2) * half[i] == np.float32(R[2, i])
+
+
+def test_a_newton_renormalisation_would_leave_its_interval_within_the_gyro_range():
+    """Why the updates renormalise with the Taylor factor and not the cheaper Newton step
+    q̃ (3 − n)/2: at the shipped control rate a rotation at the gyro's full range on every axis
+    gives e = |dt ω/2|² beyond the interval where the Newton step keeps |q|² within the
+    tolerance, and inside the Taylor factor's (computed, common.py)."""
+    from symquad.codegen import generate
+    from symquad.estimators import common
+    G = gains_mod.load()
+    dt = 1.0 / G.rate_hz
+    e = 3 * (dt * generate.LIMITS["rate_max"] / 2) ** 2
+    assert common.VALID_E[0] < -e and e < common.VALID_E[1]
+    assert e > common.NEWTON_VALID_E[1] and -e < common.NEWTON_VALID_E[0]
+    lo, hi = common.NEWTON_VALID_E
+    assert abs(common.newton_norm_error(hi)) == pytest.approx(common.NORM_TOLERANCE, rel=1e-9)
+    assert hi == pytest.approx(math.sqrt(4 * common.NORM_TOLERANCE / 3), rel=0.01)
+    assert common.NEWTON_VALID_E[1] < common.VALID_E[1] / 5

@@ -115,7 +115,7 @@ def check_stationary(name, P, G, rate):
 def check_madgwick_gradient():
     """The Jacobian (26) and J_gᵀ f_g (34) from the objective (25) by sympy, against the
     published closed forms (madgwick.jacobian, madgwick.gradient); and the form the update
-    computes (madgwick.decomposition: J_gᵀ f_g = 2 (α q + q ⊗ (0, w))) equal to it on the unit
+    computes (madgwick.decomposition: J_gᵀ f_g = 4 (α q + q ⊗ (0, w))) equal to it on the unit
     sphere (the difference reduced modulo |q|² − 1), with the raw sample's scaling
     (α, w)(q, λ â, λ) = λ (α, w)(q, â, 1)."""
     from ..estimators import madgwick
@@ -129,7 +129,7 @@ def check_madgwick_gradient():
     g = (J.T * f).applyfunc(sp.expand)
     dg = (g - sp.Matrix(madgwick.gradient(list(q), list(a)))).applyfunc(sp.expand)
     alpha, w = madgwick.decomposition(list(q), list(a), SYMPY)
-    split = sp.Matrix([2 * (alpha * q[i] + x) for i, x in
+    split = sp.Matrix([4 * (alpha * q[i] + x) for i, x in
                        enumerate(att.quaternion_multiply(list(q), [0, *w], SYMPY))])
     sphere = q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2 - 1
     rem = [sp.reduced(sp.expand(g[i] - split[i]), [sphere], *q)[1] for i in range(4)]
@@ -138,7 +138,7 @@ def check_madgwick_gradient():
     ok = (dJ == sp.zeros(3, 4) and dg == sp.zeros(4, 1) and all(r == 0 for r in rem)
           and all(x == 0 for x in scale))
     return ok, ("J_g (26) = d f_g/dq and J_g^T f_g = the closed form of madgwick.gradient, exactly; "
-                "the update's 2 (alpha q + q (x) (0, w)) = J_g^T f_g on |q| = 1 (remainder 0 modulo "
+                "the update's 4 (alpha q + q (x) (0, w)) = J_g^T f_g on |q| = 1 (remainder 0 modulo "
                 "|q|^2 - 1), scaled by |a| for the raw sample (sympy)" if ok else
                 f"differences: J {dJ.tolist()}, grad {dg.tolist()}, on the sphere {rem}, scaling {scale}"), 0.0
 

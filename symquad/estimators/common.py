@@ -54,12 +54,20 @@ def norm_error(e: float) -> float:
     return (1 + e) * taylor_factor(e) ** 2 - 1
 
 
-def _edge(sign: float) -> float:
-    """The e of that sign at which |norm_error| reaches NORM_TOLERANCE (bisection)."""
+def newton_norm_error(e: float) -> float:
+    """|q⁺|² − 1 after one Newton step of 1/√n instead, q⁺ = q̃ (3 − n)/2 (exact arithmetic):
+    (1 + e)(1 − e/2)² − 1 = −3e²/4 + e³/4, first order where the Taylor factor is second."""
+    return (1 + e) * (1 - 0.5 * e) ** 2 - 1
+
+
+def _edge(sign: float, error=None) -> float:
+    """The e of that sign at which |error(e)| (default: norm_error) reaches NORM_TOLERANCE
+    (bisection)."""
+    error = norm_error if error is None else error
     lo, hi = 0.0, 0.5
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if abs(norm_error(sign * mid)) <= NORM_TOLERANCE:
+        if abs(error(sign * mid)) <= NORM_TOLERANCE:
             lo = mid
         else:
             hi = mid
@@ -68,6 +76,12 @@ def _edge(sign: float) -> float:
 
 VALID_E = (_edge(-1.0), _edge(1.0))
 """The e = |q̃|² − 1 for which the renormalised quaternion is unit within NORM_TOLERANCE."""
+
+NEWTON_VALID_E = (_edge(-1.0, newton_norm_error), _edge(1.0, newton_norm_error))
+"""The same interval for the Newton step (3 − n)/2, which would save two multiplications and an
+addition: about a seventh of VALID_E, and the gyro range alone leaves it at the control rate
+(Mahony's e = |dt ω/2|² reaches 3 (dt rate_max/2)², tests/test_estimators.py), so the updates
+use the Taylor factor."""
 
 
 def e_range(u_max: float, s_max: float = 0.0) -> tuple[float, float]:
@@ -96,8 +110,8 @@ def gravity_direction(q, ops):
 def half_gravity_direction(q, ops):
     """v̂/2, the gravity direction halved: (q1q3 − q0q2, q0q1 + q2q3, ½ − (q1² + q2²)), the
     third row of R(Q) (2.20) without its factors 2 (tests/test_estimators.py compares it with
-    :func:`gravity_direction`).  Mahony's update uses it with the 2 folded into its gains: a
-    scaling by an exact power of two, so every product and sum it forms from it is exactly
+    :func:`gravity_direction`).  Both updates use it with the 2 folded into their gains: a
+    scaling by an exact power of two, so every product and sum they form from it is exactly
     half of the one formed from v̂ (bit for bit in float32 away from overflow and subnormals),
     and the three multiplications by 2 of v̂ are gone."""
     q0, q1, q2, q3 = q[0], q[1], q[2], q[3]

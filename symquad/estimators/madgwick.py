@@ -64,22 +64,23 @@ def gradient(q, a):
 
 
 def decomposition(q, a, ops, a_norm=1):
-    """(α, w) with J_gᵀ f_g = 2 (α q + q ⊗ (0, w)) on |q| = 1: the step split into its part
-    along q and its part tangent to the unit sphere (the orthonormal basis q, q ⊗ e_i).  With
-    v̂ = R(q)ᵀ ẑ (the first term of f_g, common.gravity_direction): w = v̂ × â
+    """(α, w) with J_gᵀ f_g = 4 (α q + q ⊗ (0, w)) on |q| = 1: the step split into its part
+    along q and its part tangent to the unit sphere (the orthonormal basis q, q ⊗ e_i), both
+    halved (from v̂/2, common.half_gravity_direction: the factors 2 of v̂ left out, exact).  With
+    v̂ = R(q)ᵀ ẑ (the first term of f_g, common.gravity_direction): w = (v̂ × â)/2
     (J_g (q ⊗ e_i) = 2 v̂ × e_i, the derivative of v̂ along a body rotation), and
-    α = q · J_gᵀ f_g / 2 = (J_g q) · f_g / 2 = 2 (q1² + q2²) + â_z − v̂ · â (J_g q = 2 v̂ − 2 ẑ: rows
-    1, 2 of degree 2, row 3 = 1 − 2 (q1² + q2²); |v̂| = 1), computed as
-    2 (q1² + q2²)(1 + â_z) − v̂_x â_x − v̂_y â_y (v̂_z = 1 − 2 (q1² + q2²) identically: one
+    α = q · J_gᵀ f_g / 4 = (J_g q) · f_g / 4 = (q1² + q2²) + (â_z − v̂ · â)/2 (J_g q = 2 v̂ − 2 ẑ:
+    rows 1, 2 of degree 2, row 3 = 1 − 2 (q1² + q2²); |v̂| = 1), computed as
+    (q1² + q2²)(1 + â_z) − (v̂_x â_x + v̂_y â_y)/2 (v̂_z = 1 − 2 (q1² + q2²) identically: one
     multiplication and one addition fewer, and no cancellation of â_z − v̂_z â_z near level).
     ``symquad check`` derives it from (25)
     with sympy (madgwick_gradient).  ``a_norm``: |a| when ``a`` is the raw sample (α and w are
     then |a| times those of â).  Then ∇f/|∇f| = (α q + q ⊗ (0, w))/√(α² + |w|²) and
     ω_ε = 2 vec(q* ⊗ ∇f)/|∇f| = 2 w/√(α² + |w|²): fewer operations than J_gᵀ f_g and q* ⊗ ∇f
     (the README gives the counts)."""
-    vh = common.gravity_direction(q, ops)
+    vh = common.half_gravity_direction(q, ops)          # v̂/2
     w = [vh[1] * a[2] - vh[2] * a[1], vh[2] * a[0] - vh[0] * a[2], vh[0] * a[1] - vh[1] * a[0]]
-    alpha = (2 * (q[1] * q[1] + q[2] * q[2])) * (a_norm + a[2]) - (vh[0] * a[0] + vh[1] * a[1])
+    alpha = (q[1] * q[1] + q[2] * q[2]) * (a_norm + a[2]) - (vh[0] * a[0] + vh[1] * a[1])
     return alpha, w
 
 
@@ -88,13 +89,13 @@ def update(state, gyro, accel, dt, G, ops):
     b = [state[4], state[5], state[6]]
     a2, gate = common.accel_gate(accel, G, ops)
     # the step direction and ω_ε are invariant to the scale of (α, w): with the raw sample,
-    # α |a| = 2 (q1² + q2²) |a| + a_z − v̂ · a and w |a| = v̂ × a, so â = a/|a| is never formed (no
+    # α |a| = (q1² + q2²)(|a| + a_z) − (v̂_x a_x + v̂_y a_y)/2 and w |a| = (v̂ × a)/2, so â = a/|a| is never formed (no
     # division; |a| enters once).  Outside the gate ginv = 0 takes the correction out; α and w
     # stay finite there because the step rejects |a_i| > ACCEL_MAX (SYMQUAD_ERR_MEAS)
     alpha, w = decomposition(q, accel, ops, ops.sqrt(a2))
-    g2 = alpha * alpha + (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])     # (|a| |∇f| / 2)²
+    g2 = alpha * alpha + (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])     # (|a| |∇f| / 4)²
     lo = G["accel_gate"][0] * G["g"]
-    ginv = ops.if_else_zero(gate, 1 / ops.sqrt(ops.fmax(g2, (lo * GRAD_FLOOR / 2) ** 2)))
+    ginv = ops.if_else_zero(gate, 1 / ops.sqrt(ops.fmax(g2, (lo * GRAD_FLOOR / 4) ** 2)))
     # q + dt (½ q ⊗ (0, ω_c) − β ∇f/|∇f|) = (1 − ks α) q + q ⊗ (0, dt ω_c/2 − ks w), ks = β dt/√g2
     ks = ops.fmin(G["beta"] * dt, S_MAX) * ginv
     kw = [ks * w[i] for i in range(3)]
