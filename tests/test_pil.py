@@ -402,8 +402,8 @@ def test_arming_within_two_seconds_and_disarm(law, tmp):
 @pytest.mark.xfail(strict=True, reason=(
     "both loops start their estimators alike now (gyro calibration at rest, the accelerometer's tilt, "
     "yaw 0; the PIL sticks give the reference relative to the start heading, as simulate's law gets "
-    "it), and every axis settles in both (bs_quat, seed 0: roll 2.116 / 2.096 s, pitch 2.560 / 2.372 s, "
-    "yaw 1.764 / 1.960 s, PIL / simulate), but not within 2 %: the 2 % band of a slow tail turns "
+    "it), and every axis settles in both (bs_quat, seed 0: roll 2.116 / 2.096 s, pitch 2.536 / 2.372 s, "
+    "yaw 1.752 / 1.956 s, PIL / simulate), but not within 2 %: the 2 % band of a slow tail turns "
     "sub-mrad differences into 100+ ms -- the yaw reference's 1 us PPM quantisation (1.5 mrad of its "
     "5.8 mrad band: yaw 6.27 mrad per us), the IMU noise realisation (the image also samples the "
     "2.3 s on the stand while it arms), the ESC's 1 us (0.93 rad/s)"))
