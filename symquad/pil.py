@@ -13,8 +13,10 @@ A run: power on with the vehicle held still on a stand at the scenario's initial
 (the firmware calibrates its gyros and its estimator converges), the sticks at throttle low
 and centred; after the gyro calibration (``gesture_at``) the arming gesture (throttle low +
 yaw right) until the firmware arms (its first ESC pulse above the minimum) or
-``GESTURE_MAX_S`` has passed; then the flight sticks, and ``RELEASE_AFTER_S`` later the
-vehicle is let go: the metrics of ``simulate`` are computed on the plant from that instant,
+``GESTURE_MAX_S`` has passed; then the flight sticks, and at the MPU-6000's first sample
+instant ``RELEASE_AFTER_S`` later the vehicle is let go (just before that sample: the flight's
+t = 0 is a sample instant, as in ``simulate``): the metrics of ``simulate`` are computed on the
+plant from that instant,
 at the control period's grid, for the flight's duration; the faults of a scenario count from
 the release too.
 """
@@ -302,16 +304,18 @@ def _esc_pins(tgt) -> tuple[list[str], list[str], list[int]]:
 
 def _ppm_us(P, throttle: float, roll: float, pitch: float, yaw: float, rc_map) -> list[float]:
     """The 8 PPM channels (us) of stick positions (throttle 0..1, the others -1..1 from the
-    shortest to the longest pulse); unmapped channels at the minimum."""
+    shortest to the longest pulse); unmapped channels at the minimum.  Whole microseconds (a
+    receiver's resolution, rounded half up): Timer5 measures each as exactly twice as many
+    0.5 us ticks, and the decoder's frame holds it unchanged (board_frames)."""
     chan, _ = rc_map
     lo, hi = P.get("rc", "ppm_min"), P.get("rc", "ppm_max")
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     v = {"throttle": lo + throttle * (hi - lo)}
     for name, s in (("roll", roll), ("pitch", pitch), ("yaw", yaw)):
         v[name] = mid + s * half
-    out = [lo] * PPM_CHANNELS
+    out = [float(math.floor(lo + 0.5))] * PPM_CHANNELS
     for name, c in chan.items():
-        out[c] = v[name]
+        out[c] = float(math.floor(v[name] + 0.5))
     return out
 
 
@@ -327,15 +331,14 @@ def config_text(*, elf, scenario: Scenario, duration, rate_hz, seed, P, tgt, mot
     """The board model's configuration file for one run."""
     pd = P.plant_dict()
     plant = plant if plant is not None else [pd[k] for k in compiled.PLANT_PARAMS]
-    rc_map = _rc_map(tgt)
     pins, oc, ocr = _esc_pins(tgt)
     T = 1.0 / rate_hz
     h = T / cl.plant_substeps(rate_hz)
     from . import sim
     x0 = sim.initial_state(scenario.initial_euler)
-    hov = hover_throttle(P)
     t_g = gesture_at(tgt, rate_hz)
-    total = (t_g + GESTURE_MAX_S + RELEASE_AFTER_S + duration) if gesture else duration
+    # the release waits for the next sample instant: at most a period more
+    total = (t_g + GESTURE_MAX_S + RELEASE_AFTER_S + T + duration) if gesture else duration
     lines = [f"elf {elf}", f"mcu {tgt.simulator['mcu']}", f"f_cpu {tgt.f_cpu}",
              f"duration_s {total!r}", f"flight_s {float(duration)!r}", f"plant_h_s {h!r}",
              f"motor_tau_s {float(motor_tau)!r}",
@@ -352,15 +355,136 @@ def config_text(*, elf, scenario: Scenario, duration, rate_hz, seed, P, tgt, mot
              "x0 " + " ".join(repr(float(v)) for v in x0),
              "imu_params " + " ".join(repr(float(v)) for v in imu_mod.param_array(P, rate_hz)),
              f"imu_seed {int(seed)}"]
-    # the gesture: throttle low + yaw right (the longest yaw pulse)
-    low = _ppm_us(P, 0.0, 0.0, 0.0, 0.0, rc_map)
-    arm = _ppm_us(P, 0.0, 0.0, 0.0, 1.0, rc_map)
-    lines.append("pre 0.0 " + " ".join(f"{v:.3f}" for v in low))
-    lines.append(f"pre {t_g!r} " + " ".join(f"{v:.3f}" for v in arm))
-    for t, thr, r, p_, y in scenario.sticks:
-        us = _ppm_us(P, hov if thr is None else thr, r, p_, y, rc_map)
+    pre, flight = stick_segments(scenario, P, tgt, rate_hz)
+    for t, us in pre:
+        lines.append(f"pre {t!r} " + " ".join(f"{v:.3f}" for v in us))
+    for t, us in flight:
         lines.append(f"flight {t!r} " + " ".join(f"{v:.3f}" for v in us))
     return "\n".join(lines) + "\n"
+
+
+def stick_segments(scenario: Scenario, P, tgt, rate_hz: float) -> tuple[list, list]:
+    """The receiver's channels (us) over time: before the switch (absolute t: sticks low and
+    centred, from gesture_at the arming gesture, throttle low + yaw right, the longest yaw
+    pulse) and after it (flight t from the release: the scenario's sticks, "hover" the hover
+    throttle)."""
+    rc_map = _rc_map(tgt)
+    hov = hover_throttle(P)
+    pre = [(0.0, _ppm_us(P, 0.0, 0.0, 0.0, 0.0, rc_map)),
+           (gesture_at(tgt, rate_hz), _ppm_us(P, 0.0, 0.0, 0.0, 1.0, rc_map))]
+    flight = [(t, _ppm_us(P, hov if thr is None else thr, r, p_, y, rc_map))
+              for t, thr, r, p_, y in scenario.sticks]
+    return pre, flight
+
+
+PPM_FIRST_FRAME_S = 1e-3
+"""The receiver's first frame after power-on (codegen/pil/ppm.c)."""
+
+
+def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
+    """The board's timeline of one PIL run, in the sweep loop's board model's terms
+    (compiled.BOARD_CONFIG): the MPU-6000 samples before the firmware's first burst read,
+    the samples it read on the stand before the release and the last of them it ran the law
+    on, the ESC's frame, the phase of its BOTTOMs against the release (the flight's t = 0, a
+    sample instant) and the mean time from a sample to the loop's last compare write; plus
+    the cycles board_frames needs."""
+    f = tr.f_cpu
+    pc = int(round(f / rate_hz))
+    s0 = int(tr.ctl[0, 1])                         # the first sample the firmware read
+    rel = int(tr.events["release_cycle"])
+    idx = lambda c: int(round((c - s0) / pc))      # noqa: E731  (the sample grid from it)
+    if (rel - s0) % pc:
+        raise PilError(f"the release at cycle {rel} is not a sample instant of the grid from {s0}")
+    first = int(tr.events["samples_at_first_burst"]) - 1
+    n_read = idx(rel)
+    # the first step the law ran on: its first compare write off the stop pulse
+    law_at = tr.events.get("law_write_cycle")
+    n_armed = 0 if law_at is None else idx(rel) - int((law_at - s0) // pc)
+    frame = tgt.firmware["esc_period_us"] * 1e-6
+    fc = int(round(frame * f))
+    phase = {}
+    for ch in range(4):              # motor ch + 1's timer: its pulses start at its BOTTOMs
+        p0 = tr.pulses[(tr.pulses[:, 0] == ch) & (tr.pulses[:, 1] >= rel)]
+        phase[f"esc_phase_{ch + 1}"] = float(((int(p0[0, 1]) - rel) % fc) / f) if len(p0) else 0.0
+    c = tr.ctl
+    after = c[:-1, 1] >= rel
+    loop = (c[1:, 3] - c[:-1, 1])[after]
+    # each step's compare write after its sample, from the first armed step
+    k_of = np.rint((c[:-1, 1] - rel) / pc).astype(np.int64)
+    steps = {int(k): float((w - d) / f) for k, w, d in zip(k_of, c[1:, 3], c[:-1, 1])}
+    latency = [steps.get(k, float(loop.mean() / f) if len(loop) else 0.0)
+               for k in range(-n_armed, int(k_of.max()) + 1)] if len(k_of) else []
+    return {"n_skip": first, "n_read": n_read, "n_armed": n_armed, "pil_seed": 1,
+            "step_latency": latency,
+            "esc_omega_max": float(P.model_dict()["omega_max"]), "esc_period": frame,
+            **phase, "esc_latency": float(loop.mean() / f) if len(loop) else 0.0,
+            "rc": 1, "f_cpu": f, "rate_hz": rate_hz, "release_cycle": rel,
+            "switch_cycle": int(tr.events["switch_cycle"]),
+            "release_nominal_cycle": int(round((tr.events["switch_cycle"] / f + RELEASE_AFTER_S) * f))}
+
+
+def board_inputs(timeline: dict, scenario, duration: float, P=None, tgt=None, **off) -> dict:
+    """The board model of `simulate --compiled --estimator` (sweep.simulate_compiled's
+    ``board``) that sees what the PIL run of ``timeline`` saw; ``off``: effects left out
+    (stand, esc_quant, esc_timing, rc, pil_seed, step_latency = True), for the
+    decomposition."""
+    from .codegen import targets
+    P = P if P is not None else params_mod.load()
+    tgt = tgt or targets.get("atmega2560")
+    sc = scenario if isinstance(scenario, Scenario) else builtin_scenario(scenario, duration, P, tgt)
+    cfg = {k: timeline[k] for k in compiled.BOARD_CONFIG}
+    if off.get("stand"):
+        cfg.update(n_skip=0, n_read=0, n_armed=0)
+    if off.get("esc_quant"):
+        cfg["esc_omega_max"] = 0.0
+    if off.get("esc_timing"):
+        cfg["esc_period"] = 0.0
+    if off.get("rc"):
+        cfg["rc"] = 0
+    if off.get("pil_seed"):
+        cfg["pil_seed"] = 0
+    n = int(round(duration * timeline["rate_hz"]))
+    frames = board_frames(dict(timeline, n_armed=cfg["n_armed"]), sc, n, P, tgt) if cfg["rc"] else None
+    lat = None if off.get("step_latency") or off.get("stand") else timeline.get("step_latency")
+    return {"config": cfg, "frames": frames, "latency": lat}
+
+
+def board_frames(timeline: dict, scenario: Scenario, n_steps: int, P, tgt) -> np.ndarray:
+    """The receiver's frame (us, compiled.board_ppm_channels() wide) the firmware holds at each
+    step from the first armed one (flight steps -n_armed .. n_steps - 1): the frame whose
+    sync (the next frame's first rising edge) came before the step's sample.  A frame's
+    channels are the sticks at its start (codegen/pil/ppm.c): the gesture's before the switch,
+    the scenario's after it at the frame's time from the release (the nominal release until it
+    happened, as the board model)."""
+    from . import compiled
+    f = timeline["f_cpu"]
+    pc = int(round(f / timeline["rate_hz"]))
+    a0 = int(round(PPM_FIRST_FRAME_S * f))
+    fc = int(round(PPM_FRAME_S * f))
+    rel, sw = timeline["release_cycle"], timeline["switch_cycle"]
+    pre, flight = stick_segments(scenario, P, tgt, timeline["rate_hz"])
+    width = compiled.board_ppm_channels()
+
+    def seg_at(seg, t):
+        cur = seg[0][1]
+        for ts, us in seg[1:]:
+            if ts <= t:
+                cur = us
+        return cur
+    rows = []
+    for k in range(-timeline["n_armed"], n_steps):
+        sample = rel + k * pc
+        j = (sample - a0) // fc - 1          # the last frame whose next frame began by the sample
+        start = a0 + j * fc
+        if j < 0:
+            us = [0.0] * PPM_CHANNELS
+        elif start < sw:
+            us = seg_at(pre, start / f)
+        else:
+            r = rel if start >= rel else timeline["release_nominal_cycle"]
+            us = seg_at(flight, (start - r) / f)
+        rows.append([int(v) for v in us] + [0] * (width - PPM_CHANNELS))
+    return np.array(rows, np.uint16)
 
 
 @dataclasses.dataclass
@@ -393,7 +517,8 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
         elif tag == "serial":
             t, _, txt = rest.partition(" ")
             serial.append((float(t), txt))
-        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write"):
+        elif tag in ("arm", "switch", "release", "gesture_frame", "arm_write", "samples_at_first_burst", "law_write_cycle",
+                     "switch_cycle", "release_cycle"):
             events[tag] = float(rest)
         elif tag == "end":
             v = [int(x) for x in rest.split()]
@@ -600,6 +725,11 @@ def run(law: str, scenario="regulate", duration: float = 5.0, seed: int = 0, fw=
         "cpu_s": tr.cpu_s,
         "cpu_per_simulated_s": tr.cpu_s / max(tr.end.get("cycles", 1) / tgt.f_cpu, 1e-9),
     }
+    if rel is not None and "samples_at_first_burst" in tr.events and len(tr.ctl):
+        try:        # the board model's view of the flight (simulate --board)
+            report["board_timeline"] = board_timeline(tr, rate, P, tgt)
+        except PilError:        # released off the firmware's sample grid (a fault scenario)
+            pass
     for key, t_f in (("ppm_stop_s", sc.ppm_stop_s), ("imu_dead_s", sc.imu_dead_s)):
         if t_f >= 0 and rel is not None:
             t_abs = rel + t_f
@@ -791,3 +921,98 @@ def search_board_io(law: str, n: int = 8, seed: int = 0, fw="firmware_out", **kw
     return {"controller": law, "flights": len(runs), "seed": seed, "board_io_max": worst["io_cycles"],
             "worst_scenario": worst["scenario"],
             "busy_max": max(r["busy_cycles"] for r in runs), "runs": runs}
+
+
+# -- PIL against `simulate --compiled --estimator` ---------------------------------------------
+BOARD_EFFECTS = (("stand", "the stand: start-up samples, calibration, estimator and armed law at rest "
+                  "(off: the vehicle flies from the calibration, rotors at hover)"),
+                 ("pil_seed", "the IMU's noise stream seeded as the PIL's MPU-6000 (off: the sweep's)"),
+                 ("rc", "the reference from the receiver's frames and the firmware's tables "
+                  "(off: the exact one, the tilt-compensated thrust)"),
+                 ("esc_quant", "whole-us ESC pulses, 0.93 rad/s (off: the law's command)"),
+                 ("esc_timing", "the ESC frames: the command at the pulse's falling edge "
+                  "(off: at the sample)"),
+                 ("step_latency", "each step's own compare-write time (off: the mean)"))
+"""The board model's effects (board_inputs' ``off`` keys), each left out alone in the
+decomposition of compare_simulate."""
+
+
+def compare_simulate(law: str, scenario: str = "regulate", duration: float = 3.0, seed: int = 0,
+                     effects: bool = False) -> dict:
+    """One PIL flight of ``law``'s image (law_flight) and `simulate --compiled --estimator`
+    with the same seed, sensor model, initial attitude and control rate: plain (the exact
+    reference, commands at the sample), and with the sweep loop's board model fed the PIL
+    run's timeline (board_inputs); ``effects``: also the board model with each effect of
+    BOARD_EFFECTS left out.  Per variant the axes' settle times and IAE."""
+    from . import sweep
+    from .laws import load_gains
+    rate = LAW_RATE_HZ[law]
+    gains = gains_at(rate, _cache()) if rate != load_gains().rate_hz else None
+    tree = image_tree(law, None, None, gains)
+    P = params_mod.load()
+    G = load_gains(gains)
+    rep, tr = run(law, scenario, duration, seed, tree, gains=G)
+    if "board_timeline" not in rep:
+        raise PilError(f"{law}: the PIL flight was never released (no timeline to compare)")
+    est = image_estimator(tree)
+    sc = builtin_scenario(scenario, duration, P)
+    values = dict(zip(("roll0", "pitch0", "yaw0"), sc.initial_euler))
+
+    def axes(r):
+        return {a: {"settle_s": r["axes"][a]["settle_s"], "iae": r["axes"][a]["iae"]} for a in cl.AXES}
+
+    def simulate(board):
+        r, _ = sweep.simulate_compiled(law, values, seed, scenario, duration, params=P, gains=G,
+                                       estimator=est, board=board)
+        return axes(r)
+    tl = rep["board_timeline"]
+    out = {"law": law, "scenario": scenario, "duration_s": duration, "seed": seed, "rate_hz": rate,
+           "estimator": est, "pil": axes(rep), "simulate": simulate(None),
+           "board": simulate(board_inputs(tl, sc, duration, P)),
+           "timeline": {k: tl[k] for k in ("n_skip", "n_read", "n_armed", "esc_latency")}}
+    if effects:
+        out["without"] = {name: simulate(board_inputs(tl, sc, duration, P, **{name: True}))
+                          for name, _ in BOARD_EFFECTS}
+    return out
+
+
+def settle_agrees(a, b, rel: float = 0.02, floor_s: float = 0.010) -> bool:
+    """The issue's agreement of two settle times: within 2 % or 10 ms; a settle time that never
+    comes (None) agrees only with another that never comes."""
+    if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+        return (a is None or not math.isfinite(a)) == (b is None or not math.isfinite(b))
+    return abs(a - b) <= max(rel * b, floor_s)
+
+
+def board_from_report(path, args, rate_hz: float, P) -> tuple[dict, tuple]:
+    """`simulate --board PIL_JSON`: the board model (board_inputs) of the PIL flight whose
+    ``symquad pil --json`` report is the file, and the flight's initial attitude; checked
+    against the simulate run first (one-line errors)."""
+    p = Path(path)
+    try:
+        rep = json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise PilError(f"--board {path}: {e}") from None
+    if not isinstance(rep, dict) or not isinstance(rep.get("board_timeline"), dict):
+        raise PilError(f"--board {path}: no board_timeline (the JSON of a released `symquad pil --json` flight)")
+    tl = rep["board_timeline"]
+    missing = [k for k in (*compiled.BOARD_CONFIG, "f_cpu", "rate_hz", "release_cycle", "switch_cycle",
+                           "release_nominal_cycle") if k not in tl]
+    if missing:
+        raise PilError(f"--board {path}: board_timeline lacks {', '.join(missing)}")
+    if not (args.compiled and args.estimator):
+        raise PilError("--board: needs --compiled and --estimator (the sweep loop's board model)")
+    if args.estimator != rep.get("estimator"):
+        raise PilError(f"--board {path}: the flight ran estimator {rep.get('estimator')}, not "
+                       f"--estimator {args.estimator}")
+    if rep.get("controller") != args.controller:
+        raise PilError(f"--board {path}: the flight flew {rep.get('controller')}, not --controller {args.controller}")
+    if rep.get("scenario") != args.scenario:
+        raise PilError(f"--board {path}: the flight flew scenario {rep.get('scenario')}, not --scenario {args.scenario}")
+    if float(tl["rate_hz"]) != float(rate_hz):
+        raise PilError(f"--board {path}: the flight ran at {tl['rate_hz']:g} Hz, simulate at {rate_hz:g} Hz")
+    if args.duration > float(rep.get("duration_s", 0.0)) + 1e-9:
+        raise PilError(f"--board {path}: --duration {args.duration:g} s is longer than the flight's "
+                       f"{rep.get('duration_s')} s")
+    sc = builtin_scenario(args.scenario, args.duration, P)
+    return board_inputs(tl, sc, args.duration, P), tuple(sc.initial_euler)
