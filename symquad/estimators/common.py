@@ -127,12 +127,11 @@ def accel_gate(accel, G, ops):
     return a2, ops.logic_and(a2 > (lo * g) ** 2, a2 < (hi * g) ** 2)
 
 
-def inverse_norm(a2, gate, G, ops, scale=1.0):
-    """scale/|a| where the gate is open, else 0 (|a|² floored at the gate's lower bound first,
-    so that a skipped sample of norm 0 gives no infinity); a constant ``scale`` is divided
-    directly (one division, no multiplication after it)."""
+def inverse_norm(a2, gate, G, ops):
+    """1/|a| where the gate is open, else 0 (|a|² floored at the gate's lower bound first, so
+    that a skipped sample of norm 0 gives no infinity)."""
     lo = G["accel_gate"][0] * G["g"]
-    return ops.if_else_zero(gate, scale / ops.sqrt(ops.fmax(a2, lo * lo)))
+    return ops.if_else_zero(gate, 1 / ops.sqrt(ops.fmax(a2, lo * lo)))
 
 
 def clamp(x, bound, ops):
@@ -144,14 +143,11 @@ def rotate_increment(q, u, ops):
     return att.quaternion_multiply(q, ops.vector([0, u[0], u[1], u[2]]), ops)
 
 
-def attitude_step(q, rate, dt, u_max, ops, u_extra=None, q_scale=None, u_plus=None):
-    """The attitude part of both updates: u = clamp(dt rate / 2 (plus ``u_plus``), ±u_max)
-    (minus ``u_extra``), q̃ = q (times ``q_scale``) + q ⊗ (0, u), renormalised: (q⁺, n)."""
+def attitude_step(q, rate, dt, u_max, ops, u_extra=None, q_scale=None):
+    """The attitude part of both updates: u = clamp(dt rate / 2, ±u_max) (minus ``u_extra``),
+    q̃ = q (times ``q_scale``) + q ⊗ (0, u), renormalised: (q⁺, n)."""
     half = 0.5 * dt
-    if u_plus is None:
-        u = [clamp(half * rate[i], u_max, ops) for i in range(3)]
-    else:
-        u = [clamp(half * rate[i] + u_plus[i], u_max, ops) for i in range(3)]
+    u = [clamp(half * rate[i], u_max, ops) for i in range(3)]
     if u_extra is not None:
         u = [u[i] - u_extra[i] for i in range(3)]
     dq = rotate_increment(q, u, ops)

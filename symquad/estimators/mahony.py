@@ -17,10 +17,7 @@ Discretisation at the control period dt: the bias first, then the attitude with 
 (the order of the ahrs package's ``Mahony.updateIMU``, the test oracle):
 
     b⁺ = clamp(b̂ − dt k_I ω_mes, ±bias_max),   w = ω_y − b⁺ + k_P ω_mes,
-    q̃ = q̂ + q̂ ⊗ (0, clamp(dt w / 2, ±U_MAX)),   q⁺ = renormalise(q̃)   (common.py),
-
-computed as c = (dt/2) k_P ω_mes, b⁺ = clamp(b̂ − (2 k_I/k_P) c), dt w/2 = (dt/2)(ω_y − b⁺) + c
-(the same in exact arithmetic; ``update``).
+    q̃ = q̂ + q̂ ⊗ (0, clamp(dt w / 2, ±U_MAX)),   q⁺ = renormalise(q̃)   (common.py).
 
 When the accelerometer norm is outside the gate, ω_mes = 0: gyro integration with the bias
 held.  The output rate is ω_y − b⁺.
@@ -41,20 +38,17 @@ def update(state, gyro, accel, dt, G, ops):
     b = [state[4], state[5], state[6]]
     vh = common.half_gravity_direction(q, ops)          # v̂/2
     a2, gate = common.accel_gate(accel, G, ops)
-    # the correction's part of dt w / 2, c = (dt/2) k_P (v × v̂) with v = a/|a|, formed as
-    # (s a) × (v̂/2) with s = (dt/2) (2 k_P/|a|): the 2 of v̂ in the gain (exact), k_P/|a| one
-    # division; the bias step dt k_I (v × v̂) = (2 k_I/k_P) c, a constant times c (dt cancels;
-    # k_P > 0).  47 multiplications instead of 49 (scaling the cross product of the raw sample
-    # by k_P/|a| and by dt k_I/|a|, and w by dt/2)
-    s = (0.5 * dt) * common.inverse_norm(a2, gate, G, ops, 2 * G["k_P"])
-    sa = [s * accel[i] for i in range(3)]
-    c = [sa[1] * vh[2] - sa[2] * vh[1],
-         sa[2] * vh[0] - sa[0] * vh[2],
-         sa[0] * vh[1] - sa[1] * vh[0]]
-    r = 2 * G["k_I"] / G["k_P"]
-    bn = [common.clamp(b[i] - r * c[i], G["bias_max"], ops) for i in range(3)]
+    inv = common.inverse_norm(a2, gate, G, ops)
+    # v × v̂ with v = a/|a|: the cross product of the raw accelerometer with v̂/2, scaled once by
+    # 2/|a| (the 2 of v̂ in the gains: 2 k_P, 2 k_I, exact)
+    cr = [accel[1] * vh[2] - accel[2] * vh[1],
+          accel[2] * vh[0] - accel[0] * vh[2],
+          accel[0] * vh[1] - accel[1] * vh[0]]
+    kp = (2 * G["k_P"]) * inv
+    ki = (dt * (2 * G["k_I"])) * inv
+    bn = [common.clamp(b[i] - ki * cr[i], G["bias_max"], ops) for i in range(3)]
     omega = [gyro[i] - bn[i] for i in range(3)]
-    qn, n = common.attitude_step(q, omega, dt, U_MAX, ops, u_plus=c)
+    qn, n = common.attitude_step(q, [omega[i] + kp * cr[i] for i in range(3)], dt, U_MAX, ops)
     return qn, omega, qn + bn, n, gate
 
 
