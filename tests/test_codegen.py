@@ -1,3 +1,4 @@
+import re
 """Firmware generation: determinism, the stale check, atomic replacement, warning-free
 AVR and host builds, bad-input behaviour of the generated C, and the AVR benchmark."""
 import json
@@ -114,7 +115,7 @@ def test_refuses_to_replace_a_foreign_folder(tmp_path):
 def test_c_is_float_only(tree):
     for f in [*tree.rglob("*.[ch]"), *tree.rglob("*.ino")]:
         text = f.read_text()
-        assert "double" not in text, f
+        assert not re.search(r"\bdouble\b", text), f      # the C type (fplib.S's comments may say "doubled")
         assert "long long" not in text, f
         assert "malloc" not in text, f
     law_c = (tree / "src" / "symquad_bs_euler.c").read_text()
