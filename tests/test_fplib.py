@@ -162,18 +162,7 @@ int main(void)
     memcpy((void *)&vb, &wb, 4);
     a = va;
     b = vb;
-    GPIOR0 = 1;
-    r = OP;
-    GPIOR0 = 2;
-    bench_out[0] = r;
-    GPIOR0 = 3;
-  }
-  cli();
-  sleep_enable();
-  sleep_cpu();
-  return 0;
-}
-"""
+""" + costtable.TIMED % {"expr": "OP"}      # the cost table's own timed call and end
 HOST_MAIN = r"""
 #include <stdio.h>
 #include <stdlib.h>
