@@ -460,8 +460,8 @@ class CompiledController:
         ``board`` ((N, len(BOARD_CONFIG)), estimator runs only): the board's timeline and I/O
         (BOARD_CONFIG); ``board_ppm`` ((N, rows, board_ppm_channels()) whole microseconds) the receiver's frame
         the firmware holds at each step from the first armed one (symquad.pil.board_frames);
-        ``board_latency`` ((N, rows) s) each of those steps' compare write after its sample
-        (default: the board's esc_latency)."""
+        ``board_latency`` ((N, rows, 4) s) each of those steps' compare write of each motor of
+        the mixing (3.8) after its sample (default: the board's esc_latency for all four)."""
         from .closedloop import SCENARIOS
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; expected one of {', '.join(SCENARIOS)}")
@@ -500,9 +500,9 @@ class CompiledController:
                     raise ValueError(f"sweep: board_ppm {ppm.shape}, expected ({n}, rows, {ppm_width})")
                 rows = ppm.shape[1]
             if board_latency is not None:
-                lat = np.ascontiguousarray(np.atleast_2d(board_latency), dtype=np.float64)
-                if lat.ndim != 2 or lat.shape[0] != n:
-                    raise ValueError(f"sweep: board_latency {lat.shape}, expected ({n}, rows)")
+                lat = np.ascontiguousarray(board_latency, dtype=np.float64)
+                if lat.ndim != 3 or lat.shape[0] != n or lat.shape[2] != 4:
+                    raise ValueError(f"sweep: board_latency {lat.shape}, expected ({n}, rows, 4)")
                 lat_rows = lat.shape[1]
         if plant.shape != (n, len(PLANT_PARAMS)) or cfg.shape != (n, len(SWEEP_CONFIG)) \
                 or seeds.shape != (n,):

@@ -386,8 +386,10 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
     (compiled.BOARD_CONFIG): the MPU-6000 samples before the firmware's first burst read,
     the samples it read on the stand before the release and the last of them it ran the law
     on, the ESC's frame, the phase of its BOTTOMs against the release (the flight's t = 0, a
-    sample instant) and the mean time from a sample to the loop's last compare write; plus
-    the cycles board_frames needs."""
+    sample instant), the mean time from a sample to the loop's last compare write and each
+    step's time from its sample to each motor's own compare write (the board code stores the
+    four one after another: a timer's BOTTOM may fall between them); plus the cycles
+    board_frames needs."""
     f = tr.f_cpu
     pc = int(round(f / rate_hz))
     s0 = int(tr.ctl[0, 1])                         # the first sample the firmware read
@@ -409,11 +411,11 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
     c = tr.ctl
     after = c[:-1, 1] >= rel
     loop = (c[1:, 3] - c[:-1, 1])[after]
-    # each step's compare write after its sample, from the first armed step
+    # each step's compare write of each motor after its sample, from the first armed step
     k_of = np.rint((c[:-1, 1] - rel) / pc).astype(np.int64)
-    steps = {int(k): float((w - d) / f) for k, w, d in zip(k_of, c[1:, 3], c[:-1, 1])}
-    latency = [steps.get(k, float(loop.mean() / f) if len(loop) else 0.0)
-               for k in range(-n_armed, int(k_of.max()) + 1)] if len(k_of) else []
+    steps = {int(k): [float((w - d) / f) for w in ws] for k, ws, d in zip(k_of, c[1:, 4:8], c[:-1, 1])}
+    mean = [float(loop.mean() / f) if len(loop) else 0.0] * 4
+    latency = [steps.get(k, mean) for k in range(-n_armed, int(k_of.max()) + 1)] if len(k_of) else []
     return {"n_skip": first, "n_read": n_read, "n_armed": n_armed, "pil_seed": 1,
             "step_latency": latency,
             "esc_omega_max": float(P.model_dict()["omega_max"]), "esc_period": frame,
@@ -494,7 +496,7 @@ class Trace:
     serial: list
     events: dict
     rec: np.ndarray            # (N, 1 + 13 + 4 + 4): t, x, rotor speeds, ESC widths
-    ctl: np.ndarray            # (M, 4) cycles: burst, sample, awake, last ESC write
+    ctl: np.ndarray            # (M, 8) cycles: burst, sample, awake, last ESC write, each ESC's last write
     pulses: np.ndarray         # (K, 3): channel, rise cycle, width cycles
     lost: np.ndarray           # cycles of the samples overwritten before a burst read
     end: dict
@@ -526,7 +528,7 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
                             "gyro_fs_sel", "accel_afs_sel", "imu_status", "config_writes",
                             "esc_rearmed", "esc_edges_dropped", "serial_bytes"), v))
     return Trace(f_cpu, serial, events, np.array(rec, float).reshape(-1, 22),
-                 np.array(ctl, np.int64).reshape(-1, 4), np.array(pulses, np.int64).reshape(-1, 3),
+                 np.array(ctl, np.int64).reshape(-1, 8), np.array(pulses, np.int64).reshape(-1, 3),
                  np.array(lost, np.int64), end, wall_s)
 
 
@@ -932,7 +934,7 @@ BOARD_EFFECTS = (("stand", "the stand: start-up samples, calibration, estimator 
                  ("esc_quant", "whole-us ESC pulses, 0.93 rad/s (off: the law's command)"),
                  ("esc_timing", "the ESC frames: the command at the pulse's falling edge "
                   "(off: at the sample)"),
-                 ("step_latency", "each step's own compare-write time (off: the mean)"))
+                 ("step_latency", "each step's own compare-write time of each motor (off: the mean of the last write)"))
 """The board model's effects (board_inputs' ``off`` keys), each left out alone in the
 decomposition of compare_simulate."""
 

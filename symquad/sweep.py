@@ -401,7 +401,7 @@ def run_vehicles(controller, P, values, seeds, scenario: str, duration: float,
     cfg).  ``estimator``: None = the attitude-noise model; a name = through the IMU model and
     that estimator.  ``board`` (with an estimator): the board model of the sweep loop for
     every vehicle, {"config": {compiled.BOARD_CONFIG name: value}, "frames": (rows, channels)
-    or None, "latency": (rows,) or None} (symquad.pil.board_inputs)."""
+    or None, "latency": (rows, 4) or None} (symquad.pil.board_inputs)."""
     x0, plant, cfg = vehicle_arrays(P, values, duration)
     imu_p = imu_arrays(P, values) if estimator is not None else None
     from . import imu
@@ -413,7 +413,7 @@ def run_vehicles(controller, P, values, seeds, scenario: str, duration: float,
             frames = np.broadcast_to(np.asarray(board["frames"], np.uint16),
                                      (n, *np.shape(board["frames"])))
         if board.get("latency") is not None:
-            lat = np.broadcast_to(np.asarray(board["latency"], float), (n, len(board["latency"])))
+            lat = np.broadcast_to(np.asarray(board["latency"], float), (n, *np.shape(board["latency"])))
     out = controller.sweep(x0, plant, cfg, np.asarray(seeds, np.int64).astype(np.uint64), scenario,
                            trajectory=trajectory, estimator=estimator, imu_params=imu_p,
                            imu_rest_params=imu.at_rest(imu_p, P) if imu_p is not None else None,

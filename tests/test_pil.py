@@ -348,6 +348,19 @@ def test_free_fall_reads_zero_specific_force(P, tmp):
     assert [s.split()[1] for _, s in tr.serial[2:]] == [imu.raw_bytes(raw).hex()] * 4
 
 
+def test_compare_writes_take_effect_at_the_next_bottom(P, tmp):
+    """The double buffer (ATmega2560 datasheet 17.9.3, Table 17-2): OCR1A written a few cycles
+    after a BOTTOM leaves that period's pulse at the old width -- simavr re-raises the pin at
+    the write, the model keeps the pulse it latched at BOTTOM -- and OCR1B written 40 cycles
+    before a BOTTOM sets the pulse from it on; each pulse is reported once."""
+    tr = probe_run(P, probe_elf("ocr_probe", tmp), 0.04, gesture=False)
+    assert [s for _, s in tr.serial] == ["a 6", "b 8"]
+    for ch, old, new, first in ((1, 1500.0, 2000.0, 6), (3, 1500.0, 1000.0, 8)):   # motors 2, 4
+        p = tr.pulses[tr.pulses[:, 0] == ch]
+        assert np.all(np.diff(p[:, 1]) == 40000)
+        assert list(p[:first + 3, 2] / 16) == [old] * first + [new] * 3
+
+
 def test_esc_widths_drive_the_rotors(P, tmp):
     """The motor model's rotor speeds are omega_max (w - pulse_min) / (pulse_max - pulse_min)
     of each motor's last pulse width (no lag by default), motor n = rotor n of (3.8)."""
@@ -399,16 +412,8 @@ def test_arming_within_two_seconds_and_disarm(law, tmp):
     assert any(s.startswith("symquad E5") for _, s in tr.serial)
 
 
-# afibs_euler on the sine: roll settles at 0.79 s in PIL and 0.86 s in the board model (IAE 0.0200 vs
-# 0.0207 rad s, 3.4 % apart) since the target's own soft-float routines (fplib.S) shortened its loop: the
-# board model takes a step's four compare writes as one instant, which the adaptive law's long step
-# does not satisfy.  Measured, not yet modelled (issue 22 stays open on it).
-_AFIBS_SINE = pytest.mark.xfail(strict=True, reason="board model: one write instant per step (afibs_euler, sine)")
-
-
 @pytest.mark.parametrize("law, scenario, duration", [
-    pytest.param(law, sc, d, marks=[_AFIBS_SINE] if (law, sc) == ("afibs_euler", "sine") else [])
-    for sc, d in (("regulate", 3.0), ("sine", 1.0)) for law in pil.LAW_RATE_HZ])
+    (law, sc, d) for sc, d in (("regulate", 3.0), ("sine", 1.0)) for law in pil.LAW_RATE_HZ])
 def test_pil_settle_matches_the_compiled_closed_loop(law, scenario, duration):
     """PIL settle times within 2 % (or 10 ms) of `simulate --compiled --estimator` with the
     same seed and sensor model, its board model fed the PIL run's timeline (the stand, the

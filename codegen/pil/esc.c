@@ -35,6 +35,11 @@ static void esc_edge(struct avr_irq_t *irq, uint32_t value, void *param)
    * compare write at once, not at BOTTOM as the hardware's double buffer does, and missed the
    * fall) still starts the hardware's next pulse */
   if (v == in->level && !(v && now - t->tov_base < t->cs_div_value)) return;
+  /* a compare write just after BOTTOM (simavr re-raises the timer's outputs then) does not
+   * change the pulse already counting from that BOTTOM: the double buffer gave it the value
+   * the register held at BOTTOM -- every write of an instruction that started before the
+   * BOTTOM's cycle (simavr runs the timer after it), none after */
+  if (v && in->counting && in->rise == t->tov_base) return;
   in->level = v;
   if (!(e->avr->data[in->ddr_addr] & in->ddr_mask)) {     /* not an output: no pulse */
     in->counting = 0;

@@ -18,7 +18,9 @@
  * avr_timer_tov), which shortens or stretches that period's pulse (past the period when the
  * new value is behind the counter) and can raise a second rising edge mid-period.  Rising
  * edges away from the timer's BOTTOM (simavr's tov_base) are such artefacts and are not
- * pulses; a falling edge that disagrees with the width by more than a tick is counted as a
+ * pulses, and so is a second rising edge at the BOTTOM of a pulse already counting (a write
+ * in the cycles after BOTTOM, before the output's compare match: the hardware has latched the
+ * older value); a falling edge that disagrees with the width by more than a tick is counted as a
  * simavr re-arm (the figure `rearmed`).
  */
 #ifndef SYMQUAD_PIL_ESC_H

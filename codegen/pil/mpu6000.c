@@ -68,6 +68,7 @@ static avr_cycle_count_t mpu_tick(avr_t *avr, avr_cycle_count_t when, void *para
     m->sample(m->ctx, pil_seconds(avr, when), (m->reg[MPU_GYRO_CONFIG] >> 3) & 3,
               (m->reg[MPU_ACCEL_CONFIG] >> 3) & 3, m->data);
     memcpy(&m->reg[MPU_ACCEL_XOUT_H], m->data, 14);
+    m->data_at = when;
     ++m->samples;
     if (m->unread) {
       ++m->lost;
@@ -92,6 +93,7 @@ static uint8_t mpu_read(mpu6000 *m, int a)
   if (a >= MPU_ACCEL_XOUT_H && a < MPU_ACCEL_XOUT_H + 14) {
     if (!m->latched_read) {
       memcpy(m->latch, m->data, 14);
+      m->latch_at = m->data_at;
       m->latched_read = 1;
       if (a == MPU_ACCEL_XOUT_H) {
         ++m->bursts;

@@ -42,7 +42,8 @@ enum {
  * gyro_fs_sel, accel_afs_sel (GYRO_CONFIG/ACCEL_CONFIG bits 4:3) */
 typedef void (*mpu6000_sample_fn)(void *ctx, double t, int gyro_fs_sel, int accel_afs_sel,
                                   uint8_t out[14]);
-/* called at every sample instant and at the first data byte of every burst read of 0x3B */
+/* called at every sample instant and at the first data byte of every burst read of 0x3B
+ * (the burst's sample instant: latch_at) */
 typedef void (*mpu6000_event_fn)(void *ctx, avr_cycle_count_t when);
 
 typedef struct mpu6000 {
@@ -52,6 +53,7 @@ typedef struct mpu6000 {
   avr_irq_t *int_pin;           /* PE6 */
   uint8_t reg[128];
   uint8_t data[14];             /* the current sample */
+  avr_cycle_count_t data_at, latch_at;   /* the instants of the current and the latched sample */
   uint8_t who_am_i;
   int selected, nbyte, addr, read, latched_read;
   uint8_t latch[14];

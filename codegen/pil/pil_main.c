@@ -23,9 +23,10 @@
  *   arm T                          the first ESC pulse above the minimum
  *   switch T / release T           sticks to the flight values / the plant let go
  *   rec T x[13] omega[4] us[4]     the plant at every record instant after release
- *   ctl B D A O                    per burst read of 0x3B: its cycle B, the sample's D, the
- *                                  cycles awake since the previous burst A, and the cycle
- *                                  of the last ESC compare-register write before it O
+ *   ctl B D A O O1 O2 O3 O4        per burst read of 0x3B: its cycle B, the sample's D, the
+ *                                  cycles awake since the previous burst A, the cycle
+ *                                  of the last ESC compare-register write before it O, and
+ *                                  of each ESC's own last write On (motor n; 0: none yet)
  *   p CH RISE WIDTH                every ESC pulse, in cycles
  *   lost C                         a sample overwritten before it was burst-read
  *   end CYCLES SAMPLES BURSTS LOST SPI_DIV_MIN PPM_FRAMES GYRO_FS ACCEL_FS IMU_STATUS WRITES
@@ -98,6 +99,7 @@ typedef struct pil {
   avr_cycle_count_t law_write;
   double t_arm, t_switch, t_release, t_gesture_frame, t_arm_write;
   avr_cycle_count_t release_cycle, last_ocr_write, awake, end_cycle;
+  avr_cycle_count_t ocr_write_cycle[ESC_N];   /* each ESC's last compare write */
   double flight_s;
   long long iw[PIL_PLANT_IW];
   double work[PIL_PLANT_W];
@@ -224,9 +226,11 @@ static void on_burst(void *ctx, avr_cycle_count_t when)
   /* the MPU-6000 samples up to the firmware's first burst read (its start-up's unread ones
    * included, at the chip's rate before the configuration) */
   if (!s->bursts++) printf("samples_at_first_burst %llu\n", (unsigned long long)s->mpu.samples);
-  printf("ctl %llu %llu %llu %llu\n", (unsigned long long)when,
-         (unsigned long long)pil_cycles(s->avr, s->t_plant), (unsigned long long)s->awake,
-         (unsigned long long)s->last_ocr_write);
+  printf("ctl %llu %llu %llu %llu %llu %llu %llu %llu\n", (unsigned long long)when,
+         (unsigned long long)s->mpu.latch_at, (unsigned long long)s->awake,
+         (unsigned long long)s->last_ocr_write, (unsigned long long)s->ocr_write_cycle[0],
+         (unsigned long long)s->ocr_write_cycle[1], (unsigned long long)s->ocr_write_cycle[2],
+         (unsigned long long)s->ocr_write_cycle[3]);
   s->awake = 0;
 }
 
@@ -245,6 +249,7 @@ static void ocr_write(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param)
   s->last_ocr_write = avr->cycle;
   for (i = 0; i < s->n_ocr && i < ESC_N; ++i) {
     if (s->ocr[i] != addr) continue;
+    s->ocr_write_cycle[i] = avr->cycle;
     if (s->t_gesture_frame >= 0 && s->t_arm_write < 0) {
       const unsigned ocr = avr->data[addr] | ((unsigned)avr->data[addr + 1] << 8);
       const double us = (ocr + 1.0) * s->out.in[i].timer->cs_div_value * 1e6 / (double)avr->frequency;

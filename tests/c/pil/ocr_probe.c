@@ -1,0 +1,49 @@
+/*
+ * PIL board-model probe: the compare registers' double buffer (ATmega2560 datasheet 17.9.3,
+ * Table 17-2: in fast PWM mode 14 OCRnx is updated at BOTTOM).  Timer1 at 400 Hz (TOP =
+ * ICR1 = 4999 at 0.5 us) drives OC1A (PB5, motor 2) and OC1B (PB6, motor 4) with 1500 us.
+ *   - at the 5th TOV1 (polled, the value in registers already) OCR1A = 3999, a few cycles
+ *     after that BOTTOM: its pulse (the 6th, 0-based 5) is still 1500 us, the next 2000 us;
+ *   - after the 7th, once TCNT1 has reached TOP - 4 (40 cycles before the next BOTTOM),
+ *     OCR1B = 1999: the pulse from that BOTTOM (0-based 8) on is 1000 us.
+ * Prints "a 6" and "b 8": the first pulse of each new value.
+ */
+#include <avr/io.h>
+#include "uart0.h"
+
+static void wait_tov(void)
+{
+  while (!(TIFR1 & (1 << TOV1))) {
+  }
+  TIFR1 = (1 << TOV1);
+}
+
+int main(void)
+{
+  volatile uint8_t hi = 3999 >> 8, lo = 3999 & 0xFF;
+  uint8_t h, l, n;
+  uart_init();
+  DDRB |= (1 << PB5) | (1 << PB6);
+  TCCR1A = (1 << COM1A1) | (1 << COM1B1) | (1 << WGM11);
+  ICR1 = 4999;
+  OCR1A = 2999;
+  OCR1B = 2999;
+  TIFR1 = (1 << TOV1);
+  TCCR1B = (1 << WGM13) | (1 << WGM12) | (1 << CS11);
+  for (n = 0; n < 4; ++n) wait_tov();
+  h = hi;
+  l = lo;
+  while (!(TIFR1 & (1 << TOV1))) {
+  }
+  OCR1AH = h;                    /* the 16-bit write: high byte to TEMP, then the low byte */
+  OCR1AL = l;
+  TIFR1 = (1 << TOV1);
+  uart_str("a 6\n");
+  for (n = 5; n < 7; ++n) wait_tov();
+  while (TCNT1 < 4995) {
+  }
+  OCR1B = 1999;
+  uart_str("b 8\n");
+  for (;;) {
+  }
+}
