@@ -352,13 +352,16 @@ def test_compare_writes_take_effect_at_the_next_bottom(P, tmp):
     """The double buffer (ATmega2560 datasheet 17.9.3, Table 17-2): OCR1A written a few cycles
     after a BOTTOM leaves that period's pulse at the old width -- simavr re-raises the pin at
     the write, the model keeps the pulse it latched at BOTTOM -- and OCR1B written 40 cycles
-    before a BOTTOM sets the pulse from it on; each pulse is reported once."""
-    tr = probe_run(P, probe_elf("ocr_probe", tmp), 0.04, gesture=False)
-    assert [s for _, s in tr.serial] == ["a 6", "b 8"]
-    for ch, old, new, first in ((1, 1500.0, 2000.0, 6), (3, 1500.0, 1000.0, 8)):   # motors 2, 4
-        p = tr.pulses[tr.pulses[:, 0] == ch]
-        assert np.all(np.diff(p[:, 1]) == 40000)
-        assert list(p[:first + 3, 2] / 16) == [old] * first + [new] * 3
+    before a BOTTOM sets the pulse from it on; a 16-bit write whose high byte comes before a
+    BOTTOM and its low byte after it is the low byte's (the TEMP register: simavr stores the
+    high byte at once, a torn 2024 us pulse); each pulse is reported once."""
+    tr = probe_run(P, probe_elf("ocr_probe", tmp), 0.05, gesture=False)
+    assert [s for _, s in tr.serial] == ["a 6", "b 8", "c 12"]
+    motor2, motor4 = (tr.pulses[tr.pulses[:, 0] == ch] for ch in (1, 3))
+    for p in (motor2, motor4):
+        assert len(p) >= 15 and np.all(np.diff(p[:, 1]) == 40000)
+    assert list(motor2[:9, 2] / 16) == [1500.0] * 6 + [2000.0] * 3
+    assert list(motor4[:15, 2] / 16) == [1500.0] * 8 + [1000.0] * 4 + [2000.0] * 3
 
 
 def test_esc_widths_drive_the_rotors(P, tmp):
@@ -418,15 +421,16 @@ def test_pil_settle_matches_the_compiled_closed_loop(law, scenario, duration):
     """PIL settle times within 2 % (or 10 ms) of `simulate --compiled --estimator` with the
     same seed and sensor model, its board model fed the PIL run's timeline (the stand, the
     receiver's frames, whole-us ESC pulses at their frames' falling edges, the MPU-6000's noise
-    stream): every axis of every law, and the IAE within 3 % -- the same flight, not only the
-    same settle times.  Without the board model the settle times are not the PIL's (the
-    decomposition: README pil_vs_simulate)."""
+    stream, each motor's compare write at its own cycle): every axis of every law -- and the
+    same flight, not only the same settle times: the IAE equal to 1e-6 (measured: 2e-10).
+    Without the board model the settle times are not the PIL's (the decomposition: README
+    pil_vs_simulate)."""
     r = pil.compare_simulate(law, scenario, duration, 0)
     settled = 0
     for a in ("roll", "pitch", "yaw"):
         tp, ts = r["pil"][a]["settle_s"], r["board"][a]["settle_s"]
         assert pil.settle_agrees(tp, ts), (a, tp, ts)
-        assert r["pil"][a]["iae"] == pytest.approx(r["board"][a]["iae"], rel=0.03), a
+        assert r["pil"][a]["iae"] == pytest.approx(r["board"][a]["iae"], rel=1e-6), a
         settled += tp is not None and np.isfinite(tp)
     if scenario == "regulate" and law in ("bs_quat", "bs_euler", "afbs_quat"):
         assert settled == 3          # a comparison of settle times, not of two never-settled runs

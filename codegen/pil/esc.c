@@ -23,6 +23,16 @@ static avr_cycle_count_t esc_fall(avr_t *avr, avr_cycle_count_t when, void *para
   return 0;
 }
 
+/* a write of the compare register's low byte: the 16-bit write of the high byte written
+ * before it (simavr keeps no TEMP register and stores the high byte at once) */
+static void esc_ocr_write(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param)
+{
+  esc_input *in = param;
+  const avr_timer_comp_t *cp = &in->timer->comp[in->comp];
+  (void)addr;
+  in->ocr = v | (cp->r_ocrh ? (uint32_t)avr->data[cp->r_ocrh] << 8 : 0u);
+}
+
 static void esc_edge(struct avr_irq_t *irq, uint32_t value, void *param)
 {
   esc_input *in = param;
@@ -46,19 +56,16 @@ static void esc_edge(struct avr_irq_t *irq, uint32_t value, void *param)
     return;
   }
   if (v) {
-    const avr_timer_comp_t *cp = &t->comp[in->comp];
-    uint32_t ocr;
     if (now - t->tov_base >= t->cs_div_value) {             /* not at BOTTOM: a re-arm */
       ++e->dropped[in->ch];
       in->counting = 0;
       return;
     }
-    ocr = e->avr->data[cp->r_ocr] | (cp->r_ocrh ? (uint32_t)e->avr->data[cp->r_ocrh] << 8 : 0u);
     if (in->last_rise) e->period_us[in->ch] = (double)(now - in->last_rise) * 1e6 / e->avr->frequency;
     /* the hardware raises the pin at BOTTOM itself (simavr a few cycles later, between
      * instructions): the pulse counts from there, to the cycle */
     in->last_rise = in->rise = t->tov_base;
-    in->width = (avr_cycle_count_t)(ocr + 1u) * t->cs_div_value;
+    in->width = (avr_cycle_count_t)(in->ocr + 1u) * t->cs_div_value;
     if (in->width > t->tov_cycles) in->width = t->tov_cycles;
     in->counting = 1;
     avr_cycle_timer_register(e->avr, in->rise + in->width - now, esc_fall, in);
@@ -99,6 +106,7 @@ int esc_init(esc *e, avr_t *avr, char pins[ESC_N][8], char oc[ESC_N][8], esc_pul
     e->in[i].ddr_mask = (uint8_t)(1u << bit);
     avr_connect_irq(src, e->irq + i);
     avr_irq_register_notify(e->irq + i, esc_edge, &e->in[i]);
+    avr_register_io_write(avr, e->in[i].timer->comp[e->in[i].comp].r_ocr, esc_ocr_write, &e->in[i]);
   }
   return 0;
 }

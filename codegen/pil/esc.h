@@ -13,7 +13,9 @@
  * The width is the datasheet's: in fast PWM with TOP = ICRn (mode 14) OCRnx is double
  * buffered and updated at BOTTOM (17.9.3, Table 17-2), so the pulse of a period is OCRnx + 1
  * timer ticks of the value at that period's BOTTOM -- the value the model reads at the
- * rising edge.  simavr 1.6 has no double buffer: an OCR change re-arms the compare within
+ * rising edge, as the last 16-bit write left it: the high byte goes to the timer's TEMP
+ * register and both reach OCRnx at the low byte's write (17.3), whereas simavr 1.6 stores the
+ * high byte at once (a BOTTOM between the two stores would see half a write).  simavr 1.6 has no double buffer: an OCR change re-arms the compare within
  * the period it is written in (avr_timer_write_ocr -> avr_timer_reconfigure ->
  * avr_timer_tov), which shortens or stretches that period's pulse (past the period when the
  * new value is behind the counter) and can raise a second rising edge mid-period.  Rising
@@ -41,6 +43,7 @@ typedef struct esc_input {
   uint8_t ddr_mask;
   struct avr_timer_t *timer;
   int comp;
+  uint32_t ocr;                     /* the compare register as its last 16-bit write left it */
 } esc_input;
 
 typedef struct esc {

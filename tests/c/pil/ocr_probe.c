@@ -6,7 +6,11 @@
  *     after that BOTTOM: its pulse (the 6th, 0-based 5) is still 1500 us, the next 2000 us;
  *   - after the 7th, once TCNT1 has reached TOP - 4 (40 cycles before the next BOTTOM),
  *     OCR1B = 1999: the pulse from that BOTTOM (0-based 8) on is 1000 us.
- * Prints "a 6" and "b 8": the first pulse of each new value.
+ *   - after the 10th, 40 cycles before the next BOTTOM, OCR1B's high byte for 3999 (to the
+ *     timer's TEMP register, 17.3), its low byte just after that BOTTOM: the 16-bit write is
+ *     the low byte's, the pulse from that BOTTOM (11) is still 1000 us, never half of each
+ *     value, and from the next one (12) on 2000 us.
+ * Prints "a 6", "b 8" and "c 12": the first pulse of each new value.
  */
 #include <avr/io.h>
 #include "uart0.h"
@@ -44,6 +48,15 @@ int main(void)
   }
   OCR1B = 1999;
   uart_str("b 8\n");
+  for (n = 8; n < 11; ++n) wait_tov();
+  while (TCNT1 < 4995) {
+  }
+  OCR1BH = h;
+  while (!(TIFR1 & (1 << TOV1))) {
+  }
+  OCR1BL = l;
+  TIFR1 = (1 << TOV1);
+  uart_str("c 12\n");
   for (;;) {
   }
 }
