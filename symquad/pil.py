@@ -1002,6 +1002,11 @@ def board_from_report(path, args, rate_hz: float, P) -> tuple[dict, tuple]:
                            "release_nominal_cycle") if k not in tl]
     if missing:
         raise PilError(f"--board {path}: board_timeline lacks {', '.join(missing)}")
+    lat = tl.get("step_latency")
+    if lat is not None and not (isinstance(lat, list) and all(
+            isinstance(r, list) and len(r) == 4 and all(isinstance(v, (int, float)) for v in r) for r in lat)):
+        raise PilError(f"--board {path}: board_timeline step_latency is not 4 write times (one per motor) "
+                       f"per step (the JSON of an older `symquad pil`: fly it again)")
     if not (args.compiled and args.estimator):
         raise PilError("--board: needs --compiled and --estimator (the sweep loop's board model)")
     if args.estimator != rep.get("estimator"):

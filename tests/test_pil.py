@@ -493,6 +493,12 @@ def test_simulate_board_cli_flies_the_pil_flight(law, tmp, capsys):
     assert cli.main([*args[:-1], str(tmp / "nonesuch.json")]) == 2
     err = capsys.readouterr().err
     assert "--board" in err and err.count("\n") == 1
+    old = tmp / "old.json"             # one write time per step (the last store), not per motor
+    rep["board_timeline"]["step_latency"] = [max(r) for r in rep["board_timeline"]["step_latency"]]
+    old.write_text(json.dumps(rep))
+    assert cli.main([*args[:-1], str(old)]) == 2
+    err = capsys.readouterr().err
+    assert "step_latency is not 4 write times" in err and err.count("\n") == 1
 
 
 def test_sweep_board_model_needs_an_estimator(P):
