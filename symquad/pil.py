@@ -934,7 +934,8 @@ BOARD_EFFECTS = (("stand", "the stand: start-up samples, calibration, estimator 
                  ("esc_quant", "whole-us ESC pulses, 0.93 rad/s (off: the law's command)"),
                  ("esc_timing", "the ESC frames: the command at the pulse's falling edge "
                   "(off: at the sample)"),
-                 ("step_latency", "each step's own compare-write time of each motor (off: the mean of the last write)"))
+                 ("step_latency", "each step's own compare-write time of each motor "
+                  "(off: the mean of the last write)"))
 """The board model's effects (board_inputs' ``off`` keys), each left out alone in the
 decomposition of compare_simulate."""
 
@@ -1003,8 +1004,9 @@ def board_from_report(path, args, rate_hz: float, P) -> tuple[dict, tuple]:
     if missing:
         raise PilError(f"--board {path}: board_timeline lacks {', '.join(missing)}")
     lat = tl.get("step_latency")
-    if lat is not None and not (isinstance(lat, list) and all(
-            isinstance(r, list) and len(r) == 4 and all(isinstance(v, (int, float)) for v in r) for r in lat)):
+    per_motor = lambda r: isinstance(r, list) and len(r) == 4 and all(      # noqa: E731
+        isinstance(v, (int, float)) for v in r)
+    if lat is not None and not (isinstance(lat, list) and all(per_motor(r) for r in lat)):
         raise PilError(f"--board {path}: board_timeline step_latency is not 4 write times (one per motor) "
                        f"per step (the JSON of an older `symquad pil`: fly it again)")
     if not (args.compiled and args.estimator):
