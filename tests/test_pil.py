@@ -349,19 +349,19 @@ def test_free_fall_reads_zero_specific_force(P, tmp):
 
 
 def test_compare_writes_take_effect_at_the_next_bottom(P, tmp):
-    """The double buffer (ATmega2560 datasheet 17.9.3, Table 17-2): OCR1A written a few cycles
-    after a BOTTOM leaves that period's pulse at the old width -- simavr re-raises the pin at
-    the write, the model keeps the pulse it latched at BOTTOM -- and OCR1B written 40 cycles
-    before a BOTTOM sets the pulse from it on; a 16-bit write whose high byte comes before a
-    BOTTOM and its low byte after it is the low byte's (the TEMP register: simavr stores the
-    high byte at once, a torn 2024 us pulse); each pulse is reported once."""
+    """The double buffer (ATmega2560 datasheet 17.9.3, Table 17-2): OCR1A and OCR1B written in
+    the cycles after a BOTTOM leave that period's pulses at the old width -- simavr re-raises
+    both pins at each write, the model keeps the pulses it latched at BOTTOM -- and OCR1B
+    written 40 cycles before a BOTTOM sets the pulse from it on; a 16-bit write whose high byte
+    comes before a BOTTOM and its low byte after it is the low byte's (the TEMP register:
+    simavr stores the high byte at once, a torn 2024 us pulse); each pulse is reported once."""
     tr = probe_run(P, probe_elf("ocr_probe", tmp), 0.05, gesture=False)
     assert [s for _, s in tr.serial] == ["a 6", "b 8", "c 12"]
     motor2, motor4 = (tr.pulses[tr.pulses[:, 0] == ch] for ch in (1, 3))
     for p in (motor2, motor4):
         assert len(p) >= 15 and np.all(np.diff(p[:, 1]) == 40000)
     assert list(motor2[:9, 2] / 16) == [1500.0] * 6 + [2000.0] * 3
-    assert list(motor4[:15, 2] / 16) == [1500.0] * 8 + [1000.0] * 4 + [2000.0] * 3
+    assert list(motor4[:15, 2] / 16) == [1500.0] * 6 + [1750.0] * 2 + [1000.0] * 4 + [2000.0] * 3
 
 
 def test_esc_widths_drive_the_rotors(P, tmp):
