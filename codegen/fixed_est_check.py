@@ -110,6 +110,8 @@ def exact(name: str, P, G, X: np.ndarray) -> dict:
             r = np.sqrt(a[0])
         elif op == "inv":
             r = 1.0 / a[0]
+        elif op == "div":
+            r = a[0] / a[1]
         elif op == "assign":
             r = a[0]
         else:

@@ -9,7 +9,8 @@ same pieces (fixedpoint's formats ``frac_bits``, constants ``norm_const``, its 3
 window products ``symquad_fx_mul_s`` on the AVR's hardware multiplier and its float → Q input
 conversion ``symquad_fx_in``), plus what the estimators need:
 
-* **1/√x** (the fused ``sqrt`` + ``inv`` of the accelerometer's norm): integer, a table of
+* **1/√x** (the fused ``sqrt`` + ``inv`` of the accelerometer's norm, or ``c/sqrt`` of a constant c:
+  the same, then a product by c): integer, a table of
   1/√t over the top byte of the normalised radicand and linear in the next 16 bits
   (:func:`rsqrt_c`, relative error :data:`RSQRT_REL`, computed from the table); the float island
   ``sqrtf`` + division costs sqrt + div of the cost table (≈ 960 cycles) against ≈ 250.
@@ -347,11 +348,11 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
             formats[slot] = FP.frac_bits(mag * (1 + 1e-9))
         return formats[slot]
 
-    def new(slot: int, n: int, rng: Interval, err: Interval, expr: str) -> FP.Val:
+    def new(slot: int, n: int, rng: Interval, err: Interval, expr: str, cname: str | None = None) -> FP.Val:
         rng = overrides.get(slot, rng)
         if slot in exact_in:          # the renormalisation's own rounding: its input taken as exact
             rng, err = exact_in[slot], ZERO
-        v = FP.Val(n, rng, err, f"x{slot}")
+        v = FP.Val(n, rng, err, cname or f"x{slot}")
         if v.mag * 2.0 ** n > 2.0 ** FP.WORD - 1:
             raise FP.FixedError(f"{k.name}: slot {slot} overflows its format Q{31 - n}.{n}")
         decls.append(f"int32_t {v.c};")
@@ -412,6 +413,48 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
         if x.mag * 2.0 ** x.n + 2.0 ** 15 < 2.0 ** 31 - 1:
             return FP.Val(x.n - 16, x.rng, x.err + FP._e(-0.5 * lsb, 0.5 * lsb), f"symquad_fx_hir({x.c})")
         return FP.Val(x.n - 16, x.rng, x.err + FP._e(-lsb, 0.0), f"symquad_fx_hi({x.c})")
+
+    def const_product(a: FP.Val, c: float, slot: int) -> FP.Val:
+        """a times the constant c: a change of format for c = +-2^k, else a product (on 16-bit
+        high words for a slot in ``narrow``)."""
+        kx = pow2(c)
+        rng = a.rng.scale(c)
+        if kx is not None:
+            n = a.n - kx
+            formats[slot] = n
+            return new(slot, n, rng, a.err.scale(c), a.c if c > 0 else f"-{a.c}")
+        if slot in narrow:
+            K, e = norm_const16(c)
+            kc = K * 2.0 ** -e
+            ah = hi16(a)
+            err = ah.err.scale(kc) + ah.rng.scale(kc - c)
+            formats[slot] = ah.n + e
+            ops["mul16"] += 1
+            return new(slot, ah.n + e, rng, err, f"symquad_fx_mul16({ah.c}, {K})")
+        K, e = FP.norm_const(c)
+        kc = K * 2.0 ** -e
+        err_exact = a.err.scale(kc) + a.rng.scale(kc - c)
+        return product(a, f"{K}L", e, rng, err_exact, slot)
+
+    def rsqrt(slot: int, key, a: FP.Val, cname: str | None = None) -> FP.Val:
+        """1/sqrt of the floored value a (its format under formats[key]): the table routine."""
+        lo = min(a.floor, a.rng.lo) if a.rng.lo > 0 else a.floor
+        lo_hat = a.floor                        # the fixed operand is >= its floor
+        xlo = min(lo, lo_hat)
+        ymax = 1.0 / math.sqrt(xlo)
+        rng = a.rng.sqrt().inv() if a.rng.lo > 0 else Interval(0.0, FP._u(ymax))
+        if choose:
+            formats[key] = FP.frac_bits(ymax * (1 + RSQRT_REL) * (1 + 1e-9) + 2.0 ** -20)
+        m = formats[key]
+        # n even: an odd format shifted left by one (y < 2^31: exact in uint32)
+        xa, na = (f"(uint32_t){a.c}", a.n) if a.n % 2 == 0 else (f"((uint32_t){a.c} << 1)", a.n + 1)
+        d0 = 31 - m - na // 2
+        # |1/√x̂ − 1/√x| ≤ ½ xlo^-1.5 |x̂ − x|; the table's relative error; the final floor
+        e_in = 0.5 * xlo ** -1.5 * _emag(a.err) * (1 + 1e-9)
+        e_tab = ymax * RSQRT_REL
+        err = _sym(e_in + e_tab) + FP._e(-(2.0 ** -m), 0.0)
+        ops["rsqrt"] += 1
+        return new(slot, m, rng, err, f"symquad_fx_rsqrt({xa}, {d0})", cname)
 
     def opnd(a):
         if a.is_const():
@@ -508,27 +551,7 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
             if isinstance(a, float):
                 a, b = b, a
             if isinstance(b, float):
-                c = b
-                kx = pow2(c)
-                rng = a.rng.scale(c)
-                if kx is not None:
-                    n = a.n - kx
-                    formats[slot] = n
-                    vals[slot] = new(slot, n, rng, a.err.scale(c), a.c if c > 0 else f"-{a.c}")
-                    continue
-                if slot in narrow:
-                    K, e = norm_const16(c)
-                    kc = K * 2.0 ** -e
-                    ah = hi16(a)
-                    err = ah.err.scale(kc) + ah.rng.scale(kc - c)
-                    formats[slot] = ah.n + e
-                    ops["mul16"] += 1
-                    vals[slot] = new(slot, ah.n + e, rng, err, f"symquad_fx_mul16({ah.c}, {K})")
-                    continue
-                K, e = FP.norm_const(c)
-                kc = K * 2.0 ** -e
-                err_exact = a.err.scale(kc) + a.rng.scale(kc - c)
-                vals[slot] = product(a, f"{K}L", e, rng, err_exact, slot)
+                vals[slot] = const_product(a, b, slot)
             else:
                 rng = a.rng.square() if op == "sq" else a.rng * b.rng
                 if slot in narrow:
@@ -580,24 +603,14 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
             x = ins.args[0]
             if x.is_const() or x.value not in pending_sqrt:
                 raise FP.FixedError(f"{k.name}: 1/x of a value other than a sqrt")
-            a = pending_sqrt.pop(x.value)
-            lo = min(a.floor, a.rng.lo) if a.rng.lo > 0 else a.floor
-            lo_hat = a.floor                        # the fixed operand is >= its floor
-            xlo = min(lo, lo_hat)
-            ymax = 1.0 / math.sqrt(xlo)
-            rng = a.rng.sqrt().inv() if a.rng.lo > 0 else Interval(0.0, FP._u(ymax))
-            if choose:
-                formats[slot] = FP.frac_bits(ymax * (1 + RSQRT_REL) * (1 + 1e-9) + 2.0 ** -20)
-            m = formats[slot]
-            # n even: an odd format shifted left by one (y < 2^31: exact in uint32)
-            xa, na = (f"(uint32_t){a.c}", a.n) if a.n % 2 == 0 else (f"((uint32_t){a.c} << 1)", a.n + 1)
-            d0 = 31 - m - na // 2
-            # |1/√x̂ − 1/√x| ≤ ½ xlo^-1.5 |x̂ − x|; the table's relative error; the final floor
-            e_in = 0.5 * xlo ** -1.5 * _emag(a.err) * (1 + 1e-9)
-            e_tab = ymax * RSQRT_REL
-            err = _sym(e_in + e_tab) + FP._e(-(2.0 ** -m), 0.0)
-            ops["rsqrt"] += 1
-            vals[slot] = new(slot, m, rng, err, f"symquad_fx_rsqrt({xa}, {d0})")
+            vals[slot] = rsqrt(slot, slot, pending_sqrt.pop(x.value))
+        elif op == "div":
+            # c/sqrt(x) of a constant c: the table's 1/sqrt(x), then the product by c
+            c, x = ins.args
+            if not c.is_const() or x.is_const() or x.value not in pending_sqrt:
+                raise FP.FixedError(f"{k.name}: a division other than a constant over a sqrt")
+            r = rsqrt(slot, ("rsqrt", slot), pending_sqrt.pop(x.value), f"x{slot}r")
+            vals[slot] = const_product(r, float(c.value), slot)
         else:
             raise FP.FixedError(f"{k.name}: operation {op!r} has no fixed-point form")
     fe = FixedEstimator(k.name, lines, decls, vals, outputs, muls, in_formats, ops, gate_margin)
@@ -607,7 +620,7 @@ def build(k: graph.Kernel, domain: dict, formats: dict | None = None, overrides:
 
 
 KNOWN = {"input", "output", "add", "sub", "mul", "mulpow2", "sq", "assign", "fmax", "clamp_abs",
-         "select_flag", "lt", "and", "sqrt", "inv"}
+         "select_flag", "lt", "and", "sqrt", "inv", "div"}
 
 
 def supports(k: graph.Kernel) -> bool:
@@ -788,7 +801,7 @@ def code(name: str, P, G, limits: dict, costs: dict | None = None) -> tuple[str,
     ``costs``: the target's cost table, which decides 1/√ (:func:`rsqrt_choice`)."""
     k = estimator_c.kernel(name, P, G)
     form, table, island = rsqrt_choice(costs or {})
-    if form != "table" and any(ins.op == "inv" for ins in k.body):
+    if form != "table" and any(ins.op in ("inv", "div") for ins in k.body):
         raise FP.FixedError(f"{k.name}: the cost table prices the float island of 1/sqrt ({island} cycles) "
                             f"below the integer table ({table}): this backend has only the table")
     fe = fixed_estimator(name, P, G, limits, k)

@@ -121,7 +121,8 @@ def test_formats_hold_every_value_of_the_accepted_box(P, G, fe):
                           "fmax": lambda: np.maximum(a[0], a[1]), "clamp_abs": lambda: np.clip(a[0], -a[1], a[1]),
                           "select_flag": lambda: np.where(a[0] != 0, a[1], 0.0),
                           "lt": lambda: (a[0] < a[1]) * 1.0, "and": lambda: ((a[0] != 0) & (a[1] != 0)) * 1.0,
-                          "sqrt": lambda: np.sqrt(a[0]), "inv": lambda: 1 / a[0]}[ins.op]()
+                          "sqrt": lambda: np.sqrt(a[0]), "inv": lambda: 1 / a[0],
+                          "div": lambda: a[0] / a[1]}[ins.op]()
             w[ins.out] = np.broadcast_to(w[ins.out], (n,))
         if ins.out in first.vals:
             f = first.vals[ins.out]

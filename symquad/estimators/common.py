@@ -127,11 +127,12 @@ def accel_gate(accel, G, ops):
     return a2, ops.logic_and(a2 > (lo * g) ** 2, a2 < (hi * g) ** 2)
 
 
-def inverse_norm(a2, gate, G, ops):
-    """1/|a| where the gate is open, else 0 (|a|² floored at the gate's lower bound first, so
-    that a skipped sample of norm 0 gives no infinity)."""
+def inverse_norm(a2, gate, G, ops, scale=1.0):
+    """scale/|a| where the gate is open, else 0 (|a|² floored at the gate's lower bound first,
+    so that a skipped sample of norm 0 gives no infinity); a constant ``scale`` is divided
+    directly (one division, no multiplication after it)."""
     lo = G["accel_gate"][0] * G["g"]
-    return ops.if_else_zero(gate, 1 / ops.sqrt(ops.fmax(a2, lo * lo)))
+    return ops.if_else_zero(gate, scale / ops.sqrt(ops.fmax(a2, lo * lo)))
 
 
 def clamp(x, bound, ops):

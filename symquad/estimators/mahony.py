@@ -17,7 +17,10 @@ Discretisation at the control period dt: the bias first, then the attitude with 
 (the order of the ahrs package's ``Mahony.updateIMU``, the test oracle):
 
     b⁺ = clamp(b̂ − dt k_I ω_mes, ±bias_max),   w = ω_y − b⁺ + k_P ω_mes,
-    q̃ = q̂ + q̂ ⊗ (0, clamp(dt w / 2, ±U_MAX)),   q⁺ = renormalise(q̃)   (common.py).
+    q̃ = q̂ + q̂ ⊗ (0, clamp(dt w / 2, ±U_MAX)),   q⁺ = renormalise(q̃)   (common.py),
+
+computed as c = k_P ω_mes = (k a) × (v̂/2) with k = 2 k_P/|a|, b⁺ = clamp(b̂ − (dt k_I/k_P) c),
+w = ω_y − b⁺ + c (the same in exact arithmetic; ``update``).
 
 When the accelerometer norm is outside the gate, ω_mes = 0: gyro integration with the bias
 held.  The output rate is ω_y − b⁺.
@@ -38,17 +41,22 @@ def update(state, gyro, accel, dt, G, ops):
     b = [state[4], state[5], state[6]]
     vh = common.half_gravity_direction(q, ops)          # v̂/2
     a2, gate = common.accel_gate(accel, G, ops)
-    inv = common.inverse_norm(a2, gate, G, ops)
-    # v × v̂ with v = a/|a|: the cross product of the raw accelerometer with v̂/2, scaled once by
-    # 2/|a| (the 2 of v̂ in the gains: 2 k_P, 2 k_I, exact)
-    cr = [accel[1] * vh[2] - accel[2] * vh[1],
-          accel[2] * vh[0] - accel[0] * vh[2],
-          accel[0] * vh[1] - accel[1] * vh[0]]
-    kp = (2 * G["k_P"]) * inv
-    ki = (dt * (2 * G["k_I"])) * inv
-    bn = [common.clamp(b[i] - ki * cr[i], G["bias_max"], ops) for i in range(3)]
+    # k_P ω_mes = k_P (v × v̂) with v = a/|a|, formed as c = (k a) × (v̂/2) with k = 2 k_P/|a|:
+    # the 2 of v̂ in the gain (exact), the constant divided by |a| directly (no product after the
+    # division); the bias step dt k_I ω_mes = (dt k_I/k_P) c (k_P > 0).  47 multiplications
+    # instead of 49 (1/|a| times 2 k_P and times 2 dt k_I, and both times the cross product of the
+    # raw sample).  dt stays out of c, as it was out of 1/|a|: the fixed-point backend keeps its
+    # formats' resolution at the control rate (codegen/fixed_estimator.py; a form with dt/2 in k
+    # loses a factor 8 of its bound there)
+    k = common.inverse_norm(a2, gate, G, ops, 2 * G["k_P"])
+    ka = [k * accel[i] for i in range(3)]
+    c = [ka[1] * vh[2] - ka[2] * vh[1],
+         ka[2] * vh[0] - ka[0] * vh[2],
+         ka[0] * vh[1] - ka[1] * vh[0]]
+    r = dt * (G["k_I"] / G["k_P"])
+    bn = [common.clamp(b[i] - r * c[i], G["bias_max"], ops) for i in range(3)]
     omega = [gyro[i] - bn[i] for i in range(3)]
-    qn, n = common.attitude_step(q, [omega[i] + kp * cr[i] for i in range(3)], dt, U_MAX, ops)
+    qn, n = common.attitude_step(q, [omega[i] + c[i] for i in range(3)], dt, U_MAX, ops)
     return qn, omega, qn + bn, n, gate
 
 
