@@ -309,3 +309,34 @@ def test_the_cost_table_decides_the_form_of_one_over_sqrt(P, G):
     assert f"1 table 1/sqrt ({table} cycles, the cost table's float island {island})" in header[0]
     with pytest.raises(fixedpoint.FixedError, match="float island of 1/sqrt"):
         FE.code(EST, P, G, generate.LIMITS, {"sqrt": 50, "div": 50, "add": 10})
+
+
+def test_a_constant_over_the_square_root_is_the_table_times_the_constant(P, G, fe):
+    """Mahony's 2 k_P/|a| (one float division of the constant, symquad/estimators/mahony.py) is,
+    in fixed point, the table's 1/√|a|² and then the product by 2 k_P; a division of anything but
+    a constant by a square root is refused by name."""
+    import dataclasses
+    from symquad import estimators as est_mod
+    from symquad.codegen import fixedpoint
+    k = estimator_c.kernel(EST, P, G)
+    div = [ins for ins in k.body if ins.op == "div"]
+    assert len(div) == 1 and div[0].args[0].is_const()
+    assert div[0].args[0].value == pytest.approx(2 * est_mod.estimator_gains(EST, P, G)["k_P"])
+    s = div[0].out
+    assert any(ln.startswith(f"x{s}r = symquad_fx_rsqrt(") for ln in fe.lines)
+    assert any(ln.startswith(f"x{s} = symquad_fx_mul") and f"(x{s}r, " in ln for ln in fe.lines)
+    sq = next(ins for ins in k.body if ins.op == "sqrt")
+    bad = dataclasses.replace(k, body=[dataclasses.replace(ins, args=(sq.args[0], ins.args[1]))
+                                       if ins is div[0] else ins for ins in k.body])
+    with pytest.raises(fixedpoint.FixedError, match="a division other than a constant over a sqrt"):
+        FE.fixed_estimator(EST, P, G, generate.LIMITS, bad)
+
+
+def test_the_bound_at_the_control_rate_keeps_its_resolution(P, G, fe):
+    """dt stays out of Mahony's correction c = (k a) × (v̂/2) (it enters in the bias step and in
+    dt w/2): the per-update bound at the control period, 2.0e-6, is the 49-multiplication form's
+    (2.0e-6); with dt/2 folded into k (the reverted form of commit 1594763) the formats, chosen
+    over dt up to dt_max, lose resolution at the control rate and the bound is 1.6e-5."""
+    acc = FE.accumulation(EST, P, G, generate.LIMITS, FE.fixed_estimator(EST, P, G, generate.LIMITS))
+    assert acc.q_bound_at_rate <= 3e-6
+    assert acc.q_bound_at_rate < 0.1 * fe.q_bound()
