@@ -183,8 +183,11 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                   "laws": {}}
         objs = firmware_objects(fw, work, laws, tgt)
         for law in laws:
+            kernel = generate.law_kernel(law, P, G)
+            backend = search_mod.law_backend(law, P, G, kernel)
+            # the searched class: the winners of the search in this backend's program
             vectors, classes = harness.bench_vectors(law, P, G, n_vectors, n_hover,
-                                                     search_mod.load(law, tgt) if searched else ())
+                                                     search_mod.load(law, tgt, backend) if searched else ())
             result["vectors"] = len(vectors)
             per_elf = vectors_per_elf(law, tgt)
             steps = []
@@ -200,7 +203,6 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
             bound = (wcet_bound(elf, f"symquad_{law}_step", tgt)
                      if costtable.path(tgt).is_file() else None)
             syms = avr.symbols(elf)
-            kernel = generate.law_kernel(law, P, G)
             state_bytes = syms["bench_state"][1]
             stack = max(s["stack"] for s in steps)
             entry = {"cycles": _cycles(s["cycles"] for s in steps),
@@ -235,7 +237,7 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                 kc = entry["kernel_cycles"]
                 entry["kernel_vs_baseline"] = {"max": round(kc["max"] / bc["max"], 3),
                                                "median": round(kc["median"] / bc["median"], 3)}
-            entry["backend"] = "fixed" if G.backend == "fixed" and fixedpoint.supports(kernel) else "float"
+            entry["backend"] = backend
             if entry["backend"] == "fixed":
                 fk = fixedpoint.law_bound(law, kernel, P, G, generate.LIMITS, registry.get(law).ref_kind)
                 entry["error_bound"] = fk.summary()
