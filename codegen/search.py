@@ -41,7 +41,7 @@ from . import targets as targets_mod
 from symquad.laws import registry
 
 SEED = 27
-GENERATIONS = 12
+GENERATIONS = {"float": 12, "fixed": 40}   # per backend: the fixed search's classes combine slowly
 PARENTS = 6
 KEEP = 8                       # winners committed per law
 NORM2 = (0.81, 1.21)           # the check's limits of |q|^2 (symquad_config.h)
@@ -268,13 +268,15 @@ def evaluate(law: str, vectors, fw: Path, work: Path, objs, tgt) -> list[int | N
     return out
 
 
-def search(law: str, fw: Path, work: Path, objs, P, G, tgt, generations: int = GENERATIONS,
+def search(law: str, fw: Path, work: Path, objs, P, G, tgt, generations: int | None = None,
            seed: int = SEED, log=None, known=()) -> dict:
     """The ``KEEP`` slowest distinct valid inputs found; ``known``: earlier winners, timed again
     and kept where still among the slowest (a search is not monotone in its seed).  ``fw`` is
     the tree generated with ``G``: a fixed-point law is searched with its conversion genes."""
     inputs = converted_inputs(law, P, G)
     conv = (inputs, slow_classes(inputs, tgt)) if inputs else None
+    if generations is None:
+        generations = GENERATIONS["fixed" if conv else "float"]
     rng = np.random.default_rng([seed, sorted(laws_mod.LAWS).index(law)] + ([1] if conv else []))
     n_state = harness.layout(law).n_state
     genes = _genes(n_state, len(inputs))
@@ -330,7 +332,7 @@ def load(law: str, target=None, backend: str = "float") -> list[list[float]]:
     return [v for v in e["vectors"] if len(v) == n]
 
 
-def run(params_path=None, gains_path=None, laws=None, target=None, generations: int = GENERATIONS,
+def run(params_path=None, gains_path=None, laws=None, target=None, generations: int | None = None,
         seed: int = SEED, write: bool = True, log=None, backend: str | None = None) -> dict:
     """The search of every law in ``laws`` (all by default) under the gains file (``backend``:
     its ``[control] backend`` overridden); the winners written per backend unless ``write`` is
@@ -344,6 +346,7 @@ def run(params_path=None, gains_path=None, laws=None, target=None, generations: 
     which = {law: law_backend(law, P, G) for law in laws}
     if G.backend == "fixed":
         laws = tuple(law for law in laws if which[law] == "fixed")
+    generations = generations or GENERATIONS[G.backend]
     from . import bench
     res = {"seed": seed, "generations": generations, "children": PARENTS * 16,
            "method": "codegen/search.py: class seeds, then hill-climbing", "laws": {}}

@@ -546,14 +546,20 @@ def _cmd_bench(args) -> int:
             print(f"bench: cost table written to {p}", file=sys.stderr)
         if args.search:
             from symquad.codegen import search
-            with _progress(f"bench: searching the slowest valid inputs ({args.generations} "
-                           f"generations per law, seed {search.SEED})"):
-                search.run(args.params, args.gains, target=tgt.name, generations=args.generations,
-                           log=lambda m: print(m, file=sys.stderr))
-            print(f"bench: winners written to {search.path(tgt)}", file=sys.stderr)
+            from symquad.laws import gains as gains_mod
+            backend = args.backend or gains_mod.load(args.gains).backend
+            gens = args.generations or search.GENERATIONS[backend]
+            with _progress(f"bench: searching the slowest valid inputs ({gens} generations per "
+                           f"law, seed {search.SEED}, {backend} backend)"):
+                t0 = time.monotonic()
+                found = search.run(args.params, args.gains, laws=args.law, target=tgt.name,
+                                   generations=args.generations, backend=args.backend,
+                                   log=lambda m: print(m, file=sys.stderr))
+            print(f"bench: winners of {', '.join(found['laws']) or 'no law'} written to "
+                  f"{search.path(tgt)} ({time.monotonic() - t0:.0f} s)", file=sys.stderr)
         with _progress(f"bench: building and running the laws in simavr ({tgt.name})"):
-            res = bench.run_avr_bench(args.params, args.gains, n_vectors=args.vectors, target=tgt.name,
-                                      backend=args.backend)
+            res = bench.run_avr_bench(args.params, args.gains, laws=args.law, n_vectors=args.vectors,
+                                      target=tgt.name, backend=args.backend)
         from symquad.codegen import est_bench
         with _progress(f"bench: the estimators in simavr with a worst-case search ({tgt.name})"):
             est_gains = None
@@ -1065,8 +1071,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="first re-run the seeded search for the slowest valid inputs (avr) and "
                          "write its winners, the bench's `searched` class, to the target folder")
     _backend(sb)
-    sb.add_argument("--generations", type=_count(1, 200), default=12,
-                    help="hill-climbing generations per law of --search, 1..200 (96 inputs each)")
+    sb.add_argument("--generations", type=_count(1, 200), default=None,
+                    help="hill-climbing generations per law of --search, 1..200 (96 inputs each; "
+                         "default 12 for float, 40 for fixed)")
+    sb.add_argument("--law", action="append", choices=list(LAWS), default=None, metavar="LAW",
+                    help="bench (and with --search, search) only this law; repeatable "
+                         "(default: every law; " + ", ".join(LAWS) + ")")
     sb.add_argument("--measure-costs", action="store_true",
                     help="first re-measure the target's cost table of soft-float routines (avr; "
                          "the leaves of the static bound wcet_cycles) over their operand classes "
