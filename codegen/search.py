@@ -91,28 +91,35 @@ __attribute__((noinline)) int32_t symquad_fx_in_probe(float x) { return symquad_
 _CONVERSIONS: dict[tuple, list[tuple[int, int, int]]] = {}
 
 
-def conversion_classes(n: int, target=None) -> list[tuple[int, int, int]]:
-    """(cycles, biased exponent, sign) of the float -> Q conversion into n fraction bits
-    (``symquad_fx_in``, :func:`fixedpoint.helpers_c`) for every exponent and both signs, the
-    maximum over extreme significands, timed in simavr; slowest first (ties: larger exponents
-    first).  Its branches are on the exponent (the shift count, the range tests) and the sign."""
+def conversion_elf(n: int, work: Path, target=None) -> tuple[Path, list[int]]:
+    """The probe ``symquad_fx_in_probe(x)`` = ``symquad_fx_in_<n>(x)`` (the generated helper,
+    :func:`fixedpoint.helpers_c`) run on every exponent, both signs and extreme significands of
+    x: its ELF (in ``work``) and the operands' bit patterns in run order."""
     tgt = target if isinstance(target, targets_mod.Target) else targets_mod.get(target or targets_mod.DEFAULT)
-    helpers = fixedpoint.helpers_c(set(), False, [n])
-    key = (n, tgt.name, helpers)
+    ops = [costtable._bits(e, m, sg) for e in range(256) for sg in (0, 1) for m in (0, 1, 0x7FFFFF)]
+    src = work / f"conv{n}.c"
+    rows = ",".join(f"{{{a:#x}UL,0x0UL}}" for a in ops)
+    body = costtable.HARNESS % {"n": len(ops), "rows": rows,
+                                "timed": costtable.TIMED % {"expr": "(float)symquad_fx_in_probe(a)"}}
+    src.write_text(_PROBE % {"helpers": fixedpoint.helpers_c(set(), False, [n]), "n": n} + body)
+    elf = work / f"conv{n}.elf"
+    avr.compile_elf([src], elf, werror=False, target=tgt)
+    return elf, ops
+
+
+def conversion_classes(n: int, target=None) -> list[tuple[int, int, int]]:
+    """(cycles, biased exponent, sign) of the float -> Q conversion into n fraction bits for
+    every exponent and both signs (:func:`conversion_elf`), the maximum over the significands,
+    timed in simavr; slowest first (ties: larger exponents first).  Its branches are on the
+    exponent (the range tests, the shift count's bits) and the sign."""
+    tgt = target if isinstance(target, targets_mod.Target) else targets_mod.get(target or targets_mod.DEFAULT)
+    key = (n, tgt.name, fixedpoint.helpers_c(set(), False, [n]))
     if key not in _CONVERSIONS:
-        pairs = [(costtable._bits(e, m, sg), 0) for e in range(256) for sg in (0, 1)
-                 for m in (0, 1, 0x7FFFFF)]
         with tempfile.TemporaryDirectory(prefix="symquad-conv-") as tmp:
-            src = Path(tmp) / "conv.c"
-            rows = ",".join(f"{{{a:#x}UL,{b:#x}UL}}" for a, b in pairs)
-            body = costtable.HARNESS % {"n": len(pairs), "rows": rows,
-                                        "timed": costtable.TIMED % {"expr": "(float)symquad_fx_in_probe(a)"}}
-            src.write_text(_PROBE % {"helpers": helpers, "n": n} + body)
-            elf = Path(tmp) / "conv.elf"
-            avr.compile_elf([src], elf, werror=False, target=tgt)
+            elf, ops = conversion_elf(n, Path(tmp), tgt)
             steps, _ = avr.simulate(elf, target=tgt, timed="symquad_fx_in_probe")
         worst: dict[tuple[int, int], int] = {}
-        for (a, _), st in zip(pairs, steps):
+        for a, st in zip(ops, steps):
             k = ((a >> 23) & 0xFF, a >> 31)
             worst[k] = max(worst.get(k, 0), st["kernel_cycles"])
         _CONVERSIONS[key] = sorted(((c, e, sg) for (e, sg), c in worst.items()),

@@ -342,3 +342,118 @@ def test_every_flushed_read_of_a_law_is_recognised(fw, benches, law):
     r = bench.wcet_bound(elf, f"symquad_{law}_step")
     assert len(sites) >= calls
     assert r.flushes == sites
+
+
+# --- the fixed-point backend: its searched class and its bound within 10 % -----------------
+
+G_FIXED = gains_mod.load().with_backend("fixed")
+FIXED_LAWS = [law for law in laws.LAWS if search.law_backend(law, params.load(), G_FIXED) == "fixed"]
+
+
+@pytest.fixture(scope="module")
+def fixed_benches(tmp_path_factory):
+    """Per law the fixed-point backend emits: the bench ELF of the fixed-point firmware's
+    objects on the bench's vectors with the fixed search's committed winners, and the classes."""
+    P = params.load()
+    work = tmp_path_factory.mktemp("wcet-fixed")
+    fw = work / "fw"
+    generate.generate(fw, gains=G_FIXED, laws=FIXED_LAWS, example_law=FIXED_LAWS[0], budget=False)
+    objs = bench.firmware_objects(fw, work, FIXED_LAWS)
+    out = {}
+    for law in FIXED_LAWS:
+        vecs, classes = harness.bench_vectors(law, P, G_FIXED, bench.N_VECTORS, bench.N_HOVER,
+                                              search.load(law, backend="fixed"))
+        sub = work / law
+        sub.mkdir()
+        out[law] = (bench.build_law_bench(law, fw, sub, vecs, G_FIXED, objects=objs), vecs, classes)
+    return out
+
+
+def test_the_fixed_backend_covers_a_law():
+    assert "bs_quat" in FIXED_LAWS
+
+
+@pytest.mark.parametrize("law", FIXED_LAWS)
+def test_fixed_bound_covers_every_vector_within_10_percent(fixed_benches, law):
+    """Every fixed-point law has committed winners of its own search (searched.json's
+    ``fixed``), each a valid input (status OK or SATURATED) within the step's static bound; the
+    bound is within 10 % of the measured maximum (issue 27), which the searched class sets:
+    the bench's other classes reach neither the conversions' slowest shifts nor the products'
+    sign corrections together."""
+    elf, vecs, classes = fixed_benches[law]
+    found = search.load(law, backend="fixed")
+    assert len(found) == search.KEEP and found != search.load(law)
+    name = f"symquad_{law}_step"
+    bound = bench.wcet_bound(elf, name).cycles
+    steps, _ = avr.simulate(elf, timed=name)
+    cyc = [s["kernel_cycles"] for s in steps]
+    assert len(cyc) == len(vecs)
+    assert max(cyc) <= bound <= 1.10 * max(cyc), (bound, max(cyc))
+    searched = [c for c, k in zip(cyc, classes) if k == "searched"]
+    others = [c for c, k in zip(cyc, classes) if k != "searched"]
+    assert len(searched) == search.KEEP and max(searched) == max(cyc) > max(others)
+    assert all(int(harness.decode(s["out"], 0)["status"]) in (0, 1)
+               for s, k in zip(steps, classes) if k == "searched")
+    # the kernel (integer code only) against its own bound, on the same vectors
+    ks = bench.kernel_symbol(elf, law)
+    kb = bench.wcet_bound(elf, ks).cycles
+    kc = [s["kernel_cycles"] for s in avr.simulate(elf, timed=ks)[0]]
+    assert max(kc) <= kb <= 1.10 * max(kc), (kb, max(kc))
+
+
+@pytest.mark.parametrize("n", [20, 30])
+def test_the_slowest_conversion_class_is_the_static_bound(tmp_path, n):
+    """The float -> Q conversion (symquad_fx_in) over every exponent and both signs: its slowest
+    class, the one the fixed search draws its inputs from, takes exactly the static bound of the
+    conversion (the analysis's worst path is a real one): a negative input 2^-8 below the
+    format's LSB (exponent 119 - n, all five right shifts), slower than a typical input."""
+    elf, ops = search.conversion_elf(n, tmp_path)
+    bound = wcet.Program(elf, costtable.load()).bound("symquad_fx_in_probe").cycles
+    cl = search.conversion_classes(n)
+    assert len(cl) == 512
+    assert cl[0] == (bound, 119 - n, 1)
+    typical = {(e, sg): c for c, e, sg in cl}[(126, 0)]         # 0.5 <= x < 1
+    assert typical < bound - 25
+
+
+def test_converted_inputs_are_the_kernels(fixed_benches):
+    """bs_quat's fixed kernel converts its 19 float inputs (q, omega, qd, omega_d, U1 and the
+    four last rotor speeds); each maps to its harness position and format, the quaternions at
+    Q1.30, the rates at Q6.25; the slow classes lie in each input's interval (no negative rotor
+    speed or thrust)."""
+    P = params.load()
+    lay = harness.layout("bs_quat")
+    inp = search.converted_inputs("bs_quat", P, G_FIXED)
+    pos = {p: n for p, n, _ in inp}
+    assert len(pos) == len(inp) == 19
+    assert all(pos[lay.o_meas + j] == 30 for j in range(4))
+    assert all(pos[lay.o_meas + 4 + j] == 25 for j in range(3))
+    assert lay.o_dt not in pos and set(range(lay.o_wl, lay.o_dt)) <= set(pos)
+    for (p, n, (lo, hi)), cl in zip(inp, search.slow_classes(inp)):
+        assert len(cl) == search.SLOW_CLASSES
+        assert all(sg == 0 for _, sg in cl) if lo >= 0 else cl[0] == (119 - n, 1)
+    assert search.converted_inputs("bs_quat", P, gains_mod.load()) == []
+
+
+def test_fixed_search_is_seeded_and_finds_slower_valid_inputs(tmp_path):
+    """Two generations of the fixed search on bs_quat: the same winners twice, all accepted by
+    the step, the slowest above every class of the bench but the searched one."""
+    P = params.load()
+    fw = tmp_path / "fw"
+    generate.generate(fw, gains=G_FIXED, laws=["bs_quat"], example_law="bs_quat", budget=False)
+    objs = bench.firmware_objects(fw, tmp_path, ["bs_quat"])
+    tgt = targets.get("avr")
+    runs = []
+    for k in range(2):
+        d = tmp_path / f"run{k}"
+        d.mkdir()
+        runs.append(search.search("bs_quat", fw, d, objs, P, G_FIXED, tgt, generations=2))
+    assert runs[0] == runs[1]
+    r = runs[0]
+    vecs, _ = harness.bench_vectors("bs_quat", P, G_FIXED, bench.N_VECTORS, bench.N_HOVER)
+    d = tmp_path / "check"
+    d.mkdir()
+    assert all(c is not None for c in search.evaluate("bs_quat", r["vectors"], fw, d, objs, tgt))
+    d = tmp_path / "bench"
+    d.mkdir()
+    assert r["cycles"][0] > max(search.evaluate("bs_quat", vecs, fw, d, objs, tgt))
