@@ -76,7 +76,7 @@ def converted_inputs(law: str, P, G) -> list[tuple[int, int, tuple[float, float]
     out = []
     for line in fk.c_body:
         m = _IN.match(line)
-        if m:
+        if m and m.group(3) in pos:          # (a kernel's internal inputs are no harness field)
             var, n, name, j = m.group(1), int(m.group(2)), m.group(3), int(m.group(4))
             r = by_var[var].rng
             out.append((pos[name][j], n, (float(r.lo), float(r.hi))))
