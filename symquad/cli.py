@@ -1058,7 +1058,9 @@ def build_parser() -> argparse.ArgumentParser:
                   "closed-loop steps per second of the Python + CasADi, Python + compiled and C "
                   "batch loops, measured in one run.",
                   ["symquad bench --target avr", "symquad bench --target atmega328p --json",
-                   "symquad bench --target avr --vectors 8 --json", "symquad bench --target host"])
+                   "symquad bench --target avr --vectors 8 --json",
+                   "symquad bench --target avr --backend fixed --search --law bs_quat",
+                   "symquad bench --target host"])
     sb.add_argument("--target", required=True, metavar="TARGET",
                     help="host, or an MCU run in simavr: "
                     + ", ".join(n for n in _target_names() if n != "host"))
