@@ -815,28 +815,40 @@ def _first(tr: Trace, prefix: str, after: float = 0.0) -> float | None:
     return next((t for t, s in tr.serial if s.startswith(prefix) and t >= after), None)
 
 
-def figures(law: str, fw, seed: int = 0, duration: float = 3.0) -> dict:
-    """The PIL figures of one image (the README's ``pil`` section): its size, a regulate
-    flight's metrics and timing, the failsafes (PPM lost and IMU dead at 2 s of flight, a
-    wrong WHO_AM_I) with the times the image reported them and every ESC reached its
-    minimum, and the wall time per simulated s."""
-    rep, tr = run(law, "regulate", duration, seed, fw)
+def failsafe(law: str, key: str, fw, seed: int = 0, at_s: float = FAILSAFE_AT_S, gains=None) -> dict:
+    """One failsafe flight of the image of ``fw``: ``key`` "ppm" (the PPM train stops) or
+    "imu" (the MPU-6000 stops answering) ``at_s`` after the release, the regulate sticks held
+    otherwise, 0.6 s more of flight.  Whether it armed, the arming time, the times after the
+    fault at which the image reported it (E6 / E7 on the serial line) and at which every ESC
+    reached its minimum pulse (all_min_since)."""
+    field = {"ppm": "ppm_stop_s", "imu": "imu_dead_s"}[key]
+    sc = Scenario(f"{key}_lost", tuple(cl.INITIAL_ETA), [(0.0, None, 0.0, 0.0, 0.0)], None,
+                  duration_s=at_s + 0.6, **{field: at_s})
+    r, t = run(law, sc, sc.duration_s, seed, fw, gains=gains)
+    fs = r.get("failsafe", {}).get(key)
+    code = "symquad E6" if key == "ppm" else "symquad E7"
+    t_e = _first(t, code, fs["at_s"]) if fs else None
+    return {"armed": r["arming"]["armed_at_s"] is not None,
+            "arming_time_s": r["arming"]["arming_time_s"],
+            "reported_after_s": None if t_e is None else t_e - fs["at_s"],
+            "all_esc_min_after_s": fs["latency_s"] if fs else None}
+
+
+def figures(law: str, fw, seed: int = 0, duration: float = 3.0, gains=None) -> dict:
+    """The PIL figures of one image (the README's ``pil`` section; per law ``pil_laws``): its
+    size, a regulate flight's metrics and timing, the failsafes (PPM lost and IMU dead at 2 s
+    of flight, a wrong WHO_AM_I) with the times the image reported them and every ESC reached
+    its minimum, and the wall time per simulated s.  ``gains``: the gains file the image was
+    generated from (its control rate), default the shipped one."""
+    rep, tr = run(law, "regulate", duration, seed, fw, gains=gains)
     out = {"law": law, "rate_hz": rep["rate_hz"], "image": rep["image"], "arming": rep["arming"],
            "axes": rep["axes"], "timing": rep["timing"], "esc": rep["esc"],
            "wall_per_simulated_s": rep["wall_per_simulated_s"]}
-    for key, field in (("ppm", "ppm_stop_s"), ("imu", "imu_dead_s")):
-        sc = Scenario(f"{key}_lost", tuple(cl.INITIAL_ETA), [(0.0, None, 0.0, 0.0, 0.0)], None,
-                      duration_s=FAILSAFE_AT_S + 0.6, **{field: FAILSAFE_AT_S})
-        r, t = run(law, sc, sc.duration_s, seed, fw)
-        fs = r.get("failsafe", {}).get(key)
-        code = "symquad E6" if key == "ppm" else "symquad E7"
-        t_e = _first(t, code, fs["at_s"]) if fs else None
-        out[f"{key}_lost"] = {"armed": r["arming"]["armed_at_s"] is not None,
-                              "reported_after_s": None if t_e is None else t_e - fs["at_s"],
-                              "all_esc_min_after_s": fs["latency_s"] if fs else None}
+    for key in ("ppm", "imu"):
+        out[f"{key}_lost"] = failsafe(law, key, fw, seed, gains=gains)
     who = Scenario("who_am_i", (0.0, 0.0, 0.0), [(0.0, None, 0.0, 0.0, 0.0)], None, who_am_i=0x70,
                    duration_s=0.1)
-    r4, t4 = run(law, who, 0.1, seed, fw)
+    r4, t4 = run(law, who, 0.1, seed, fw, gains=gains)
     out["wrong_who_am_i"] = {"armed": r4["arming"]["armed_at_s"] is not None,
                              "reported_at_s": _first(t4, "symquad E1")}
     return out
@@ -860,19 +872,29 @@ def gains_at(rate_hz: float, folder: Path, gains_path=None) -> Path:
     return out
 
 
-def law_flight(law: str, duration: float = 3.0, seed: int = 0) -> tuple[dict, Trace]:
-    """One regulate flight of ``law``'s image at LAW_RATE_HZ[law] (its generated tree)."""
+def law_image(law: str) -> tuple[Path, Path | None]:
+    """``law``'s image at LAW_RATE_HZ[law]: its tree (image_tree) and the gains file it was
+    generated from (None: the shipped one)."""
     from .laws import load_gains
     rate = LAW_RATE_HZ[law]
     gains = None
     if rate != load_gains().rate_hz:
         gains = gains_at(rate, _cache())
-    tree = image_tree(law, None, None, gains)
+    return image_tree(law, None, None, gains), gains
+
+
+def law_flight(law: str, duration: float = 3.0, seed: int = 0) -> tuple[dict, Trace]:
+    """One regulate flight of ``law``'s image at LAW_RATE_HZ[law] (its generated tree)."""
+    tree, gains = law_image(law)
     return run(law, "regulate", duration, seed, tree, gains=gains)
 
 
+def law_figures(law: str, duration: float = 3.0, seed: int = 0) -> dict:
+    """figures() of ``law``'s image at LAW_RATE_HZ[law] (README pil_laws)."""
+    tree, gains = law_image(law)
+    return figures(law, tree, seed, duration, gains=gains)
 
-# -- the board's I/O: a searched worst case ----------------------------------------------------
+
 def _status_max(tr: Trace, field: str) -> int:
     """The largest figure ``field`` of the image's once-a-second status lines."""
     best = 0

@@ -400,6 +400,21 @@ def test_every_law_flies_one_second(law):
         assert ax["max_error_rad"] <= 0.31 and ax["final_error_rad"] < ax["max_error_rad"]
 
 
+@pytest.mark.parametrize("law", list(pil.LAW_RATE_HZ))
+def test_every_law_arms_and_fails_safe_when_ppm_stops(law):
+    """Each law's image (README pil_laws, through the pil section's own pil.failsafe), PPM
+    stopped at 0.4 s of flight: armed by the gesture after its 2 s hold (± one PPM frame), and
+    E6 on the serial line and every ESC at its minimum 0.5 s after the last frame: within
+    0.5 s ± one frame of the stop."""
+    tree, gains = pil.law_image(law)
+    f = pil.failsafe(law, "ppm", tree, at_s=0.4, gains=gains)
+    assert f["armed"]
+    assert 2.0 - pil.PPM_FRAME_S <= f["arming_time_s"] <= 2.0 + pil.PPM_FRAME_S
+    for k in ("reported_after_s", "all_esc_min_after_s"):
+        assert f[k] is not None and 0.5 - pil.PPM_FRAME_S <= f[k] <= 0.5 + pil.PPM_FRAME_S, (k, f[k])
+    assert f["reported_after_s"] <= f["all_esc_min_after_s"] + 0.01
+
+
 def test_arming_within_two_seconds_and_disarm(law, tmp):
     """The gesture arms within 2 s + one PPM frame; throttle low + yaw left then disarms:
     every ESC at its minimum within the disarm hold (2 s) + one frame."""

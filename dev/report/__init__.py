@@ -579,6 +579,11 @@ def arduino() -> str:
             f"symquad's files ({len(r['warnings']) - len(r['symquad_warnings'])} from the core).")
 
 
+GOAL_RATE_HZ = 400
+"""The control rate the firmware's timing guarantee aims at (the mission; issue 22: laws whose
+loop does not fit it are named with the rate they reach)."""
+
+
 def loop_budget() -> str:
     """The example firmware's loop on the ATmega2560 per law (generate.loop_cycles: target.toml
     [timing])."""
@@ -588,13 +593,24 @@ def loop_budget() -> str:
     P, G = params_mod.load(), gains_mod.load()
     tgt = targets.get("atmega2560")
     rate = G.rate_hz
+    goal = int(tgt.f_cpu // GOAL_RATE_HZ)
     lines = ["| law | step max | estimator max | board I/O | loop (cycles) | max rate (Hz) | "
-             f"fits {rate:g} Hz |", "|---|---|---|---|---|---|---|"]
+             f"fits {rate:g} Hz | fits {GOAL_RATE_HZ:g} Hz ({_int(goal)} cycles) |",
+             "|---|---|---|---|---|---|---|---|"]
+    slow = []
     for law in generate.registry.names():
         c = generate.loop_cycles(tgt, P, G, law)
+        reach = int(tgt.f_cpu // c['total'])
+        fits = c["total"] <= goal
+        verdict = "yes" if fits else f"no, {_int(c['total'] - goal)} cycles over"
+        if not fits:
+            slow.append(f"{law} ({reach} Hz)")
         lines.append(f"| {law} | {_int(c['law'])} | {c['estimator_name']} {_int(c['estimator'])} | "
-                     f"{_int(c['io'])} | {_int(c['total'])} | {int(tgt.f_cpu // c['total'])} | "
-                     f"{'yes' if c['total'] <= tgt.f_cpu / rate else 'no'} |")
+                     f"{_int(c['io'])} | {_int(c['total'])} | {reach} | "
+                     f"{'yes' if c['total'] <= tgt.f_cpu / rate else 'no'} | "
+                     f"{verdict} |")
+    lines += ["", f"Laws whose whole loop does not fit {GOAL_RATE_HZ:g} Hz, with the rate they reach: "
+              + (", ".join(slow) if slow else "none") + "."]
     lines += ["", "(step and estimator maxima: `symquad bench --target avr`; board I/O: the image's own "
               "figure flying in PIL, rounded up; `symquad generate` refuses a rate a law's loop does not fit.)"]
     return "\n".join(lines)
@@ -848,22 +864,32 @@ def pil_section() -> str:
 
 
 def pil_laws() -> str:
-    """Every law's image (the tree `symquad generate` makes for it at pil.LAW_RATE_HZ) flown
-    3 s in the regulate scenario."""
+    """Every law's image (the tree `symquad generate` makes for it at pil.LAW_RATE_HZ) through
+    pil.figures (the ``pil`` section's flights): 3 s in the regulate scenario, the arming, PPM
+    lost and IMU dead at 2 s of flight, a wrong WHO_AM_I."""
     from symquad import pil
     from symquad.laws import LAWS
+
+    def s(v):
+        return NEVER if v is None else f"{v:.4f} s"
     rows = ["| law | rate | flash / SRAM | loop max (cycles) | CPU load | jitter | "
-            "settle roll / pitch / yaw | final error roll / pitch / yaw (rad) |",
-            "|---|---|---|---|---|---|---|---|"]
+            "settle roll / pitch / yaw | final error roll / pitch / yaw (rad) | armed after the gesture | "
+            "PPM lost: E6 after / every ESC at its minimum after | IMU dead: E7 after / every ESC at "
+            "its minimum after | WHO_AM_I 0x70 |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for law in LAWS:
-        rep, _ = pil.law_flight(law, 3.0)
-        tm, ax = rep["timing"], rep["axes"]
+        f = pil.law_figures(law, 3.0)
+        tm, ax = f["timing"], f["axes"]
         settle = " / ".join(_fmt_s(ax[a]["settle_s"]) if ax[a]["settle_s"] is not None
                             and math.isfinite(ax[a]["settle_s"]) else NEVER for a in ("roll", "pitch", "yaw"))
         final = " / ".join(f"{ax[a]['final_error_rad']:.3f}" for a in ("roll", "pitch", "yaw"))
-        rows.append(f"| {law} | {rep['rate_hz']:g} Hz | {_int(rep['image']['flash_bytes'])} / "
-                    f"{_int(rep['image']['sram_bytes'])} B | {_int(tm['loop_cycles']['max'])} | "
-                    f"{tm['cpu_load']:.3f} | {tm['jitter_s'] * 1e6:.1f} µs | {settle} | {final} |")
+        fs = [f"{s(f[k]['reported_after_s'])} / {s(f[k]['all_esc_min_after_s'])}"
+              for k in ("ppm_lost", "imu_lost")]
+        who = "arms" if f["wrong_who_am_i"]["armed"] else "never arms"
+        rows.append(f"| {law} | {f['rate_hz']:g} Hz | {_int(f['image']['flash_bytes'])} / "
+                    f"{_int(f['image']['sram_bytes'])} B | {_int(tm['loop_cycles']['max'])} | "
+                    f"{tm['cpu_load']:.3f} | {tm['jitter_s'] * 1e6:.1f} µs | {settle} | {final} | "
+                    f"{s(f['arming']['arming_time_s'])} | {fs[0]} | {fs[1]} | {who} |")
     return "\n".join(rows)
 
 
@@ -905,13 +931,19 @@ def pil_vs_simulate() -> str:
 
 
 def pil_wall() -> str:
+    """Wall (and CPU) time per simulated second, one 5 s regulate flight of each law's image
+    (pil.law_flight)."""
     from symquad import pil
-    law = pil.firmware_law("firmware_out")
-    rep, _ = pil.run(law, "regulate", 5.0, 0, "firmware_out")
-    return (f"Measured in one run of `symquad pil --controller {law}` (5 s of flight, "
-            f"{rep['simulated_s']:.2f} s simulated with the start-up and the arming) on {machine()}: "
-            f"{rep['wall_per_simulated_s']:.2f} s of wall time ({rep['cpu_per_simulated_s']:.2f} s of "
-            f"CPU) per simulated second.")
+    from symquad.laws import LAWS
+    rows = [f"Measured on {machine()}, one run of `symquad pil --controller LAW` (5 s of flight) "
+            "per law's image:", "",
+            "| law | rate | simulated (with the start-up and the arming) | wall time per simulated s | "
+            "CPU time per simulated s |", "|---|---|---|---|---|"]
+    for law in LAWS:
+        rep, _ = pil.law_flight(law, 5.0)
+        rows.append(f"| {law} | {rep['rate_hz']:g} Hz | {rep['simulated_s']:.2f} s | "
+                    f"{rep['wall_per_simulated_s']:.2f} s | {rep['cpu_per_simulated_s']:.2f} s |")
+    return "\n".join(rows)
 
 
 SECTIONS = {s.name: s for s in (
