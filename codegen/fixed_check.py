@@ -28,13 +28,52 @@ from . import generate
 N_IN = 7 + 7 + 1 + 4 + 1       # meas, ref (quat kind), U1, omega_last, dt
 
 
-def sample(law: str, n: int, seed: int, P) -> np.ndarray:
-    """n × 20 float32 inputs [meas(7), ref(7), U1, omega_last(4), dt] the step accepts."""
+def state_len(law: str) -> int:
+    """The floats of the law's state vector s->x after the 20 inputs of a vector (the rule
+    centres as stored, the other adaptive states, the centres' scale): 0 for a law without."""
+    from symquad import laws as laws_mod
+    n = laws_mod.MODULES[law].N_STATE
+    return n + (1 if n and registry.get(law).scaled else 0)
+
+
+def n_in(law: str) -> int:
+    return N_IN + state_len(law)
+
+
+def sample_state(law: str, n: int, rng, P, G=None) -> np.ndarray:
+    """n states s->x the step's state check accepts, over its whole box: each adaptive state
+    uniform in its projection box, the centres' scale in [1/2, 1], every stored centre x with
+    |scale·x| within the centres' bound (x = η/scale, η uniform in the box, one vector in eight
+    at the initial estimates)."""
+    from symquad import laws as laws_mod
+    G = G if G is not None else gains_mod.load()
+    nx = state_len(law)
+    X = np.zeros((n, nx))
+    box = [(off, m, lo + (hi - lo) * 1e-6, hi - (hi - lo) * 1e-6)      # inside after float32 rounding
+           for off, m, lo, hi in laws_mod.state_bounds(law, P, G)]
+    for off, m, lo, hi in box:
+        X[:, off:off + m] = rng.uniform(lo, hi, (n, m))
+    if registry.get(law).scaled:
+        s = rng.uniform(0.5, 1.0, n)
+        nc = laws_mod.MODULES[law].N_STATE
+        lk = generate.law_kernel(law, P, G)
+        cs = lk.centres
+        X[:, cs] = X[:, cs] * (1 - 1e-5) / s[:, None]      # |scale x| within the bound
+        X[:, nc] = s
+        init = rng.random(n) < 1 / 8                       # the initial centres and scale
+        X[np.ix_(init, cs)] = 0.0
+        X[init, nc] = 1.0
+    return X
+
+
+def sample(law: str, n: int, seed: int, P, G=None) -> np.ndarray:
+    """n × :func:`n_in` float32 inputs [meas(7), ref(7), U1, omega_last(4), dt, the state s->x
+    (:func:`sample_state`)] the step accepts."""
     if registry.get(law).ref_kind != "quat":
         raise ValueError(f"{law}: sampling of the quaternion laws only")
     L = generate.LIMITS
     rng = np.random.default_rng(seed)
-    out = np.zeros((n, N_IN), np.float64)
+    out = np.zeros((n, n_in(law)), np.float64)
     cls = rng.integers(0, 3, n)
 
     def quats(m, spread):
@@ -61,27 +100,66 @@ def sample(law: str, n: int, seed: int, P) -> np.ndarray:
     dt = rng.uniform(1e-4, L["dt_max"], n)
     out[:, 0:4], out[:, 4:7], out[:, 7:11], out[:, 11:14] = q, w, qd, wd
     out[:, 14], out[:, 15:19], out[:, 19] = U1, ol, dt
+    if state_len(law):
+        out[:, N_IN:] = sample_state(law, n, rng, P, G)
     return out.astype(np.float32)
 
 
+def exact_rules(lk, state: np.ndarray, fz_x: dict[int, np.ndarray]) -> np.ndarray:
+    """f̂ (n × bases) of the law's rule bases in float64: Σₖ (scale·xₖ) µᵢ(x1) νⱼ(x2) over the
+    nine rules, fuzzy.memberships' partition form (the exact estimate of the error bound,
+    fixedpoint.RuleIsland.fhat_error)."""
+    from . import fuzzy_rules
+    _, per_base = fuzzy_rules.rule_inputs(lk)
+    distinct = fuzzy_rules.rule_inputs(lk)[0]
+    scale = state[:, lk.scale]
+    out = np.zeros((state.shape[0], len(lk.bases)))
+    for b, rb in enumerate(lk.bases):
+        za, zb, zc, zd = rb.fuzzy["Z"]
+        mus = []
+        for u in per_base[b]:
+            x = fz_x[distinct[u][0]]
+            mn = np.minimum(np.maximum((zb - x) * (1.0 / (zb - za)), 0.0), 1.0)
+            mp = np.minimum(np.maximum((x - zc) * (1.0 / (zd - zc)), 0.0), 1.0)
+            mus.append([mn, 1.0 - mn - mp, mp])
+        f = np.zeros(state.shape[0])
+        for i in range(3):
+            for j in range(3):
+                f += state[:, rb.offset + 3 * i + j] * mus[0][i] * mus[1][j]
+        out[:, b] = scale * f
+    return out
+
+
 def exact_omega(law: str, P, G, X: np.ndarray) -> np.ndarray:
-    """Ω (n × 4) of the law's kernel IR evaluated in float64 on the inputs X (:func:`sample`)."""
+    """Ω (n × 4) of the law's kernel IR evaluated in float64 on the inputs X (:func:`sample`),
+    the rule bases' estimates (:func:`exact_rules`) in float64 too."""
     lk = generate.law_kernel(law, P, G)
     X = X.astype(np.float64)
-    cols = {1: X[:, 0:7], 2: X[:, 7:14], 3: X[:, 14:15], 4: X[:, 15:19], 5: X[:, 19:20]}
+    cols = {0: X[:, N_IN:], 1: X[:, 0:7], 2: X[:, 7:14], 3: X[:, 14:15], 4: X[:, 15:19], 5: X[:, 19:20]}
+    names_out = [nm for nm, _ in lk.kernel.outputs]
+    xo = names_out.index("fz_x") if lk.bases else None
+    fz_x: dict[int, np.ndarray] = {}
     w: dict[int, np.ndarray] = {}
     out = np.zeros((X.shape[0], 4))
 
     def v(a):
         return np.float64(a.value) if a.is_const() else w[a.value]
 
-    for ins in lk.body:
+    for pos, ins in enumerate(lk.body):
+        if lk.bases and pos == len(lk.early):
+            cols[[nm for nm, _ in lk.kernel.inputs].index("fz_fhat")] = exact_rules(lk, cols[0], fz_x)
         op = ins.op
         if op == "input":
             w[ins.out] = cols[ins.args[0]][:, ins.args[1]]
         elif op == "output":
             if ins.out[0] == 0:
                 out[:, ins.out[1]] = v(ins.args[0])
+            elif ins.out[0] == xo:
+                fz_x[ins.out[1]] = v(ins.args[0])
+        elif op == "neg":
+            w[ins.out] = -v(ins.args[0])
+        elif op == "zero_unless":
+            w[ins.out] = np.where(v(ins.args[1]) == 0, v(ins.args[0]), 0.0)
         elif op == "add":
             w[ins.out] = v(ins.args[0]) + v(ins.args[1])
         elif op == "sub":
@@ -103,9 +181,13 @@ def exact_omega(law: str, P, G, X: np.ndarray) -> np.ndarray:
     return out
 
 
+
 def step_one_c(law: str) -> str:
     """C: one step of the law on a vector x (:func:`sample`'s layout) from a fresh state with
-    x's omega_last; FIXED_MARK(k) around the step (the AVR driver's GPIOR0 markers)."""
+    x's omega_last (and x's adaptive state); FIXED_MARK(k) around the step (the AVR driver's
+    GPIOR0 markers)."""
+    nx = state_len(law)
+    set_x = f"\n  for (i = 0; i < {nx}; ++i) s.x[i] = x[{N_IN} + i];" if nx else ""
     return f"""\
 #ifndef FIXED_MARK
 #define FIXED_MARK(k)
@@ -124,7 +206,7 @@ static int symquad_fixed_step1(const float *x, float *om)
   for (i = 0; i < 4; ++i) r.q[i] = x[7 + i];
   for (i = 0; i < 3; ++i) r.omega[i] = x[11 + i];
   r.thrust = x[14];
-  for (i = 0; i < 4; ++i) s.omega_last[i] = x[15 + i];
+  for (i = 0; i < 4; ++i) s.omega_last[i] = x[15 + i];{set_x}
   FIXED_MARK(1);
   st = symquad_{law}_step(&s, &m, &r, x[19], om);
   FIXED_MARK(2);
@@ -143,7 +225,7 @@ def driver_source(law: str) -> str:
 int symquad_fixed_run(int n, const float *X, float *omega, int *status)
 {{
   int v;
-  for (v = 0; v < n; ++v) status[v] = symquad_fixed_step1(X + (long)v * {N_IN}, omega + 4 * v);
+  for (v = 0; v < n; ++v) status[v] = symquad_fixed_step1(X + (long)v * {n_in(law)}, omega + 4 * v);
   return n;
 }}
 """
@@ -204,7 +286,7 @@ def avr_run(files: dict[str, str], law: str, X: np.ndarray, work: Path) -> tuple
 #include "symquad.h"
 #define FIXED_MARK(k) (GPIOR0 = (k))
 {step_one_c(law)}
-static const uint32_t V[{n}][{N_IN}] PROGMEM = {{   /* the float32 bit patterns */
+static const uint32_t V[{n}][{n_in(law)}] PROGMEM = {{   /* the float32 bit patterns */
 {rows}
 }};
 volatile float bench_out[5];
@@ -213,7 +295,7 @@ int main(void)
   uint16_t v;
   uint8_t i;
   for (v = 0; v < {n}U; ++v) {{
-    float x[{N_IN}], om[4];
+    float x[{n_in(law)}], om[4];
     int st;
     memcpy_P(x, V[v], sizeof x);
     st = symquad_fixed_step1(x, om);
@@ -289,12 +371,12 @@ int main(int argc, char **argv)
   int *st;
   if (!f || argc < 3) return 2;
   fseek(f, 0, SEEK_END);
-  n = ftell(f) / (long)sizeof(float) / {N_IN};
+  n = ftell(f) / (long)sizeof(float) / {n_in(law)};
   fseek(f, 0, SEEK_SET);
-  X = malloc((size_t)n * {N_IN} * sizeof(float));
+  X = malloc((size_t)n * {n_in(law)} * sizeof(float));
   om = malloc((size_t)n * 4 * sizeof(float));
   st = malloc((size_t)n * sizeof(int));
-  if (fread(X, sizeof(float), (size_t)n * {N_IN}, f) != (size_t)n * {N_IN}) return 2;
+  if (fread(X, sizeof(float), (size_t)n * {n_in(law)}, f) != (size_t)n * {n_in(law)}) return 2;
   fclose(f);
   symquad_fixed_run((int)n, X, om, st);
   g = fopen(argv[2], "wb");

@@ -191,11 +191,17 @@ def _shift_to(x: Val, n: int) -> tuple[str, Interval]:
 
 
 def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: dict,
-          want: dict[int, int] | None = None, sqrt_form: str = "int") -> FixedKernel:
-    """The fixed-point program of ``body`` (a law kernel without rule bases).  ``want``: the
-    format each value's readers align it to (from a first pass): a product's window or an
-    input's conversion then produces it there directly, instead of a shift at every reader."""
+          want: dict[int, int] | None = None, sqrt_form: str = "int", rules=None) -> FixedKernel:
+    """The fixed-point program of ``body`` (a law kernel).  ``want``: the format each value's
+    readers align it to (from a first pass): a product's window or an input's conversion then
+    produces it there directly, instead of a shift at every reader.  ``rules``: the law's rule
+    bases (:class:`RuleIsland`): the estimates f̂ are inputs whose error bound it computes from
+    the errors of the rule inputs' outputs (written before them), and the C lines split where
+    the late part starts (the rule bases' float block goes there)."""
     want = want or {}
+    out_vals: dict[tuple[int, int], Val] = {}    # fixed values written to float outputs
+    fcache: dict[int, str] = {}                  # slot -> its float copy (one conversion)
+    split_at = None
     reads: dict[int, list[int]] = {}
     vals: dict[int, Val] = {}
     flags: dict[int, str] = {}
@@ -286,7 +292,18 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             return float(a.value)
         return vals[a.value]
 
-    for ins in body:
+    def float_of(v: Val, slot: int) -> str:
+        """The float copy w<slot> of a fixed value (one conversion however many readers)."""
+        if slot not in fcache:
+            decls.append(f"float w{slot};")
+            lines.append(f"w{slot} = symquad_fx_out({v.c}, {v.n});")
+            ops["out"] = ops.get("out", 0) + 1
+            fcache[slot] = f"w{slot}"
+        return fcache[slot]
+
+    for pos, ins in enumerate(body):
+        if rules is not None and pos == rules.split and split_at is None:
+            split_at = len(lines)
         op = ins.op
         if op == "input":
             i, j = ins.args
@@ -296,9 +313,16 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             src = f"{names[i]}[{j}]"
             ops["in"] += 1
             ins_n.add(n)
-            vals[ins.out] = new(ins.out, n, rng, _e(-(2.0 ** -n), 0.0), f"symquad_fx_in_{n}({src})",
-                                _e(-(2.0 ** -n), 0.0))
-            trace.append(("input", vals[ins.out], [(i, j)]))
+            loc = _e(-(2.0 ** -n), 0.0)
+            label = "input"
+            if rules is not None and i == rules.fhat_input:
+                # f̂ of rule base j from the float block: its error against the exact estimate
+                # (the rule inputs' fixed errors through the memberships, the block's roundings)
+                E = rules.fhat_error(j, {jj: out_vals[(rules.x_output, jj)] for jj in rules.x_read(j)})
+                loc = loc + Interval(-E, E)
+                label = "rules"
+            vals[ins.out] = new(ins.out, n, rng, loc, f"symquad_fx_in_{n}({src})", loc)
+            trace.append((label, vals[ins.out], [(i, j)]))
             continue
         if op == "output":
             o, j = ins.out
@@ -310,6 +334,13 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             if kind == "float_done":
                 lines.append(f"{kernel.outputs[o][0]}[{j}] = f{a.value};")
                 outputs[(o, j)] = island[a.value]
+                continue
+            if kind == "float_out" and not a.is_const():
+                # a state or rule-base output: the fixed value as a float (round to nearest)
+                nm = kernel.outputs[o][0]
+                idx = rules.out_index(nm, j) if rules is not None else j
+                lines.append(f"{nm}[{idx}] = {float_of(vals[a.value], a.value)};")
+                out_vals[(o, j)] = vals[a.value]
                 continue
             raise FixedError(f"{kernel.name}: output {kernel.outputs[o][0]} of a fixed value is not supported")
         if ins.out in ints:
@@ -333,9 +364,29 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             lines.append(f"f{ins.out} = (uint8_t)({expr});")
             flags[ins.out] = f"f{ins.out}"
             continue
+        if op == "zero_unless":
+            # x while no rotor clips (the count n is 0), else 0: the count of the fixed compares
+            # may differ from the exact one near a clip threshold, so the error covers either
+            x, cnt = ins.args
+            a = vals[x.value]
+            rng = iv[ins.out]
+            m = _u(a.mag)
+            err = a.err.hull(Interval(-m, m))
+            n = min(a.n, frac_bits(rng.mag + max(abs(err.lo), abs(err.hi)) + 2.0 ** -a.n))
+            ca, ra = _shift_to(a, n)
+            v = Val(n, rng, err + ra, var(ins.out), local=ra)
+            decls.append(f"int32_t {v.c};")
+            lines.append(f"{v.c} = {flags[cnt.value]} == 0 ? {ca} : 0L;")
+            vals[ins.out] = v
+            ops["cmp"] += 1
+            continue
         args = [opnd(a) for a in ins.args]
         if op == "assign":
             vals[ins.out] = args[0]
+        elif op == "neg":
+            a = args[0]
+            vals[ins.out] = new(ins.out, a.n, iv[ins.out], -a.err, f"-{a.c}")
+            ops["add"] += 1
         elif op in ("add", "sub"):
             a, b = args
             sgn = 1 if op == "add" else -1
@@ -432,8 +483,12 @@ def build(kernel: graph.Kernel, body: list, domain: dict, iv: dict, out_kinds: d
             raise FixedError(f"{kernel.name}: operation {op!r} has no fixed-point form")
         if op != "sqrt" and ins.out in vals:
             trace.append((op, vals[ins.out], args))
+        if rules is not None and ins.out == rules.push_factor:
+            float_of(vals[ins.out], ins.out)     # the rule update's common push factor (a float)
     sig = ", ".join(f"const float *{nm}" for nm, _ in kernel.inputs)
     fk = FixedKernel(kernel.name, lines, decls, vals, outputs, muls, ops, sig)
+    fk.split = split_at if split_at is not None else len(lines)
+    fk.out_vals = out_vals
     fk.aligned = aligned
     fk.trace = trace
     fk.in_formats = ins_n
@@ -454,8 +509,10 @@ def out_kinds_of(kernel: graph.Kernel, body: list) -> dict[int, str]:
             a = ins.args[0]
             if not a.is_const() and a.value in ints:
                 kinds[o] = "flag"
+            elif o == 0:
+                kinds[o] = "float_done"      # Ω: the √'s float
             else:
-                kinds[o] = "float_done"
+                kinds[o] = "float_out"       # the state's and the rule bases' floats
     return kinds
 
 
@@ -484,13 +541,12 @@ def sqrt_choice() -> tuple[str, int, int]:
 def fixed_kernel(lk, domain: dict, target: str = "atmega2560", bilinear=None) -> FixedKernel:
     """The fixed-point form of a law's kernel (fuzzy_rules.LawKernel without rule bases)."""
     from .intervals import analyse
-    if lk.bases:
-        raise FixedError(f"{lk.name}: rule bases have no fixed-point form yet")
+    rules = RuleIsland(lk) if lk.bases else None
     island.clear()
     iv = analyse(lk.body, domain, bilinear)
     kinds = out_kinds_of(lk.kernel, lk.body)
     form = sqrt_choice()[0]
-    fk = build(lk.kernel, lk.body, domain, iv, kinds, sqrt_form=form)
+    fk = build(lk.kernel, lk.body, domain, iv, kinds, sqrt_form=form, rules=rules)
     # second pass: a value every reader aligns to one format is produced in it (no shifts)
     want = {}
     for slot, v in fk.vals.items():
@@ -499,8 +555,9 @@ def fixed_kernel(lk, domain: dict, target: str = "atmega2560", bilinear=None) ->
             want[slot] = min(ns)
     if want:
         island.clear()
-        fk = build(lk.kernel, lk.body, domain, iv, kinds, want, sqrt_form=form)
+        fk = build(lk.kernel, lk.body, domain, iv, kinds, want, sqrt_form=form, rules=rules)
     fk.sqrt_form = form
+    fk.rules = rules
     return fk
 
 
@@ -539,6 +596,8 @@ def contributions(fk: FixedKernel, rotor: int) -> list[tuple[Interval, str, Val]
                 give(b, s * a.rng)
         elif op in ("fmax", "fmin"):
             give(args[0] if isinstance(args[0], Val) else args[1], s * Interval(0.0, 1.0))
+        elif op == "neg":
+            give(args[0], -s)
     return sorted(out, key=lambda t: -t[0].mag)
 
 
@@ -674,7 +733,30 @@ def _host_drop(truncated: bool) -> str:
             "    p -= (int64_t)(a0 * b0 + ((a0 * b1 + a1 * b0) << 8));\n  }\n")
 
 
-def helpers_c(muls: set[int], table_sqrt: bool = False, in_formats=()) -> str:
+FX_OUT_C = """\
+/* the float of X 2^-n, truncated toward zero (relative error < 2^-23: fixedpoint.FX_OUT_REL):
+ * |X| normalised by constant shifts, the float built on its bits (no library call, whose
+ * normalisation loop has no static trip count) */
+static float symquad_fx_out(int32_t x, int8_t n)
+{
+  union { float f; uint32_t u; } o;
+  uint32_t m;
+  int16_t e = (int16_t)(158 - n);
+  if (x == 0) return 0.0f;
+  m = x < 0 ? (uint32_t)0 - (uint32_t)x : (uint32_t)x;
+  if (m < 0x10000UL) { m <<= 16; e -= 16; }
+  if (m < 0x1000000UL) { m <<= 8; e -= 8; }
+  if (m < 0x10000000UL) { m <<= 4; e -= 4; }
+  if (m < 0x40000000UL) { m <<= 2; e -= 2; }
+  if (m < 0x80000000UL) { m <<= 1; e -= 1; }
+  o.u = ((m >> 8) & 0x7FFFFFUL) | ((uint32_t)e << 23) | (x < 0 ? 0x80000000UL : 0UL);
+  return o.f;
+}"""
+FX_OUT_REL = 2.0 ** -23
+"""|symquad_fx_out(X, n) − X 2^-n| < this × |X 2^-n| (24 significant bits, truncated)."""
+
+
+def helpers_c(muls: set[int], table_sqrt: bool = False, in_formats=(), float_out: bool = False) -> str:
     out = ["""\
 /* fixed-point helpers (codegen/fixedpoint.py) */
 /* floor(x * 2^n) of a float whose |x| 2^n < 2^31 (the interval analysis guarantees it) */
@@ -711,7 +793,7 @@ static inline int32_t symquad_fx_in(float x, int8_t n)
   if (k & 1) m >>= 1;
   return neg ? ~(int32_t)m : (int32_t)m;
 }
-/* x * 2^k for a float x >= 0 (exact; k small): on the exponent field */
+/* x * 2^k for a float x (exact while the result stays normal; k small): on the exponent field */
 static inline float symquad_mul_2k_any(float x, int8_t k)
 {
   union { float f; uint32_t u; } b;
@@ -723,6 +805,8 @@ static inline float symquad_mul_2k_any(float x, int8_t k)
     for n in sorted(in_formats):     # inlined at each input: n a constant there (11.9k cycles, 11.4 KB
         # for bs_quat; one called copy per format: 12.4k cycles, 6.0 KB)
         out.append(f"#define symquad_fx_in_{n}(x) symquad_fx_in((x), {n})")
+    if float_out:
+        out.append(FX_OUT_C)
     if table_sqrt:
         out.append(sqrt_c())
     for s, tr, z in sorted(tuple(m) + (0,) * (3 - len(m)) for m in muls):
@@ -759,31 +843,131 @@ def _decl_lines(decls: list[str]) -> list[str]:
     return out
 
 
-def kernel_c(fk: FixedKernel, kernel: graph.Kernel) -> str:
-    outs = ", ".join(f"{'uint8_t' if nm == 'n_sat' else 'float'} *{nm}" for nm, _ in kernel.outputs)
+def kernel_c(fk: FixedKernel, kernel: graph.Kernel, lk=None) -> str:
+    """The kernel function; with rule bases (``lk.bases``) their float C (codegen/fuzzy_rules.py)
+    between the IR's two parts and the centres' update after them, on local float arrays."""
+    from . import fuzzy_rules
+    local, declare, pre, mid, post = {}, [], "", [], []
+    if lk is not None and lk.bases:
+        local, declare = fuzzy_rules.block_declarations(lk)
+        pre = fuzzy_rules.rules_functions_c(lk)
+        mid = fuzzy_rules.estimate_block(lk).splitlines()
+        post = fuzzy_rules.update_block(lk).splitlines()
+    ins = [(nm, n) for nm, n in kernel.inputs if nm not in local]
+    sig = ", ".join(f"const float *{nm}" for nm, _ in ins)
+    outs = ", ".join(f"{'uint8_t' if nm == 'n_sat' else 'float'} *{nm}" for nm, _ in kernel.outputs
+                     if nm not in local)
     head = ["#if defined(__GNUC__) && !defined(__clang__)", '__attribute__((optimize("O2")))', "#endif",
-            f"static void {fk.name}({fk.signature}, {outs})", "{"]
-    used = {nm for nm, _ in kernel.inputs if any(f"{nm}[" in ln for ln in fk.c_body)}
-    used |= {nm for nm, _ in kernel.outputs if any(ln.startswith(f"{nm}[") for ln in fk.c_body)}
-    voids = [f"  (void){nm};" for nm, _ in kernel.inputs + kernel.outputs if nm not in used]
-    body = _decl_lines(fk.decls) + voids + [f"  {ln}" for ln in fk.c_body]
-    return "\n".join(head + body + ["}"]) + "\n"
+            f"static void {fk.name}({sig}, {outs})", "{"]
+    text = fk.c_body + mid + post
+    used = {nm for nm, _ in ins if any(f"{nm}[" in ln or f"{nm} +" in ln for ln in text)}
+    used |= {nm for nm, _ in kernel.outputs if any(ln.lstrip().startswith(f"{nm}[") or f"{nm} +" in ln
+                                                   or f"{nm} !=" in ln for ln in text)}
+    voids = [f"  (void){nm};" for nm, _ in ins + [o for o in kernel.outputs if o[0] not in local] if nm not in used]
+    arrays = [f"  float {nm}[{n}];" for nm, n in local.items()]
+    body = (arrays + [f"  {d}" for d in declare] + _decl_lines(fk.decls) + voids
+            + [f"  {ln}" for ln in fk.c_body[:fk.split]] + [f"  {ln}" for ln in mid]
+            + [f"  {ln}" for ln in fk.c_body[fk.split:]] + [f"  {ln}" for ln in post])
+    return pre + "\n".join(head + body + ["}"]) + "\n"
+
+
+FHAT_MARGIN = 1e-3
+"""The declared range of a rule estimate f̂ is ±bound·(1 + FHAT_MARGIN) (|scale·centre| <= bound,
+the weights summing to 1): :meth:`RuleIsland.fhat_range` checks that the computed bound of the
+float block's f̂ stays inside it."""
+
+
+class RuleIsland:
+    """A law's rule bases under the fixed-point backend: the fixed IR writes the rule inputs
+    fz_x and the update factors as floats, the rule bases' own C (codegen/fuzzy_rules.py:
+    memberships, the four active rules' weights, f̂ = scale·Σ centre·weight, the centres'
+    lazy update) runs in float32 between the IR's two parts — the centres are the state's
+    floats, and every estimate costs 4 products of float centres: converting them to Q formats
+    would cost as much as the float products themselves — and f̂ enters the fixed late part
+    as an input whose error bound :meth:`fhat_error` computes."""
+
+    def __init__(self, lk):
+        from . import fuzzy_rules
+        if not lk.lazy or lk.scale is None:
+            raise FixedError(f"{lk.name}: rule bases without the lazy scale have no fixed-point form")
+        names_in = [nm for nm, _ in lk.kernel.inputs]
+        names_out = [nm for nm, _ in lk.kernel.outputs]
+        self.lk = lk
+        self.split = len(lk.early)
+        self.fhat_input = names_in.index("fz_fhat")
+        self.x_output = names_out.index("fz_x")
+        self.push_factor = lk.push_factor
+        distinct, self.per_base = fuzzy_rules.rule_inputs(lk)
+        self.slot_of = [j for j, _ in distinct]
+        self.bound = max(float(rb.bound) for rb in lk.bases)
+
+    def x_read(self, b: int) -> list[int]:
+        """The fz_x elements rule base b reads (its two distinct inputs' first slots)."""
+        u0, u1 = self.per_base[b]
+        return [self.slot_of[u0], self.slot_of[u1]]
+
+    def out_index(self, name: str, j: int) -> int:
+        return self.lk.kept[j] if name == "x_next" else j
+
+    def fhat_range(self) -> Interval:
+        m = self.bound * (1 + FHAT_MARGIN)
+        return Interval(-m, m)
+
+    def fhat_error(self, b: int, xs: dict[int, Val]) -> float:
+        """A bound on |f̂_b − f_b|: f_b = Σₖ (s xₖ) µᵢ(x1) νⱼ(x2) over the nine rules, the
+        real-number estimate of the exact rule inputs (fuzzy.memberships' partition form: µN =
+        clamp((Zb − x) kn), µP = clamp((x − Zc) kp), µZ = 1 − µN − µP, each a k-Lipschitz
+        function of x, k = max(kn, kp)), f̂_b the float block's on the fixed inputs.
+
+        Per input: Δx = the fixed value's error bound plus its float conversion (FX_OUT_REL);
+        every computed membership (0 for the inactive set) lies within δ = k Δx + 4ε of its
+        exact value (ε = 2⁻²⁴: the product by the rounded 1/(Zb − Za), the clamp, 1 − µ; an
+        inactive set's exact µ is at most k Δx, the branch test having seen x on the other side
+        of the breakpoint), so Σ|Δµ| ≤ A = 3δ; the weights µν (ν summing to 1) move by
+        Σ|ΔW| ≤ A + B + AB plus their own rounding ε Σŵ; |s xₖ| ≤ bound (the step's state check:
+        fl(scale·max|x|) ≤ bound, so ≤ bound (1 + 2⁻²²)); the sum of 4 rounded products and
+        the scale's product round by at most γ₆ Σ|s xₖ ŵₖ|; a subnormal centre read as 0 adds
+        ≤ 2⁻¹²⁶ per rule."""
+        rb = self.lk.bases[b]
+        za, zb, zc, zd = rb.fuzzy["Z"]
+        k = max(1.0 / (zb - za), 1.0 / (zd - zc)) * (1 + 1e-15)
+        eps = FLT_EPS
+        sums = []
+        for j in self.x_read(b):
+            v = xs[j]
+            dx = max(abs(v.err.lo), abs(v.err.hi)) + v.mag * FX_OUT_REL
+            sums.append(_u(3 * (k * dx + 4 * eps)))
+        A, B = sums
+        M = float(rb.bound) * (1 + 2.0 ** -22)
+        sw = (1 + A) * (1 + B) * (1 + eps)
+        D = A + B + A * B + eps * sw
+        g6 = 6 * eps / (1 - 6 * eps)
+        E = _u(_u(M * D) + _u(M * sw * g6) + 4 * 2.0 ** -126)
+        top = M * sw * (1 + g6)
+        if top > self.fhat_range().hi:
+            raise FixedError(f"{self.lk.name}: rule base {b}: |f_hat| up to {top!r} exceeds its declared range")
+        return E
 
 
 def supports(lk) -> bool:
-    """A law kernel the backend can emit (no rule bases, only the operations :func:`build`
-    knows; the others stay float32, their header says so)."""
-    if lk.bases:
+    """A law kernel the backend can emit (only the operations :func:`build` knows; rule bases
+    with the lazy scale (:class:`RuleIsland`); the others stay float32, their header says so)."""
+    if lk.bases and not (lk.lazy and lk.scale is not None) or lk.n_guard:
         return False
-    known = {"input", "output", "add", "sub", "mul", "mulpow2", "assign", "fmin", "fmax", "sqrt", "lt"}
+    known = {"input", "output", "add", "sub", "mul", "mulpow2", "assign", "fmin", "fmax", "sqrt", "lt",
+             "neg", "zero_unless"}
     return all(ins.op in known for ins in lk.body)
 
 
 def law_bound(law: str, lk, P, G, limits: dict, ref_kind: str) -> FixedKernel:
     from .intervals import step_bilinear, step_domain
     n_meas = 7
-    return fixed_kernel(lk, step_domain(law, P, G, limits, n_meas, ref_kind),
-                        bilinear=step_bilinear(ref_kind, limits))
+    domain = step_domain(law, P, G, limits, n_meas, ref_kind)
+    if lk.bases:
+        rules = RuleIsland(lk)
+        for b in range(len(lk.bases)):
+            domain[(rules.fhat_input, b)] = rules.fhat_range()
+    return fixed_kernel(lk, domain, bilinear=step_bilinear(ref_kind, limits))
 
 
 def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list[str]]:
@@ -797,7 +981,8 @@ def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list
               "of the input checks' domain (no intermediate can overflow)",
               "computed bound |Omega_fixed - Omega_exact| per rotor (rad/s): "
               + ", ".join(f"{b:.4f}" for b in fk.omega_bounds())]
-    return helpers_c(fk.mul_variants, fk.n_ops["table_sqrt"] > 0, fk.in_formats) + kernel_c(fk, lk.kernel), header
+    return (helpers_c(fk.mul_variants, fk.n_ops["table_sqrt"] > 0, fk.in_formats, fk.n_ops.get("out", 0) > 0)
+            + kernel_c(fk, lk.kernel, lk)), header
 
 
 def float32_bound(lk, domain: dict, bilinear=None) -> list[float]:

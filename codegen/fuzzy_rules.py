@@ -634,15 +634,26 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
     if not lk.bases:
         return lib + c_printer.kernel_function(k, out_map=out_map, out_types=out_types,
                                                sections=head + [early], flush_inputs=True)
-    nb = len(lk.bases)
-    local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
+    local, declare = block_declarations(lk)
     distinct = rule_inputs(lk)[0]
-    nu = len(distinct)
     # an input read by a second base is the first's value: its fz_x slot is not written
     xo = [name for name, _ in k.outputs].index("fz_x")
     read = {j for j, _ in distinct}
     early, late = ([i for i in sec if not (i.op == "output" and i.out[0] == xo and i.out[1] not in read)]
                    for sec in (early, lk.late))
+    return lib + rules_functions_c(lk) + c_printer.kernel_function(
+        k, sections=head + [early, estimate_block(lk), late, update_block(lk)],
+        local_arrays=local, out_map=out_map, out_types=out_types, declare=declare,
+        flush_inputs=True)
+
+
+def block_declarations(lk: LawKernel) -> tuple[dict[str, int], list[str]]:
+    """The kernel's local float arrays between its IR and the rule bases' C (name -> length)
+    and the declarations :func:`estimate_block` and :func:`update_block` need (the float and
+    the fixed-point backends' kernels both)."""
+    nb = len(lk.bases)
+    local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
+    nu = len(rule_inputs(lk)[0])
     declare = [f"float fz_w[{nb}][4];",
                f"float fz_mu[{nu}][2];",
                f"uint8_t fz_a[{nb}], fz_i[{nu}], fz_k" + ("" if lk.lazy else ", fz_r") + ";"]
@@ -653,7 +664,4 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
                     "uint8_t fz_nf = 0;"]
         if lk.bases[0].bound is not None:
             declare.append("int32_t fz_mb;")
-    return lib + rules_functions_c(lk) + c_printer.kernel_function(
-        k, sections=head + [early, estimate_block(lk), late, update_block(lk)],
-        local_arrays=local, out_map=out_map, out_types=out_types, declare=declare,
-        flush_inputs=True)
+    return local, declare

@@ -141,6 +141,8 @@ def analyse(body: list, domain: dict[tuple[int, int], Interval],
             r = Interval(0.0 if a[0].lo <= 0 <= a[0].hi else min(abs(a[0].lo), abs(a[0].hi)), a[0].mag)
         elif op in ("lt", "le", "eq", "ne", "not", "and", "or"):
             r = BOOL
+        elif op == "zero_unless":          # x while the count is 0, else 0
+            r = a[0].hull(Interval.point(0.0))
         elif op == "if_else_zero":
             r = a[1].hull(Interval.point(0.0))
         elif op == "inv":

@@ -1,4 +1,5 @@
-"""The fixed-point backend (codegen/fixedpoint.py, issue 23): bs_quat.
+"""The fixed-point backend (codegen/fixedpoint.py, issue 23): bs_quat, and afbs_quat (its rule
+bases a float32 block between the fixed IR's two parts, fixedpoint.RuleIsland).
 
 The computed bound holds on 1e6 sampled valid vectors (and is not vacuous: the measured error
 comes within a stated ratio of it); the host build with -fsanitize=undefined -ftrapv runs the
@@ -24,6 +25,12 @@ from symquad.codegen import avr, bench, fixed_check as FC, fixedpoint, generate,
 from symquad.laws import gains as gains_mod
 
 LAW = "bs_quat"
+LAWS = ("bs_quat", "afbs_quat")
+"""The laws the backend emits (the others stay float32: atan2, no lazy rule scale)."""
+RATIO_FLOOR = {"bs_quat": 1 / 6, "afbs_quat": 1 / 15}
+"""measured / bound must reach this on 1e6 vectors (observed: bs_quat 0.55, afbs_quat 0.10: the
+rule bases' float32 block is bounded over every centre and scale, the samples' errors are of
+the IR's order)"""
 needs_avr = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc not installed")
 
 
@@ -47,10 +54,15 @@ def float_files(P, G):
     return generate.render(P, G, budget=False)
 
 
+@pytest.fixture(scope="module", params=LAWS)
+def law(request):
+    return request.param
+
+
 @pytest.fixture(scope="module")
-def fk(P, G):
-    lk = generate.law_kernel(LAW, P, G)
-    return fixedpoint.law_bound(LAW, lk, P, G, generate.LIMITS, "quat")
+def fk(P, G, law):
+    lk = generate.law_kernel(law, P, G)
+    return fixedpoint.law_bound(law, lk, P, G, generate.LIMITS, "quat")
 
 
 def test_float_backend_is_the_default_and_its_tree_unchanged(P, G, float_files):
@@ -58,7 +70,8 @@ def test_float_backend_is_the_default_and_its_tree_unchanged(P, G, float_files):
     assert generate.render(P, G.with_backend("float"), budget=False) == float_files
     desc = generate.describe(P, G)
     assert "backend" not in desc["gains"]["control"]
-    assert "fixed-point" not in float_files[f"src/symquad_{LAW}.c"]
+    for law in LAWS:
+        assert "fixed-point" not in float_files[f"src/symquad_{law}.c"]
 
 
 def test_backend_value_is_validated(tmp_path):
@@ -72,32 +85,44 @@ def test_backend_value_is_validated(tmp_path):
     assert not (tmp_path / "fw").exists()
 
 
-def test_law_header_carries_the_bound(fixed_files, fk):
-    text = fixed_files[f"src/{'symquad_' + LAW}.c"]
+def test_law_header_carries_the_bound(fixed_files, fk, law):
+    text = fixed_files[f"src/{'symquad_' + law}.c"]
     line = next(ln for ln in text.splitlines() if "computed bound" in ln)
     printed = [float(x) for x in line.split(":")[-1].split(",")]
     assert printed == pytest.approx(fk.omega_bounds(), abs=1e-4)
-    # the other laws stay float32 (rule bases, atan2: not in this backend yet)
-    assert "fixed-point" not in fixed_files["src/symquad_afbs_quat.c"]
+    # the Euler laws stay float32 (atan2, the pitch guard: not in this backend yet)
+    for other in ("bs_euler", "afibs_euler"):
+        assert "fixed-point" not in fixed_files[f"src/symquad_{other}.c"]
 
 
-def test_formats_hold_every_value_of_the_domain(P, G, fk):
+def test_formats_hold_every_value_of_the_domain(P, G, fk, law):
     """The interval analysis is sound on samples: every IR value of 200k valid vectors lies in
-    its interval, and every int32 format holds it with its error (|X| < 2^31)."""
-    lk = generate.law_kernel(LAW, P, G)
-    X = FC.sample(LAW, 200_000, 5, P).astype(np.float64)
-    cols = {1: X[:, 0:7], 2: X[:, 7:14], 3: X[:, 14:15], 4: X[:, 15:19], 5: X[:, 19:20]}
-    dom = intervals.step_domain(LAW, P, G, generate.LIMITS, 7, "quat")
+    its interval, and every int32 format holds it with its error (|X| < 2^31); the rule
+    estimates (exact, in float64) within their declared range."""
+    lk = generate.law_kernel(law, P, G)
+    X = FC.sample(law, 200_000, 5, P).astype(np.float64)
+    cols = {0: X[:, FC.N_IN:], 1: X[:, 0:7], 2: X[:, 7:14], 3: X[:, 14:15], 4: X[:, 15:19], 5: X[:, 19:20]}
+    dom = intervals.step_domain(law, P, G, generate.LIMITS, 7, "quat")
+    if lk.bases:
+        for b in range(len(lk.bases)):
+            dom[(6, b)] = fk.rules.fhat_range()
     iv = intervals.analyse(lk.body, dom, intervals.step_bilinear("quat", generate.LIMITS))
     w = {}
     v = lambda a: np.float64(a.value) if a.is_const() else w[a.value]   # noqa: E731
     ops = {"add": np.add, "sub": np.subtract, "mul": np.multiply, "mulpow2": np.multiply,
-           "fmax": np.maximum, "fmin": np.minimum, "lt": lambda a, b: (a < b) * 1.0}
+           "fmax": np.maximum, "fmin": np.minimum, "lt": lambda a, b: (a < b) * 1.0,
+           "neg": np.negative, "zero_unless": lambda x, n: np.where(n == 0, x, 0.0)}
     checked = 0
-    for ins in lk.body:
+    fz_x = {}
+    for pos, ins in enumerate(lk.body):
+        if lk.bases and pos == len(lk.early):
+            cols[6] = FC.exact_rules(lk, cols[0], fz_x)
+            assert np.abs(cols[6]).max() <= fk.rules.fhat_range().hi
         if ins.op == "input":
             w[ins.out] = cols[ins.args[0]][:, ins.args[1]]
         elif ins.op == "output":
+            if lk.bases and lk.kernel.outputs[ins.out[0]][0] == "fz_x":
+                fz_x[ins.out[1]] = v(ins.args[0])
             continue
         elif ins.op == "assign":
             w[ins.out] = v(ins.args[0])
@@ -114,32 +139,36 @@ def test_formats_hold_every_value_of_the_domain(P, G, fk):
     assert checked > 100
 
 
-def test_bound_holds_on_a_million_vectors(fk):
-    """Measured max |Ω_fixed − Ω_exact| per rotor ≤ the computed bound on 1e6 valid vectors;
-    the bound is within a factor 6 of what the samples reach (observed: 1.0 / 1.93 rad/s)."""
-    m = FC.measure(LAW, 1_000_000, seed=23)
+def test_bound_holds_on_a_million_vectors(fk, law):
+    """Measured max |Ω_fixed − Ω_exact| per rotor ≤ the computed bound on 1e6 valid vectors
+    (afbs_quat's over its adaptive states too: every centre, scale and gain estimate of the
+    state check's box); the samples reach a stated share of the bound (RATIO_FLOOR)."""
+    m = FC.measure(law, 1_000_000, seed=23)
     assert m["statuses"] == [0, 1]
     for e, b in zip(m["measured_max_rad_s"], m["bound_rad_s"]):
         assert e <= b
-    assert max(m["ratio"]) > 1 / 6, m
+    assert max(m["ratio"]) > RATIO_FLOOR[law], m
     assert m["bound_rad_s"] == pytest.approx(fk.omega_bounds())
 
 
-def test_fixed_bound_is_tighter_than_float32s(P, G, fk):
+def test_fixed_bound_is_tighter_than_float32s(P, G):
     """The same analysis for the float32 kernel gives its own bound; on this domain (rates to
-    34.9 rad/s, Ω² terms up to 2e8 cancelling to [0, Ω_max²]) float32's is 8 times looser."""
+    34.9 rad/s, Ω² terms up to 2e8 cancelling to [0, Ω_max²]) float32's is 8 times looser
+    (bs_quat: float32_bound has no form of the rule bases' C)."""
     lk = generate.law_kernel(LAW, P, G)
+    fk = fixedpoint.law_bound(LAW, lk, P, G, generate.LIMITS, "quat")
     dom = intervals.step_domain(LAW, P, G, generate.LIMITS, 7, "quat")
     f32 = fixedpoint.float32_bound(lk, dom, intervals.step_bilinear("quat", generate.LIMITS))
     assert min(f32) > 5 * max(fk.omega_bounds())
 
 
-def test_sanitizers_report_nothing(fixed_files, P, tmp_path):
+@pytest.mark.parametrize("law", LAWS)
+def test_sanitizers_report_nothing(fixed_files, P, tmp_path, law):
     """The host build with -fsanitize=undefined (no recovery) and -ftrapv on valid and corrupt
     vectors: exits 0, nothing on stderr (no signed overflow, no invalid shift)."""
-    exe = FC.build_host_exe(fixed_files, LAW, tmp_path,
+    exe = FC.build_host_exe(fixed_files, law, tmp_path,
                             ["-fsanitize=undefined", "-fno-sanitize-recover=all", "-ftrapv"])
-    X = FC.sample(LAW, 100_000, 7, P)
+    X = FC.sample(law, 100_000, 7, P)
     X = np.concatenate([X, FC.corrupt(X[:50_000], 8)])
     om, st, r = FC.exe_run(exe, X, tmp_path)
     assert r.returncode == 0 and r.stderr == "", r.stderr[:2000]
@@ -147,15 +176,16 @@ def test_sanitizers_report_nothing(fixed_files, P, tmp_path):
     assert (om >= 0).all() and (om <= np.float32(P.omega_max)).all()
 
 
-def test_status_and_safe_command_as_the_float_backend(fixed_files, float_files, P, tmp_path):
+@pytest.mark.parametrize("law", LAWS)
+def test_status_and_safe_command_as_the_float_backend(fixed_files, float_files, P, tmp_path, law):
     """On corrupt inputs the fixed step rejects exactly what the float step rejects, with the
     same status bits and the same safe command (bit for bit: the same C around the kernel);
     accepted vectors give finite commands within [0, Ω_max] in both."""
     (tmp_path / "fx").mkdir()
     (tmp_path / "fl").mkdir()
-    lfx = FC.build_host(fixed_files, LAW, tmp_path / "fx")
-    lfl = FC.build_host(float_files, LAW, tmp_path / "fl")
-    X = FC.corrupt(FC.sample(LAW, 60_000, 9, P), 10)
+    lfx = FC.build_host(fixed_files, law, tmp_path / "fx")
+    lfl = FC.build_host(float_files, law, tmp_path / "fl")
+    X = FC.corrupt(FC.sample(law, 60_000, 9, P), 10)
     ofx, sfx = FC.host_run(lfx, X)
     ofl, sfl = FC.host_run(lfl, X)
     rej = sfl > 1          # SYMQUAD_IS_ERROR: above SYMQUAD_SATURATED
@@ -171,16 +201,20 @@ def test_status_and_safe_command_as_the_float_backend(fixed_files, float_files, 
 
 
 @needs_avr
-def test_host_and_avr_identical(fixed_files, P, tmp_path):
+@pytest.mark.parametrize("law", LAWS)
+def test_host_and_avr_identical(fixed_files, P, tmp_path, law):
     """The same vectors (valid and corrupt) on the host build and on the ATmega2560 in simavr:
-    identical Ω bits and statuses (integer arithmetic; the AVR's assembly products)."""
-    X = FC.sample(LAW, 240, 11, P)
-    X = np.concatenate([X, FC.corrupt(X[:120], 12)])
+    identical Ω bits and statuses (integer arithmetic; the AVR's assembly products; the rule
+    bases' float32 block the same IEEE operations on both, -ffp-contract=off).  A law with a
+    state carries it in every vector: fewer vectors keep the table below avr-gcc's 32 KB object size."""
+    n = 240 if not FC.state_len(law) else 100
+    X = FC.sample(law, n, 11, P)
+    X = np.concatenate([X, FC.corrupt(X[:n // 2], 12)])
     (tmp_path / "h").mkdir()
     (tmp_path / "a").mkdir()
-    lib = FC.build_host(fixed_files, LAW, tmp_path / "h")
+    lib = FC.build_host(fixed_files, law, tmp_path / "h")
     oh, sh = FC.host_run(lib, X)
-    oa, sa, _cycles = FC.avr_run(fixed_files, LAW, X, tmp_path / "a")
+    oa, sa, _cycles = FC.avr_run(fixed_files, law, X, tmp_path / "a")
     assert (sh == sa).all()
     assert (oh.view(np.uint32) == oa.view(np.uint32)).all()
 
@@ -278,9 +312,11 @@ def test_input_conversion_is_the_floor(fixed_files, tmp_path):
             assert lib.conv(float(x), n) == want, (float(x), n)
 
 
-def test_closed_loop_settles_as_the_float_backend(P, G):
+@pytest.mark.parametrize("law", LAWS)
+def test_closed_loop_settles_as_the_float_backend(P, G, law):
     """regulate and sine through the compiled step of each backend: every axis's settle time
     within 1 % of the float backend's."""
+    LAW = law
     from symquad import closedloop as cl
     from symquad import compiled
     for scen in ("regulate", "sine"):
@@ -294,7 +330,8 @@ def test_closed_loop_settles_as_the_float_backend(P, G):
             assert math.isfinite(f) and abs(x - f) <= 0.01 * f, (scen, axis, f, x)
 
 
-def test_project_fuzzer_passes_with_the_fixed_backend(tmp_path):
+@pytest.mark.parametrize("law", LAWS)
+def test_project_fuzzer_passes_with_the_fixed_backend(tmp_path, law):
     """`symquad fuzz`'s own harness (ASan + UBSan, NaN/inf/huge/denormal inputs, corrupt states,
     long noisy runs) on the tree with [control] backend = "fixed": every check passes for the
     fixed law as for the float ones."""
@@ -303,17 +340,19 @@ def test_project_fuzzer_passes_with_the_fixed_backend(tmp_path):
     g = tmp_path / "fixed_gains.toml"
     g.write_text(src.replace("[control]\n", '[control]\nbackend = "fixed"\n', 1))
     assert gains_mod.load(g).backend == "fixed"
-    res = fuzz.run(n=20_000, gains_path=g, laws=(LAW,), n_estimators=1)
+    res = fuzz.run(n=20_000, gains_path=g, laws=(law,), n_estimators=1)
     assert fuzz.passed(res), res
-    e = res["laws"][LAW]
+    e = res["laws"][law]
     assert e["accepted"] > 5_000 and e["rejected"] > 5_000
     assert e["non_finite_outputs"] == 0 and e["out_of_range_outputs"] == 0
 
 
-def test_contributions_make_up_the_bound(fk):
+def test_contributions_make_up_the_bound(fk, law):
     """The per-operation contributions (reverse-mode sensitivity × the rounding each operation
     adds) sum to the first-order part of the √ radicand's error bound (within 10 %: the reverse
-    pass groups the interval products differently from the forward one); the largest is the rate-error gain product at the Ω² level."""
+    pass groups the interval products differently from the forward one); the largest is the
+    rate-error gain product at the Ω² level (bs_quat), a rule estimate of the float32 block
+    (afbs_quat: the block's roundings and its inputs' errors through the memberships)."""
     for rotor in range(4):
         cs = fixedpoint.contributions(fk, rotor)
         mags = [c.mag for c, _, _ in cs]
@@ -325,14 +364,18 @@ def test_contributions_make_up_the_bound(fk):
         assert 0.9 * E < tot.mag <= 1.1 * E
     eb = fk.error_budget()
     assert eb["rotor"] == fk.omega_bounds().index(max(fk.omega_bounds()))
-    assert eb["top"][0]["format"] == "Q28.3"          # an Ω²-level product (range ±2e8)
+    if law == "bs_quat":
+        assert eb["top"][0]["format"] == "Q28.3"          # an Ω²-level product (range ±2e8)
+    else:
+        assert eb["top"][0]["op"].startswith("rules")
     # the float -> Q conversions of the inputs alone: more than the must
     assert eb["input_conversions_rad_s"] > fixedpoint.MUST_BOUND
     assert eb["input_conversions_rad_s"] < max(fk.omega_bounds())
 
 
 @needs_avr
-def test_static_bound_of_the_fixed_step(tmp_path):
+@pytest.mark.parametrize("law", LAWS)
+def test_static_bound_of_the_fixed_step(tmp_path, law):
     """codegen/wcet.py bounds the fixed-point step (its inlined conversions' branches, laid out
     by avr-gcc past the function's end, meet at their joins: reverse post-order): the bound
     covers every bench vector, the kernel's within 15 % of its measured max (issue 27 asks 10 %:
@@ -340,13 +383,15 @@ def test_static_bound_of_the_fixed_step(tmp_path):
     inputs, nor every product's two sign corrections at once); the
     step's adds the float input checks at the cost table's worst and the non-finite fallback
     path (safe command after the kernel), which no valid input takes."""
+    LAW = law
     r = bench.run_avr_bench(laws=(LAW,), backend="fixed", work_dir=tmp_path)
     e = r["laws"][LAW]
     assert e["wcet_cycles"] is not None and e["cycles"]["max"] <= e["wcet_cycles"]
     elf = tmp_path / f"{LAW}-0" / f"bench_{LAW}.elf"
     name = bench.kernel_symbol(elf, LAW)
     kb = bench.wcet_bound(elf, name)
-    assert kb.path == {}                         # integer code: no soft-float leaf on its paths
+    if law == "bs_quat":
+        assert kb.path == {}                     # integer code: no soft-float leaf on its paths
     assert e["kernel_cycles"]["max"] <= kb.cycles <= 1.15 * e["kernel_cycles"]["max"], \
         (kb.cycles, e["kernel_cycles"])
     assert e["kernel_wcet_cycles"] == kb.cycles
