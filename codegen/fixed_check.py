@@ -330,6 +330,8 @@ def measure(law: str, n: int = 1_000_000, seed: int = 23, params=None, gains=Non
     kind = registry.get(law).ref_kind
     if backend == "fixed":
         bounds = fixedpoint.law_bound(law, lk, P, G, generate.LIMITS, kind).omega_bounds()
+    elif lk.bases:
+        bounds = [float("nan")] * 4      # float32_bound has no form of the rule bases' C
     else:
         bounds = fixedpoint.float32_bound(lk, intervals.step_domain(law, P, G, generate.LIMITS, 7, kind),
                                           intervals.step_bilinear(kind, generate.LIMITS))

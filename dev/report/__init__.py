@@ -194,8 +194,13 @@ def bench_avr() -> str:
     return "\n".join(lines)
 
 
-FIXED_LAWS = ("bs_quat",)
+FIXED_LAWS = ("bs_quat", "afbs_quat")
 FIXED_FUZZ_N = 1_000_000
+
+
+def _f2(x: float) -> str:
+    """x to 2 decimals, or — where no bound exists (float32_bound has no form of rule bases)."""
+    return "—" if math.isnan(x) else f"{x:.2f}"
 
 
 def fixed_backend() -> str:
@@ -226,7 +231,7 @@ def fixed_backend() -> str:
         eb = b["error_bound"]
         lines.append(f"| {law} | {_int(a['cycles']['max'])} | {_int(b['cycles']['max'])} | "
                      f"{b['cycles']['max'] / a['cycles']['max']:.2f} | {_int(a['flash_bytes'])} | "
-                     f"{_int(b['flash_bytes'])} | {max(mf['bound_rad_s']):.2f} | "
+                     f"{_int(b['flash_bytes'])} | {_f2(max(mf['bound_rad_s']))} | "
                      f"{max(mf['measured_max_rad_s']):.3f} | {eb['max_rad_s']:.2f} | "
                      f"{max(mx['measured_max_rad_s']):.3f} | {max(mx['ratio']):.2f} | "
                      f"{eb['formats']['narrowest']} .. {eb['formats']['widest']} | "
@@ -250,7 +255,9 @@ def fixed_backend() -> str:
     lines += ["", f"Bounds: per rotor, the largest of the four, over the whole declared input domain; measured: "
               f"the largest |Ω − Ω_exact| over {FIXED_FUZZ_N:,} valid vectors (seed 23), Ω_exact the kernel "
               f"evaluated in float64; sweep: `symquad sweep --controller LAW --n {SWEEP_N:,}` (default "
-              "uncertainties, `regulate`, seed 0) with each backend's gains file.  The issue's target, 0.46 rad/s (half an ESC step), is not met: see "
+              "uncertainties, `regulate`, seed 0) with each backend's gains file; afbs_quat's vectors carry its adaptive state "
+              "(every centre, scale and gain estimate of the state check's box), its float32 bound is — (the analysis has no "
+              "form of the rule bases' C).  The issue's target, 0.46 rad/s (half an ESC step), is not met: see "
               "\"What limits the bound\" below."]
     return "\n".join(lines)
 
