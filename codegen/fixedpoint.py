@@ -734,7 +734,7 @@ def _host_drop(truncated: bool) -> str:
 
 
 FX_OUT_C = """\
-/* the float of X 2^-n, truncated toward zero (relative error < 2^-23: fixedpoint.FX_OUT_REL):
+/* the float of X 2^-n, rounded to nearest (ties away from 0; relative error <= 2^-24: FX_OUT_REL):
  * |X| normalised by constant shifts, the float built on its bits (no library call, whose
  * normalisation loop has no static trip count) */
 static float symquad_fx_out(int32_t x, int8_t n)
@@ -749,11 +749,13 @@ static float symquad_fx_out(int32_t x, int8_t n)
   if (m < 0x10000000UL) { m <<= 4; e -= 4; }
   if (m < 0x40000000UL) { m <<= 2; e -= 2; }
   if (m < 0x80000000UL) { m <<= 1; e -= 1; }
+  m += 0x80UL;                                  /* round the 8 bits below the float's 24 */
+  if (m < 0x80UL) { m = 0x80000000UL; e += 1; } /* carried out of bit 31: the next power of 2 */
   o.u = ((m >> 8) & 0x7FFFFFUL) | ((uint32_t)e << 23) | (x < 0 ? 0x80000000UL : 0UL);
   return o.f;
 }"""
-FX_OUT_REL = 2.0 ** -23
-"""|symquad_fx_out(X, n) − X 2^-n| < this × |X 2^-n| (24 significant bits, truncated)."""
+FX_OUT_REL = 2.0 ** -24
+"""|symquad_fx_out(X, n) − X 2^-n| ≤ this × |X 2^-n| (24 significant bits, rounded to nearest)."""
 
 
 def helpers_c(muls: set[int], table_sqrt: bool = False, in_formats=(), float_out: bool = False) -> str:
@@ -843,22 +845,55 @@ def _decl_lines(decls: list[str]) -> list[str]:
     return out
 
 
+def update_function_c(lk, declare: list[str]) -> str:
+    """The centres' update (fuzzy_rules.update_block, its C unchanged) as a function of its own,
+    on the state the step passes as both the kernel's state and its next state (generate.
+    state_in_place, checked by :class:`RuleIsland`): ``state`` is ``x_next`` there, so the
+    block's copy for a separate next state is dead code — inlined into the fixed kernel with
+    its two pointers, that loop's bounds lived in the kernel's stack frame where
+    codegen/wcet.py cannot follow them."""
+    from . import c_printer, fuzzy_rules
+    T = f"w{lk.push_factor}" if lk.push_factor is not None else "fz_t0"
+    body = fuzzy_rules.update_block(lk).splitlines()
+    return "\n".join(
+        ["/* the rule centres' update (codegen/fuzzy_rules.py, float32), after the fixed-point IR */",
+         *c_printer.opt_head(),
+         "#if defined(__GNUC__)",
+         "__attribute__((noinline))",
+         "#endif",
+         f"static void {lk.name}_update(float *x_next, const float *fz_keep, "
+         f"const float *fz_push, const float fz_w[][4], const uint8_t *fz_a, float {T})",
+         "{",
+         "  const float *state = x_next;   /* the step's state, updated in place */",
+         "  uint8_t fz_k;",
+         *[f"  {d}" for d in declare],
+         *([] if lk.push_factor is not None else [f"  (void){T};"]),
+         *[f"  {ln}" for ln in body],
+         "}", ""])
+
+
 def kernel_c(fk: FixedKernel, kernel: graph.Kernel, lk=None) -> str:
     """The kernel function; with rule bases (``lk.bases``) their float C (codegen/fuzzy_rules.py)
     between the IR's two parts and the centres' update after them, on local float arrays."""
-    from . import fuzzy_rules
+    from . import c_printer, fuzzy_rules
     local, declare, pre, mid, post = {}, [], "", [], []
     if lk is not None and lk.bases:
         local, declare = fuzzy_rules.block_declarations(lk)
-        pre = fuzzy_rules.rules_functions_c(lk)
+        nb, nu = len(lk.bases), len(fuzzy_rules.rule_inputs(lk)[0])
+        pre = fuzzy_rules.rules_functions_c(lk, fuzzy_rules.HALVE_COUNTED) + update_function_c(lk, declare[3:])
+        declare = declare[:2] + [f"uint8_t fz_a[{nb}], fz_i[{nu}];"]
         mid = fuzzy_rules.estimate_block(lk).splitlines()
-        post = fuzzy_rules.update_block(lk).splitlines()
+        t = f"w{lk.push_factor}" if lk.push_factor is not None else "0.0f"
+        post = [f"{lk.name}_update(x_next, fz_keep, fz_push, (const float (*)[4])fz_w, fz_a, {t});"]
     ins = [(nm, n) for nm, n in kernel.inputs if nm not in local]
     sig = ", ".join(f"const float *{nm}" for nm, _ in ins)
     outs = ", ".join(f"{'uint8_t' if nm == 'n_sat' else 'float'} *{nm}" for nm, _ in kernel.outputs
                      if nm not in local)
-    head = ["#if defined(__GNUC__) && !defined(__clang__)", '__attribute__((optimize("O2")))', "#endif",
-            f"static void {fk.name}({sig}, {outs})", "{"]
+    # with the rule bases' loops: the float kernels' options (c_printer.KERNEL_OPT: their block
+    # order keeps the centres' copy loop in the form codegen/wcet.py bounds)
+    opt = c_printer.opt_head() if local else [
+        "#if defined(__GNUC__) && !defined(__clang__)", '__attribute__((optimize("O2")))', "#endif"]
+    head = opt + [f"static void {fk.name}({sig}, {outs})", "{"]
     text = fk.c_body + mid + post
     used = {nm for nm, _ in ins if any(f"{nm}[" in ln or f"{nm} +" in ln for ln in text)}
     used |= {nm for nm, _ in kernel.outputs if any(ln.lstrip().startswith(f"{nm}[") or f"{nm} +" in ln
@@ -890,6 +925,9 @@ class RuleIsland:
         from . import fuzzy_rules
         if not lk.lazy or lk.scale is None:
             raise FixedError(f"{lk.name}: rule bases without the lazy scale have no fixed-point form")
+        from .generate import state_in_place
+        if not state_in_place(lk.kernel):
+            raise FixedError(f"{lk.name}: the rule centres' fixed-point update needs the state updated in place")
         names_in = [nm for nm, _ in lk.kernel.inputs]
         names_out = [nm for nm, _ in lk.kernel.outputs]
         self.lk = lk

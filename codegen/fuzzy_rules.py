@@ -488,21 +488,30 @@ def rule_function_c(lk: LawKernel) -> str:
          "}", ""])
 
 
-def rules_functions_c(lk: LawKernel) -> str:
+def rules_functions_c(lk: LawKernel, halve_opt=None) -> str:
     """The C functions the rule bases share: the memberships of one input (per set of fuzzy
-    sets) and the weights and estimate of one base."""
-    return member_functions_c(lk) + rule_function_c(lk) + (halve_function_c(lk) if lk.lazy else "")
+    sets) and the weights and estimate of one base (``halve_opt``: :func:`halve_function_c`'s)."""
+    return member_functions_c(lk) + rule_function_c(lk) + (halve_function_c(lk, halve_opt) if lk.lazy else "")
 
 
-def halve_function_c(lk: LawKernel) -> str:
+HALVE_COUNTED = c_printer.KERNEL_OPT + ("no-ivopts",)
+"""Options of the halving loop that keep its counter (no pointer end from the centres'
+address): the fixed-point backend's, whose kernel passes that address from its stack frame,
+where codegen/wcet.py does not follow it (noclone: n stays the call's constant)."""
+
+
+def halve_function_c(lk: LawKernel, opt=None) -> str:
     """The renormalisation's loop (every stored centre halved exactly) as a function of its
     own: inlined into the kernel its pointer and counter live in the kernel's stack frame,
-    here in registers (the bench's renormalising vectors measure it)."""
+    here in registers (the bench's renormalising vectors measure it).  ``opt``: the function's
+    options (default c_printer.KERNEL_OPT; :data:`HALVE_COUNTED`)."""
+    counted = opt == HALVE_COUNTED
     return "\n".join(
         ["/* x[0..n-1] halved in place (symquad_halve: exact for normal halves) */",
-         *c_printer.opt_head(),
+         *c_printer.opt_head(opt),
          "#if defined(__GNUC__)",
-         "__attribute__((noinline))   /* called once: inlined, it would share the kernel's registers */",
+         "__attribute__((noinline))   /* called once: inlined, it would share the kernel's registers */"
+         if not counted else "__attribute__((noinline, noclone))   /* n the call's constant: a counted loop */",
          "#endif",
          f"static void {lk.name}_halve(float *x, uint8_t n)",
          "{",

@@ -313,6 +313,30 @@ def test_input_conversion_is_the_floor(fixed_files, tmp_path):
 
 
 @pytest.mark.parametrize("law", LAWS)
+def test_float_output_is_rounded_to_nearest(tmp_path):
+    """symquad_fx_out(X, n) (afbs_quat's rule inputs, update factors and states) is X 2^-n
+    within FX_OUT_REL = 2^-24 relative, over random and extreme X (the carry out of bit 31 at
+    2^31 - 128) and formats of both signs, 0 exactly; the bound of f̂ counts that figure."""
+    from symquad import compiled
+    import ctypes
+    src = "#include <stdint.h>\n" + fixedpoint.helpers_c(set(), float_out=True) + \
+        "float out(int32_t x, int n) { return symquad_fx_out(x, (int8_t)n); }\n"
+    lib = compiled.compile_c(src, tmp_path, "fxout")
+    lib.out.restype = ctypes.c_float
+    lib.out.argtypes = [ctypes.c_int32, ctypes.c_int]
+    rng = np.random.default_rng(1)
+    xs = [int(x) for x in rng.integers(-2 ** 31, 2 ** 31, 5000)] + \
+        [1, -1, 2 ** 31 - 1, -2 ** 31, 2 ** 24 + 1, 2 ** 31 - 128, -(2 ** 31 - 128), 2 ** 31 - 129, 3 << 20]
+    worst = 0.0
+    for x in xs:
+        for n in (-3, 0, 5, 30, 40):
+            want = x * 2.0 ** -n
+            worst = max(worst, abs(lib.out(x, n) - want) / abs(want))
+    assert lib.out(0, 20) == 0.0
+    assert 2.0 ** -25 < worst <= fixedpoint.FX_OUT_REL
+
+
+@pytest.mark.parametrize("law", LAWS)
 def test_closed_loop_settles_as_the_float_backend(P, G, law):
     """regulate and sine through the compiled step of each backend: every axis's settle time
     within 1 % of the float backend's."""
@@ -392,7 +416,10 @@ def test_static_bound_of_the_fixed_step(tmp_path, law):
     kb = bench.wcet_bound(elf, name)
     if law == "bs_quat":
         assert kb.path == {}                     # integer code: no soft-float leaf on its paths
-    assert e["kernel_cycles"]["max"] <= kb.cycles <= 1.15 * e["kernel_cycles"]["max"], \
+    # afbs_quat: its rule bases' float32 block, each soft-float call at the cost table's worst
+    # (observed 1.62: the kernel's bound 44,900 against 27,781 measured)
+    slack = {"bs_quat": 1.15, "afbs_quat": 1.7}[law]
+    assert e["kernel_cycles"]["max"] <= kb.cycles <= slack * e["kernel_cycles"]["max"], \
         (kb.cycles, e["kernel_cycles"])
     assert e["kernel_wcet_cycles"] == kb.cycles
     assert e["kernel_wcet_vs_measured"] == round(kb.cycles / e["kernel_cycles"]["max"], 3)
