@@ -957,7 +957,9 @@ class RuleIsland:
         clamp((Zb − x) kn), µP = clamp((x − Zc) kp), µZ = 1 − µN − µP, each a k-Lipschitz
         function of x, k = max(kn, kp)), f̂_b the float block's on the fixed inputs.
 
-        Per input: Δx = the fixed value's error bound plus its float conversion (FX_OUT_REL);
+        Per input: Δx = the fixed value's error bound plus its float conversion (FX_OUT_REL
+        times min(|x|, R), R the outer breakpoints' magnitude: beyond them x and its float give
+        the same constant memberships);
         every computed membership (0 for the inactive set) lies within δ = k Δx + 4ε of its
         exact value (ε = 2⁻²⁴: the product by the rounded 1/(Zb − Za), the clamp, 1 − µ; an
         inactive set's exact µ is at most k Δx, the branch test having seen x on the other side
@@ -969,11 +971,15 @@ class RuleIsland:
         rb = self.lk.bases[b]
         za, zb, zc, zd = rb.fuzzy["Z"]
         k = max(1.0 / (zb - za), 1.0 / (zd - zc)) * (1 + 1e-15)
+        # beyond the outer breakpoints every membership is constant: the float conversion's
+        # error matters only where |x| <= R (past R·(1 + 2^-22) x and its float lie on the
+        # same constant side)
+        R = max(abs(za), abs(zd)) * (1 + 2.0 ** -22)
         eps = FLT_EPS
         sums = []
         for j in self.x_read(b):
             v = xs[j]
-            dx = max(abs(v.err.lo), abs(v.err.hi)) + v.mag * FX_OUT_REL
+            dx = max(abs(v.err.lo), abs(v.err.hi)) + min(v.mag, R) * FX_OUT_REL
             sums.append(_u(3 * (k * dx + 4 * eps)))
         A, B = sums
         M = float(rb.bound) * (1 + 2.0 ** -22)

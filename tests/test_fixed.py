@@ -312,7 +312,6 @@ def test_input_conversion_is_the_floor(fixed_files, tmp_path):
             assert lib.conv(float(x), n) == want, (float(x), n)
 
 
-@pytest.mark.parametrize("law", LAWS)
 def test_float_output_is_rounded_to_nearest(tmp_path):
     """symquad_fx_out(X, n) (afbs_quat's rule inputs, update factors and states) is X 2^-n
     within FX_OUT_REL = 2^-24 relative, over random and extreme X (the carry out of bit 31 at
