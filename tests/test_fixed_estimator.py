@@ -221,10 +221,10 @@ def test_long_run_stays_unit_and_is_never_reset(P, G):
 
 
 @pytest.mark.parametrize("law, law_backend", [("bs_quat", "float"), ("bs_quat", "fixed"), ("bs_euler", "float"),
-                                               ("afbs_quat", "float"), ("afibs_euler", "float")])
+                                               ("afbs_quat", "float"), ("afbs_quat", "fixed"), ("afibs_euler", "float")])
 def test_closed_loop_with_the_fixed_estimator_settles_as_with_the_float_one(P, G, law, law_backend):
     """regulate through the IMU model and the compiled estimator of each backend, every law (its
-    compiled float32 step; bs_quat's fixed step too, the whole firmware in fixed point): every
+    compiled float32 step; bs_quat's and afbs_quat's fixed steps too): every
     axis's settle time within 1 % of the float estimator's."""
     from symquad import closedloop as cl
     m = {}
