@@ -374,8 +374,8 @@ def test_the_fixed_backend_covers_a_law():
 
 
 FLOAT_BLOCK_GAP = {"afbs_quat": "its rule bases' float32 block (memberships, weights, the centres' update) "
-                   "is bounded at the cost table's worst per soft-float call: step bound 50,432 against "
-                   "31,396 measured (1.61) before the search, kernel 44,900 against 27,781"}
+                   "is bounded at the cost table's worst per soft-float call: step bound 50,612 against "
+                   "31,951 measured with the searched class (1.58), kernel 45,065 against 28,410"}
 """Fixed-point laws whose bound is not yet within 10 % of the measured maximum, and why."""
 
 
