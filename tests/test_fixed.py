@@ -27,10 +27,9 @@ from symquad.laws import gains as gains_mod
 LAW = "bs_quat"
 LAWS = ("bs_quat", "afbs_quat")
 """The laws the backend emits (the others stay float32: atan2, no lazy rule scale)."""
-RATIO_FLOOR = {"bs_quat": 1 / 6, "afbs_quat": 1 / 15}
-"""measured / bound must reach this on 1e6 vectors (observed: bs_quat 0.55, afbs_quat 0.10: the
-rule bases' float32 block is bounded over every centre and scale, the samples' errors are of
-the IR's order)"""
+RATIO_FLOOR = 1 / 6
+"""measured / bound must reach this on 1e6 vectors (observed: bs_quat 0.55, afbs_quat 0.29; the
+performance guide's fixed_backend section)"""
 needs_avr = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc not installed")
 
 
@@ -147,7 +146,7 @@ def test_bound_holds_on_a_million_vectors(fk, law):
     assert m["statuses"] == [0, 1]
     for e, b in zip(m["measured_max_rad_s"], m["bound_rad_s"]):
         assert e <= b
-    assert max(m["ratio"]) > RATIO_FLOOR[law], m
+    assert max(m["ratio"]) > RATIO_FLOOR, m
     assert m["bound_rad_s"] == pytest.approx(fk.omega_bounds())
 
 
