@@ -74,7 +74,8 @@ def wcet_bound(elf: Path, function: str, target=None) -> wcet.Result:
     """The static worst-case cycles of ``function`` in the linked ``elf``
     (:mod:`symquad.codegen.wcet`, leaves from the target's cost table)."""
     return wcet.Program(elf, costtable.load(target), costtable.load_constant(target),
-                        costtable.load_not_subnormal(target)).bound(function)
+                        costtable.load_not_subnormal(target),
+                        costtable.load_ns_results(target)).bound(function)
 
 
 def kernel_symbol(elf: Path, law: str) -> str | None:

@@ -46,7 +46,37 @@ def float_literal(x: float) -> str:
     return s + "f"
 
 
-PRELUDE = """\
+FP_MODE = """\
+/* The float environment of the firmware's arithmetic.  The AVR's soft-float routines
+ * (codegen/targets/atmega2560/templates/fplib.S) round to nearest even and flush every tiny
+ * result to the zero of its sign (tininess after rounding; subnormal operands exact): on the
+ * host build, an x86 SSE unit computes the same bits with MXCSR.FTZ set, DAZ clear, rounding to
+ * nearest and every exception masked.  SYMQUAD_FP_MODE(), the first statement of every public
+ * function that computes in float, sets that mode and restores the caller's on every return
+ * (a cleanup variable): the process's own float code (the Python bindings' plant, numpy) keeps
+ * gradual underflow.  Empty on the AVR. */
+#if defined(__AVR__)
+#define SYMQUAD_FP_MODE() ((void)0)
+#elif defined(__GNUC__) && defined(__SSE_MATH__) && (defined(__x86_64__) || defined(__i386__))
+#include <xmmintrin.h>
+static inline unsigned int symquad_fp_enter(void)
+{
+  unsigned int csr = _mm_getcsr();
+  _mm_setcsr((csr | 0x9F80u) & ~0x6040u);   /* FTZ (bit 15), masks (7..12); not DAZ (6), RC = 0 */
+  return csr;
+}
+static inline void symquad_fp_leave(const unsigned int *csr) { _mm_setcsr(*csr); }
+#define SYMQUAD_FP_MODE() \\
+  unsigned int symquad_fp_csr_ __attribute__((cleanup(symquad_fp_leave))) = symquad_fp_enter()
+#else
+#error "symquad: the host build flushes tiny float results as the AVR's runtime does only on an x86 SSE unit (MXCSR.FTZ)"
+#endif
+"""
+"""The host build's float mode (flush-to-zero like the AVR's fplib.S), first in the internal
+header; :data:`FP_MODE_STMT` opens each public function that computes in float."""
+FP_MODE_STMT = "SYMQUAD_FP_MODE();"
+
+PRELUDE = FP_MODE + """\
 /* Comparisons with a non-negative constant on the IEEE-754 bit patterns: for c >= 0 and any
  * finite x, x < c exactly when (int32)bits(x) < (int32)bits(c) (negative x have negative
  * patterns, non-negative ones are ordered like the integers).  A 32-bit integer compare
@@ -79,48 +109,6 @@ static inline float symquad_max_c(float x, float c)
   int32_t b = symquad_bits(x);
   return (b > symquad_bits(c) || symquad_isnan_bits(b)) ? x : c;
 }
-/* x * c for c = +-2^k (k = -8..8, k != 0), the same value as the float multiply: where x and the
- * result are normal numbers, k added to the exponent field (integer ops), else the multiply */
-static inline float symquad_mul_2k(float x, float c, int8_t k)
-{
-  union { float f; uint32_t u; } b;
-  uint8_t e;
-  b.f = x;
-  e = (uint8_t)((uint8_t)((uint8_t)(b.u >> 24) << 1) | (uint8_t)((uint8_t)(b.u >> 16) >> 7));
-  if (e == 0 || e == 255 || (k > 0 ? e > (uint8_t)(254 - k) : e <= (uint8_t)(-k))) return x * c;
-  b.u += (uint32_t)(int32_t)k << 23;
-  if (symquad_bits(c) < 0) b.u ^= 0x80000000UL;
-  return b.f;
-}
-/* *x = symquad_ftz(*x) * 0.5f in place, the same value as the float multiply: on the float's two
- * top bytes (little-endian: p[3] = sign and exponent bits 7..1, bit 7 of p[2] = exponent bit 0)
- * where x is normal and its half too (biased exponent 2..254: 1 taken from the exponent field),
- * a zero kept, a subnormal flushed to the zero of its sign, anything else (a subnormal half,
- * inf, NaN) multiplied */
-#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
-#error "symquad: symquad_halve and symquad_nonfinite read a float's bytes little-endian (the AVR's and the hosts' order)"
-#endif
-static inline void symquad_halve(float *x)
-{
-  uint8_t *p = (uint8_t *)x;
-  uint8_t hi = (uint8_t)(p[3] & 0x7Fu), lo = p[2];
-  if (lo & 0x80u) {                    /* odd exponent: 3..253 lose their low bit */
-    if (hi != 0u && hi != 0x7Fu) {
-      p[2] = (uint8_t)(lo & 0x7Fu);
-      return;
-    }
-  } else if (hi != 0u) {               /* even exponent 2..254: borrow from the high bits */
-    p[2] = (uint8_t)(lo | 0x80u);
-    p[3] = (uint8_t)(p[3] - 1u);
-    return;
-  } else {                             /* exponent 0: +-0 stays, a subnormal becomes the zero */
-    p[2] = 0u;                         /* of its sign (symquad_ftz's value, halved: no */
-    p[1] = 0u;                         /* subnormal operand in the multiply) */
-    p[0] = 0u;
-    return;
-  }
-  *x = *x * 0.5f;
-}
 /* x, or a zero of x's sign where x is subnormal (exponent field 0): how a law's kernel reads
  * each input, so that no subnormal operand reaches avr-libc's soft-float routines (their slow
  * normalisation paths, up to 3x a multiply's usual cycles); identical on the host build.  The
@@ -147,6 +135,49 @@ static inline float symquad_ftz(float x)
     b.u &= 0x80000000UL;
   return b.f;
 #endif
+}
+/* x * c for c = +-2^k (k = -8..8, k != 0), the same value as the float multiply: where x and the
+ * result are normal numbers, k added to the exponent field (integer ops), read back through
+ * symquad_ftz (a normal number unchanged: on the AVR the static bound sees a value that is not
+ * subnormal, codegen/wcet.py), else the multiply */
+static inline float symquad_mul_2k(float x, float c, int8_t k)
+{
+  union { float f; uint32_t u; } b;
+  uint8_t e;
+  b.f = x;
+  e = (uint8_t)((uint8_t)((uint8_t)(b.u >> 24) << 1) | (uint8_t)((uint8_t)(b.u >> 16) >> 7));
+  if (e == 0 || e == 255 || (k > 0 ? e > (uint8_t)(254 - k) : e <= (uint8_t)(-k))) return x * c;
+  b.u += (uint32_t)(int32_t)k << 23;
+  if (symquad_bits(c) < 0) b.u ^= 0x80000000UL;
+  return symquad_ftz(b.f);
+}
+/* *x = symquad_ftz(*x) * 0.5f in place, the same value as the float multiply of the firmware's
+ * arithmetic (tiny results flushed, SYMQUAD_FP_MODE), on the float's two top bytes only
+ * (little-endian: p[3] = sign and exponent bits 7..1, bit 7 of p[2] = exponent bit 0): where x is
+ * normal and its half too (biased exponent 2..254: 1 taken from the exponent field); a zero of
+ * x's sign where x is subnormal or zero (flushed) or its half is tiny (exponent 1: flushed); an
+ * infinity or NaN kept (x * 0.5 is x for an infinity, a NaN for a NaN): no float operation */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
+#error "symquad: symquad_halve and symquad_nonfinite read a float's bytes little-endian (the AVR's and the hosts' order)"
+#endif
+static inline void symquad_halve(float *x)
+{
+  uint8_t *p = (uint8_t *)x;
+  uint8_t hi = (uint8_t)(p[3] & 0x7Fu), lo = p[2];
+  if (lo & 0x80u) {                    /* odd exponent: 3..253 lose their low bit */
+    if (hi == 0x7Fu) return;           /* 255: an infinity or NaN stays */
+    if (hi != 0u) {
+      p[2] = (uint8_t)(lo & 0x7Fu);
+      return;
+    }
+  } else if (hi != 0u) {               /* even exponent 2..254: borrow from the high bits */
+    p[2] = (uint8_t)(lo | 0x80u);
+    p[3] = (uint8_t)(p[3] - 1u);
+    return;
+  }
+  p[2] = 0u;                           /* exponent 0 (a zero, a subnormal) or 1 (a tiny half): */
+  p[1] = 0u;                           /* the zero of x's sign */
+  p[0] = 0u;
 }
 /* 1 when *x is infinite or NaN (exponent bits all ones), read from its two top bytes only
  * (little-endian: p[3] holds exponent bits 7..1, bit 7 of p[2] bit 0) */

@@ -187,7 +187,7 @@ def measure(routine: str, target=None, work: Path | None = None) -> dict:
     rng = np.random.default_rng(SEED)
     pairs = operand_classes(routine, rng)
     expr, _ = ROUTINES[routine]
-    worst, cyc = (0, None), []
+    worst, cyc, tiny, ns = (0, None), [], 0, (0, None)
     with tempfile.TemporaryDirectory(prefix="symquad-costs-") as tmp:
         d = Path(work or tmp)
         for c in range(0, len(pairs), PER_ELF):
@@ -203,8 +203,23 @@ def measure(routine: str, target=None, work: Path | None = None) -> dict:
                 cyc.append(s["kernel_cycles"])
                 if s["kernel_cycles"] > worst[0]:
                     worst = (s["kernel_cycles"], (a, b))
-    return {"cycles": worst[0], "worst_operands": [f"{worst[1][0]:#010x}", f"{worst[1][1]:#010x}"],
-            "vectors": len(pairs), "min": min(cyc)}
+                if routine in FLOAT_RESULTS:
+                    tiny += not not_subnormal(struct.unpack("<I", s["out"][:4])[0])
+                if not_subnormal(a) and (ROUTINES[routine][1] == 1 or not_subnormal(b)) and \
+                        s["kernel_cycles"] > ns[0]:
+                    ns = (s["kernel_cycles"], (a, b))
+    out = {"cycles": worst[0], "worst_operands": [f"{worst[1][0]:#010x}", f"{worst[1][1]:#010x}"],
+           "vectors": len(pairs), "min": min(cyc)}
+    if routine in FLOAT_RESULTS:
+        out["subnormal_results"] = tiny
+    out["ns"] = ns      # the worst where no operand is subnormal (build_table merges it)
+    return out
+
+
+FLOAT_RESULTS = ("__addsf3", "__subsf3", "__mulsf3", "__divsf3", "sqrt", "__floatunsisf")
+"""The routines whose result is a float: :func:`measure` counts its subnormal results over the
+operand classes (none for a flushing runtime, fplib.S, and for sqrt and the conversion, whose
+results are never subnormal)."""
 
 
 # A known constant operand (the generated code loads its constants with ldi right before the
@@ -274,7 +289,7 @@ def _nested(routine: str, expr: str, cs: list[int], xs: list[int], tgt, d: Path,
     return [s["kernel_cycles"] for s in steps]
 
 
-_OPS = {"__mulsf3": "*", "__divsf3": "/"}
+_OPS = {"__mulsf3": "*", "__divsf3": "/", "__addsf3": "+", "__subsf3": "-"}
 
 
 def measure_constant(routine: str, position: int, target=None, exponents=None) -> dict:
@@ -306,7 +321,7 @@ def measure_constant(routine: str, position: int, target=None, exponents=None) -
             "vectors": len(xs) * len(CONST_MANT) * (hi - lo + 1)}
 
 
-NS_ROUTINES = ("__mulsf3", "__divsf3", "sqrt")
+NS_ROUTINES = ("__addsf3", "__subsf3", "__mulsf3", "__divsf3", "sqrt")
 
 
 def measure_not_subnormal(routine: str, target=None) -> dict:
@@ -377,6 +392,14 @@ def load_constant(target=None) -> dict:
     return out
 
 
+def load_ns_results(target=None) -> frozenset[str]:
+    """The routines none of whose results over the table's operand classes is subnormal (a
+    flushing runtime's add, subtract, multiply and divide; sqrt; the conversion): their results
+    are known not to be subnormal (the static analysis' ``NS``), whatever the operands."""
+    t = json.loads(path(target).read_text())["routines"]
+    return frozenset(r for r, e in t.items() if e.get("subnormal_results") == 0)
+
+
 def load_not_subnormal(target=None) -> dict[str, int]:
     """routine -> worst-case cycles where no operand is subnormal."""
     t = json.loads(path(target).read_text())["routines"]
@@ -389,7 +412,15 @@ def build_table(target=None) -> dict:
     for r, positions in CONST_ROUTINES.items():
         routines[r]["constant_operand"] = [measure_constant(r, k, tgt) for k in positions]
     for r in NS_ROUTINES:
+        # over the not-subnormal operand grid and the routine's own classes' not-subnormal
+        # vectors (for add and subtract: every exponent difference and cancellation depth)
         routines[r]["not_subnormal"] = measure_not_subnormal(r, tgt)
+        c, ops = routines[r]["ns"]
+        if c > routines[r]["not_subnormal"]["cycles"]:
+            routines[r]["not_subnormal"]["cycles"] = c
+            routines[r]["not_subnormal"]["worst_operands"] = [f"{ops[0]:#010x}", f"{ops[1]:#010x}"]
+    for e in routines.values():
+        e.pop("ns", None)
     return {"target": tgt.name, "toolchain": toolchain(tgt), "simulator": "simavr (libsimavr), cycle-exact",
             "method": "codegen/costtable.py: max over operand classes, seed %d" % SEED,
             "cycles": "the routine's first instruction to its return, the call not included",

@@ -520,7 +520,7 @@ def estimate_block(lk: LawKernel) -> str:
            "each one's memberships computed once */"]
     out += [f"fz_i[{u}] = {names[key]}(fz_x[{j}], fz_mu[{u}]);" for u, (j, key) in enumerate(distinct)]
     # lazy decay: the stored centres times their scale (η̂ = s·x)
-    scale = f"state[{lk.scale}] * " if lk.lazy else ""
+    scale = f"symquad_ftz(state[{lk.scale}]) * " if lk.lazy else ""   # read as every input
     for b, rb in enumerate(lk.bases):
         off = rb.offset
         u0, u1 = per_base[b]
@@ -585,7 +585,7 @@ def _lazy_update_block(lk: LawKernel) -> str:
     rb0 = lk.bases[0]
     runs = ranges(lk.centres)
     out = ["/* the centres decay lazily: eta = scale * x, the scale carries keep (one multiplication) */",
-           f"fz_s = state[{S}] * fz_keep[0];",
+           f"fz_s = symquad_ftz(state[{S}]) * fz_keep[0];",
            "if (x_next != state) {"]
     out += [f"  for (fz_k = {a}; fz_k < {b}; ++fz_k) x_next[fz_k] = state[fz_k];" for a, b in runs]
     out += ["}",

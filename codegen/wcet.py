@@ -137,12 +137,47 @@ class State:
     def join(self, o):
         if self.sp != o.sp:
             raise WcetError(f"paths join with different stack pointers ({self.sp:#x}, {o.sp:#x})")
-        self.regs = [_join(a, b) for a, b in zip(self.regs, o.regs)]
+        regs = [_join(a, b) for a, b in zip(self.regs, o.regs)]
+        # a float not subnormal on both paths (an NS value on one, a constant on the other: a
+        # select) stays NS: registers r(n)..r(n+3) from an even n, as avr-gcc allocates them
+        n = 0
+        while n <= 28:
+            if _ns_window(self.regs[n:n + 4]) and _ns_window(o.regs[n:n + 4]) and \
+                    not all(isinstance(b, int) for b in regs[n:n + 4]):
+                regs[n:n + 4] = [("f", "NS", k) for k in range(4)]
+                n += 4
+            else:
+                n += 2
+        mem = {k: _join(v, o.mem.get(k)) for k, v in self.mem.items()
+               if _join(v, o.mem.get(k)) is not TOP}
+        for a in sorted(k for k, v in self.mem.items() if _sym(v) and v[:3] == ("f", "NS", 0)):
+            w1 = [self.mem.get(a + k) for k in range(4)]
+            w2 = [o.mem.get(a + k) for k in range(4)]
+            if _ns_window(w1) and _ns_window(w2):
+                for k in range(4):
+                    mem[a + k] = ("f", "NS", k)
+        for a in sorted(k for k, v in o.mem.items() if _sym(v) and v[:3] == ("f", "NS", 0)):
+            w1 = [self.mem.get(a + k) for k in range(4)]
+            w2 = [o.mem.get(a + k) for k in range(4)]
+            if _ns_window(w1) and _ns_window(w2):
+                for k in range(4):
+                    mem[a + k] = ("f", "NS", k)
+        self.regs = regs
         self.flags = {k: v for k, v in self.flags.items() if o.flags.get(k) == v}
-        self.mem = {k: _join(v, o.mem.get(k)) for k, v in self.mem.items()
-                    if _join(v, o.mem.get(k)) is not TOP}
+        self.mem = mem
         if o.cycles > self.cycles:
             self.cycles, self.path = o.cycles, o.path
+
+
+def _ns_window(v) -> bool:
+    """Four bytes that are a float known not to be subnormal: an ``NS`` value's bytes 0..3 in
+    order, or the bits of a normal number, a zero, an infinity or a NaN."""
+    if len(v) != 4:
+        return False
+    if all(isinstance(b, int) for b in v):
+        bits = v[0] | (v[1] << 8) | (v[2] << 16) | (v[3] << 24)
+        return (bits >> 23) & 0xFF != 0 or bits & 0x7FFFFF == 0
+    return all(_sym(b) and b[0] == "f" and b[1] == "NS" and b[2] == k for k, b in enumerate(v))
 
 
 def _join(a, b):
@@ -166,7 +201,7 @@ class Program:
     """A linked ELF: its code, its function symbols and the leaf costs of its target."""
 
     def __init__(self, elf: Path, costs: dict[str, int], constant: dict | None = None,
-                 not_subnormal: dict | None = None):
+                 not_subnormal: dict | None = None, ns_results=frozenset()):
         self.elf = Path(elf)
         self.code = disassemble(elf)
         self.costs = dict(costs)
@@ -174,6 +209,8 @@ class Program:
         self.constant = constant or {}
         # routine -> worst case where no operand is subnormal
         self.not_subnormal = dict(not_subnormal or {})
+        # routines whose result is never subnormal (a flushing runtime's arithmetic, sqrt)
+        self.ns_results = frozenset(ns_results)
         syms = avr.symbols(elf)
         self.funcs = {n: (a, s) for n, (a, s, t) in syms.items() if t in "tTwW"}
         self.by_addr: dict[int, str] = {}
@@ -363,11 +400,12 @@ class Analysis:
           or zero, infinity, NaN)."""
         args = [_float_arg(st.regs, ARGS[k]) for k in range(2 if name != "sqrt" else 1)]
         c = self.prog.costs[name]
-        ns = all(a == "NS" or isinstance(a, int) for a in args)
-        if ns and name in self.prog.not_subnormal and not any(isinstance(a, int) for a in args):
+        ns = all(a == "NS" or (isinstance(a, int) and _ns_window(
+            [(a >> (8 * k)) & 0xFF for k in range(4)])) for a in args)
+        if ns and name in self.prog.not_subnormal:
             c = min(c, self.prog.not_subnormal[name])
         table = self.prog.constant.get(name, {})
-        result = "NS" if name == "sqrt" else None
+        result = "NS" if name == "sqrt" or name in self.prog.ns_results else None
         for pos, a in enumerate(args):
             if not isinstance(a, int):
                 continue

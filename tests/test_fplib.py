@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from symquad.codegen import avr, costtable, generate, targets
+from symquad.codegen import avr, c_printer, costtable, generate, targets
 
 pytestmark = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc missing")
 
@@ -163,7 +163,7 @@ int main(void)
     a = va;
     b = vb;
 """ + costtable.TIMED % {"expr": "OP"}      # the cost table's own timed call and end
-HOST_MAIN = r"""
+HOST_MAIN = c_printer.FP_MODE + r"""
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -171,6 +171,7 @@ HOST_MAIN = r"""
 int main(int argc, char **argv)
 {
   uint32_t k, n = (uint32_t)strtoul(argv[1], 0, 10);
+  SYMQUAD_FP_MODE();        /* the host build's mode: tiny results flushed, like fplib.S */
   for (k = 0; k < n; ++k) {
     volatile float va, vb;
     float r;
@@ -223,11 +224,16 @@ def _compare(tmp_path, gen: str, pair: str, op: str, n: int) -> list[int]:
     return list(want)
 
 
+def _is_subnormal(w: int) -> bool:
+    return (w >> 23) & 0xFF == 0 and w & 0x7FFFFF != 0
+
+
 def _classes_reached(want):
-    """NaN, infinities, subnormal results, exact zeros of both signs."""
+    """NaN, infinities, exact zeros of both signs, and no subnormal result (flushed: FTZ)."""
     for cls in (lambda w: _is_nan(w), lambda w: w & 0x7FFFFFFF == 0x7F800000,
-                lambda w: (w >> 23) & 0xFF == 0 and w & 0x7FFFFF, lambda w: w == 0, lambda w: w == 0x80000000):
+                lambda w: w == 0, lambda w: w == 0x80000000):
         assert sum(map(cls, want)) >= 20
+    assert not any(map(_is_subnormal, want))
 
 
 @pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
@@ -266,3 +272,96 @@ def test_firmware_calls_the_runtime(tmp_path):
     assert not {"__addsf3x", "__mulsf3x", "__divsf3x"} & set(syms)   # avr-libc's are not linked
     assert costtable.toolchain(TGT)["runtime_sha256"] == \
         __import__("json").loads(costtable.path(TGT).read_text())["toolchain"]["runtime_sha256"]
+
+
+# ---------------------------------------------------------------------------------------------
+# The flush's edge: results within a few units of the least normal 2^-126, where a tiny result
+# is flushed and one whose rounding to 24 bits (exponent unbounded) carries to 2^-126 is kept
+# (x86's tininess after rounding, which the host build's MXCSR.FTZ applies).
+LEAST = 2.0 ** -126
+EDGE_TARGETS = (LEAST * (1 - 2.0 ** -23), LEAST * (1 - 2.0 ** -24), LEAST * (1 - 1.5 * 2.0 ** -25),
+                LEAST * (1 - 2.0 ** -25), LEAST * (1 - 2.0 ** -26), LEAST, LEAST * (1 + 2.0 ** -24))
+TABLE = r"""#include <stdint.h>
+#if defined(__AVR__)
+#include <avr/pgmspace.h>
+#define RD(p) pgm_read_dword(p)
+#else
+#define PROGMEM
+#define RD(p) (*(p))
+#endif
+static const uint32_t tab[%(n)d][3] PROGMEM = {%(rows)s};
+static int tpair(uint32_t k, uint32_t *pa, uint32_t *pb)
+{
+  *pa = RD(&tab[k][0]);
+  *pb = RD(&tab[k][1]);
+  return (int)RD(&tab[k][2]);
+}
+"""
+
+
+def _f32(x: float) -> int:
+    return struct.unpack("<I", struct.pack("<f", x))[0]
+
+
+def _edge_pairs(op: str, n: int = 50, seed: int = 20261220) -> list[tuple[int, int, int]]:
+    """Operand pairs whose exact result lies at the flush's edge: for each of ``n`` seeded first
+    operands (normal over every exponent that allows it, and subnormal), the second chosen so
+    that the result is each of EDGE_TARGETS (either sign), then moved by up to 3 units; for the
+    sum, differences on the 2^-149 grid that land exactly at and below 2^-126."""
+    import numpy as np
+    rng = np.random.default_rng(seed)
+    out = []
+    if op in ("mul", "div"):
+        for k in range(n):
+            e = int(rng.integers(0, 254)) if k % 4 else 0          # every 4th a subnormal
+            a = (e << 23) | int(rng.integers(1, 1 << 23)) | (int(rng.integers(0, 2)) << 31)
+            av = float(np.frombuffer(struct.pack("<I", a), "<f4")[0])
+            for t in EDGE_TARGETS:
+                bv = t / av if op == "mul" else av / t
+                if not (0 < abs(bv) < 3.4e38):
+                    continue
+                b0 = _f32(bv)
+                for d in (-3, -2, -1, 0, 1, 2, 3):
+                    b = (b0 + d) & 0xFFFFFFFF
+                    if (b >> 23) & 0xFF not in (0xFF,):
+                        out.append((a, b ^ (int(rng.integers(0, 2)) << 31), 0))
+    else:
+        for k in range(n):
+            ai = int(rng.integers(1 << 23, 1 << 25))               # a / 2^-149
+            for xi in (1 << 23, (1 << 23) + 1, (1 << 23) - 1, 1 << 22, 1, 0, -1, -(1 << 23)):
+                bi = ai - xi                                       # a - b = x 2^-149, exact
+                if bi <= 0 or bi >= (1 << 25) or (bi >= 1 << 24 and bi & 1):
+                    continue
+                a, b = _f32(ai * 2.0 ** -149), _f32(bi * 2.0 ** -149)
+                s = int(rng.integers(0, 2)) << 31
+                out += [(a ^ s, b ^ s, 1), (a ^ s, b ^ s ^ 0x80000000, 0), (b ^ s, a ^ s, 1)]
+    return out
+
+
+@pytest.mark.parametrize("op", ["mul", "div", "add"])
+def test_flush_edge_bit_exact_with_host(tmp_path, op):
+    """At the least normal the AVR's result is the host's under MXCSR.FTZ bit for bit: tiny
+    results, exact ones included, are zeros of their sign, a product whose rounding to 24 bits
+    carries to 2^-126 is 2^-126 (where gradual underflow and the flush round differently, both
+    outcomes occur), no result is subnormal."""
+    pairs = _edge_pairs(op)
+    rows = ",".join(f"{{{a:#x}UL,{b:#x}UL,{s}UL}}" for a, b, s in pairs)
+    expr = {"mul": "(void)sub, a * b", "div": "(void)sub, a / b", "add": "sub ? a - b : a + b"}[op]
+    want = _compare(tmp_path, TABLE % {"n": len(pairs), "rows": rows}, "tpair(k, pa, pb)", expr,
+                    len(pairs))
+    assert not any(map(_is_subnormal, want))
+    least = sum(w & 0x7FFFFFFF == 0x00800000 for w in want)
+    zeros = sum(w & 0x7FFFFFFF == 0 for w in want)
+    assert least >= 50 and zeros >= 50, (least, zeros)
+    assert {w >> 31 for w in want if w & 0x7FFFFFFF == 0} == {0, 1}    # zeros of both signs
+    if op == "mul":
+        # the results that gradual underflow rounds to 2^-126 and the flush zeroes (exact
+        # value in [1 - 2^-24, 1 - 2^-25) 2^-126), and those kept by the rounding's carry
+        import numpy as np
+        exact = [abs(float(np.float64(np.frombuffer(struct.pack("<I", a), "<f4")[0]))
+                     * float(np.frombuffer(struct.pack("<I", b), "<f4")[0])) for a, b, _ in pairs]
+        lo, hi = LEAST * (1 - 2.0 ** -24), LEAST * (1 - 2.0 ** -25)
+        between = [w for x, w in zip(exact, want) if lo <= x < hi]
+        carried = [w for x, w in zip(exact, want) if hi <= x < LEAST]
+        assert between and all(w & 0x7FFFFFFF == 0 for w in between)
+        assert carried and all(w & 0x7FFFFFFF == 0x00800000 for w in carried)

@@ -312,15 +312,16 @@ def test_no_product_changes_without_two_shared_factors(tmp_path, rng):
 def _prelude_lib(tmp_path):
     src = ["#include <math.h>", "#include <stdint.h>", c_printer.PRELUDE,
            "void halve_all(float *x, long n) { long i; for (i = 0; i < n; ++i) symquad_halve(x + i); }",
+           "void mul_all(float *x, float c, long n) { long i; SYMQUAD_FP_MODE(); for (i = 0; i < n; ++i) x[i] = x[i] * c; }",
            "void nonfinite_all(const float *x, uint8_t *y, long n) { long i; for (i = 0; i < n; ++i) y[i] = symquad_nonfinite(x + i); }",
            "void from_bits(const uint32_t *b, float *y, long n) { long i; for (i = 0; i < n; ++i) y[i] = symquad_float(b[i]); }"]
     return compiled.compile_c("\n".join(src), tmp_path, "prelude", ("-Wno-unused-function",))
 
 
 def test_the_byte_helpers_equal_the_float_operations(tmp_path, rng):
-    """symquad_halve = ftz(x)·0.5 bit for bit, ftz = a subnormal as the zero of its sign (the
-    exponent path for normal halves, the multiply for subnormal halves of normal numbers, ±0
-    kept, inf and NaN through the multiply); symquad_nonfinite = not
+    """symquad_halve = ftz(ftz(x)·0.5) bit for bit, ftz = a subnormal as the zero of its sign
+    (the firmware's flushing multiply: the exponent path for normal halves, the zero of x's sign
+    for tiny halves of normal numbers, ±0 kept, inf kept, a NaN a NaN); symquad_nonfinite = not
     isfinite; symquad_float inverts the bit view.  Every exponent, both signs, edge mantissas."""
     lib = _prelude_lib(tmp_path)
     fp, bp = ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_uint8)
@@ -335,8 +336,10 @@ def test_the_byte_helpers_equal_the_float_operations(tmp_path, rng):
     lib.halve_all(y.ctypes.data_as(fp), ctypes.c_long(len(y)))
     sub = (bits & 0x7F800000) == 0
     ftz = np.where(sub, bits & 0x80000000, bits).astype(np.uint32).view(F32)
-    with np.errstate(invalid="ignore"):
-        assert _same_bits(y, ftz * F32(0.5))
+    want = ftz.copy()            # the multiply of the host build's float mode (FTZ, as the AVR's)
+    lib.mul_all(want.ctypes.data_as(fp), ctypes.c_float(0.5), ctypes.c_long(len(want)))
+    assert _same_bits(y, want)
+    assert ((((bits >> 23) & 0xFF) == 1) & ((bits & 0x7FFFFF) != 0)).sum() > 50   # tiny halves
     assert (sub & ((bits & 0x7FFFFF) != 0)).sum() > 50            # subnormals among the inputs
     exact = (((bits >> 23) & 0xFF) >= 2) & (((bits >> 23) & 0xFF) <= 254)
     assert exact.sum() > 100_000 and (~exact).sum() > 1000      # both paths taken

@@ -1,8 +1,9 @@
-; IEEE-754 binary32 add, subtract, multiply and divide, round to nearest even, gradual underflow
-; (subnormal operands and results exact, as the host computes them): symquad's replacement of
-; avr-libc's __addsf3, __subsf3, __mulsf3 and __divsf3, with every shift by whole bytes (a move)
-; and at most 7 single bits (steps of 4, 2 and 1), so that the worst case lies close to the
-; typical one.
+; IEEE-754 binary32 add, subtract, multiply and divide, round to nearest even, results that
+; are tiny flushed to a zero of their sign (as an x86 SSE unit computes with MXCSR.FTZ set, the
+; host build's mode: tininess after rounding, exact tiny results flushed too; subnormal operands
+; are exact, no DAZ): symquad's replacement of avr-libc's __addsf3, __subsf3, __mulsf3 and
+; __divsf3, with every shift by whole bytes (a move) and at most 7 single bits (steps of 4, 2
+; and 1), so that the worst case lies close to the typical one.  No result is subnormal.
 ; avr-gcc ABI: a in r25:r22, b in r21:r18, the result in r25:r22; r18-r27, r30, r31, r0 and T
 ; are clobbered, r1 (zero) is kept (restored to zero after the hardware multiplies).
 ; Registers of the adder: r26 the result's exponent, r27 the exponent difference, r30 the guard
@@ -219,7 +220,7 @@ __addsf3:
 	breq .Lfa_inf
 .Lfa_pack:
 	sbrs r24, 7
-	clr r26			; no leading one (exponent 1): subnormal, exponent field 0
+	rjmp .Lfa_flush		; no leading one (exponent 1): a tiny sum (exact), flushed
 	lsl r24
 	lsr r26
 	ror r24
@@ -256,26 +257,32 @@ __addsf3:
 	clr r22
 	ret
 .Lfa_tiny:
-	; a (and so b) zero or subnormal: the magnitudes' bit patterns add and subtract exactly
-	; (a carry into the exponent field is the normal result)
+	; a (and so b) zero or subnormal: a sum of like signs is the magnitudes' bit patterns added
+	; (a carry into the exponent field is the normal result), else tiny: a zero of the sign T;
+	; a difference is tiny or zero: +0 where |a| = |b|, else a zero of the sign T
 	sbrc r0, 7
 	rjmp 14f
 	add r22, r18
 	adc r23, r19
 	adc r24, r20
+	sbrs r24, 7
+	rjmp .Lfa_flush
 	clr r25
 	bld r25, 7
 	ret
-14:	sub r22, r18
-	sbc r23, r19
-	sbc r24, r20
+14:	cp r22, r18
+	cpc r23, r19
+	cpc r24, r20
+	brne .Lfa_flush
+	rjmp .Lfa_zero
+.Lfa_flush:
+	; a tiny result: the zero of the result's sign T
 	clr r25
-	mov r27, r22
-	or r27, r23
-	or r27, r24
-	breq 15f
+	clr r24
+	clr r23
+	clr r22
 	bld r25, 7
-15:	ret
+	ret
 .Lfa_special:
 	; a is infinite or NaN (|a| >= |b|)
 	mov r30, r24
@@ -299,8 +306,8 @@ __addsf3:
 
 ; __mulsf3: the exact 48-bit product of the significands (nine hardware 8x8 multiplies, column
 ; by column), one normalisation bit, then the rounding of the adder (below its guard byte and
-; sticky); subnormal operands are normalised first (whole bytes, then bits), a subnormal result
-; is shifted right by whole bytes and at most 7 bits (4, 2, 1) before that one rounding.
+; sticky); subnormal operands are normalised first (whole bytes, then bits), a tiny result is
+; flushed (.Lfm_denorm).
 	.global __mulsf3
 	.type __mulsf3, @function
 __mulsf3:
@@ -506,69 +513,25 @@ __mulsf3:
 	breq .Lfm_denorm
 	rjmp .Lfa_round
 .Lfm_denorm:
-	; a subnormal result: right by s = 1 - exponent, then exponent 1 (field 0 unless the
-	; rounding carries into the leading bit); s >= 25 is below half the least subnormal: zero
-	ldi r26, 1
-	clr r27
-	sub r26, r18
-	sbc r27, r19
-	tst r27
+	; a tiny result (exponent < 1), flushed to the zero of its sign, but for exponent 0 and a
+	; significand that the rounding to 24 bits (exponent unbounded) carries to 2^1: the least
+	; normal 2^-126 (tininess after rounding, as x86's MXCSR.FTZ detects it): all ones and the
+	; guard's half bit set (round to nearest even: the tie rounds the odd significand up)
+	tst r19
+	brne .Lfm_zero		; exponent < 0
+	sbrs r30, 7
+	rjmp .Lfm_zero
+	mov r26, r22
+	and r26, r23
+	and r26, r24
+	cpi r26, 0xff
 	brne .Lfm_zero
-	cpi r26, 25
-	brsh .Lfm_zero
-	clr r21			; the bits out of the guard byte, then into sticky
-	sbrs r26, 0
-	rjmp 10f
-	lsr r24
-	ror r23
-	ror r22
-	ror r30
-	ror r21
-10:	sbrs r26, 1
-	rjmp 11f
-	lsr r24
-	ror r23
-	ror r22
-	ror r30
-	ror r21
-	lsr r24
-	ror r23
-	ror r22
-	ror r30
-	ror r21
-11:	sbrs r26, 2
-	rjmp 12f
-	lsr r24
-	ror r23
-	ror r22
-	ror r30
-	ror r21
-	lsr r24
-	ror r23
-	ror r22
-	ror r30
-	ror r21
-	lsr r24
-	ror r23
-	ror r22
-	ror r30
-	ror r21
-	lsr r24
-	ror r23
-	ror r22
-	ror r30
-	ror r21
-12:	or r31, r21
-13:	subi r26, 8
-	brcs 14f
-	or r31, r30
-	mov r30, r22
-	mov r22, r23
-	mov r23, r24
-	clr r24
-	rjmp 13b
-14:	ldi r26, 1
-	rjmp .Lfa_round
+	clr r22
+	clr r23
+	ldi r24, 0x80
+	clr r25
+	bld r25, 7
+	ret
 .Lfm_zero:
 	clr r25
 	clr r24
