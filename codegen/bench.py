@@ -221,7 +221,10 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                      # the worst path's runtime-routine calls and their cycles (the rest: the
                      # step's own instructions)
                      "wcet_path": bound.path if bound else None,
-                     "wcet_path_cycles": bound.path_cycles if bound else None}
+                     "wcet_path_cycles": bound.path_cycles if bound else None,
+                     # of those, the calls with an operand not known not to be subnormal
+                     # (charged over every operand class)
+                     "wcet_unproven": bound.unproven if bound else None}
             if baseline:
                 bsteps = []
                 for c in range(0, len(vectors), per_elf):

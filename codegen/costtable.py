@@ -406,21 +406,31 @@ def load_not_subnormal(target=None) -> dict[str, int]:
     return {r: e["not_subnormal"]["cycles"] for r, e in t.items() if "not_subnormal" in e}
 
 
+def entry(routine: str, target=None, constant: bool = True) -> dict:
+    """The table's entry of one routine: its worst case over its operand classes
+    (:func:`measure`), where NS_ROUTINES has it the worst case over not-subnormal operands (the
+    not-subnormal grid, :func:`measure_not_subnormal`, and the routine's own classes'
+    not-subnormal vectors: for add and subtract every exponent difference and cancellation
+    depth), the routine's worst case at least that (the grid's vectors are its vectors too);
+    with ``constant`` the figures for a known constant operand (:func:`measure_constant`)."""
+    tgt = _target(target)
+    e = measure(routine, tgt)
+    c, ops = e.pop("ns")
+    if routine in NS_ROUTINES:
+        ns = measure_not_subnormal(routine, tgt)
+        if c > ns["cycles"]:
+            ns["cycles"], ns["worst_operands"] = c, [f"{ops[0]:#010x}", f"{ops[1]:#010x}"]
+        if ns["cycles"] > e["cycles"]:
+            e["cycles"], e["worst_operands"] = ns["cycles"], ns["worst_operands"]
+        e["not_subnormal"] = ns
+    if constant and routine in CONST_ROUTINES:
+        e["constant_operand"] = [measure_constant(routine, k, tgt) for k in CONST_ROUTINES[routine]]
+    return e
+
+
 def build_table(target=None) -> dict:
     tgt = _target(target)
-    routines = {r: measure(r, tgt) for r in ROUTINES}
-    for r, positions in CONST_ROUTINES.items():
-        routines[r]["constant_operand"] = [measure_constant(r, k, tgt) for k in positions]
-    for r in NS_ROUTINES:
-        # over the not-subnormal operand grid and the routine's own classes' not-subnormal
-        # vectors (for add and subtract: every exponent difference and cancellation depth)
-        routines[r]["not_subnormal"] = measure_not_subnormal(r, tgt)
-        c, ops = routines[r]["ns"]
-        if c > routines[r]["not_subnormal"]["cycles"]:
-            routines[r]["not_subnormal"]["cycles"] = c
-            routines[r]["not_subnormal"]["worst_operands"] = [f"{ops[0]:#010x}", f"{ops[1]:#010x}"]
-    for e in routines.values():
-        e.pop("ns", None)
+    routines = {r: entry(r, tgt) for r in ROUTINES}
     return {"target": tgt.name, "toolchain": toolchain(tgt), "simulator": "simavr (libsimavr), cycle-exact",
             "method": "codegen/costtable.py: max over operand classes, seed %d" % SEED,
             "cycles": "the routine's first instruction to its return, the call not included",

@@ -23,17 +23,26 @@ by 2^14 can.  A float read through ``symquad_ftz`` (the flushing law kernels' in
 recognised by its exact instruction sequence, :func:`_ftz_idiom`) is known not to be subnormal
 (``NS``, a tag on its four bytes that moves with them through registers and stack slots): a
 routine whose arguments are all ``NS`` costs the table's figure over not-subnormal operands, a
-constant's figure is the one over not-subnormal other operands; a result is ``NS`` where that
-follows from its operands (a square root always; an ``NS`` value times a constant of magnitude
-at least 1 or over one at most 1), every other result is unknown.
+constant's figure is the one over not-subnormal other operands; a result is ``NS`` where the
+routine never returns a subnormal (a flushing runtime, fplib.S, flushes tiny results to zero:
+its add, subtract, multiply and divide, and sqrt, as the cost table records, ``subnormal_results``
+0) or where that follows from its operands (an ``NS`` value times a constant of magnitude at
+least 1 or over one at most 1), every other result is unknown.  Where paths meet with an ``NS``
+float in one and a constant that is not subnormal in the other (a select: min, max, clamp), the
+float stays ``NS`` (four registers from an even one, as avr-gcc allocates a float, or four
+stack bytes).  A call whose operands are not all known not subnormal costs the figure over
+every operand class (``Result.unproven`` counts those on the worst path).
 
 What the bound assumes, beyond the instruction timings: avr-gcc's calling convention (a C
 function returns with r1 = 0 and the call-saved registers restored); the objects the step's
 pointer arguments reach lie outside the stack frames of the analysed calls (stores through
 them change no frame byte; a store through an address the analysis does not know forgets
 the whole memory); pointers into one object compare without wrapping around the address
-space; and the cost table's figures, the maxima over its operand classes (exhaustive over
-exponent differences and cancellation depths, sampled over significands).
+space; that the compiled code moves a float's four bytes together (an ``NS`` float assembled
+from bytes of two values is not one); and the cost table's figures, the maxima over its operand
+classes (exhaustive over exponent differences and cancellation depths, sampled over
+significands), and its record of which routines return no subnormal (the runtime's flush,
+bit-exact with the host's MXCSR.FTZ over every exponent pair, tests/test_fplib.py).
 """
 from __future__ import annotations
 
@@ -119,7 +128,8 @@ class State:
     mem: dict                   # data address -> value (missing: unknown)
     sp: int
     cycles: int
-    path: tuple = ()            # the leaf calls on the path these cycles come from
+    path: tuple = ()            # the leaf calls on the path these cycles come from (routine,
+    #                             cycles, operands known not subnormal)
 
     def copy(self):
         return State(list(self.regs), dict(self.flags), dict(self.mem), self.sp, self.cycles,
@@ -138,12 +148,13 @@ class State:
         if self.sp != o.sp:
             raise WcetError(f"paths join with different stack pointers ({self.sp:#x}, {o.sp:#x})")
         regs = [_join(a, b) for a, b in zip(self.regs, o.regs)]
-        # a float not subnormal on both paths (an NS value on one, a constant on the other: a
-        # select) stays NS: registers r(n)..r(n+3) from an even n, as avr-gcc allocates them
+        # a float not subnormal on both paths (an NS value on one, an NS value or a constant on
+        # the other: a select) stays NS: registers r(n)..r(n+3) from an even n, as avr-gcc
+        # allocates them (no known byte is lost: a tag joined with a byte is unknown anyway)
         n = 0
         while n <= 28:
-            if _ns_window(self.regs[n:n + 4]) and _ns_window(o.regs[n:n + 4]) and \
-                    not all(isinstance(b, int) for b in regs[n:n + 4]):
+            a, b = self.regs[n:n + 4], o.regs[n:n + 4]
+            if _ns_window(a) and _ns_window(b) and (_sym(a[0]) or _sym(b[0])):
                 regs[n:n + 4] = [("f", "NS", k) for k in range(4)]
                 n += 4
             else:
@@ -300,11 +311,14 @@ class Program:
         st = State(regs, {}, {}, 0x21FF - 3, 0)
         outs = a.run(self.funcs[name][0], st)
         worst = max(outs, key=lambda o: o.cycles)
-        path, leaf_cycles = {}, {}
-        for r, c in worst.path:
+        path, leaf_cycles, unproven = {}, {}, {}
+        for r, c, ns in worst.path:
             path[r] = path.get(r, 0) + 1
             leaf_cycles[r] = leaf_cycles.get(r, 0) + c
-        return Result(name, worst.cycles, dict(a.leaves), a.steps, path, leaf_cycles, frozenset(a.ftz))
+            if not ns:
+                unproven[r] = unproven.get(r, 0) + 1
+        return Result(name, worst.cycles, dict(a.leaves), a.steps, path, leaf_cycles,
+                      frozenset(a.ftz), unproven)
 
 
 @dataclasses.dataclass
@@ -316,6 +330,9 @@ class Result:
     path: dict = dataclasses.field(default_factory=dict)   # routine -> calls on the worst path
     path_cycles: dict = dataclasses.field(default_factory=dict)   # routine -> their cycles there
     flushes: frozenset = frozenset()    # addresses of the flushed reads (symquad_ftz) recognised
+    # routine -> calls on the worst path whose operands are not all known not to be subnormal
+    # (charged a figure over subnormal operands too)
+    unproven: dict = dataclasses.field(default_factory=dict)
 
 
 ADDRESS_ORDER_STEPS = 200_000  # abstract instructions of one call in address order before reverse post-order
@@ -386,18 +403,22 @@ class Analysis:
             raise WcetError(f"function at {entry:#x}: no path returns")
         return exits
 
-    def leaf_cost(self, name: str, st: State) -> tuple[int, str | None]:
+    def leaf_cost(self, name: str, st: State) -> tuple[int, str | None, bool]:
         """The routine's worst case from the cost table for what the analysis knows of its
-        arguments at the call, and the class of its result (``NS`` or None):
+        arguments at the call, the class of its result (``NS`` or None), and whether every
+        argument is known not to be subnormal:
 
         - a constant (all four bytes known): the table's figure for the constant's exponent,
           over every class of the other operand, or over the not-subnormal ones where the other
           argument is ``NS``;
         - ``NS`` (not subnormal: the value a flushed input read, :func:`_ftz_idiom`, or a result
-          below) for every argument: the routine's figure over not-subnormal operands;
-        - results: ``sqrt`` is never subnormal; an ``NS`` value times a constant of magnitude
-          at least 1, or over one of magnitude at most 1, is not either (|x c| >= |x| >= 2^-126
-          or zero, infinity, NaN)."""
+          below) or a constant that is not subnormal for every argument: the routine's figure
+          over not-subnormal operands;
+        - results: those of a routine in ``ns_results`` (none of its results over the cost
+          table's classes is subnormal: a flushing runtime's arithmetic, sqrt) are never
+          subnormal, whatever the operands; without it, an ``NS`` value times a constant of
+          magnitude at least 1, or over one of magnitude at most 1, is not either (|x c| >= |x|
+          >= 2^-126 or zero, infinity, NaN)."""
         args = [_float_arg(st.regs, ARGS[k]) for k in range(2 if name != "sqrt" else 1)]
         c = self.prog.costs[name]
         ns = all(a == "NS" or (isinstance(a, int) and _ns_window(
@@ -418,13 +439,13 @@ class Analysis:
                                      (e < 127 or (e == 127 and a & 0x7FFFFF == 0)))
             if other == "NS" and mag1 and (name == "__mulsf3" or pos == 1):
                 result = "NS"
-        return c, result
+        return c, result, ns
 
     def call(self, target: int, st: State, ret_pc: int, cost: int):
         name = self.prog.name_at(target)
         if name in self.prog.costs:
             self.leaves[name] = self.leaves.get(name, 0) + 1
-            leaf, cls = self.leaf_cost(name, st)
+            leaf, cls, ns = self.leaf_cost(name, st)
             s = st.copy()
             for r in CALL_USED:
                 s.regs[r] = TOP
@@ -434,7 +455,7 @@ class Analysis:
             s.regs[1] = 0
             s.flags = {}
             s.cycles += cost + leaf
-            s.path = s.path + ((name, leaf),)
+            s.path = s.path + ((name, leaf, ns),)
             return [(ret_pc, s)]
         inner = st.copy()
         inner.sp -= 3
@@ -709,8 +730,9 @@ def _execute(m, ops, s: State, ins: Ins, nx: Ins | None) -> bool:
     if m in ("subi", "sbci", "cpi", "andi", "ori"):
         d, k = _r(ops, 0), _imm(ops)
         a = R[d]
-        if m in ("subi", "ori") and k == 0x80 and _sym(a) and a[0] == "f" and a[2] == 3:
-            F.clear()                  # a float's sign flipped (or set): the same class
+        if ((m in ("subi", "ori") and k == 0x80) or (m == "andi" and k == 0x7F)) and _sym(a) \
+                and a[0] == "f" and a[2] == 3:
+            F.clear()                  # a float's sign flipped, set or cleared: the same class
             keep_t()
             return
         # a pointer's 16-bit add of a constant: subi lo; sbci hi (gcc's add of -k)
@@ -889,6 +911,8 @@ def _execute(m, ops, s: State, ins: Ins, nx: Ins | None) -> bool:
                 F.pop("T", None)
         else:
             t = F.get("T")
+            if b == 7 and _sym(a) and a[0] == "f" and a[2] == 3:
+                return                 # a float's sign set (fabs, copysign): the same class
             R[d] = TOP if (t is None or not isinstance(a, int)) else \
                 ((a & ~(1 << b)) | (t << b)) & 0xFF
         return

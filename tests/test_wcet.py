@@ -90,9 +90,13 @@ def test_cost_table_is_current():
     stored = json.loads(costtable.path().read_text())
     assert stored["toolchain"] == costtable.toolchain()
     for routine in ("__addsf3", "__mulsf3", "__divsf3", "sqrt"):
-        m = costtable.measure(routine)
-        assert m["cycles"] == stored["routines"][routine]["cycles"], routine
+        m = costtable.entry(routine, constant=False)
+        for key in ("cycles", "worst_operands", "min", "subnormal_results", "not_subnormal"):
+            assert m[key] == stored["routines"][routine][key], (routine, key)
         assert m["cycles"] > m["min"]
+        # the runtime flushes: no result over the classes is subnormal, the bound's NS results
+        assert m["subnormal_results"] == 0 and routine in costtable.load_ns_results()
+        assert m["not_subnormal"]["cycles"] <= m["cycles"]
     # the figures for a known constant operand, per exponent of the constant
     stored_c = {c["position"]: c for c in stored["routines"]["__mulsf3"]["constant_operand"]}[1]
     lo = stored_c["exponents"][0]
@@ -100,15 +104,15 @@ def test_cost_table_is_current():
     for key in ("cycles", "cycles_not_subnormal"):
         assert part[key] == stored_c[key][120 - lo:144 - lo], key
     # the figures depend on the constant's exponent and stay within the routine's worst case; a
-    # constant near 1 times a not-subnormal operand cannot reach the underflow paths
+    # not-subnormal operand times any constant takes no slow path (tiny results are flushed:
+    # the same figure for every constant's exponent), a subnormal one the normalisation's
     assert min(stored_c["cycles"]) < max(stored_c["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
-    assert stored_c["cycles_not_subnormal"][127 - lo] < 150 < max(stored_c["cycles_not_subnormal"])
+    assert max(stored_c["cycles_not_subnormal"]) < min(stored_c["cycles"])
     for routine in ("__mulsf3", "__divsf3"):
         for c in stored["routines"][routine]["constant_operand"]:
             assert max(c["cycles"]) <= stored["routines"][routine]["cycles"], routine
-    # and over not-subnormal operands
-    for routine in ("sqrt", "__mulsf3"):
-        assert costtable.measure_not_subnormal(routine) == stored["routines"][routine]["not_subnormal"]
+    # and over not-subnormal operands: below the worst case where subnormal operands are slower
+    for routine in ("sqrt", "__mulsf3", "__divsf3"):
         assert stored["routines"][routine]["not_subnormal"]["cycles"] < stored["routines"][routine]["cycles"]
     # the soft-float figures exceed the typical ones of the brief: the classes find the slow paths
     assert stored["routines"]["__addsf3"]["cycles"] > 118
