@@ -51,11 +51,17 @@ FP_MODE = """\
  * (codegen/targets/atmega2560/templates/fplib.S) round to nearest even and flush every tiny
  * result to the zero of its sign (tininess after rounding; subnormal operands exact): on the
  * host build, an x86 SSE unit computes the same bits with MXCSR.FTZ set, DAZ clear, rounding to
- * nearest and every exception masked.  SYMQUAD_FP_MODE(), the first statement of every public
- * function that computes in float, sets that mode and restores the caller's on every return
- * (a cleanup variable): the process's own float code (the Python bindings' plant, numpy) keeps
- * gradual underflow.  Empty on the AVR. */
+ * nearest and every exception masked.  Every public function is defined through
+ * SYMQUAD_FP_ENTRY(ret, name, (params), (args)) / SYMQUAD_FP_ENTRY_VOID(name, (params), (args))
+ * followed by its body: on the AVR the plain definition; on the host the body is a function of
+ * its own that the compiler may not inline (noipa: no float operation can move out of it) and
+ * the public name sets that mode, calls it and restores the caller's mode (the Python process and
+ * the bindings' double-precision plant keep gradual underflow).  SYMQUAD_FP_MODE() sets it for
+ * the rest of a block (restored on leaving it): for a test's loop whose float operations read and
+ * write memory (a compiler may move register-only float operations across a mode change). */
 #if defined(__AVR__)
+#define SYMQUAD_FP_ENTRY(ret, name, params, args) ret name params
+#define SYMQUAD_FP_ENTRY_VOID(name, params, args) void name params
 #define SYMQUAD_FP_MODE() ((void)0)
 #elif defined(__GNUC__) && defined(__SSE_MATH__) && (defined(__x86_64__) || defined(__i386__))
 #include <xmmintrin.h>
@@ -66,6 +72,25 @@ static inline unsigned int symquad_fp_enter(void)
   return csr;
 }
 static inline void symquad_fp_leave(const unsigned int *csr) { _mm_setcsr(*csr); }
+#define SYMQUAD_FP_ENTRY(ret, name, params, args) \\
+  static __attribute__((noinline, noipa)) ret name##_fp params; \\
+  ret name params \\
+  { \\
+    unsigned int csr_ = symquad_fp_enter(); \\
+    ret r_ = name##_fp args; \\
+    symquad_fp_leave(&csr_); \\
+    return r_; \\
+  } \\
+  static __attribute__((noinline, noipa)) ret name##_fp params
+#define SYMQUAD_FP_ENTRY_VOID(name, params, args) \\
+  static __attribute__((noinline, noipa)) void name##_fp params; \\
+  void name params \\
+  { \\
+    unsigned int csr_ = symquad_fp_enter(); \\
+    name##_fp args; \\
+    symquad_fp_leave(&csr_); \\
+  } \\
+  static __attribute__((noinline, noipa)) void name##_fp params
 #define SYMQUAD_FP_MODE() \\
   unsigned int symquad_fp_csr_ __attribute__((cleanup(symquad_fp_leave))) = symquad_fp_enter()
 #else
@@ -73,8 +98,8 @@ static inline void symquad_fp_leave(const unsigned int *csr) { _mm_setcsr(*csr);
 #endif
 """
 """The host build's float mode (flush-to-zero like the AVR's fplib.S), first in the internal
-header; :data:`FP_MODE_STMT` opens each public function that computes in float."""
-FP_MODE_STMT = "SYMQUAD_FP_MODE();"
+header: every public function is defined through ``SYMQUAD_FP_ENTRY`` (:data:`FP_ENTRY`)."""
+FP_ENTRY = ("SYMQUAD_FP_ENTRY(", "SYMQUAD_FP_ENTRY_VOID(")
 
 PRELUDE = FP_MODE + """\
 /* Comparisons with a non-negative constant on the IEEE-754 bit patterns: for c >= 0 and any

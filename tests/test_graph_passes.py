@@ -207,7 +207,7 @@ def test_the_generated_update_clamps_only_the_pushed_centres(law, P):
     assert lk.contracting == [True, True, True] and lk.lazy
     c = fuzzy_rules.update_block(lk)          # lazy: the four pushed, against the scaled bound
     lines = c.split("\n")
-    assert lines[0].startswith("/* the centres decay lazily") and lines[1].startswith("fz_s = state[")
+    assert lines[0].startswith("/* the centres decay lazily") and lines[1].startswith("fz_s = symquad_ftz(state[")
     for b in range(3):                        # each base: its comment, then its push over the scale
         at = lines.index(next(ln for ln in lines if ln.startswith(f"/* rule base {b + 1}: the four active")))
         assert lines[at + 1].startswith(f"fz_p = fz_push[{b}] * ") and lines[at + 2].startswith("fz_c = x_next + ")
