@@ -346,3 +346,45 @@ def test_every_flushed_read_of_a_law_is_recognised(fw, benches, law):
     r = bench.wcet_bound(elf, f"symquad_{law}_step")
     assert len(sites) >= calls
     assert r.flushes == sites
+
+
+def test_flushed_results_and_selects_take_the_not_subnormal_figures(tmp_path):
+    """The runtime flushes tiny results (no result over the cost table's classes is subnormal:
+    ``load_ns_results``), so a product of two unflushed reads, whose operands may be subnormal,
+    costs the routine's worst case but its result is not subnormal: the product of that result
+    by itself costs the not-subnormal figure, and so does its product with a select between it
+    and a constant (paths meeting with an NS float and a normal constant keep NS).  Without the
+    flush record every product is charged the worst case; every operand class stays within the
+    bound, and the worst path counts the one product it could not prove."""
+    code = ("static inline int32_t bits(float x) { int32_t b; memcpy(&b, &x, 4); return b; }\n"
+            "__attribute__((noinline)) void f(const uint32_t *in, uint32_t *out)\n{\n"
+            "  float a, b, y, z;\n  memcpy(&a, in, 4);\n  memcpy(&b, in + 1, 4);\n"
+            "  y = a * b;\n  z = y * y;\n  z = bits(z) > bits(1.0f) ? z : 1.0f;\n  y = z * y;\n"
+            "  memcpy(out, &y, 4);\n}\n")
+    rng = np.random.default_rng(11)
+    xs = costtable.other_operands(rng)
+    rows = [[f"{x:#x}UL", f"{int(rng.choice(xs)):#x}UL"] for x in xs]
+    elf, cyc = _timed(tmp_path, "ftzres", code, "uint32_t", rows, 1, "f")
+    costs, const, ns = costtable.load(), costtable.load_constant(), costtable.load_not_subnormal()
+    flush = costtable.load_ns_results()
+    assert {"__addsf3", "__subsf3", "__mulsf3", "__divsf3", "sqrt"} <= flush
+    old = wcet.Program(elf, costs, const, ns).bound("f")
+    new = wcet.Program(elf, costs, const, ns, flush).bound("f")
+    assert old.path == new.path == {"__mulsf3": 3}
+    assert old.path_cycles["__mulsf3"] == 3 * costs["__mulsf3"]
+    # the last product: z the NS value (the not-subnormal figure) or the constant 1 (its
+    # exponent's not-subnormal figure), whichever path is longer
+    one = const["__mulsf3"][(0, "ns")][127]
+    assert new.path_cycles["__mulsf3"] in (costs["__mulsf3"] + 2 * ns["__mulsf3"],
+                                           costs["__mulsf3"] + ns["__mulsf3"] + one)
+    assert new.unproven == {"__mulsf3": 1} and old.unproven == {"__mulsf3": 3}
+    assert max(cyc) <= new.cycles <= old.cycles - 2 * (costs["__mulsf3"] - ns["__mulsf3"]) + 5
+
+
+@pytest.mark.parametrize("law", ["bs_quat", "afbs_quat"])
+def test_every_call_of_the_quaternion_steps_has_operands_known_not_subnormal(benches, law):
+    """The premise of the bound's not-subnormal figures holds for every soft-float call on the
+    worst path of the quaternion laws' steps (flushed reads, constants, flushed results,
+    selects): none is charged a figure over subnormal operands."""
+    r = bench.wcet_bound(benches[law][0], f"symquad_{law}_step")
+    assert r.unproven == {} and sum(r.path.values()) > 100
