@@ -156,8 +156,8 @@ def bench_avr() -> str:
               "own objects; leaves from the cost table `codegen/targets/atmega2560/costs.json`):", "",
               f"| law | bound (cycles) | measured max | bound / measured | within 400 Hz (40,000) "
               f"| budget at {res['rate_hz']:g} Hz | bound within it | rate the bound allows (Hz) "
-              "| worst path: mul / add+sub / div / sqrt calls (their cycles) |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "| worst path: mul / add+sub / div / sqrt calls (their cycles) | not proven not subnormal |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for law, e in res["laws"].items():
         w = e["wcet_cycles"]
         pc, pn = e["wcet_path_cycles"], e["wcet_path"]
@@ -168,15 +168,19 @@ def bench_avr() -> str:
                      f"{'yes' if w <= res['f_cpu'] / 400 else 'no'} | "
                      f"{_int(res['budget_cycles'])} | {'yes' if w <= res['budget_cycles'] else 'no'} | "
                      f"{res['f_cpu'] / w:.0f} | {calls('__mulsf3')} / {calls('__addsf3', '__subsf3')} / "
-                     f"{calls('__divsf3')} / {calls('sqrt')} |")
+                     f"{calls('__divsf3')} / {calls('sqrt')} | "
+                     f"{sum((e.get('wcet_unproven') or {}).values())} |")
     lines += ["", "(The bound is the longest path through the step's machine code with each soft-float "
               "call at its cost-table worst case — a product by a constant the code loads at its "
-              "exponent's figure; `wcet_cycles` is also in each law file's header.  The gap to the "
-              "measured maximum is the routines' slow classes summed along the path: subnormal "
-              "operands and underflow (the normalisation of a subnormal operand, the denormalisation of "
-              "a subnormal result) and avr-libc's sqrt, which no input need reach all at once; "
-              "add, subtract, multiply and divide are the target's own routines (`fplib.S`, emitted into "
-              "`symquad_io.c`: shifts by whole bytes and at most 7 single bits).)"]
+              "exponent's figure, a call whose operands the analysis proves not subnormal at the "
+              "figure over not-subnormal operands (the firmware's arithmetic flushes tiny results "
+              "to zero and the kernels read their inputs flushed; the last column counts the calls "
+              "on the worst path charged over subnormal operands too); `wcet_cycles` is also in each "
+              "law file's header.  The gap to the measured maximum is the routines' slowest "
+              "not-subnormal classes summed along the path (long alignments, deep cancellations, "
+              "avr-libc's sqrt), which no input need reach all at once; add, subtract, multiply and "
+              "divide are the target's own routines (`fplib.S`, emitted into `symquad_io.c`: shifts "
+              "by whole bytes and at most 7 single bits).)"]
     fw = res["firmware"]
     n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
@@ -520,13 +524,15 @@ def wcet_costs() -> str:
     from symquad.codegen import costtable
     t = json.loads(costtable.path().read_text(encoding="utf-8"))
     lines = ["| routine | worst case (cycles) | best (cycles) | operand vectors | worst operands (bits) "
-             "| no operand subnormal: worst (vectors) |",
-             "|---|---|---|---|---|---|"]
+             "| no operand subnormal: worst (vectors) | subnormal results |",
+             "|---|---|---|---|---|---|---|"]
     for r, e in t["routines"].items():
         ns = e.get("not_subnormal")
         ns_txt = f"{_int(ns['cycles'])} ({_int(ns['vectors'])})" if ns else "—"
+        sub = e.get("subnormal_results")
         lines.append(f"| `{r}` | {_int(e['cycles'])} | {e['min']} | {_int(e['vectors'])} | "
-                     f"`{e['worst_operands'][0]}`, `{e['worst_operands'][1]}` | {ns_txt} |")
+                     f"`{e['worst_operands'][0]}`, `{e['worst_operands'][1]}` | {ns_txt} | "
+                     f"{'—' if sub is None else _int(sub)} |")
     lines += ["", "With a known constant operand (the figure the bound uses at a call where the code "
               "loads the constant; min–max over the constant's exponent range, the value at 1.0 and "
               "at 2^14):", "",
@@ -543,7 +549,9 @@ def wcet_costs() -> str:
                          f"{nsc[127 - lo]} / {nsc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
               f"{t['method']}; cycles: {t['cycles']}"
-              + (f"; `__addsf3`, `__subsf3`, `__mulsf3`, `__divsf3` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']})"
+              + (f"; `__addsf3`, `__subsf3`, `__mulsf3`, `__divsf3` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']}, "
+                 "tiny results flushed to zero: no subnormal result over the classes, so the bound "
+                 "knows their results are not subnormal)"
                  if "runtime_sha256" in t["toolchain"] else "")
               + ".  Re-measured by tests/test_wcet.py.)"]
     return "\n".join(lines)
