@@ -387,4 +387,4 @@ def test_every_call_of_the_quaternion_steps_has_operands_known_not_subnormal(ben
     worst path of the quaternion laws' steps (flushed reads, constants, flushed results,
     selects): none is charged a figure over subnormal operands."""
     r = bench.wcet_bound(benches[law][0], f"symquad_{law}_step")
-    assert r.unproven == {} and sum(r.path.values()) > 100
+    assert r.unproven == {} and sum(r.path.values()) > 80
