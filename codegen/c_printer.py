@@ -56,7 +56,7 @@ FP_MODE = """\
  * followed by its body: on the AVR the plain definition; on the host the body is a function of
  * its own that the compiler may not inline (noipa: no float operation can move out of it) and
  * the public name sets that mode, calls it and restores the caller's mode (the Python process and
- * the bindings' double-precision plant keep gradual underflow).  SYMQUAD_FP_MODE() sets it for
+ * the bindings' plant and numpy keep gradual underflow).  SYMQUAD_FP_MODE() sets it for
  * the rest of a block (restored on leaving it): for a test's loop whose float operations read and
  * write memory (a compiler may move register-only float operations across a mode change). */
 #if defined(__AVR__)
