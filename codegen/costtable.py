@@ -13,7 +13,9 @@ extreme and random significands and every normalisation depth of a subnormal ope
 every exponent of the other, sqrt over both exponent parities and every significand
 bit pattern class — plus seeded random operands; for a known constant operand of mul and div, per biased exponent of
 the constant, every exponent class of the other operand (:func:`measure_constant`).  A routine's figure is the maximum over
-its vectors of the cycles from its first instruction to its return (simavr, cycle-exact).
+its vectors of the cycles from its first instruction to its return (simavr, cycle-exact); each
+float-valued routine's count of subnormal results over its vectors (``subnormal_results``: 0 for
+the target's flushing runtime, whose results the static bound then knows are not subnormal).
 ``symquad bench --target avr --measure-costs`` re-runs it; the table is stored in the target folder
 (``costs.json``) and CI checks it is current (same routine code, same figures)."""
 from __future__ import annotations
