@@ -802,14 +802,16 @@ def law_code(law: str, lk, P, G, limits: dict, ref_kind: str) -> tuple[str, list
 
 def float32_bound(lk, domain: dict, bilinear=None) -> list[float]:
     """The same analysis for the float32 kernel (codegen/c_printer.py): every operation rounds
-    to nearest, |error| ≤ 2⁻²⁴ |result| (no subnormal result can matter at these magnitudes: a
-    subnormal's absolute error 2⁻¹⁵⁰ is added too), inputs exact, constants rounded to float32;
-    the bound on |Ω_float − Ω_exact| per rotor, the figure the fixed backend is compared with."""
+    to nearest, |error| ≤ 2⁻²⁴ |result| plus 2⁻¹²⁶ (the firmware's arithmetic flushes a tiny
+    result to zero: an absolute error below the least normal, which cannot matter at these
+    magnitudes but is added), inputs exact but for the flush of a subnormal (2⁻¹²⁶ too),
+    constants rounded to float32; the bound on |Ω_float − Ω_exact| per rotor, the figure the
+    fixed backend is compared with."""
     from .intervals import analyse
     iv = analyse(lk.body, domain, bilinear)
     err: dict[int, Interval] = {}
     z = Interval(0.0, 0.0)
-    tiny = 2.0 ** -150
+    tiny = 2.0 ** -126              # a flushed tiny result (fplib.S, MXCSR.FTZ on the host)
     out = {}
 
     def rnd(r: Interval) -> Interval:
@@ -827,7 +829,7 @@ def float32_bound(lk, domain: dict, bilinear=None) -> list[float]:
     for ins in lk.body:
         op = ins.op
         if op == "input":
-            err[ins.out] = z
+            err[ins.out] = Interval(-tiny, tiny)     # read through symquad_ftz
             continue
         if op == "output":
             a = ins.args[0]
