@@ -74,7 +74,8 @@ def wcet_bound(elf: Path, function: str, target=None) -> wcet.Result:
     """The static worst-case cycles of ``function`` in the linked ``elf``
     (:mod:`symquad.codegen.wcet`, leaves from the target's cost table)."""
     return wcet.Program(elf, costtable.load(target), costtable.load_constant(target),
-                        costtable.load_not_subnormal(target)).bound(function)
+                        costtable.load_not_subnormal(target),
+                        costtable.load_ns_results(target)).bound(function)
 
 
 def kernel_symbol(elf: Path, law: str) -> str | None:
@@ -222,7 +223,10 @@ def _run(P, G, params_path, gains_path, laws, example, work_dir, n_vectors, base
                      # the worst path's runtime-routine calls and their cycles (the rest: the
                      # step's own instructions)
                      "wcet_path": bound.path if bound else None,
-                     "wcet_path_cycles": bound.path_cycles if bound else None}
+                     "wcet_path_cycles": bound.path_cycles if bound else None,
+                     # of those, the calls with an operand not known not to be subnormal
+                     # (charged over every operand class)
+                     "wcet_unproven": bound.unproven if bound else None}
             if baseline:
                 bsteps = []
                 for c in range(0, len(vectors), per_elf):

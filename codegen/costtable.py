@@ -13,7 +13,9 @@ extreme and random significands and every normalisation depth of a subnormal ope
 every exponent of the other, sqrt over both exponent parities and every significand
 bit pattern class — plus seeded random operands; for a known constant operand of mul and div, per biased exponent of
 the constant, every exponent class of the other operand (:func:`measure_constant`).  A routine's figure is the maximum over
-its vectors of the cycles from its first instruction to its return (simavr, cycle-exact).
+its vectors of the cycles from its first instruction to its return (simavr, cycle-exact); each
+float-valued routine's count of subnormal results over its vectors (``subnormal_results``: 0 for
+the target's flushing runtime, whose results the static bound then knows are not subnormal).
 ``symquad bench --target avr --measure-costs`` re-runs it; the table is stored in the target folder
 (``costs.json``) and CI checks it is current (same routine code, same figures)."""
 from __future__ import annotations
@@ -187,7 +189,7 @@ def measure(routine: str, target=None, work: Path | None = None) -> dict:
     rng = np.random.default_rng(SEED)
     pairs = operand_classes(routine, rng)
     expr, _ = ROUTINES[routine]
-    worst, cyc = (0, None), []
+    worst, cyc, tiny, ns = (0, None), [], 0, (0, None)
     with tempfile.TemporaryDirectory(prefix="symquad-costs-") as tmp:
         d = Path(work or tmp)
         for c in range(0, len(pairs), PER_ELF):
@@ -203,8 +205,23 @@ def measure(routine: str, target=None, work: Path | None = None) -> dict:
                 cyc.append(s["kernel_cycles"])
                 if s["kernel_cycles"] > worst[0]:
                     worst = (s["kernel_cycles"], (a, b))
-    return {"cycles": worst[0], "worst_operands": [f"{worst[1][0]:#010x}", f"{worst[1][1]:#010x}"],
-            "vectors": len(pairs), "min": min(cyc)}
+                if routine in FLOAT_RESULTS:
+                    tiny += not not_subnormal(struct.unpack("<I", s["out"][:4])[0])
+                if not_subnormal(a) and (ROUTINES[routine][1] == 1 or not_subnormal(b)) and \
+                        s["kernel_cycles"] > ns[0]:
+                    ns = (s["kernel_cycles"], (a, b))
+    out = {"cycles": worst[0], "worst_operands": [f"{worst[1][0]:#010x}", f"{worst[1][1]:#010x}"],
+           "vectors": len(pairs), "min": min(cyc)}
+    if routine in FLOAT_RESULTS:
+        out["subnormal_results"] = tiny
+    out["ns"] = ns      # the worst where no operand is subnormal (build_table merges it)
+    return out
+
+
+FLOAT_RESULTS = ("__addsf3", "__subsf3", "__mulsf3", "__divsf3", "sqrt", "__floatunsisf")
+"""The routines whose result is a float: :func:`measure` counts its subnormal results over the
+operand classes (none for a flushing runtime, fplib.S, and for sqrt and the conversion, whose
+results are never subnormal)."""
 
 
 # A known constant operand (the generated code loads its constants with ldi right before the
@@ -274,7 +291,7 @@ def _nested(routine: str, expr: str, cs: list[int], xs: list[int], tgt, d: Path,
     return [s["kernel_cycles"] for s in steps]
 
 
-_OPS = {"__mulsf3": "*", "__divsf3": "/"}
+_OPS = {"__mulsf3": "*", "__divsf3": "/", "__addsf3": "+", "__subsf3": "-"}
 
 
 def measure_constant(routine: str, position: int, target=None, exponents=None) -> dict:
@@ -306,7 +323,7 @@ def measure_constant(routine: str, position: int, target=None, exponents=None) -
             "vectors": len(xs) * len(CONST_MANT) * (hi - lo + 1)}
 
 
-NS_ROUTINES = ("__mulsf3", "__divsf3", "sqrt")
+NS_ROUTINES = ("__addsf3", "__subsf3", "__mulsf3", "__divsf3", "sqrt")
 
 
 def measure_not_subnormal(routine: str, target=None) -> dict:
@@ -377,19 +394,45 @@ def load_constant(target=None) -> dict:
     return out
 
 
+def load_ns_results(target=None) -> frozenset[str]:
+    """The routines none of whose results over the table's operand classes is subnormal (a
+    flushing runtime's add, subtract, multiply and divide; sqrt; the conversion): their results
+    are known not to be subnormal (the static analysis' ``NS``), whatever the operands."""
+    t = json.loads(path(target).read_text())["routines"]
+    return frozenset(r for r, e in t.items() if e.get("subnormal_results") == 0)
+
+
 def load_not_subnormal(target=None) -> dict[str, int]:
     """routine -> worst-case cycles where no operand is subnormal."""
     t = json.loads(path(target).read_text())["routines"]
     return {r: e["not_subnormal"]["cycles"] for r, e in t.items() if "not_subnormal" in e}
 
 
+def entry(routine: str, target=None, constant: bool = True) -> dict:
+    """The table's entry of one routine: its worst case over its operand classes
+    (:func:`measure`), where NS_ROUTINES has it the worst case over not-subnormal operands (the
+    not-subnormal grid, :func:`measure_not_subnormal`, and the routine's own classes'
+    not-subnormal vectors: for add and subtract every exponent difference and cancellation
+    depth), the routine's worst case at least that (the grid's vectors are its vectors too);
+    with ``constant`` the figures for a known constant operand (:func:`measure_constant`)."""
+    tgt = _target(target)
+    e = measure(routine, tgt)
+    c, ops = e.pop("ns")
+    if routine in NS_ROUTINES:
+        ns = measure_not_subnormal(routine, tgt)
+        if c > ns["cycles"]:
+            ns["cycles"], ns["worst_operands"] = c, [f"{ops[0]:#010x}", f"{ops[1]:#010x}"]
+        if ns["cycles"] > e["cycles"]:
+            e["cycles"], e["worst_operands"] = ns["cycles"], ns["worst_operands"]
+        e["not_subnormal"] = ns
+    if constant and routine in CONST_ROUTINES:
+        e["constant_operand"] = [measure_constant(routine, k, tgt) for k in CONST_ROUTINES[routine]]
+    return e
+
+
 def build_table(target=None) -> dict:
     tgt = _target(target)
-    routines = {r: measure(r, tgt) for r in ROUTINES}
-    for r, positions in CONST_ROUTINES.items():
-        routines[r]["constant_operand"] = [measure_constant(r, k, tgt) for k in positions]
-    for r in NS_ROUTINES:
-        routines[r]["not_subnormal"] = measure_not_subnormal(r, tgt)
+    routines = {r: entry(r, tgt) for r in ROUTINES}
     return {"target": tgt.name, "toolchain": toolchain(tgt), "simulator": "simavr (libsimavr), cycle-exact",
             "method": "codegen/costtable.py: max over operand classes, seed %d" % SEED,
             "cycles": "the routine's first instruction to its return, the call not included",

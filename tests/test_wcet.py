@@ -90,9 +90,13 @@ def test_cost_table_is_current():
     stored = json.loads(costtable.path().read_text())
     assert stored["toolchain"] == costtable.toolchain()
     for routine in ("__addsf3", "__mulsf3", "__divsf3", "sqrt"):
-        m = costtable.measure(routine)
-        assert m["cycles"] == stored["routines"][routine]["cycles"], routine
+        m = costtable.entry(routine, constant=False)
+        for key in ("cycles", "worst_operands", "min", "subnormal_results", "not_subnormal"):
+            assert m[key] == stored["routines"][routine][key], (routine, key)
         assert m["cycles"] > m["min"]
+        # the runtime flushes: no result over the classes is subnormal, the bound's NS results
+        assert m["subnormal_results"] == 0 and routine in costtable.load_ns_results()
+        assert m["not_subnormal"]["cycles"] <= m["cycles"]
     # the figures for a known constant operand, per exponent of the constant
     stored_c = {c["position"]: c for c in stored["routines"]["__mulsf3"]["constant_operand"]}[1]
     lo = stored_c["exponents"][0]
@@ -100,15 +104,15 @@ def test_cost_table_is_current():
     for key in ("cycles", "cycles_not_subnormal"):
         assert part[key] == stored_c[key][120 - lo:144 - lo], key
     # the figures depend on the constant's exponent and stay within the routine's worst case; a
-    # constant near 1 times a not-subnormal operand cannot reach the underflow paths
+    # not-subnormal operand times any constant takes no slow path (tiny results are flushed:
+    # the same figure for every constant's exponent), a subnormal one the normalisation's
     assert min(stored_c["cycles"]) < max(stored_c["cycles"]) <= stored["routines"]["__mulsf3"]["cycles"]
-    assert stored_c["cycles_not_subnormal"][127 - lo] < 150 < max(stored_c["cycles_not_subnormal"])
+    assert max(stored_c["cycles_not_subnormal"]) < min(stored_c["cycles"])
     for routine in ("__mulsf3", "__divsf3"):
         for c in stored["routines"][routine]["constant_operand"]:
             assert max(c["cycles"]) <= stored["routines"][routine]["cycles"], routine
-    # and over not-subnormal operands
-    for routine in ("sqrt", "__mulsf3"):
-        assert costtable.measure_not_subnormal(routine) == stored["routines"][routine]["not_subnormal"]
+    # and over not-subnormal operands: below the worst case where subnormal operands are slower
+    for routine in ("sqrt", "__mulsf3", "__divsf3"):
         assert stored["routines"][routine]["not_subnormal"]["cycles"] < stored["routines"][routine]["cycles"]
     # the soft-float figures exceed the typical ones of the brief: the classes find the slow paths
     assert stored["routines"]["__addsf3"]["cycles"] > 118
@@ -344,6 +348,46 @@ def test_every_flushed_read_of_a_law_is_recognised(fw, benches, law):
     assert r.flushes == sites
 
 
+def test_flushed_results_and_selects_take_the_not_subnormal_figures(tmp_path):
+    """The runtime flushes tiny results (no result over the cost table's classes is subnormal:
+    ``load_ns_results``), so a product of two unflushed reads, whose operands may be subnormal,
+    costs the routine's worst case but its result is not subnormal: the product of that result
+    by itself costs the not-subnormal figure, and so does its product with a select between it
+    and a constant (paths meeting with an NS float and a normal constant keep NS).  Without the
+    flush record every product is charged the worst case; every operand class stays within the
+    bound, and the worst path counts the one product it could not prove."""
+    code = ("static inline int32_t bits(float x) { int32_t b; memcpy(&b, &x, 4); return b; }\n"
+            "__attribute__((noinline)) void f(const uint32_t *in, uint32_t *out)\n{\n"
+            "  float a, b, y, z;\n  memcpy(&a, in, 4);\n  memcpy(&b, in + 1, 4);\n"
+            "  y = a * b;\n  z = y * y;\n  z = bits(z) > bits(1.0f) ? z : 1.0f;\n  y = z * y;\n"
+            "  memcpy(out, &y, 4);\n}\n")
+    rng = np.random.default_rng(11)
+    xs = costtable.other_operands(rng)
+    rows = [[f"{x:#x}UL", f"{int(rng.choice(xs)):#x}UL"] for x in xs]
+    elf, cyc = _timed(tmp_path, "ftzres", code, "uint32_t", rows, 1, "f")
+    costs, const, ns = costtable.load(), costtable.load_constant(), costtable.load_not_subnormal()
+    flush = costtable.load_ns_results()
+    assert {"__addsf3", "__subsf3", "__mulsf3", "__divsf3", "sqrt"} <= flush
+    old = wcet.Program(elf, costs, const, ns).bound("f")
+    new = wcet.Program(elf, costs, const, ns, flush).bound("f")
+    assert old.path == new.path == {"__mulsf3": 3}
+    assert old.path_cycles["__mulsf3"] == 3 * costs["__mulsf3"]
+    # the last product: z the NS value (the not-subnormal figure) or the constant 1 (its
+    # exponent's not-subnormal figure), whichever path is longer
+    one = const["__mulsf3"][(0, "ns")][127]
+    assert new.path_cycles["__mulsf3"] in (costs["__mulsf3"] + 2 * ns["__mulsf3"],
+                                           costs["__mulsf3"] + ns["__mulsf3"] + one)
+    assert new.unproven == {"__mulsf3": 1} and old.unproven == {"__mulsf3": 3}
+    assert max(cyc) <= new.cycles <= old.cycles - 2 * (costs["__mulsf3"] - ns["__mulsf3"]) + 5
+
+
+@pytest.mark.parametrize("law", ["bs_quat", "afbs_quat"])
+def test_every_call_of_the_quaternion_steps_has_operands_known_not_subnormal(benches, law):
+    """The premise of the bound's not-subnormal figures holds for every soft-float call on the
+    worst path of the quaternion laws' steps (flushed reads, constants, flushed results,
+    selects): none is charged a figure over subnormal operands."""
+    r = bench.wcet_bound(benches[law][0], f"symquad_{law}_step")
+    assert r.unproven == {} and sum(r.path.values()) > 80
 # --- the fixed-point backend: its searched class and its bound within 10 % -----------------
 
 G_FIXED = gains_mod.load().with_backend("fixed")
