@@ -297,16 +297,65 @@ __addsf3:
 	.size __addsf3, . - __addsf3
 	.size __subsf3, . - __subsf3
 
-; __mulsf3: the exact 48-bit product of the significands (nine hardware 8x8 multiplies, column
-; by column), one normalisation bit, then the rounding of the adder (below its guard byte and
-; sticky); subnormal operands are normalised first (whole bytes, then bits), a subnormal result
-; is shifted right by whole bytes and at most 7 bits (4, 2, 1) before that one rounding.
+; FM_PRODUCT: the exact 48-bit product p5..p0 of a2:a1:a0 = r24:r23:r22 and b2:b1:b0 =
+; r20:r19:r18, column by column (nine hardware 8x8 multiplies, 48 cycles): p5 r18, p4 r22,
+; p3 r26, p2 r25, p1 r21, p0 r31 (a0 and b0 are free once their column 2 is done); r27 is
+; the zero of the carries, r1 zero again at the end.  r30 is kept.
+.macro FM_PRODUCT
+	mul r22, r18
+	mov r31, r0
+	mov r21, r1
+	clr r25
+	clr r26
+	clr r27
+	mul r22, r19
+	add r21, r0
+	adc r25, r1
+	mul r23, r18
+	add r21, r0
+	adc r25, r1
+	adc r26, r27
+	mul r22, r20
+	clr r22
+	add r25, r0
+	adc r26, r1
+	adc r22, r27
+	mul r23, r19
+	add r25, r0
+	adc r26, r1
+	adc r22, r27
+	mul r24, r18
+	clr r18
+	add r25, r0
+	adc r26, r1
+	adc r22, r27
+	mul r23, r20
+	add r26, r0
+	adc r22, r1
+	adc r18, r27
+	mul r24, r19
+	add r26, r0
+	adc r22, r1
+	adc r18, r27
+	mul r24, r20
+	add r22, r0
+	adc r18, r1
+	clr r1
+.endm
+
+; __mulsf3: the exact 48-bit product of the significands (FM_PRODUCT), one normalisation bit,
+; then round to nearest even below its guard byte and sticky.  The fast path: both operands
+; normal and ea + eb in [128, 380], so that the result's biased exponent ea + eb - 126 (less
+; one without the normalisation bit) lies in [1, 254] before the rounding: an 8-bit exponent,
+; no underflow, overflow only by the rounding's carry.  Everything else (zeros, subnormal
+; operands, infinities, NaN, products near or beyond the range's ends) takes the general
+; path: subnormal operands are normalised first (whole bytes, then bits), a subnormal result
+; is shifted right by whole bytes and at most 7 bits (4, 2, 1) before the adder's rounding.
 	.global __mulsf3
 	.type __mulsf3, @function
+.Lfm_gen:
+	rjmp .Lfm_general	; (in reach of the fast path's tests)
 __mulsf3:
-	mov r0, r25
-	eor r0, r21
-	bst r0, 7		; T: the product's sign
 	mov r26, r24
 	lsl r26
 	mov r26, r25
@@ -315,6 +364,64 @@ __mulsf3:
 	lsl r27
 	mov r27, r21
 	rol r27			; eb
+	eor r25, r21
+	bst r25, 7		; T: the product's sign
+	cpi r26, 0xff
+	breq .Lfm_gen
+	cpi r27, 0xff
+	breq .Lfm_gen
+	tst r26
+	breq .Lfm_gen
+	tst r27
+	breq .Lfm_gen
+	mov r30, r26		; r30 = ea + eb - 126 where ea + eb in [128, 380]
+	add r30, r27
+	brcs 1f
+	subi r30, 128
+	brcs .Lfm_gen
+	subi r30, lo8(-2)
+	rjmp 2f
+1:	cpi r30, 125
+	brsh .Lfm_gen
+	subi r30, lo8(-130)
+2:	ori r24, 0x80
+	ori r20, 0x80
+	FM_PRODUCT
+	sbrc r18, 7
+	rjmp 3f
+	lsl r21			; the product below 2^47: one bit left (p0 stays sticky)
+	rol r25
+	rol r26
+	rol r22
+	rol r18
+	dec r30
+3:	sbrs r25, 7		; round: guard r25 bit 7 the half, its rest, p1 and p0 sticky
+	rjmp 5f
+	andi r25, 0x7f
+	or r25, r21
+	or r25, r31
+	brne 4f
+	sbrs r26, 0
+	rjmp 5f			; a tie, even
+4:	subi r26, 0xff		; + 1 (Z: all three bytes zero, the carry into the next binade)
+	sbci r22, 0xff
+	sbci r18, 0xff
+	brne 5f
+	ldi r18, 0x80
+	inc r30
+	cpi r30, 0xff
+	brne 5f
+	rjmp .Lfa_inf
+5:	mov r25, r30
+	mov r24, r18
+	lsl r24
+	lsr r25
+	ror r24
+	bld r25, 7
+	mov r23, r22
+	mov r22, r26
+	ret
+.Lfm_general:
 	cpi r26, 0xff
 	brne 1f
 	rjmp .Lfm_aspecial
@@ -429,68 +536,24 @@ __mulsf3:
 6:	add r30, r27
 	adc r31, r1
 	; the product p5..p0 of a2:a1:a0 = r24:r23:r22 and b2:b1:b0 = r20:r19:r18
-	push r28
-	push r29
-	clr r28			; zero (r1 holds the products' high bytes)
-	mul r22, r18
-	mov r21, r0		; p0
-	mov r25, r1
-	clr r26
-	clr r27
-	mul r22, r19
-	add r25, r0
-	adc r26, r1
-	adc r27, r28
-	mul r23, r18
-	add r25, r0
-	adc r26, r1
-	adc r27, r28
-	mov r29, r25		; p1
-	clr r25
-	mul r22, r20
-	add r26, r0
-	adc r27, r1
-	adc r25, r28
-	mul r23, r19
-	add r26, r0
-	adc r27, r1
-	adc r25, r28
-	mul r24, r18
-	add r26, r0
-	adc r27, r1
-	adc r25, r28		; r26 = p2
-	clr r22
-	mul r23, r20
-	add r27, r0
-	adc r25, r1
-	adc r22, r28
-	mul r24, r19
-	add r27, r0
-	adc r25, r1
-	adc r22, r28		; r27 = p3
-	mul r24, r20
-	add r25, r0
-	adc r22, r1		; r25 = p4, r22 = p5
-	clr r1
-	movw r18, r30		; the exponent
-	mov r24, r22
-	mov r23, r25
-	mov r22, r27
-	mov r30, r26		; guard byte p2
+	push r31		; the exponent's high byte (FM_PRODUCT keeps r30)
+	FM_PRODUCT
+	mov r24, r18
+	mov r23, r22
+	mov r22, r26
+	mov r18, r30		; r19:r18 the exponent
+	pop r19
+	mov r30, r25		; guard byte p2
 	sbrc r24, 7
 	rjmp 7f
-	lsl r21			; the product below 2^47: one bit left
-	rol r29
+	lsl r21			; the product below 2^47: one bit left (p0 stays sticky)
 	rol r30
 	rol r22
 	rol r23
 	rol r24
 	subi r18, 1
 	sbci r19, 0
-7:	mov r31, r29
-	or r31, r21		; sticky: p1 | p0
-	pop r29
-	pop r28
+7:	or r31, r21		; sticky: p1 | p0
 .Lfm_exp:
 	; r24:r23:r22 the significand (leading one at bit 23), r30 guard, r31 sticky, r19:r18
 	; the biased exponent (16 bits, signed), T the sign
