@@ -9,6 +9,25 @@
 ; byte, r31 sticky (nonzero: bits lost below the guard byte), T the result's sign, r0 bit 7: the
 ; operation is an effective subtraction; the multiplier and the divider end in the adder's
 ; rounding with the same registers.  NaN results are 0xffc00000.
+; FA_SHR n: b r20:r19:r18 and the guard byte r30 right by n bits (FA_SHL n: the sum r24:r23:
+; r22 and the guard byte left by n bits)
+
+.macro FA_SHR n
+	.rept \n
+	lsr r20
+	ror r19
+	ror r18
+	ror r30
+	.endr
+.endm
+.macro FA_SHL n
+	.rept \n
+	lsl r30
+	rol r22
+	rol r23
+	rol r24
+	.endr
+.endm
 	.section .text.symquad_fplib,"ax",@progbits
 	.global __subsf3
 	.type __subsf3, @function
@@ -46,22 +65,12 @@ __addsf3:
 	mov r27, r21
 	rol r27
 	cpi r26, 0xff
-	brne 2f
-	rjmp .Lfa_special
-2:	tst r26
-	brne 3f
-	rjmp .Lfa_tiny
-3:	tst r27
+	breq .Lfa_sp
+	tst r26
+	breq .Lfa_ti
+	tst r27
 	breq 4f
 	ori r20, 0x80
-	rjmp 5f
-4:	; b zero or subnormal
-	mov r30, r18
-	or r30, r19
-	or r30, r20
-	brne 41f
-	ret			; b is zero: a (unchanged bits) is the sum
-41:	ldi r27, 1
 5:	ori r24, 0x80
 	; the exponent difference d = ea - eb, 0..253
 	neg r27
@@ -77,49 +86,58 @@ __addsf3:
 	clr r20
 	ldi r31, 1
 	rjmp .Lfa_aligned
-6:	; b >>= d mod 8 (into the guard byte: nothing lost), then by whole bytes
-	sbrs r27, 0
+4:	; b zero or subnormal
+	mov r30, r18
+	or r30, r19
+	or r30, r20
+	brne 41f
+	ret			; b is zero: a (unchanged bits) is the sum
+41:	ldi r27, 1
+	rjmp 5b
+.Lfa_sp:
+	rjmp .Lfa_special
+.Lfa_ti:
+	rjmp .Lfa_tiny
+6:	; b >>= d mod 8 into the guard byte (nothing lost: 4 bits, by nibble swaps while the
+	; guard is empty, then 2 and 1), then by whole bytes into the guard and sticky
+	sbrs r27, 2
 	rjmp 7f
-	lsr r20
-	ror r19
-	ror r18
-	ror r30
+	swap r18
+	mov r30, r18
+	andi r30, 0xf0
+	swap r19
+	eor r18, r19
+	andi r18, 0x0f
+	eor r18, r19
+	swap r20
+	eor r19, r20
+	andi r19, 0x0f
+	eor r19, r20
+	andi r20, 0x0f
 7:	sbrs r27, 1
 	rjmp 8f
-	lsr r20
-	ror r19
-	ror r18
-	ror r30
-	lsr r20
-	ror r19
-	ror r18
-	ror r30
-8:	sbrs r27, 2
+	FA_SHR 2
+8:	sbrs r27, 0
 	rjmp 9f
-	lsr r20
-	ror r19
-	ror r18
-	ror r30
-	lsr r20
-	ror r19
-	ror r18
-	ror r30
-	lsr r20
-	ror r19
-	ror r18
-	ror r30
-	lsr r20
-	ror r19
-	ror r18
-	ror r30
-9:	subi r27, 8
-	brcs .Lfa_aligned
-	or r31, r30
+	FA_SHR 1
+9:	cpi r27, 8
+	brlo .Lfa_aligned
+	mov r31, r30
 	mov r30, r18
 	mov r18, r19
 	mov r19, r20
 	clr r20
-	rjmp 9b
+	cpi r27, 16
+	brlo .Lfa_aligned
+	or r31, r30
+	mov r30, r18
+	mov r18, r19
+	clr r19
+	cpi r27, 24
+	brlo .Lfa_aligned
+	or r31, r30
+	mov r30, r18
+	clr r18
 .Lfa_aligned:
 	sbrs r0, 7
 	rjmp .Lfa_add
@@ -134,24 +152,25 @@ __addsf3:
 	mov r30, r27
 	brpl 19f
 	rjmp .Lfa_round
-19:	; normalise: whole bytes while the top byte is zero and the exponent allows, then bits
-	mov r27, r24
-	or r27, r23
+19:	; normalise: whole bytes while the top byte is zero and the exponent allows (zero
+	; tested only where the top byte is), then bits
+	tst r24
+	brne 12f
+	mov r27, r23
 	or r27, r22
 	or r27, r30
 	or r27, r31
 	brne 11f
 	rjmp .Lfa_zero
-11:	tst r24
-	brne 12f
-	cpi r26, 9
+11:	cpi r26, 9
 	brlo 12f
 	mov r24, r23
 	mov r23, r22
 	mov r22, r30
 	clr r30
 	subi r26, 8
-	rjmp 11b
+	tst r24
+	breq 11b
 12:	; then at most 7 bits (the leading zeros of the top byte, or the exponent less one where
 	; that is fewer: a subnormal result): 4, 2 and 1 where each fits
 	mov r27, r24
@@ -159,45 +178,33 @@ __addsf3:
 	brne 17f
 	cpi r26, 5
 	brlo 17f
-	lsl r30
-	rol r22
-	rol r23
-	rol r24
-	lsl r30
-	rol r22
-	rol r23
-	rol r24
-	lsl r30
-	rol r22
-	rol r23
-	rol r24
-	lsl r30
-	rol r22
-	rol r23
-	rol r24
+	swap r24		; left by 4 (r24 < 16): nibble swaps
+	swap r23
+	eor r24, r23
+	andi r24, 0xf0
+	eor r24, r23
+	swap r22
+	eor r23, r22
+	andi r23, 0xf0
+	eor r23, r22
+	swap r30
+	eor r22, r30
+	andi r22, 0xf0
+	eor r22, r30
+	andi r30, 0xf0
 	subi r26, 4
 17:	mov r27, r24
 	andi r27, 0xc0
 	brne 18f
 	cpi r26, 3
 	brlo 18f
-	lsl r30
-	rol r22
-	rol r23
-	rol r24
-	lsl r30
-	rol r22
-	rol r23
-	rol r24
+	FA_SHL 2
 	subi r26, 2
 18:	sbrc r24, 7
 	rjmp .Lfa_round
 	cpi r26, 2
 	brlo .Lfa_round		; exponent 1 and no leading one: a subnormal result
-	lsl r30
-	rol r22
-	rol r23
-	rol r24
+	FA_SHL 1
 	dec r26
 .Lfa_round:
 	; round to nearest, ties to even: guard bit 7 is the half, the rest and sticky above it
@@ -679,6 +686,32 @@ __mulsf3:
 20:	rjmp .Lfa_nan
 	.size __mulsf3, . - __mulsf3
 
+; FD_BIT q: one restoring step of the divider: the quotient bit (inverted: the compare's
+; borrow) into q, the remainder r25:r24:r23:r22 less b where it is >= b, doubled; FD_BITS q:
+; eight of them, unrolled.
+.macro FD_BIT q
+	cp r22, r18
+	cpc r23, r19
+	cpc r24, r20
+	cpc r25, r1
+	brcs .Lfd\@
+	sub r22, r18
+	sbc r23, r19
+	sbc r24, r20
+	sbc r25, r1
+.Lfd\@:
+	rol \q
+	lsl r22
+	rol r23
+	rol r24
+	rol r25
+.endm
+.macro FD_BITS q
+	.rept 8
+	FD_BIT \q
+	.endr
+.endm
+
 ; __divsf3: the quotient of the significands bit by bit (restoring division, 24 bits, one more
 ; for the rounding bit, the remainder for sticky), then the multiplier's exponent tail and the
 ; adder's rounding; subnormal operands normalised first (whole bytes, then 4, 2, 1 bits).
@@ -839,60 +872,10 @@ __divsf3:
 	rol r24
 	rol r25
 	sbiw r30, 1
-8:	ldi r26, 8		; 24 quotient bits, a byte at a time (collected inverted: carry set where r < b)
-	mov r0, r26
-81:	cp r22, r18
-	cpc r23, r19
-	cpc r24, r20
-	cpc r25, r1
-	brcs 810f
-	sub r22, r18
-	sbc r23, r19
-	sbc r24, r20
-	sbc r25, r1
-810:	rol r21
-	lsl r22
-	rol r23
-	rol r24
-	rol r25
-	dec r0
-	brne 81b
-	ldi r26, 8
-	mov r0, r26
-82:	cp r22, r18
-	cpc r23, r19
-	cpc r24, r20
-	cpc r25, r1
-	brcs 820f
-	sub r22, r18
-	sbc r23, r19
-	sbc r24, r20
-	sbc r25, r1
-820:	rol r27
-	lsl r22
-	rol r23
-	rol r24
-	rol r25
-	dec r0
-	brne 82b
-	ldi r26, 8
-	mov r0, r26
-83:	cp r22, r18
-	cpc r23, r19
-	cpc r24, r20
-	cpc r25, r1
-	brcs 830f
-	sub r22, r18
-	sbc r23, r19
-	sbc r24, r20
-	sbc r25, r1
-830:	rol r26
-	lsl r22
-	rol r23
-	rol r24
-	rol r25
-	dec r0
-	brne 83b
+8:	FD_BITS r21		; 24 quotient bits, a byte at a time (collected inverted: carry set where r < b)
+	FD_BITS r27
+	FD_BITS r26
+	clr r0
 	cp r22, r18		; the rounding bit, the remainder's sticky
 	cpc r23, r19
 	cpc r24, r20
