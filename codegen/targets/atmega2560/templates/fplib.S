@@ -362,6 +362,18 @@ __addsf3:
 	.type __mulsf3, @function
 .Lfm_gen:
 	rjmp .Lfm_general	; (in reach of the fast path's tests)
+.Lfm_wide:
+	; both operands normal, ea + eb outside [128, 380]: the general product with its 16-bit
+	; exponent r31:r30 = ea + eb - 126
+	mov r30, r26
+	ldi r31, 0
+	add r30, r27
+	adc r31, r1
+	subi r30, 126
+	sbci r31, 0
+	ori r24, 0x80
+	ori r20, 0x80
+	rjmp .Lfm_prod
 __mulsf3:
 	mov r26, r24
 	lsl r26
@@ -385,11 +397,11 @@ __mulsf3:
 	add r30, r27
 	brcs 1f
 	subi r30, 128
-	brcs .Lfm_gen
+	brcs .Lfm_wide
 	subi r30, lo8(-2)
 	rjmp 2f
 1:	cpi r30, 125
-	brsh .Lfm_gen
+	brsh .Lfm_wide
 	subi r30, lo8(-130)
 2:	ori r24, 0x80
 	ori r20, 0x80
@@ -542,6 +554,7 @@ __mulsf3:
 	sbiw r30, 1
 6:	add r30, r27
 	adc r31, r1
+.Lfm_prod:
 	; the product p5..p0 of a2:a1:a0 = r24:r23:r22 and b2:b1:b0 = r20:r19:r18
 	push r31		; the exponent's high byte (FM_PRODUCT keeps r30)
 	FM_PRODUCT
