@@ -374,6 +374,10 @@ __addsf3:
 	ori r24, 0x80
 	ori r20, 0x80
 	rjmp .Lfm_prod
+.Lfm_big:
+	; both normal, ea + eb > 380: 381 the general path's, above it |a b| >= 2^128: infinity
+	breq .Lfm_wide
+	rjmp .Lfa_inf
 __mulsf3:
 	mov r26, r24
 	lsl r26
@@ -401,7 +405,7 @@ __mulsf3:
 	subi r30, lo8(-2)
 	rjmp 2f
 1:	cpi r30, 125
-	brsh .Lfm_wide
+	brsh .Lfm_big
 	subi r30, lo8(-130)
 2:	ori r24, 0x80
 	ori r20, 0x80
