@@ -55,26 +55,24 @@ __addsf3:
 1:	bst r25, 7
 	mov r0, r25
 	eor r0, r21
-	; biased exponents
-	mov r26, r24
+	; biased exponents: ea r27, eb r31
+	movw r26, r24
 	lsl r26
-	mov r26, r25
-	rol r26
-	mov r27, r20
-	lsl r27
-	mov r27, r21
 	rol r27
-	cpi r26, 0xff
+	movw r30, r20
+	lsl r30
+	rol r31
+	cpi r27, 0xff
 	breq .Lfa_sp
-	tst r26
-	breq .Lfa_ti
 	tst r27
+	breq .Lfa_ti
+	tst r31
 	breq 4f
 	ori r20, 0x80
 5:	ori r24, 0x80
-	; the exponent difference d = ea - eb, 0..253
-	neg r27
-	add r27, r26
+	; r26 = ea, the exponent difference d = ea - eb, 0..253
+	mov r26, r27
+	sub r27, r31
 	clr r30
 	clr r31
 	cpi r27, 26
@@ -92,9 +90,10 @@ __addsf3:
 	or r30, r20
 	brne 41f
 	ret			; b is zero: a (unchanged bits) is the sum
-41:	ldi r27, 1
+41:	ldi r31, 1
 	rjmp 5b
 .Lfa_sp:
+	mov r27, r31		; eb
 	rjmp .Lfa_special
 .Lfa_ti:
 	rjmp .Lfa_tiny
@@ -361,14 +360,16 @@ __addsf3:
 	.global __mulsf3
 	.type __mulsf3, @function
 .Lfm_gen:
-	rjmp .Lfm_general	; (in reach of the fast path's tests)
+	mov r26, r27		; (in reach of the fast path's tests) r26 ea, r27 eb
+	mov r27, r31
+	rjmp .Lfm_general
 .Lfm_wide:
-	; both operands normal, ea + eb outside [128, 380]: the general product with its 16-bit
-	; exponent r31:r30 = ea + eb - 126
-	mov r30, r26
+	; both operands normal (ea r27, eb r31), ea + eb outside [128, 380]: the general product
+	; with its 16-bit exponent r31:r30 = ea + eb - 126
+	mov r30, r27
+	add r30, r31
 	ldi r31, 0
-	add r30, r27
-	adc r31, r1
+	adc r31, r31
 	subi r30, 126
 	sbci r31, 0
 	ori r24, 0x80
@@ -379,34 +380,32 @@ __addsf3:
 	breq .Lfm_wide
 	rjmp .Lfa_inf
 __mulsf3:
-	mov r26, r24
+	movw r26, r24
 	lsl r26
-	mov r26, r25
-	rol r26			; ea
-	mov r27, r20
-	lsl r27
-	mov r27, r21
-	rol r27			; eb
+	rol r27			; ea
+	movw r30, r20
+	lsl r30
+	rol r31			; eb
 	eor r25, r21
 	bst r25, 7		; T: the product's sign
-	cpi r26, 0xff
-	breq .Lfm_gen
 	cpi r27, 0xff
 	breq .Lfm_gen
-	tst r26
+	cpi r31, 0xff
 	breq .Lfm_gen
 	tst r27
 	breq .Lfm_gen
-	mov r30, r26		; r30 = ea + eb - 126 where ea + eb in [128, 380]
-	add r30, r27
-	brcs 1f
-	subi r30, 128
-	brcs .Lfm_wide
-	subi r30, lo8(-2)
-	rjmp 2f
-1:	cpi r30, 125
+	tst r31
+	breq .Lfm_gen
+	mov r30, r27		; r30 = ea + eb - 126 where ea + eb in [128, 380]
+	add r30, r31
+	brcc 1f
+	cpi r30, 125
 	brsh .Lfm_big
 	subi r30, lo8(-130)
+	rjmp 2f
+1:	subi r30, 128
+	brcs .Lfm_wide
+	subi r30, lo8(-2)
 2:	ori r24, 0x80
 	ori r20, 0x80
 	FM_PRODUCT
@@ -429,12 +428,7 @@ __mulsf3:
 4:	subi r26, 0xff		; + 1 (Z: all three bytes zero, the carry into the next binade)
 	sbci r22, 0xff
 	sbci r18, 0xff
-	brne 5f
-	ldi r18, 0x80
-	inc r30
-	cpi r30, 0xff
-	brne 5f
-	rjmp .Lfa_inf
+	breq 6f
 5:	mov r25, r30
 	mov r24, r18
 	lsl r24
@@ -444,6 +438,11 @@ __mulsf3:
 	mov r23, r22
 	mov r22, r26
 	ret
+6:	ldi r18, 0x80
+	inc r30
+	cpi r30, 0xff
+	brne 5b
+	rjmp .Lfa_inf
 .Lfm_general:
 	cpi r26, 0xff
 	brne 1f
