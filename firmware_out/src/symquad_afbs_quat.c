@@ -4,7 +4,7 @@
  * afbs_quat: adaptive fuzzy backstepping with the unit quaternion, thesis (5.106)-(5.147).
  * symquad_afbs_quat_kernel: 98 mul, 82 add, 1 div, 4 sqrt, 0 trig (0 atan2), 36 other (min/max/compare); estimated 28033 atmega2560 cycles
  * symquad_afbs_quat_step: the kernel plus input checks: 2 quaternion norms on integers (no float operation; 4 16 x 16-bit squares each only within 2^-10 of a limit); the state check's box of the scaled rule centres: 1 mul (the scale times the largest |x|); every other check is an integer test on the float bit patterns; symquad_afbs_quat_init: no float operation
- * symquad_afbs_quat_step: wcet_cycles 59494 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 3,718 us at 16 MHz, 93 % of the 250 Hz period, the step alone allows 268 Hz)
+ * symquad_afbs_quat_step: wcet_cycles 59326 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 3,708 us at 16 MHz, 93 % of the 250 Hz period, the step alone allows 269 Hz)
  */
 #include <math.h>
 #include <stdint.h>

@@ -4,7 +4,7 @@
  * afibs_euler: fuzzy adaptive integral backstepping with Euler angles, thesis (5.15)-(5.83).
  * symquad_afibs_euler_kernel: 111 mul, 90 add, 2 div, 5 sqrt, 3 trig (3 atan2), 43 other (min/max/compare); estimated 41145 atmega2560 cycles
  * symquad_afibs_euler_step: the kernel plus input checks: 1 quaternion norm on integers (no float operation; 4 16 x 16-bit squares each only within 2^-10 of a limit); the pitch test in the kernel (one compare on its cos^2 theta, before it writes anything; 6 mul, 4 add in symquad_check_pitch when another check failed); the state check's box of the scaled rule centres: 1 mul (the scale times the largest |x|); every other check is an integer test on the float bit patterns; symquad_afibs_euler_init: no float operation
- * symquad_afibs_euler_step: wcet_cycles 77296 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 4,831 us at 16 MHz, 121 % of the 250 Hz period, the step alone allows 206 Hz)
+ * symquad_afibs_euler_step: wcet_cycles 77040 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 4,815 us at 16 MHz, 120 % of the 250 Hz period, the step alone allows 207 Hz)
  */
 #include <math.h>
 #include <stdint.h>

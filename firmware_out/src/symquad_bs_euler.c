@@ -4,7 +4,7 @@
  * bs_euler: backstepping with Euler angles, thesis (5.1)-(5.14).
  * symquad_bs_euler_kernel: 37 mul, 44 add, 1 div, 5 sqrt, 3 trig (3 atan2), 23 other (min/max/compare); estimated 23484 atmega2560 cycles
  * symquad_bs_euler_step: the kernel plus input checks: 1 quaternion norm on integers (no float operation; 4 16 x 16-bit squares each only within 2^-10 of a limit); the pitch test in the kernel (one compare on its cos^2 theta, before it writes anything; 6 mul, 4 add in symquad_check_pitch when another check failed); every other check is an integer test on the float bit patterns; symquad_bs_euler_init: no float operation
- * symquad_bs_euler_step: wcet_cycles 36748 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 2,297 us at 16 MHz, 57 % of the 250 Hz period, the step alone allows 435 Hz)
+ * symquad_bs_euler_step: wcet_cycles 36598 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 2,287 us at 16 MHz, 57 % of the 250 Hz period, the step alone allows 437 Hz)
  */
 #include <math.h>
 #include <stdint.h>

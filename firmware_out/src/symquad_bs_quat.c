@@ -4,7 +4,7 @@
  * bs_quat: backstepping with the unit quaternion, thesis (5.84)-(5.105).
  * symquad_bs_quat_kernel: 42 mul, 48 add, 0 div, 4 sqrt, 0 trig (0 atan2), 19 other (min/max/compare); estimated 14572 atmega2560 cycles
  * symquad_bs_quat_step: the kernel plus input checks: 2 quaternion norms on integers (no float operation; 4 16 x 16-bit squares each only within 2^-10 of a limit); every other check is an integer test on the float bit patterns; symquad_bs_quat_init: no float operation
- * symquad_bs_quat_step: wcet_cycles 24632 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 1,540 us at 16 MHz, 38 % of the 250 Hz period, the step alone allows 649 Hz)
+ * symquad_bs_quat_step: wcet_cycles 24521 (the static bound over every input: symquad.codegen.wcet on this object, the atmega2560's cost table of its soft-float routines; 1,533 us at 16 MHz, 38 % of the 250 Hz period, the step alone allows 652 Hz)
  */
 #include <math.h>
 #include <stdint.h>
