@@ -376,9 +376,10 @@ __addsf3:
 	ori r20, 0x80
 	rjmp .Lfm_prod
 .Lfm_big:
-	; both normal, ea + eb > 380: 381 the general path's, above it |a b| >= 2^128: infinity
-	breq .Lfm_wide
-	rjmp .Lfa_inf
+	; both normal, ea + eb > 380: above 381 |a b| >= 2^128, infinity
+	brne 1f
+	rjmp .Lfm_381
+1:	rjmp .Lfa_inf
 __mulsf3:
 	movw r26, r24
 	lsl r26
@@ -411,6 +412,7 @@ __mulsf3:
 	FM_PRODUCT
 	sbrc r18, 7
 	rjmp 3f
+.Lfm_norm:
 	lsl r21			; the product below 2^47: one bit left (p0 stays sticky)
 	rol r25
 	rol r26
@@ -443,6 +445,16 @@ __mulsf3:
 	cpi r30, 0xff
 	brne 5b
 	rjmp .Lfa_inf
+.Lfm_381:
+	; ea + eb = 381: infinity where the significands' product is 2 or more, else the fast
+	; path's exponent 254 after its normalisation bit
+	ori r24, 0x80
+	ori r20, 0x80
+	FM_PRODUCT
+	sbrc r18, 7
+	rjmp .Lfa_inf
+	ldi r30, 0xff
+	rjmp .Lfm_norm
 .Lfm_general:
 	cpi r26, 0xff
 	brne 1f
