@@ -4,8 +4,8 @@ arithmetic (round to nearest even, gradual underflow).  The sum and difference e
 every pair of exponents with patterned significands and both signs, over every cancellation
 depth at every exponent, and over 2·10^5 (10^6 with --slow) seeded random pairs (near exponents,
 cancellations, subnormals, special values); the product over every pair of exponents and as
-many random pairs, most across the underflow and overflow edges; the quotient over the same
-pairs.  NaN results are the one
+many random pairs, most across the underflow and overflow edges, and every ea at the exponent
+sums that bound its fast path; the quotient over the same pairs.  NaN results are the one
 pattern 0xffc00000.  And the firmware calls these routines."""
 from __future__ import annotations
 
@@ -143,6 +143,26 @@ static void mgen(uint32_t k, uint32_t *pa, uint32_t *pb)
 """
 N_MEXP = 256 * 256 * 8
 
+# the multiplier's fast path and its edges: exponent sums ea + eb around 128 (its lower end; below
+# it the general path's underflow) and around 381 (its upper end: 381 its own tail, infinity
+# or the exponent 254 after the normalisation bit; above it infinity at once), every ea, with
+# significand pairs whose product lies just below 2 (rounding into the next binade), at 1, 2
+# and 4, and both signs
+EGEN = r"""#include <stdint.h>
+static const uint32_t em[8] = {0x3504f3u, 0x3504f2u, 0x3504f4u, 0u, 0x7fffffu, 0x400000u, 1u, 0x3504f0u};
+static const uint16_t sums[10] = {126u, 127u, 128u, 129u, 130u, 379u, 380u, 381u, 382u, 383u};
+static void egen(uint32_t k, uint32_t *pa, uint32_t *pb)
+{
+  uint32_t m = k & 63u, t = (k >> 6) % 2540u, s = sums[t % 10u], ea = 1u + t / 10u, eb;
+  eb = s > ea ? s - ea : 0u;
+  if (eb < 1u) eb = 1u;
+  if (eb > 254u) eb = 254u;
+  *pa = (ea << 23) | em[m & 7u] | ((k / (64ul * 2540ul)) << 31);
+  *pb = (eb << 23) | em[m >> 3];
+}
+"""
+N_EDGE = 64 * 2540 * 2
+
 AVR_MAIN = r"""
 #include <avr/io.h>
 #include <avr/interrupt.h>
@@ -240,6 +260,16 @@ def test_add_subtract_bit_exact_with_host(tmp_path, n_random):
 def test_multiply_bit_exact_with_host(tmp_path, n_random):
     want = _compare(tmp_path, MGEN, "(mgen(k, pa, pb), 0)", "(void)sub, a * b", N_MEXP + n_random)
     _classes_reached(want)
+
+
+def test_multiply_fast_path_edges_bit_exact_with_host(tmp_path):
+    """Every ea at the exponent sums that bound the multiplier's fast path (126..130, 379..383)
+    with products just below 2, at 1, 2 and 4: the same results as the host's, infinities and
+    the largest finite values both reached."""
+    want = _compare(tmp_path, EGEN, "(egen(k, pa, pb), 0)", "(void)sub, a * b", N_EDGE)
+    assert sum(w & 0x7FFFFFFF == 0x7F800000 for w in want) > 1000
+    assert sum((w >> 23) & 0xFF == 254 for w in want) > 1000
+    assert sum((w >> 23) & 0xFF == 0 and w & 0x7FFFFF for w in want) > 100
 
 
 @pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])

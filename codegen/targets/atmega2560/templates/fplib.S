@@ -7,8 +7,11 @@
 ; are clobbered, r1 (zero) is kept (restored to zero after the hardware multiplies).
 ; Registers of the adder: r26 the result's exponent, r27 the exponent difference, r30 the guard
 ; byte, r31 sticky (nonzero: bits lost below the guard byte), T the result's sign, r0 bit 7: the
-; operation is an effective subtraction; the multiplier and the divider end in the adder's
-; rounding with the same registers.  NaN results are 0xffc00000.
+; operation is an effective subtraction; the multiplier's general path and the divider end in
+; the adder's rounding with the same registers (the multiplier's fast path, both operands normal
+; and the product's exponent in range, rounds inline).  NaN results are 0xffc00000.
+; Repeated shift sequences are assembler macros (FA_SHR, FA_SHL; FM_PRODUCT the 24x24-bit
+; product; FD_BIT, FD_BITS the divider's unrolled steps).
 ; FA_SHR n: b r20:r19:r18 and the guard byte r30 right by n bits (FA_SHL n: the sum r24:r23:
 ; r22 and the guard byte left by n bits)
 
