@@ -10,8 +10,8 @@ so each is run on a grid over those classes — every exponent difference of add
 [-40, 40] with both signs and every cancellation depth 0..24 bits, every pair of exponent
 classes of mul/div (normal, near overflow, near underflow, subnormal, zero, inf, NaN) with
 extreme and random significands and every normalisation depth of a subnormal operand against
-every exponent of the other, sqrt over both exponent parities and every significand
-bit pattern class — plus seeded random operands; for a known constant operand of mul and div, per biased exponent of
+every exponent of the other, sqrt over both exponent parities, every significand
+bit pattern class and every path of its root's correction (:func:`sqrt_classes`) — plus seeded random operands; for a known constant operand of mul and div, per biased exponent of
 the constant, every exponent class of the other operand (:func:`measure_constant`).  A routine's figure is the maximum over
 its vectors of the cycles from its first instruction to its return (simavr, cycle-exact).
 ``symquad bench --target avr --measure-costs`` re-runs it; the table is stored in the target folder
@@ -60,6 +60,67 @@ def _bits(e: int, m: int, s: int = 0) -> int:
 SPECIAL = [0, 1, 0x7FFFFF, 0x400000, 0x00800000, 0x7F7FFFFF, 0x7F800000, 0x7FC00000,
            0x3F800000, 0x3F7FFFFF, 0x3FFFFFFF, 0x00FFFFFF]
 MANT = [0, 1, 0x7FFFFF, 0x400000, 0x3FFFFF, 0x555555, 0x2AAAAA, 0x000001, 0x7FFFFE, 0x400001]
+
+
+def sqrt_table(target=None) -> np.ndarray:
+    """The square root's table as ``templates/fplib.S`` carries it (after ``.Lsq_tab:``): rows
+    i = 64..255 of (S, D, K), rows below 64 zero."""
+    text = (_target(target).templates / generate.RUNTIME_ASM).read_text()
+    lines = text.split(".Lsq_tab:", 1)[1].splitlines()
+    data = [int(b, 16) for ln in lines if ln.strip().startswith(".byte")
+            for b in ln.split(".byte", 1)[1].split(",")]
+    if len(data) != 4 * 192:
+        raise ValueError(f"fplib.S: .Lsq_tab has {len(data)} bytes, expected {4 * 192}")
+    tab = np.zeros((256, 3), np.int64)
+    for k in range(192):
+        tab[64 + k] = (data[4 * k] | data[4 * k + 1] << 8, data[4 * k + 2], data[4 * k + 3])
+    return tab
+
+
+def sqrt_first_root(A: np.ndarray, tab: np.ndarray) -> dict:
+    """The square root's first root as the routine computes it (its bytes and truncations) for
+    significands A = m or 2m in [2^23, 2^25): y0 (table), the remainder's bytes 2..4 (24-bit
+    signed, the sign flipped: (y0^2 - M) >> 16), the Newton step, y1, and isqrt(A 2^23)."""
+    i, t, W = A >> 17, (A >> 9) & 0xFF, (A << 7) & 0xFFFFFF
+    y0 = (tab[i, 0] << 8) + t * tab[i, 1]
+    a0, a1, a2 = y0 & 0xFF, (y0 >> 8) & 0xFF, y0 >> 16
+    q = (2 * ((a0 * a1 >> 8) + a0 * a2 + (a1 * a2 << 8)) + a1 * a1 + (a2 * a2 << 16)) & 0xFFFFFF
+    neg = (q - W) & 0xFFFFFF
+    neg = np.where(neg >= 1 << 23, neg - (1 << 24), neg)
+    step = (np.abs(neg) * tab[i, 2]) >> 16
+    y1 = np.where(neg < 0, y0 + step, y0 - step)
+    M = A << 23
+    r = np.floor(np.sqrt(M.astype(np.float64))).astype(np.int64)
+    r = np.where(r * r > M, r - 1, r)
+    r = np.where((r + 1) * (r + 1) <= M, r + 1, r)
+    return {"y0": y0, "neg": neg, "step": step, "y1": y1, "isqrt": r}
+
+
+def sqrt_classes(target=None) -> list[int]:
+    """Normal operands of every path through the square root's correction: for both exponent
+    parities, each distance y1 - isqrt(M) the first root can have, with and without the
+    rounding up (and the exact roots), the first few significands found on a seeded sample of
+    [2^23, 2^25), at exponents across the range."""
+    tab = sqrt_table(target)
+    A = np.random.default_rng(SEED + 11).integers(1 << 23, 1 << 25, 1 << 18)
+    f = sqrt_first_root(A, tab)
+    M, r = A << 23, f["isqrt"]
+    up = M - r * r > r
+    out = []
+    for odd in (0, 1):                              # A = m (E odd) or 2m (E even)
+        sel = (A >> 24) == (1 - odd)
+        for d in np.unique(f["y1"] - r):
+            for u in (False, True):
+                hit = np.flatnonzero(sel & (f["y1"] - r == d) & (up == u))[:4]
+                for k, j in enumerate(hit):
+                    a = int(A[j])
+                    m = a if odd else a >> 1        # 2m is even: A's own bit 0 is m's zero
+                    if not odd and a & 1:
+                        continue
+                    e = (1 + 2 * k * 31) | 1 if odd else 2 + 2 * k * 31
+                    out.append(_bits(e, m & 0x7FFFFF))
+    out += [_bits(e, 0) for e in (1, 2, 127, 128, 253, 254)]   # exact roots: D = 0
+    return out
 
 
 def operand_classes(routine: str, rng) -> list[tuple[int, int]]:
@@ -113,6 +174,9 @@ def operand_classes(routine: str, rng) -> list[tuple[int, int]]:
                 out.append((_bits(e, m), 0))
             out.append((_bits(e, int(rng.integers(0, 1 << 23))), 0))
         out += [(s, 0) for s in sp]
+        out += [(x, 0) for x in sqrt_classes()]
+        for k in range(23):                            # every normalisation depth of a subnormal
+            out += [((1 << k) | (int(rng.integers(0, 1 << 23)) & ((1 << k) - 1)), 0), ((2 << k) - 1, 0)]
     elif routine == "__fixunssfsi":
         for e in range(0, 256):
             for m in (0, 1, 0x7FFFFF, 0x400000):
@@ -318,6 +382,7 @@ def measure_not_subnormal(routine: str, target=None) -> dict:
     full = other_operands(rng, ns=True)
     with tempfile.TemporaryDirectory(prefix="symquad-costs-") as tmp:
         if routine == "sqrt":
+            full = full + sqrt_classes(tgt)
             cyc = _nested(routine, "sqrtf(x) + 0.0f * c", [0], full, tgt, Path(tmp), "ns")
             worst = max(cyc)
             n = len(full)

@@ -737,7 +737,7 @@ RUNTIME_ASM = "fplib.S"      # a target's own soft-float routines (templates/), 
 
 def runtime_source(tgt: targets_mod.Target) -> str:
     """The target's runtime routines (``templates/fplib.S``: IEEE-754 binary32 add,
-    subtract, multiply and divide bit-exact with the host's, worst case near the typical one) as C, a top-level
+    subtract, multiply, divide and square root bit-exact with the host's, worst case near the typical one) as C, a top-level
     ``__asm__`` block for the AVR compiler only: the block is emitted into symquad_io.c, so every
     image that links the library calls these routines instead of avr-libc's (the linker takes
     a symbol from an object before it searches libm); empty for a target without the file."""

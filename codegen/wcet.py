@@ -10,8 +10,8 @@ becomes unknown, the cycles are the larger) unless that would forget a known val
 counters and pointer walks stay exact and every loop runs its real trip count; a loop whose
 count is not known is an error (an instruction budget), never a guess.  Calls are followed
 into the callee with the caller's state, the data-dependent timing of each function is
-covered by the path search.  The soft-float runtime routines (add, multiply, divide: the
-target's own where it has them, ``templates/fplib.S``; square root and conversions: avr-libc's)
+covered by the path search.  The soft-float runtime routines (add, multiply, divide, square
+root: the target's own where it has them, ``templates/fplib.S``; conversions: avr-libc's)
 are leaves: their branches depend on the operands'
 exponents and significands, so their worst case is measured over operand classes in simavr
 and stored as the target's cost table (:mod:`symquad.codegen.costtable`); a leaf clobbers the

@@ -163,6 +163,53 @@ static void egen(uint32_t k, uint32_t *pa, uint32_t *pb)
 """
 N_EDGE = 64 * 2540 * 2
 
+# the square root's operands: every exponent with patterned and random significands (both
+# signs), the exact squares of 12-bit integers and their neighbours, the nearest floats to the
+# squares of odd 13-bit integers (the roots nearest a rounding boundary) and theirs, at exponents
+# of both parities across the range, then random patterns (any sign, subnormals, infinities, NaN)
+# and random positive values
+SGEN = r"""#include <stdint.h>
+#include <string.h>
+#include <math.h>
+static uint32_t s_key;
+static uint8_t s_draw;
+static uint32_t rnd(void)
+{
+  uint32_t h = s_key * 0x9e3779b1u + (uint32_t)(++s_draw) * 0x85ebca6bu;
+  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+  return h;
+}
+static const uint32_t smant[8] = {0u, 1u, 0x7fffffu, 0x400000u, 0x3fffffu, 0x555555u, 0x2aaaaau, 0x7ffffeu};
+#define N_SPAT 32768ul
+#define N_SQ (6ul * 65536ul)
+static uint32_t sgen(uint32_t k)
+{
+  uint32_t x, t, j, v, e;
+  float f;
+  s_key = k; s_draw = 0;
+  if (k < N_SPAT) {
+    e = (k >> 6) & 0xffu;
+    x = (e << 23) | ((k & 63u) < 8u ? smant[k & 7u] : rnd() & 0x7fffffu);
+    return (k & 16384u) ? x | 0x80000000u : x;
+  }
+  k -= N_SPAT;
+  if (k < N_SQ) {
+    t = k / 6u; v = k % 6u;
+    j = 2048u + (t & 2047u);
+    f = v < 3u ? (float)(j * j) : (float)((2u * j + 1u) * (2u * j + 1u));
+    memcpy(&x, &f, 4);
+    if (v % 3u == 1u) x += 1u;
+    if (v % 3u == 2u) x -= 1u;
+    e = (x >> 23) & 0xffu;
+    e = e + 7u * ((t >> 11) & 31u) - 120u;
+    return (x & 0x807fffffu) | ((e & 0xffu) << 23);
+  }
+  x = rnd();
+  return (k & 1u) ? x & 0x7fffffffu : x;
+}
+"""
+N_SQRT = 32768 + 6 * 65536
+
 AVR_MAIN = r"""
 #include <avr/io.h>
 #include <avr/interrupt.h>
@@ -222,7 +269,7 @@ def _compare(tmp_path, gen: str, pair: str, op: str, n: int) -> list[int]:
     (tmp_path / "avr.c").write_text(AVR_MAIN)
     host = tmp_path / "host"
     subprocess.run(["cc", "-O1", "-ffp-contract=off", "-Wno-unused-variable", "-o", str(host),
-                    str(tmp_path / "host.c")], check=True)
+                    str(tmp_path / "host.c"), "-lm"], check=True)
     want = struct.unpack(f"<{n}I", subprocess.run([str(host), str(n)], capture_output=True,
                                                   check=True).stdout)
     runtime = costtable.runtime(TGT, tmp_path)
@@ -280,16 +327,61 @@ def test_divide_bit_exact_with_host(tmp_path, n_random):
     _classes_reached(want)
 
 
+@pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
+def test_sqrt_bit_exact_with_host(tmp_path, n_random):
+    """sqrtf against the host's (IEEE: correctly rounded): every exponent, exact squares and
+    their neighbours, the roots nearest a rounding boundary, random operands; NaN for every
+    negative but -0, -0 itself, +inf itself."""
+    want = _compare(tmp_path, SGEN, "(*(pa) = sgen(k), *(pb) = 0, 0)", "(void)sub, (void)b, sqrtf(a)",
+                    N_SQRT + n_random)
+    assert sum(map(_is_nan, want)) > 1000 and want.count(0x80000000) > 0 and want.count(0x7F800000) > 0
+    assert sum(w & 0x7FFFFFFF < 0x7F800000 and (w >> 23) > 0 for w in want) > 400_000
+
+
+def test_sqrt_table_is_its_formula():
+    """S 2^8 the chord of sqrt(A 2^23) over A in [i 2^17, (i + 1) 2^17) at its start, raised by
+    half the sagitta, D its slope per 2^9 (clamped so that S 2^8 + 255 D < 2^24), K = 2^32 /
+    (2 sqrt(M)) at the interval's centre."""
+    import math
+    tab = costtable.sqrt_table(TGT)
+    for i in range(64, 256):
+        s, d, k = (int(v) for v in tab[i])
+        lo, hi = i << 17, (i + 1) << 17
+        ylo, yhi, ymid = (math.sqrt(v * 2.0 ** 23) for v in (lo, hi, (lo + hi) / 2))
+        sag = (ylo + yhi) / 2 - ymid
+        assert s == round((ylo - sag / 2) / 256)
+        assert d == min(round((yhi - ylo) / 256), ((1 << 24) - 1 - s * 256) // 255)
+        assert k == round(2.0 ** 32 / (2 * ymid))
+
+
+def test_sqrt_first_root_within_two_over_a_binade_pair():
+    """The table root and its Newton step as the routine computes them (costtable.sqrt_first_root),
+    for every significand of both exponent parities (A = m, 2m: all of [2^23, 2^25)): y0 and y1
+    fit 24 bits, the remainder's bytes 2..4 fit 24 signed bits, the step 16, and y1 lies within
+    2 of isqrt(A 2^23), so the exact remainder's correction takes at most two steps."""
+    import numpy as np
+    tab = costtable.sqrt_table(TGT)
+    worst = 0
+    for lo in range(1 << 23, 1 << 25, 1 << 22):
+        f = costtable.sqrt_first_root(np.arange(lo, lo + (1 << 22), dtype=np.int64), tab)
+        assert f["y0"].max() < 1 << 24 and np.abs(f["neg"]).max() < 1 << 23 and f["step"].max() < 1 << 16
+        assert f["y1"].max() < 1 << 24 and f["y1"].min() >= 1 << 23
+        worst = max(worst, int(np.abs(f["y1"] - f["isqrt"]).max()))
+    assert worst == 2                    # (the cost table's sqrt classes cover -2..2)
+
+
 def test_firmware_calls_the_runtime(tmp_path):
-    """The image make builds links the runtime's add/subtract, not avr-libc's, and the cost
+    """The image make builds links the runtime's add, subtract, multiply, divide and square root,
+    not avr-libc's, and the cost
     table's figure is that code's (its hash in the table's toolchain)."""
     from symquad.codegen import bench
     elf = bench.firmware_elf(Path(generate.DEFAULT_OUT), tmp_path)
     src = tmp_path / "only.c"
-    src.write_text("int main(void) { volatile float a = 1.0f, b = 2.0f; a = a + b; a = a - b; a = a * b; a = a / b; return 0; }\n")
+    src.write_text("#include <math.h>\nint main(void) { volatile float a = 1.0f, b = 2.0f; a = a + b; a = a - b; a = a * b; "
+                   "a = a / b; a = sqrtf(a); return 0; }\n")
     ref = tmp_path / "only.elf"
     avr.compile_elf([src, *costtable.runtime(TGT, tmp_path)], ref, werror=False, target=TGT)
-    for f in ("__addsf3", "__subsf3", "__mulsf3", "__divsf3"):
+    for f in ("__addsf3", "__subsf3", "__mulsf3", "__divsf3", "sqrt"):
         code = avr.function_code(elf, f)
         assert code and code == avr.function_code(ref, f)
     syms = avr.symbols(elf)

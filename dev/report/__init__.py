@@ -174,9 +174,10 @@ def bench_avr() -> str:
               "exponent's figure; `wcet_cycles` is also in each law file's header.  The gap to the "
               "measured maximum is the routines' slow classes summed along the path: subnormal "
               "operands and underflow (the normalisation of a subnormal operand, the denormalisation of "
-              "a subnormal result) and avr-libc's sqrt, which no input need reach all at once; "
-              "add, subtract, multiply and divide are the target's own routines (`fplib.S`, emitted into "
-              "`symquad_io.c`: shifts by whole bytes and at most 7 single bits).)"]
+              "a subnormal result, a subnormal square root operand), which no input need reach all at "
+              "once; add, subtract, multiply, divide and square root are the target's own routines "
+              "(`fplib.S`, emitted into `symquad_io.c`: shifts by whole bytes and at most 7 single bits, "
+              "the root from a table, one Newton step and its exact remainder).)"]
     fw = res["firmware"]
     n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]

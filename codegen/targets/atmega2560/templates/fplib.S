@@ -1,6 +1,6 @@
-; IEEE-754 binary32 add, subtract, multiply and divide, round to nearest even, gradual underflow
-; (subnormal operands and results exact, as the host computes them): symquad's replacement of
-; avr-libc's __addsf3, __subsf3, __mulsf3 and __divsf3, with every shift by whole bytes (a move)
+; IEEE-754 binary32 add, subtract, multiply, divide and square root, round to nearest even,
+; gradual underflow (subnormal operands and results exact, as the host computes them): symquad's
+; replacement of avr-libc's __addsf3, __subsf3, __mulsf3, __divsf3 and sqrt (sqrtf, below), with every shift by whole bytes (a move)
 ; and at most 7 single bits (steps of 4, 2 and 1), so that the worst case lies close to the
 ; typical one.
 ; avr-gcc ABI: a in r25:r22, b in r21:r18, the result in r25:r22; r18-r27, r30, r31, r0 and T
