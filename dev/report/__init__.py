@@ -544,7 +544,7 @@ def wcet_costs() -> str:
                          f"{nsc[127 - lo]} / {nsc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
               f"{t['method']}; cycles: {t['cycles']}"
-              + (f"; `__addsf3`, `__subsf3`, `__mulsf3`, `__divsf3` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']})"
+              + (f"; `__addsf3`, `__subsf3`, `__mulsf3`, `__divsf3`, `sqrt` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']})"
                  if "runtime_sha256" in t["toolchain"] else "")
               + ".  Re-measured by tests/test_wcet.py.)"]
     return "\n".join(lines)
