@@ -161,7 +161,7 @@ def operand_classes(routine: str, rng) -> list[tuple[int, int]]:
         for k in range(23):        # every normalisation depth of a subnormal operand, against
             for eb in range(256):  # every exponent of the other (every depth of a subnormal result)
                 for sub in (1 << k, (2 << k) - 1):
-                    for mb in (0x7FFFFF, 1):
+                    for mb in (0x7FFFFF, 1, 0x400000):    # 1.5: a product of ties
                         out += [(sub, _bits(eb, mb, 1)), (_bits(eb, mb), sub | 0x80000000)]
         for m in MANT:
             for m2 in MANT:

@@ -600,14 +600,16 @@ def test_the_shipped_defaults_fit_and_a_faster_rate_is_refused_with_the_rate_all
             generate.validate(P0, G0.replace("control", rate_hz=rate))
         msg = str(e.value)
         assert "\n" not in msg and msg.endswith(f"this loop allows at most {allowed} Hz"), msg
-    # another example law: its own figure (afibs_euler + mahony + board I/O > 64,000 cycles)
+    # another example law: its own figure (afibs_euler + mahony + board I/O, the slowest loop),
+    # refused at the first MPU rate whose period it exceeds
     t = TGT.timing
-    assert t["law_step_max"]["afibs_euler"] + t["estimator_update_max"]["mahony"] + t["board_io_max"] \
-        > TGT.f_cpu / G0.rate_hz
+    loop = t["law_step_max"]["afibs_euler"] + t["estimator_update_max"]["mahony"] + t["board_io_max"]
+    rate = next(r for r in (250, 320, 400, 500, 1000) if loop > TGT.f_cpu / r)
+    assert loop > c["total"] and rate <= allowed
     with pytest.raises(generate.GenerateError,
                        match=rf"afibs_euler {t['law_step_max']['afibs_euler']:,} \(measured\) \+ mahony "
                              rf"{t['estimator_update_max']['mahony']:,}"):
-        generate.validate(P0, G0, example_law="afibs_euler")
+        generate.validate(P0, G0.replace("control", rate_hz=rate), example_law="afibs_euler")
 
 
 def test_a_rate_the_mpu_cannot_sample_is_refused_naming_the_rates_it_can():
