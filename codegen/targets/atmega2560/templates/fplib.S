@@ -1006,16 +1006,19 @@ sqrtf:
 	ror r23
 	ror r22
 	ror r21
-2:	mov r30, r24		; the entry of i = A >> 17 = r24 (64..255): Z = .Lsq_tab + 4 (i - 64)
+2:	mov r30, r24		; the entry of i = A >> 17 = r24 (64..255): RAMPZ:Z = .Lsq_tab + 4 (i - 64)
 	clr r31
 	lsl r30
 	rol r31
 	lsl r30
 	rol r31
+	ldi r27, lo8(.Lsq_tab - 256)
+	add r30, r27
 	ldi r27, hi8(.Lsq_tab - 256)
-	add r31, r27
-	ldi r27, hh8(.Lsq_tab)
-	out 0x3b, r27		; RAMPZ (the table within one 64 KiB page: aligned to 1 KiB)
+	adc r31, r27
+	ldi r27, hh8(.Lsq_tab - 256)
+	adc r27, r1
+	out 0x3b, r27		; RAMPZ
 	elpm r18, Z+
 	elpm r19, Z+		; S
 	elpm r20, Z+		; D
@@ -1169,7 +1172,6 @@ sqrtf:
 	.size sqrtf, . - sqrtf
 	.popsection
 	.pushsection .progmem.symquad_fplib_sqrt,"a",@progbits
-	.balign 1024
 .Lsq_tab:
 	; per i = 64..255: S (16 bits, little-endian), D, K (tests/test_fplib.py recomputes them)
 	.byte 0x00, 0x80, 0xff, 0xff, 0xff, 0x80, 0xfd, 0xfd, 0xfc, 0x81, 0xfb, 0xfb, 0xf7, 0x82, 0xf9, 0xf9
