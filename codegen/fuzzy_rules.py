@@ -488,21 +488,30 @@ def rule_function_c(lk: LawKernel) -> str:
          "}", ""])
 
 
-def rules_functions_c(lk: LawKernel) -> str:
+def rules_functions_c(lk: LawKernel, halve_opt=None) -> str:
     """The C functions the rule bases share: the memberships of one input (per set of fuzzy
-    sets) and the weights and estimate of one base."""
-    return member_functions_c(lk) + rule_function_c(lk) + (halve_function_c(lk) if lk.lazy else "")
+    sets) and the weights and estimate of one base (``halve_opt``: :func:`halve_function_c`'s)."""
+    return member_functions_c(lk) + rule_function_c(lk) + (halve_function_c(lk, halve_opt) if lk.lazy else "")
 
 
-def halve_function_c(lk: LawKernel) -> str:
+HALVE_COUNTED = c_printer.KERNEL_OPT + ("no-ivopts",)
+"""Options of the halving loop that keep its counter (no pointer end from the centres'
+address): the fixed-point backend's, whose kernel passes that address from its stack frame,
+where codegen/wcet.py does not follow it (noclone: n stays the call's constant)."""
+
+
+def halve_function_c(lk: LawKernel, opt=None) -> str:
     """The renormalisation's loop (every stored centre halved exactly) as a function of its
     own: inlined into the kernel its pointer and counter live in the kernel's stack frame,
-    here in registers (the bench's renormalising vectors measure it)."""
+    here in registers (the bench's renormalising vectors measure it).  ``opt``: the function's
+    options (default c_printer.KERNEL_OPT; :data:`HALVE_COUNTED`)."""
+    counted = opt == HALVE_COUNTED
     return "\n".join(
         ["/* x[0..n-1] halved in place (symquad_halve: exact for normal halves) */",
-         *c_printer.opt_head(),
+         *c_printer.opt_head(opt),
          "#if defined(__GNUC__)",
-         "__attribute__((noinline))   /* called once: inlined, it would share the kernel's registers */",
+         "__attribute__((noinline))   /* called once: inlined, it would share the kernel's registers */"
+         if not counted else "__attribute__((noinline, noclone))   /* n the call's constant: a counted loop */",
          "#endif",
          f"static void {lk.name}_halve(float *x, uint8_t n)",
          "{",
@@ -634,15 +643,26 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
     if not lk.bases:
         return lib + c_printer.kernel_function(k, out_map=out_map, out_types=out_types,
                                                sections=head + [early], flush_inputs=True)
-    nb = len(lk.bases)
-    local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
+    local, declare = block_declarations(lk)
     distinct = rule_inputs(lk)[0]
-    nu = len(distinct)
     # an input read by a second base is the first's value: its fz_x slot is not written
     xo = [name for name, _ in k.outputs].index("fz_x")
     read = {j for j, _ in distinct}
     early, late = ([i for i in sec if not (i.op == "output" and i.out[0] == xo and i.out[1] not in read)]
                    for sec in (early, lk.late))
+    return lib + rules_functions_c(lk) + c_printer.kernel_function(
+        k, sections=head + [early, estimate_block(lk), late, update_block(lk)],
+        local_arrays=local, out_map=out_map, out_types=out_types, declare=declare,
+        flush_inputs=True)
+
+
+def block_declarations(lk: LawKernel) -> tuple[dict[str, int], list[str]]:
+    """The kernel's local float arrays between its IR and the rule bases' C (name -> length)
+    and the declarations :func:`estimate_block` and :func:`update_block` need (the float and
+    the fixed-point backends' kernels both)."""
+    nb = len(lk.bases)
+    local = {"fz_fhat": nb, "fz_x": 2 * nb, "fz_keep": nb, "fz_push": nb}
+    nu = len(rule_inputs(lk)[0])
     declare = [f"float fz_w[{nb}][4];",
                f"float fz_mu[{nu}][2];",
                f"uint8_t fz_a[{nb}], fz_i[{nu}], fz_k" + ("" if lk.lazy else ", fz_r") + ";"]
@@ -653,7 +673,4 @@ def kernel_c(lk: LawKernel, with_library: bool = True) -> str:
                     "uint8_t fz_nf = 0;"]
         if lk.bases[0].bound is not None:
             declare.append("int32_t fz_mb;")
-    return lib + rules_functions_c(lk) + c_printer.kernel_function(
-        k, sections=head + [early, estimate_block(lk), late, update_block(lk)],
-        local_arrays=local, out_map=out_map, out_types=out_types, declare=declare,
-        flush_inputs=True)
+    return local, declare

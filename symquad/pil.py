@@ -386,8 +386,10 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
     (compiled.BOARD_CONFIG): the MPU-6000 samples before the firmware's first burst read,
     the samples it read on the stand before the release and the last of them it ran the law
     on, the ESC's frame, the phase of its BOTTOMs against the release (the flight's t = 0, a
-    sample instant) and the mean time from a sample to the loop's last compare write; plus
-    the cycles board_frames needs."""
+    sample instant), the mean time from a sample to the loop's last compare write and each
+    step's time from its sample to each motor's own compare write (the board code stores the
+    four one after another: a timer's BOTTOM may fall between them); plus the cycles
+    board_frames needs."""
     f = tr.f_cpu
     pc = int(round(f / rate_hz))
     s0 = int(tr.ctl[0, 1])                         # the first sample the firmware read
@@ -409,11 +411,11 @@ def board_timeline(tr: "Trace", rate_hz: float, P, tgt) -> dict:
     c = tr.ctl
     after = c[:-1, 1] >= rel
     loop = (c[1:, 3] - c[:-1, 1])[after]
-    # each step's compare write after its sample, from the first armed step
+    # each step's compare write of each motor after its sample, from the first armed step
     k_of = np.rint((c[:-1, 1] - rel) / pc).astype(np.int64)
-    steps = {int(k): float((w - d) / f) for k, w, d in zip(k_of, c[1:, 3], c[:-1, 1])}
-    latency = [steps.get(k, float(loop.mean() / f) if len(loop) else 0.0)
-               for k in range(-n_armed, int(k_of.max()) + 1)] if len(k_of) else []
+    steps = {int(k): [float((w - d) / f) for w in ws] for k, ws, d in zip(k_of, c[1:, 4:8], c[:-1, 1])}
+    mean = [float(loop.mean() / f) if len(loop) else 0.0] * 4
+    latency = [steps.get(k, mean) for k in range(-n_armed, int(k_of.max()) + 1)] if len(k_of) else []
     return {"n_skip": first, "n_read": n_read, "n_armed": n_armed, "pil_seed": 1,
             "step_latency": latency,
             "esc_omega_max": float(P.model_dict()["omega_max"]), "esc_period": frame,
@@ -494,7 +496,7 @@ class Trace:
     serial: list
     events: dict
     rec: np.ndarray            # (N, 1 + 13 + 4 + 4): t, x, rotor speeds, ESC widths
-    ctl: np.ndarray            # (M, 4) cycles: burst, sample, awake, last ESC write
+    ctl: np.ndarray            # (M, 8) cycles: burst, sample, awake, last ESC write, each ESC's last write
     pulses: np.ndarray         # (K, 3): channel, rise cycle, width cycles
     lost: np.ndarray           # cycles of the samples overwritten before a burst read
     end: dict
@@ -526,7 +528,7 @@ def parse(text: str, f_cpu: int, wall_s: float) -> Trace:
                             "gyro_fs_sel", "accel_afs_sel", "imu_status", "config_writes",
                             "esc_rearmed", "esc_edges_dropped", "serial_bytes"), v))
     return Trace(f_cpu, serial, events, np.array(rec, float).reshape(-1, 22),
-                 np.array(ctl, np.int64).reshape(-1, 4), np.array(pulses, np.int64).reshape(-1, 3),
+                 np.array(ctl, np.int64).reshape(-1, 8), np.array(pulses, np.int64).reshape(-1, 3),
                  np.array(lost, np.int64), end, wall_s)
 
 
@@ -813,28 +815,40 @@ def _first(tr: Trace, prefix: str, after: float = 0.0) -> float | None:
     return next((t for t, s in tr.serial if s.startswith(prefix) and t >= after), None)
 
 
-def figures(law: str, fw, seed: int = 0, duration: float = 3.0) -> dict:
-    """The PIL figures of one image (the README's ``pil`` section): its size, a regulate
-    flight's metrics and timing, the failsafes (PPM lost and IMU dead at 2 s of flight, a
-    wrong WHO_AM_I) with the times the image reported them and every ESC reached its
-    minimum, and the wall time per simulated s."""
-    rep, tr = run(law, "regulate", duration, seed, fw)
+def failsafe(law: str, key: str, fw, seed: int = 0, at_s: float = FAILSAFE_AT_S, gains=None) -> dict:
+    """One failsafe flight of the image of ``fw``: ``key`` "ppm" (the PPM train stops) or
+    "imu" (the MPU-6000 stops answering) ``at_s`` after the release, the regulate sticks held
+    otherwise, 0.6 s more of flight.  Whether it armed, the arming time, the times after the
+    fault at which the image reported it (E6 / E7 on the serial line) and at which every ESC
+    reached its minimum pulse (all_min_since)."""
+    field = {"ppm": "ppm_stop_s", "imu": "imu_dead_s"}[key]
+    sc = Scenario(f"{key}_lost", tuple(cl.INITIAL_ETA), [(0.0, None, 0.0, 0.0, 0.0)], None,
+                  duration_s=at_s + 0.6, **{field: at_s})
+    r, t = run(law, sc, sc.duration_s, seed, fw, gains=gains)
+    fs = r.get("failsafe", {}).get(key)
+    code = "symquad E6" if key == "ppm" else "symquad E7"
+    t_e = _first(t, code, fs["at_s"]) if fs else None
+    return {"armed": r["arming"]["armed_at_s"] is not None,
+            "arming_time_s": r["arming"]["arming_time_s"],
+            "reported_after_s": None if t_e is None else t_e - fs["at_s"],
+            "all_esc_min_after_s": fs["latency_s"] if fs else None}
+
+
+def figures(law: str, fw, seed: int = 0, duration: float = 3.0, gains=None) -> dict:
+    """The PIL figures of one image (the README's ``pil`` section; per law ``pil_laws``): its
+    size, a regulate flight's metrics and timing, the failsafes (PPM lost and IMU dead at 2 s
+    of flight, a wrong WHO_AM_I) with the times the image reported them and every ESC reached
+    its minimum, and the wall time per simulated s.  ``gains``: the gains file the image was
+    generated from (its control rate), default the shipped one."""
+    rep, tr = run(law, "regulate", duration, seed, fw, gains=gains)
     out = {"law": law, "rate_hz": rep["rate_hz"], "image": rep["image"], "arming": rep["arming"],
            "axes": rep["axes"], "timing": rep["timing"], "esc": rep["esc"],
            "wall_per_simulated_s": rep["wall_per_simulated_s"]}
-    for key, field in (("ppm", "ppm_stop_s"), ("imu", "imu_dead_s")):
-        sc = Scenario(f"{key}_lost", tuple(cl.INITIAL_ETA), [(0.0, None, 0.0, 0.0, 0.0)], None,
-                      duration_s=FAILSAFE_AT_S + 0.6, **{field: FAILSAFE_AT_S})
-        r, t = run(law, sc, sc.duration_s, seed, fw)
-        fs = r.get("failsafe", {}).get(key)
-        code = "symquad E6" if key == "ppm" else "symquad E7"
-        t_e = _first(t, code, fs["at_s"]) if fs else None
-        out[f"{key}_lost"] = {"armed": r["arming"]["armed_at_s"] is not None,
-                              "reported_after_s": None if t_e is None else t_e - fs["at_s"],
-                              "all_esc_min_after_s": fs["latency_s"] if fs else None}
+    for key in ("ppm", "imu"):
+        out[f"{key}_lost"] = failsafe(law, key, fw, seed, gains=gains)
     who = Scenario("who_am_i", (0.0, 0.0, 0.0), [(0.0, None, 0.0, 0.0, 0.0)], None, who_am_i=0x70,
                    duration_s=0.1)
-    r4, t4 = run(law, who, 0.1, seed, fw)
+    r4, t4 = run(law, who, 0.1, seed, fw, gains=gains)
     out["wrong_who_am_i"] = {"armed": r4["arming"]["armed_at_s"] is not None,
                              "reported_at_s": _first(t4, "symquad E1")}
     return out
@@ -858,19 +872,29 @@ def gains_at(rate_hz: float, folder: Path, gains_path=None) -> Path:
     return out
 
 
-def law_flight(law: str, duration: float = 3.0, seed: int = 0) -> tuple[dict, Trace]:
-    """One regulate flight of ``law``'s image at LAW_RATE_HZ[law] (its generated tree)."""
+def law_image(law: str) -> tuple[Path, Path | None]:
+    """``law``'s image at LAW_RATE_HZ[law]: its tree (image_tree) and the gains file it was
+    generated from (None: the shipped one)."""
     from .laws import load_gains
     rate = LAW_RATE_HZ[law]
     gains = None
     if rate != load_gains().rate_hz:
         gains = gains_at(rate, _cache())
-    tree = image_tree(law, None, None, gains)
+    return image_tree(law, None, None, gains), gains
+
+
+def law_flight(law: str, duration: float = 3.0, seed: int = 0) -> tuple[dict, Trace]:
+    """One regulate flight of ``law``'s image at LAW_RATE_HZ[law] (its generated tree)."""
+    tree, gains = law_image(law)
     return run(law, "regulate", duration, seed, tree, gains=gains)
 
 
+def law_figures(law: str, duration: float = 3.0, seed: int = 0) -> dict:
+    """figures() of ``law``'s image at LAW_RATE_HZ[law] (README pil_laws)."""
+    tree, gains = law_image(law)
+    return figures(law, tree, seed, duration, gains=gains)
 
-# -- the board's I/O: a searched worst case ----------------------------------------------------
+
 def _status_max(tr: Trace, field: str) -> int:
     """The largest figure ``field`` of the image's once-a-second status lines."""
     best = 0
@@ -932,7 +956,8 @@ BOARD_EFFECTS = (("stand", "the stand: start-up samples, calibration, estimator 
                  ("esc_quant", "whole-us ESC pulses, 0.93 rad/s (off: the law's command)"),
                  ("esc_timing", "the ESC frames: the command at the pulse's falling edge "
                   "(off: at the sample)"),
-                 ("step_latency", "each step's own compare-write time (off: the mean)"))
+                 ("step_latency", "each step's own compare-write time of each motor "
+                  "(off: the mean of the last write)"))
 """The board model's effects (board_inputs' ``off`` keys), each left out alone in the
 decomposition of compare_simulate."""
 
@@ -1000,6 +1025,12 @@ def board_from_report(path, args, rate_hz: float, P) -> tuple[dict, tuple]:
                            "release_nominal_cycle") if k not in tl]
     if missing:
         raise PilError(f"--board {path}: board_timeline lacks {', '.join(missing)}")
+    lat = tl.get("step_latency")
+    per_motor = lambda r: isinstance(r, list) and len(r) == 4 and all(      # noqa: E731
+        isinstance(v, (int, float)) for v in r)
+    if lat is not None and not (isinstance(lat, list) and all(per_motor(r) for r in lat)):
+        raise PilError(f"--board {path}: board_timeline step_latency is not 4 write times (one per motor) "
+                       f"per step (the JSON of an older `symquad pil`: fly it again)")
     if not (args.compiled and args.estimator):
         raise PilError("--board: needs --compiled and --estimator (the sweep loop's board model)")
     if args.estimator != rep.get("estimator"):

@@ -348,6 +348,22 @@ def test_free_fall_reads_zero_specific_force(P, tmp):
     assert [s.split()[1] for _, s in tr.serial[2:]] == [imu.raw_bytes(raw).hex()] * 4
 
 
+def test_compare_writes_take_effect_at_the_next_bottom(P, tmp):
+    """The double buffer (ATmega2560 datasheet 17.9.3, Table 17-2): OCR1A and OCR1B written in
+    the cycles after a BOTTOM leave that period's pulses at the old width -- simavr re-raises
+    both pins at each write, the model keeps the pulses it latched at BOTTOM -- and OCR1B
+    written 40 cycles before a BOTTOM sets the pulse from it on; a 16-bit write whose high byte
+    comes before a BOTTOM and its low byte after it is the low byte's (the TEMP register:
+    simavr stores the high byte at once, a torn 2024 us pulse); each pulse is reported once."""
+    tr = probe_run(P, probe_elf("ocr_probe", tmp), 0.05, gesture=False)
+    assert [s for _, s in tr.serial] == ["a 6", "b 8", "c 12"]
+    motor2, motor4 = (tr.pulses[tr.pulses[:, 0] == ch] for ch in (1, 3))
+    for p in (motor2, motor4):
+        assert len(p) >= 15 and np.all(np.diff(p[:, 1]) == 40000)
+    assert list(motor2[:9, 2] / 16) == [1500.0] * 6 + [2000.0] * 3
+    assert list(motor4[:15, 2] / 16) == [1500.0] * 6 + [1750.0] * 2 + [1000.0] * 4 + [2000.0] * 3
+
+
 def test_esc_widths_drive_the_rotors(P, tmp):
     """The motor model's rotor speeds are omega_max (w - pulse_min) / (pulse_max - pulse_min)
     of each motor's last pulse width (no lag by default), motor n = rotor n of (3.8)."""
@@ -384,6 +400,21 @@ def test_every_law_flies_one_second(law):
         assert ax["max_error_rad"] <= 0.31 and ax["final_error_rad"] < ax["max_error_rad"]
 
 
+@pytest.mark.parametrize("law", list(pil.LAW_RATE_HZ))
+def test_every_law_arms_and_fails_safe_when_ppm_stops(law):
+    """Each law's image (README pil_laws, through the pil section's own pil.failsafe), PPM
+    stopped at 0.4 s of flight: armed by the gesture after its 2 s hold (± one PPM frame), and
+    E6 on the serial line and every ESC at its minimum 0.5 s after the last frame: within
+    0.5 s ± one frame of the stop."""
+    tree, gains = pil.law_image(law)
+    f = pil.failsafe(law, "ppm", tree, at_s=0.4, gains=gains)
+    assert f["armed"]
+    assert 2.0 - pil.PPM_FRAME_S <= f["arming_time_s"] <= 2.0 + pil.PPM_FRAME_S
+    for k in ("reported_after_s", "all_esc_min_after_s"):
+        assert f[k] is not None and 0.5 - pil.PPM_FRAME_S <= f[k] <= 0.5 + pil.PPM_FRAME_S, (k, f[k])
+    assert f["reported_after_s"] <= f["all_esc_min_after_s"] + 0.01
+
+
 def test_arming_within_two_seconds_and_disarm(law, tmp):
     """The gesture arms within 2 s + one PPM frame; throttle low + yaw left then disarms:
     every ESC at its minimum within the disarm hold (2 s) + one frame."""
@@ -399,29 +430,22 @@ def test_arming_within_two_seconds_and_disarm(law, tmp):
     assert any(s.startswith("symquad E5") for _, s in tr.serial)
 
 
-# afibs_euler on the sine: roll settles at 0.79 s in PIL and 0.86 s in the board model (IAE 0.0200 vs
-# 0.0207 rad s, 3.4 % apart) since the target's own soft-float routines (fplib.S) shortened its loop: the
-# board model takes a step's four compare writes as one instant, which the adaptive law's long step
-# does not satisfy.  Measured, not yet modelled (issue 22 stays open on it).
-_AFIBS_SINE = pytest.mark.xfail(strict=True, reason="board model: one write instant per step (afibs_euler, sine)")
-
-
 @pytest.mark.parametrize("law, scenario, duration", [
-    pytest.param(law, sc, d, marks=[_AFIBS_SINE] if (law, sc) == ("afibs_euler", "sine") else [])
-    for sc, d in (("regulate", 3.0), ("sine", 1.0)) for law in pil.LAW_RATE_HZ])
+    (law, sc, d) for sc, d in (("regulate", 3.0), ("sine", 1.0)) for law in pil.LAW_RATE_HZ])
 def test_pil_settle_matches_the_compiled_closed_loop(law, scenario, duration):
     """PIL settle times within 2 % (or 10 ms) of `simulate --compiled --estimator` with the
     same seed and sensor model, its board model fed the PIL run's timeline (the stand, the
     receiver's frames, whole-us ESC pulses at their frames' falling edges, the MPU-6000's noise
-    stream): every axis of every law, and the IAE within 3 % -- the same flight, not only the
-    same settle times.  Without the board model the settle times are not the PIL's (the
-    decomposition: README pil_vs_simulate)."""
+    stream, each motor's compare write at its own cycle): every axis of every law -- and the
+    same flight, not only the same settle times: the IAE equal to 1e-6 (measured: 2e-10).
+    Without the board model the settle times are not the PIL's (the decomposition: README
+    pil_vs_simulate)."""
     r = pil.compare_simulate(law, scenario, duration, 0)
     settled = 0
     for a in ("roll", "pitch", "yaw"):
         tp, ts = r["pil"][a]["settle_s"], r["board"][a]["settle_s"]
         assert pil.settle_agrees(tp, ts), (a, tp, ts)
-        assert r["pil"][a]["iae"] == pytest.approx(r["board"][a]["iae"], rel=0.03), a
+        assert r["pil"][a]["iae"] == pytest.approx(r["board"][a]["iae"], rel=1e-6), a
         settled += tp is not None and np.isfinite(tp)
     if scenario == "regulate" and law in ("bs_quat", "bs_euler", "afbs_quat"):
         assert settled == 3          # a comparison of settle times, not of two never-settled runs
@@ -484,6 +508,12 @@ def test_simulate_board_cli_flies_the_pil_flight(law, tmp, capsys):
     assert cli.main([*args[:-1], str(tmp / "nonesuch.json")]) == 2
     err = capsys.readouterr().err
     assert "--board" in err and err.count("\n") == 1
+    old = tmp / "old.json"             # one write time per step (the last store), not per motor
+    rep["board_timeline"]["step_latency"] = [max(r) for r in rep["board_timeline"]["step_latency"]]
+    old.write_text(json.dumps(rep))
+    assert cli.main([*args[:-1], str(old)]) == 2
+    err = capsys.readouterr().err
+    assert "step_latency is not 4 write times" in err and err.count("\n") == 1
 
 
 def test_sweep_board_model_needs_an_estimator(P):

@@ -13,12 +13,16 @@
  * The width is the datasheet's: in fast PWM with TOP = ICRn (mode 14) OCRnx is double
  * buffered and updated at BOTTOM (17.9.3, Table 17-2), so the pulse of a period is OCRnx + 1
  * timer ticks of the value at that period's BOTTOM -- the value the model reads at the
- * rising edge.  simavr 1.6 has no double buffer: an OCR change re-arms the compare within
+ * rising edge, as the last 16-bit write left it: the high byte goes to the timer's TEMP
+ * register and both reach OCRnx at the low byte's write (17.3), whereas simavr 1.6 stores the
+ * high byte at once (a BOTTOM between the two stores would see half a write).  simavr 1.6 has no double buffer: an OCR change re-arms the compare within
  * the period it is written in (avr_timer_write_ocr -> avr_timer_reconfigure ->
  * avr_timer_tov), which shortens or stretches that period's pulse (past the period when the
  * new value is behind the counter) and can raise a second rising edge mid-period.  Rising
  * edges away from the timer's BOTTOM (simavr's tov_base) are such artefacts and are not
- * pulses; a falling edge that disagrees with the width by more than a tick is counted as a
+ * pulses, and so is a second rising edge at the BOTTOM of a pulse already counting (a write
+ * in the cycles after BOTTOM, before the output's compare match: the hardware has latched the
+ * older value); a falling edge that disagrees with the width by more than a tick is counted as a
  * simavr re-arm (the figure `rearmed`).
  */
 #ifndef SYMQUAD_PIL_ESC_H
@@ -39,6 +43,7 @@ typedef struct esc_input {
   uint8_t ddr_mask;
   struct avr_timer_t *timer;
   int comp;
+  uint32_t ocr;                     /* the compare register as its last 16-bit write left it */
 } esc_input;
 
 typedef struct esc {
