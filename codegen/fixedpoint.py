@@ -526,16 +526,19 @@ fallback after it (codegen/templates/law.c.j2), a path the timing bound would ot
 TABLE_SQRT_CYCLES = 222
 """symquad_fx_sqrt (normalisation, two table reads, one 16 x 16 product, the float's bits),
 the call included: simavr, the worst of the radicands 885468416, 12345, 1 and 2^30 (184..222)."""
-ISLAND_CYCLES = 575
-"""(float)X + sqrtf on the same integer radicands (simavr, the call included): avr-libc's sqrt
-is slow only on subnormal operands, which an integer radicand never is (the cost table's
-worst case, 98 + 655, is that of any float operand)."""
+def island_cycles(target: str = "atmega2560") -> int:
+    """(float)X + sqrtf on an integer radicand at the target's measured cost table
+    (codegen/costtable.py, the call not included): the conversion's worst case plus the root's
+    worst over operands that are not subnormal (a whole-number radicand never is)."""
+    from . import costtable
+    return costtable.load(target)["__floatunsisf"] + costtable.load_not_subnormal(target)["sqrt"]
 
 
-def sqrt_choice() -> tuple[str, int, int]:
+def sqrt_choice(target: str = "atmega2560") -> tuple[str, int, int]:
     """("table" | "island", table cycles, float island cycles): √ from the table when it costs
     less than the float island on the radicands the backend gives it (whole numbers)."""
-    return ("table" if TABLE_SQRT_CYCLES < ISLAND_CYCLES else "island"), TABLE_SQRT_CYCLES, ISLAND_CYCLES
+    isl = island_cycles(target)
+    return ("table" if TABLE_SQRT_CYCLES < isl else "island"), TABLE_SQRT_CYCLES, isl
 
 
 def fixed_kernel(lk, domain: dict, target: str = "atmega2560", bilinear=None) -> FixedKernel:
@@ -545,7 +548,7 @@ def fixed_kernel(lk, domain: dict, target: str = "atmega2560", bilinear=None) ->
     island.clear()
     iv = analyse(lk.body, domain, bilinear)
     kinds = out_kinds_of(lk.kernel, lk.body)
-    form = sqrt_choice()[0]
+    form = sqrt_choice(target)[0]
     fk = build(lk.kernel, lk.body, domain, iv, kinds, sqrt_form=form, rules=rules)
     # second pass: a value every reader aligns to one format is produced in it (no shifts)
     want = {}

@@ -177,10 +177,11 @@ def bench_avr() -> str:
               "to zero and the kernels read their inputs flushed; the last column counts the calls "
               "on the worst path charged over subnormal operands too); `wcet_cycles` is also in each "
               "law file's header.  The gap to the measured maximum is the routines' slowest "
-              "not-subnormal classes summed along the path (long alignments, deep cancellations, "
-              "avr-libc's sqrt), which no input need reach all at once; add, subtract, multiply and "
-              "divide are the target's own routines (`fplib.S`, emitted into `symquad_io.c`: shifts "
-              "by whole bytes and at most 7 single bits).)"]
+              "not-subnormal classes summed along the path (long alignments, deep cancellations), "
+              "which no input need reach all at once; add, subtract, multiply, divide and square "
+              "root are the target's own routines (`fplib.S`, emitted into `symquad_io.c`: shifts "
+              "by whole bytes and at most 7 single bits, the root from a table, one Newton step and "
+              "its exact remainder).)"]
     fw = res["firmware"]
     n = {k: v["n"] for k, v in next(iter(res["laws"].values()))["classes"].items()}
     within = [law for law, e in res["laws"].items() if e["cycles"]["max"] <= res["budget_cycles"]]
@@ -556,7 +557,7 @@ def wcet_costs() -> str:
                          f"{nsc[127 - lo]} / {nsc[141 - lo]} |")
     lines += ["", f"({t['toolchain']['cc']}, libm.a {t['toolchain']['libm_sha256']}; {t['simulator']}; "
               f"{t['method']}; cycles: {t['cycles']}"
-              + (f"; `__addsf3`, `__subsf3`, `__mulsf3`, `__divsf3` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']}, "
+              + (f"; `__addsf3`, `__subsf3`, `__mulsf3`, `__divsf3`, `sqrt` the target's own (`fplib.S` {t['toolchain']['runtime_sha256']}, "
                  "tiny results flushed to zero: no subnormal result over the classes, so the bound "
                  "knows their results are not subnormal)"
                  if "runtime_sha256" in t["toolchain"] else "")
