@@ -318,11 +318,14 @@ def test_multiply_bit_exact_with_host(tmp_path, n_random):
 def test_multiply_fast_path_edges_bit_exact_with_host(tmp_path):
     """Every ea at the exponent sums that bound the multiplier's fast path (126..130, 379..383)
     with products just below 2, at 1, 2 and 4: the same results as the host's, infinities and
-    the largest finite values both reached."""
+    the largest finite values, the least normal ones and the flushed tiny products (zeros of
+    both signs) all reached, no result subnormal."""
     want = _compare(tmp_path, EGEN, "(egen(k, pa, pb), 0)", "(void)sub, a * b", N_EDGE)
     assert sum(w & 0x7FFFFFFF == 0x7F800000 for w in want) > 1000
     assert sum((w >> 23) & 0xFF == 254 for w in want) > 1000
-    assert sum((w >> 23) & 0xFF == 0 and w & 0x7FFFFF for w in want) > 100
+    assert sum((w >> 23) & 0xFF == 1 for w in want) > 100
+    assert sum(w == 0 for w in want) > 100 and sum(w == 0x80000000 for w in want) > 100
+    assert not any(map(_is_subnormal, want))
 
 
 @pytest.mark.parametrize("n_random", [200_000, pytest.param(1_000_000, marks=pytest.mark.slow)])
