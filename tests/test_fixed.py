@@ -415,8 +415,9 @@ def test_static_bound_of_the_fixed_step(tmp_path, law):
     if law == "bs_quat":
         assert kb.path == {}                     # integer code: no soft-float leaf on its paths
     # afbs_quat: its rule bases' float32 block, each soft-float call at the cost table's worst
-    # (observed 1.59: the kernel's bound 45,065 against 28,410 measured, searched class included)
-    slack = {"bs_quat": 1.15, "afbs_quat": 1.7}[law]
+    # (observed 1.22: the kernel's bound 32,109 against 26,307 measured, searched class included;
+    # bs_quat's integer kernel 1.03)
+    slack = {"bs_quat": 1.10, "afbs_quat": 1.3}[law]
     assert e["kernel_cycles"]["max"] <= kb.cycles <= slack * e["kernel_cycles"]["max"], \
         (kb.cycles, e["kernel_cycles"])
     assert e["kernel_wcet_cycles"] == kb.cycles

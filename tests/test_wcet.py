@@ -418,8 +418,8 @@ def test_the_fixed_backend_covers_a_law():
 
 
 FLOAT_BLOCK_GAP = {"afbs_quat": "its rule bases' float32 block (memberships, weights, the centres' update) "
-                   "is bounded at the cost table's worst per soft-float call: step bound 50,612 against "
-                   "31,951 measured with the searched class (1.58), kernel 45,065 against 28,410"}
+                   "is bounded at the cost table's worst per soft-float call: step bound 35,516 against "
+                   "29,408 measured with the searched class (1.21), kernel 32,109 against 26,307"}
 """Fixed-point laws whose bound is not yet within 10 % of the measured maximum, and why."""
 
 
