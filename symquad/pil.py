@@ -651,8 +651,9 @@ def flight_metrics(tr: Trace, scenario: Scenario, rate_hz: float) -> tuple[dict,
 
 def law_tree(law: str, params_path=None, gains_path=None) -> Path:
     """A firmware tree whose example firmware flies ``law``, generated (once per law,
-    parameter and gains file) into the cache by ``symquad generate``'s own code: what a user
-    gets with ``symquad generate`` for that law.  The generator's loop-budget check refuses
+    parameter and gains file, keyed by every source of the generator: its Python, templates,
+    target descriptions, runtime assembly and cost tables) into the cache by ``symquad
+    generate``'s own code: what a user gets with ``symquad generate`` for that law.  The generator's loop-budget check refuses
     a law whose loop does not fit the control period, naming the rate it allows."""
     from .codegen import generate
     h = hashlib.sha256(law.encode())
@@ -661,7 +662,7 @@ def law_tree(law: str, params_path=None, gains_path=None) -> Path:
     import symquad
     h.update(symquad.__version__.encode())
     for f in sorted((Path(generate.__file__).parent).rglob("*")):
-        if f.is_file() and f.suffix in (".py", ".j2", ".toml"):
+        if f.is_file() and f.suffix in (".py", ".j2", ".toml", ".S", ".json", ".c", ".h"):
             h.update(f.read_bytes())
     out = _cache() / f"tree-{law}-{h.hexdigest()[:16]}"
     if not (out / "build.json").is_file():
