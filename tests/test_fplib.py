@@ -20,6 +20,18 @@ from symquad.codegen import avr, c_printer, costtable, generate, targets
 
 pytestmark = pytest.mark.skipif(shutil.which("avr-gcc") is None, reason="avr-gcc missing")
 
+# the generators' draws: a hash of the pair number and the draw count, so that any range of
+# pair numbers runs alone (the same C on the host and on the AVR)
+RND = r"""static uint32_t s_key;             /* the pair number: draws depend on it only (any range runs alone) */
+static uint8_t s_draw;
+static uint32_t rnd(void)
+{
+  uint32_t h = s_key * 0x9e3779b1u + (uint32_t)(++s_draw) * 0x85ebca6bu;
+  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+  return h;
+}
+"""
+
 # pair number k -> operands and the operation, the same C on the host and on the AVR
 GEN = r"""
 #include <stdint.h>
@@ -30,15 +42,7 @@ static const uint32_t mant[8][2] = {{0x7fffffu, 0x7fffffu}, {0u, 0x7fffffu}, {0x
 static const uint32_t special[16] = {0, 0x80000000u, 1, 0x807fffffu, 0x00800000u, 0x7f7fffffu,
   0xff7fffffu, 0x7f800000u, 0xff800000u, 0x7fc00000u, 0x3f800000u, 0xbf7fffffu, 0x00ffffffu,
   0x80800001u, 0x7f000000u, 0x0b800000u};
-static uint32_t s_key;             /* the pair number: draws depend on it only (any range runs alone) */
-static uint8_t s_draw;
-static uint32_t rnd(void)
-{
-  uint32_t h = s_key * 0x9e3779b1u + (uint32_t)(++s_draw) * 0x85ebca6bu;
-  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
-  return h;
-}
-static uint32_t with_exp(uint32_t x, int32_t e)
+""" + RND + r"""static uint32_t with_exp(uint32_t x, int32_t e)
 {
   if (e < 0) e = 0;
   if (e > 255) e = 255;
@@ -97,15 +101,7 @@ N_EXP, N_CAN = 256 * 256 * 8, 256 * 32 * 16
 # first significand) and mixed signs, then seeded random pairs, most with exponent sums across
 # the underflow and overflow edges, subnormal operands and special values
 MGEN = r"""#include <stdint.h>
-static uint32_t s_key;
-static uint8_t s_draw;
-static uint32_t rnd(void)
-{
-  uint32_t h = s_key * 0x9e3779b1u + (uint32_t)(++s_draw) * 0x85ebca6bu;
-  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
-  return h;
-}
-static const uint32_t mant[8][2] = {{0x7fffffu, 0x7fffffu}, {0u, 0x7fffffu}, {0x7fffffu, 1u},
+""" + RND + r"""static const uint32_t mant[8][2] = {{0x7fffffu, 0x7fffffu}, {0u, 0x7fffffu}, {0x7fffffu, 1u},
   {0x400000u, 0x3fffffu}, {0u, 0u}, {1u, 0x7ffffeu}, {0x555555u, 0x2aaaaau}, {0x000001u, 0x000001u}};
 static const uint32_t special[16] = {0, 0x80000000u, 1, 0x807fffffu, 0x00800000u, 0x7f7fffffu,
   0xff7fffffu, 0x7f800000u, 0xff800000u, 0x7fc00000u, 0x3f800000u, 0xbf7fffffu, 0x00ffffffu,
@@ -171,15 +167,7 @@ N_EDGE = 64 * 2540 * 2
 SGEN = r"""#include <stdint.h>
 #include <string.h>
 #include <math.h>
-static uint32_t s_key;
-static uint8_t s_draw;
-static uint32_t rnd(void)
-{
-  uint32_t h = s_key * 0x9e3779b1u + (uint32_t)(++s_draw) * 0x85ebca6bu;
-  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
-  return h;
-}
-static const uint32_t smant[8] = {0u, 1u, 0x7fffffu, 0x400000u, 0x3fffffu, 0x555555u, 0x2aaaaau, 0x7ffffeu};
+""" + RND + r"""static const uint32_t smant[8] = {0u, 1u, 0x7fffffu, 0x400000u, 0x3fffffu, 0x555555u, 0x2aaaaau, 0x7ffffeu};
 #define N_SPAT 32768ul
 #define N_SQ (6ul * 65536ul)
 static uint32_t sgen(uint32_t k)
