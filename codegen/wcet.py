@@ -159,15 +159,9 @@ class State:
                 n += 4
             else:
                 n += 2
-        mem = {k: _join(v, o.mem.get(k)) for k, v in self.mem.items()
-               if _join(v, o.mem.get(k)) is not TOP}
-        for a in sorted(k for k, v in self.mem.items() if _sym(v) and v[:3] == ("f", "NS", 0)):
-            w1 = [self.mem.get(a + k) for k in range(4)]
-            w2 = [o.mem.get(a + k) for k in range(4)]
-            if _ns_window(w1) and _ns_window(w2):
-                for k in range(4):
-                    mem[a + k] = ("f", "NS", k)
-        for a in sorted(k for k, v in o.mem.items() if _sym(v) and v[:3] == ("f", "NS", 0)):
+        mem = {k: j for k, v in self.mem.items() if (j := _join(v, o.mem.get(k))) is not TOP}
+        starts = {k for m in (self.mem, o.mem) for k, v in m.items() if _sym(v) and v[:3] == ("f", "NS", 0)}
+        for a in sorted(starts):
             w1 = [self.mem.get(a + k) for k in range(4)]
             w2 = [o.mem.get(a + k) for k in range(4)]
             if _ns_window(w1) and _ns_window(w2):
